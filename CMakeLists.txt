@@ -1,0 +1,63 @@
+cmake_minimum_required(VERSION 3.18)
+project(brainmatch VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(BRAINMATCH_WERROR "Treat warnings as errors" ON)
+set(BRAINMATCH_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+if(BRAINMATCH_WERROR)
+  list(APPEND BRAINMATCH_WARNINGS -Werror)
+endif()
+
+# Third-party libraries, all from Debian packages (see scripts/setup).
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(ZLIB REQUIRED)
+find_package(OpenMesh REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(ITK REQUIRED COMPONENTS
+  ITKCommon ITKIOImageBase ITKIONIFTI ITKIONRRD ITKIOMeta ITKIOGDCM ITKIOMINC
+  ITKSmoothing)
+find_package(GTest REQUIRED)
+
+enable_testing()
+
+#! brainmatch_module(NAME SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+#! One static library per module, aliased brainmatch::NAME, headers under
+#! modules/NAME/include/brainmatch/NAME/.
+function(brainmatch_module name)
+  cmake_parse_arguments(M "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(brainmatch_${name} STATIC ${M_SOURCES})
+  add_library(brainmatch::${name} ALIAS brainmatch_${name})
+  target_include_directories(brainmatch_${name} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+  target_link_libraries(brainmatch_${name} PUBLIC ${M_PUBLIC_DEPS} PRIVATE ${M_PRIVATE_DEPS})
+  target_compile_options(brainmatch_${name} PRIVATE ${BRAINMATCH_WARNINGS})
+endfunction()
+
+#! brainmatch_test(NAME SOURCES ... DEPS ...): a GoogleTest executable registered with CTest.
+function(brainmatch_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
+  target_compile_options(${name} PRIVATE ${BRAINMATCH_WARNINGS})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  include(GoogleTest)
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_BINARY_DIR} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+add_subdirectory(modules/core)
+add_subdirectory(modules/volume)
+add_subdirectory(modules/mesh)
+add_subdirectory(modules/isosurface)
+add_subdirectory(modules/hierarchy)
+add_subdirectory(modules/pipeline)
+add_subdirectory(apps/brainmatch)
+add_subdirectory(tests)

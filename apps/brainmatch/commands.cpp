@@ -1,0 +1,170 @@
+#include "commands.h"
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/error.h"
+#include "brainmatch/core/png.h"
+#include "brainmatch/pipeline/surface_pipeline.h"
+#include "brainmatch/volume/io.h"
+#include "brainmatch/volume/slice_check.h"
+
+namespace brainmatch::app {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<double> parse_list(const std::string& text, const std::string& option) {
+  std::vector<double> out;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      std::size_t used = 0;
+      out.push_back(std::stod(item, &used));
+      if (used != item.size()) throw std::invalid_argument(item);
+    } catch (const std::exception&) {
+      throw InvalidInputError(option + ": '" + item + "' is not a number (expected e.g. " +
+                              (option == "--levels" ? "100,50,20,8" : "80,90,100") + ")");
+    }
+  }
+  if (out.empty()) throw InvalidInputError(option + " needs at least one value");
+  return out;
+}
+
+std::string joined(const std::vector<std::string>& args) {
+  std::string s = "brainmatch";
+  for (const auto& a : args) s += " " + a;
+  return s;
+}
+
+// Options shared by every command that reads an image.
+struct ImageArgs {
+  std::string image;
+  std::string out;
+  int volume = -1;
+  std::string series;
+  double max_memory_gb = 8.0;
+  double smooth_sigma = 0.0;
+  bool no_smooth = false;
+  std::string surface = "white";
+
+  void add(CLI::App* cmd) {
+    cmd->add_option("IMAGE", image, "T1 image: NIfTI, DICOM series folder, NRRD, MHA, MINC")->required();
+    cmd->add_option("-o,--output", out, "output folder")->required();
+    cmd->add_option("--volume", volume, "which volume (0-based) of a 4-D image");
+    cmd->add_option("--series", series, "which DICOM series (UID) when the folder holds several");
+    cmd->add_option("--max-memory-gb", max_memory_gb, "refuse images larger than this (default 8)");
+    cmd->add_option("--smooth-sigma", smooth_sigma, "Gaussian sigma in mm (default: 3x3x3 discrete Gaussian)");
+    cmd->add_flag("--no-smooth", no_smooth, "do not smooth the volume");
+    cmd->add_option("--surface", surface, "white (grey/white boundary, default) or pial (CSF/grey)")
+        ->check(CLI::IsMember({"white", "pial"}));
+  }
+
+  pipeline::SurfaceOptions options() const {
+    pipeline::SurfaceOptions o;
+    o.read.volume_index = volume;
+    o.read.series_uid = series;
+    o.read.max_memory_gb = max_memory_gb;
+    o.smooth.enabled = !no_smooth;
+    o.smooth.sigma_mm = smooth_sigma;
+    o.isovalue.surface = surface == "pial" ? volume::SurfaceKind::kPial : volume::SurfaceKind::kWhite;
+    return o;
+  }
+};
+
+int surface_command(const ImageArgs& a, const std::string& iso, const std::string& levels,
+                    const std::string& command_line) {
+  pipeline::SurfaceOptions o = a.options();
+  if (!iso.empty()) {
+    const auto v = parse_list(iso, "--iso");
+    if (v.size() != 1) throw InvalidInputError("--iso takes one value for the surface command");
+    o.isovalue.iso = v[0];
+  }
+  if (!levels.empty()) {
+    o.hierarchy.fractions.clear();
+    for (double p : parse_list(levels, "--levels")) o.hierarchy.fractions.push_back(p / 100.0);
+  }
+  o.validate();
+  pipeline::check_output_folder(a.out);
+  const auto result = pipeline::run_surface(a.image, o);
+  pipeline::write_surface_outputs(a.out, result, o, command_line);
+  std::fprintf(stderr, "[brainmatch] wrote %zu surface levels to %s/surf/ and %s/run.json\n",
+               result.hierarchy.levels.size(), a.out.c_str(), a.out.c_str());
+  return 0;
+}
+
+int isovalue_check_command(const ImageArgs& a, const std::string& iso) {
+  pipeline::SurfaceOptions o = a.options();
+  o.validate();
+  pipeline::check_output_folder(a.out);
+  volume::VolumeInfo info;
+  const volume::Volume original = volume::read_volume(a.image, o.read, &info);
+  const volume::Volume smoothed = volume::smooth(original, o.smooth);
+  const auto choice = volume::choose_isovalue(original, smoothed, o.isovalue);
+  std::vector<double> values;
+  if (iso.empty()) {
+    values = {choice.pial, choice.white};
+  } else {
+    values = parse_list(iso, "--iso");
+  }
+  std::string table = "isovalue\tpicture\tnote\n";
+  for (double v : values) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "iso-%g.png", v);
+    write_png(fs::path(a.out) / name, volume::render_isovalue_check(smoothed, v));
+    std::string note;
+    if (v == choice.white) note = "automatic white (grey/white)";
+    if (v == choice.pial) note = "automatic pial (CSF/grey)";
+    table += std::to_string(v) + "\t" + name + "\t" + note + "\n";
+    std::fprintf(stderr, "[brainmatch] %s/%s: isovalue %g %s\n", a.out.c_str(), name, v, note.c_str());
+  }
+  write_file_atomically(fs::path(a.out) / "isovalues.tsv", table);
+  return 0;
+}
+
+}  // namespace
+
+int run(const std::vector<std::string>& args) {
+  CLI::App app{"brainmatch: maps a brain atlas onto a patient's brain through the folds of the cortex"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "brainmatch " + version());
+
+  ImageArgs surface_args;
+  std::string surface_iso, levels;
+  auto* surface = app.add_subcommand("surface", "T1 image -> clean isosurface -> multiresolution hierarchy");
+  surface_args.add(surface);
+  surface->add_option("--iso", surface_iso, "isovalue (default: automatic from tissue intensities)");
+  surface->add_option("--levels", levels, "vertex percentages of the levels (default 100,50,20,8)");
+
+  ImageArgs check_args;
+  std::string check_iso;
+  auto* check = app.add_subcommand("isovalue-check",
+                                   "PNG slices with the isosurface cross-section in red, one per isovalue");
+  check_args.add(check);
+  check->add_option("--iso", check_iso, "comma-separated isovalues (default: the automatic pial and white)");
+
+  std::vector<std::string> reversed(args.rbegin(), args.rend());
+  try {
+    app.parse(reversed);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    if (*surface) return surface_command(surface_args, surface_iso, levels, joined(args));
+    if (*check) return isovalue_check_command(check_args, check_iso);
+  } catch (const InvalidInputError& e) {
+    std::fprintf(stderr, "brainmatch: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "brainmatch: error: %s\n", e.what());
+    return 1;
+  }
+  return 1;
+}
+
+}  // namespace brainmatch::app

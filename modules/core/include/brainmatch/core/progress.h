@@ -1,0 +1,46 @@
+#pragma once
+//! \file Stage timing and progress messages (stderr only).
+#include <chrono>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace brainmatch {
+
+//! Wall-clock stopwatch.
+class Stopwatch {
+ public:
+  Stopwatch() : start_(std::chrono::steady_clock::now()) {}
+  //! Seconds since construction or the last restart.
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+  void restart() { start_ = std::chrono::steady_clock::now(); }
+
+ private:
+  std::chrono::steady_clock::time_point start_;
+};
+
+//! Records named stage durations in order and prints a progress line per stage to stderr
+//! (unless quiet).
+class StageTimer {
+ public:
+  explicit StageTimer(bool quiet = false) : quiet_(quiet) {}
+  //! Announces the start of a stage.
+  void begin(const std::string& name);
+  //! Ends the current stage, recording its duration; `detail` is appended to the message.
+  void end(const std::string& detail = "");
+  const std::vector<std::pair<std::string, double>>& stages() const { return stages_; }
+  double total_seconds() const;
+
+ private:
+  bool quiet_;
+  std::string current_;
+  Stopwatch watch_;
+  std::vector<std::pair<std::string, double>> stages_;
+};
+
+//! Peak resident set size of this process in bytes (from /proc/self/status), 0 if unknown.
+long long peak_rss_bytes();
+
+}  // namespace brainmatch

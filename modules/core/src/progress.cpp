@@ -1,0 +1,44 @@
+#include "brainmatch/core/progress.h"
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+namespace brainmatch {
+
+void StageTimer::begin(const std::string& name) {
+  current_ = name;
+  watch_.restart();
+  if (!quiet_) std::fprintf(stderr, "[brainmatch] %s ...\n", name.c_str());
+}
+
+void StageTimer::end(const std::string& detail) {
+  const double s = watch_.seconds();
+  stages_.emplace_back(current_, s);
+  if (!quiet_) {
+    std::fprintf(stderr, "[brainmatch] %s done in %.3f s%s%s\n", current_.c_str(), s,
+                 detail.empty() ? "" : ": ", detail.c_str());
+  }
+}
+
+double StageTimer::total_seconds() const {
+  double t = 0;
+  for (const auto& s : stages_) t += s.second;
+  return t;
+}
+
+long long peak_rss_bytes() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) {
+      std::istringstream ss(line.substr(6));
+      long long kb = 0;
+      ss >> kb;
+      return kb * 1024;
+    }
+  }
+  return 0;
+}
+
+}  // namespace brainmatch

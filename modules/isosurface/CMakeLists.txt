@@ -1,0 +1,6 @@
+brainmatch_module(isosurface
+  SOURCES src/marching_cubes.cpp
+  PUBLIC_DEPS brainmatch::mesh brainmatch::volume)
+
+brainmatch_test(isosurface_tests SOURCES tests/marching_cubes_test.cpp
+  DEPS brainmatch::isosurface brainmatch::testing)

@@ -1,0 +1,7 @@
+brainmatch_module(mesh
+  SOURCES src/triangle_mesh.cpp src/gifti.cpp
+  PUBLIC_DEPS Eigen3::Eigen brainmatch::core
+  PRIVATE_DEPS ZLIB::ZLIB)
+
+brainmatch_test(mesh_tests SOURCES tests/topology_test.cpp tests/gifti_test.cpp
+  DEPS brainmatch::mesh)

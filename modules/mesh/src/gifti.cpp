@@ -1,0 +1,348 @@
+#include "brainmatch/mesh/gifti.h"
+
+#include <zlib.h>
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/error.h"
+
+namespace brainmatch::mesh {
+
+namespace {
+
+constexpr char kB64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+std::string base64_encode(const std::string& in) {
+  std::string out;
+  out.reserve((in.size() + 2) / 3 * 4);
+  std::size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    const unsigned v = (unsigned(std::uint8_t(in[i])) << 16) | (unsigned(std::uint8_t(in[i + 1])) << 8) |
+                       unsigned(std::uint8_t(in[i + 2]));
+    out += kB64[(v >> 18) & 63];
+    out += kB64[(v >> 12) & 63];
+    out += kB64[(v >> 6) & 63];
+    out += kB64[v & 63];
+  }
+  if (i < in.size()) {
+    unsigned v = unsigned(std::uint8_t(in[i])) << 16;
+    if (i + 1 < in.size()) v |= unsigned(std::uint8_t(in[i + 1])) << 8;
+    out += kB64[(v >> 18) & 63];
+    out += kB64[(v >> 12) & 63];
+    out += i + 1 < in.size() ? kB64[(v >> 6) & 63] : '=';
+    out += '=';
+  }
+  return out;
+}
+
+std::string base64_decode(const std::string& in) {
+  int table[256];
+  std::fill(std::begin(table), std::end(table), -1);
+  for (int i = 0; i < 64; ++i) table[static_cast<unsigned char>(kB64[i])] = i;
+  std::string out;
+  out.reserve(in.size() * 3 / 4);
+  unsigned buffer = 0;
+  int bits = 0;
+  for (unsigned char c : in) {
+    const int v = table[c];
+    if (v < 0) continue;  // whitespace, padding
+    buffer = (buffer << 6) | static_cast<unsigned>(v);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out += static_cast<char>((buffer >> bits) & 0xff);
+    }
+  }
+  return out;
+}
+
+std::string zlib_compress(const std::string& in) {
+  uLongf size = ::compressBound(static_cast<uLong>(in.size()));
+  std::string out(size, '\0');
+  if (::compress2(reinterpret_cast<Bytef*>(out.data()), &size,
+                  reinterpret_cast<const Bytef*>(in.data()), static_cast<uLong>(in.size()), 1) != Z_OK) {
+    throw IoError("GIFTI: zlib compression failed");
+  }
+  out.resize(size);
+  return out;
+}
+
+std::string zlib_decompress(const std::string& in, std::size_t expected) {
+  std::string out(expected, '\0');
+  uLongf size = expected;
+  const int rc = ::uncompress(reinterpret_cast<Bytef*>(out.data()), &size,
+                              reinterpret_cast<const Bytef*>(in.data()), static_cast<uLong>(in.size()));
+  if (rc != Z_OK || size != expected) throw IoError("corrupt compressed data array");
+  return out;
+}
+
+std::string cdata(const std::string& s) { return "<![CDATA[" + s + "]]>"; }
+
+std::string metadata_xml(const std::map<std::string, std::string>& md, const std::string& indent) {
+  if (md.empty()) return indent + "<MetaData/>\n";
+  std::string out = indent + "<MetaData>\n";
+  for (const auto& [k, v] : md) {
+    out += indent + "  <MD><Name>" + cdata(k) + "</Name><Value>" + cdata(v) + "</Value></MD>\n";
+  }
+  return out + indent + "</MetaData>\n";
+}
+
+// --- a small reader for the XML subset GIFTI uses ---
+
+std::string attribute(const std::string& tag, const std::string& name) {
+  const std::string key = name + "=\"";
+  std::size_t p = 0;
+  while ((p = tag.find(key, p)) != std::string::npos) {
+    if (p == 0 || std::isspace(static_cast<unsigned char>(tag[p - 1]))) {
+      const std::size_t start = p + key.size();
+      return tag.substr(start, tag.find('"', start) - start);
+    }
+    p += key.size();
+  }
+  return {};
+}
+
+std::string strip_cdata(std::string s) {
+  const auto b = s.find("<![CDATA[");
+  if (b != std::string::npos) {
+    const auto e = s.find("]]>", b);
+    return s.substr(b + 9, e - b - 9);
+  }
+  const auto first = s.find_first_not_of(" \t\r\n");
+  const auto last = s.find_last_not_of(" \t\r\n");
+  return first == std::string::npos ? std::string() : s.substr(first, last - first + 1);
+}
+
+std::string between(const std::string& s, const std::string& open, const std::string& close,
+                    std::size_t from = 0, std::size_t* end = nullptr) {
+  const auto b = s.find(open, from);
+  if (b == std::string::npos) return {};
+  const auto e = s.find(close, b + open.size());
+  if (e == std::string::npos) return {};
+  if (end != nullptr) *end = e + close.size();
+  return s.substr(b + open.size(), e - b - open.size());
+}
+
+std::map<std::string, std::string> parse_metadata(const std::string& block) {
+  std::map<std::string, std::string> md;
+  std::size_t p = 0;
+  while (true) {
+    std::size_t end = 0;
+    const std::string entry = between(block, "<MD>", "</MD>", p, &end);
+    if (end == 0) break;
+    md[strip_cdata(between(entry, "<Name>", "</Name>"))] = strip_cdata(between(entry, "<Value>", "</Value>"));
+    p = end;
+  }
+  return md;
+}
+
+}  // namespace
+
+std::string encode_gifti(const GiftiFile& file) {
+  std::ostringstream x;
+  x << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+    << "<!DOCTYPE GIFTI SYSTEM \"http://www.nitrc.org/frs/download.php/115/gifti.dtd\">\n"
+    << "<GIFTI Version=\"1.0\" NumberOfDataArrays=\"" << file.arrays.size() << "\">\n";
+  x << metadata_xml(file.metadata, "  ");
+  if (file.labels.empty()) {
+    x << "  <LabelTable/>\n";
+  } else {
+    x << "  <LabelTable>\n";
+    for (const auto& l : file.labels) {
+      char rgba[128];
+      std::snprintf(rgba, sizeof(rgba), " Red=\"%.6g\" Green=\"%.6g\" Blue=\"%.6g\" Alpha=\"%.6g\"",
+                    l.rgba[0], l.rgba[1], l.rgba[2], l.rgba[3]);
+      x << "    <Label Key=\"" << l.key << "\"" << rgba << ">" << cdata(l.name) << "</Label>\n";
+    }
+    x << "  </LabelTable>\n";
+  }
+  for (const auto& a : file.arrays) {
+    const std::size_t n = static_cast<std::size_t>(a.rows) * a.columns;
+    if ((a.is_float ? a.floats.size() : a.ints.size()) != n) {
+      throw InvalidInputError("GIFTI array " + a.intent + ": size does not match rows x columns");
+    }
+    std::string raw(n * 4, '\0');
+    if (a.is_float) {
+      std::memcpy(raw.data(), a.floats.data(), raw.size());
+    } else {
+      std::memcpy(raw.data(), a.ints.data(), raw.size());
+    }
+    x << "  <DataArray Intent=\"" << a.intent << "\" DataType=\""
+      << (a.is_float ? "NIFTI_TYPE_FLOAT32" : "NIFTI_TYPE_INT32")
+      << "\" ArrayIndexingOrder=\"RowMajorOrder\" Dimensionality=\"" << (a.columns > 1 ? 2 : 1)
+      << "\" Dim0=\"" << a.rows << "\"";
+    if (a.columns > 1) x << " Dim1=\"" << a.columns << "\"";
+    x << " Encoding=\"GZipBase64Binary\" Endian=\"LittleEndian\" ExternalFileName=\"\" ExternalFileOffset=\"\">\n";
+    x << metadata_xml(a.metadata, "    ");
+    if (a.intent == "NIFTI_INTENT_POINTSET") {
+      x << "    <CoordinateSystemTransformMatrix>\n"
+        << "      <DataSpace>" << cdata("NIFTI_XFORM_SCANNER_ANAT") << "</DataSpace>\n"
+        << "      <TransformedSpace>" << cdata("NIFTI_XFORM_SCANNER_ANAT") << "</TransformedSpace>\n"
+        << "      <MatrixData>1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1</MatrixData>\n"
+        << "    </CoordinateSystemTransformMatrix>\n";
+    }
+    x << "    <Data>" << base64_encode(zlib_compress(raw)) << "</Data>\n  </DataArray>\n";
+  }
+  x << "</GIFTI>\n";
+  return x.str();
+}
+
+void write_gifti(const std::filesystem::path& path, const GiftiFile& file) {
+  write_file_atomically(path, encode_gifti(file));
+}
+
+GiftiFile read_gifti(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path.string() + ": cannot open GIFTI file; check the path");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string xml = ss.str();
+  if (xml.find("<GIFTI") == std::string::npos) {
+    throw InvalidInputError(path.string() + ": not a GIFTI file (no <GIFTI> element)");
+  }
+  GiftiFile file;
+  const auto first_array = xml.find("<DataArray");
+  const std::string head = xml.substr(0, first_array);
+  file.metadata = parse_metadata(between(head, "<MetaData>", "</MetaData>"));
+  const std::string table = between(xml, "<LabelTable>", "</LabelTable>");
+  std::size_t p = 0;
+  while (true) {
+    const auto b = table.find("<Label ", p);
+    if (b == std::string::npos) break;
+    const auto close = table.find('>', b);
+    const auto e = table.find("</Label>", close);
+    const std::string tag = table.substr(b, close - b);
+    GiftiLabel l;
+    l.key = std::stoi(attribute(tag, "Key"));
+    const char* names[4] = {"Red", "Green", "Blue", "Alpha"};
+    for (int i = 0; i < 4; ++i) {
+      const std::string v = attribute(tag, names[i]);
+      if (!v.empty()) l.rgba[i] = std::stof(v);
+    }
+    l.name = strip_cdata(table.substr(close + 1, e - close - 1));
+    file.labels.push_back(l);
+    p = e;
+  }
+  p = 0;
+  while ((p = xml.find("<DataArray", p)) != std::string::npos) {
+    const auto close = xml.find('>', p);
+    const std::string tag = xml.substr(p, close - p);
+    const auto end = xml.find("</DataArray>", close);
+    if (end == std::string::npos) throw InvalidInputError(path.string() + ": truncated GIFTI (unclosed DataArray)");
+    const std::string body = xml.substr(close + 1, end - close - 1);
+    GiftiArray a;
+    a.intent = attribute(tag, "Intent");
+    const std::string type = attribute(tag, "DataType");
+    const std::string encoding = attribute(tag, "Encoding");
+    const int dims = std::stoi(attribute(tag, "Dimensionality"));
+    a.rows = std::stoi(attribute(tag, "Dim0"));
+    a.columns = dims > 1 ? std::stoi(attribute(tag, "Dim1")) : 1;
+    const std::size_t n = static_cast<std::size_t>(a.rows) * a.columns;
+    const int width = type == "NIFTI_TYPE_UINT8" ? 1 : 4;
+    const std::string data = strip_cdata(between(body, "<Data>", "</Data>"));
+    a.metadata = parse_metadata(between(body, "<MetaData>", "</MetaData>"));
+    std::string raw;
+    try {
+      if (encoding == "ASCII") {
+        std::istringstream values(data);
+        raw.resize(n * 4);
+        for (std::size_t i = 0; i < n; ++i) {
+          double v = 0;
+          values >> v;
+          if (type == "NIFTI_TYPE_FLOAT32") {
+            const float f = static_cast<float>(v);
+            std::memcpy(&raw[4 * i], &f, 4);
+          } else {
+            const auto k = static_cast<std::int32_t>(v);
+            std::memcpy(&raw[4 * i], &k, 4);
+          }
+        }
+      } else {
+        raw = base64_decode(data);
+        if (encoding == "GZipBase64Binary") raw = zlib_decompress(raw, n * width);
+      }
+    } catch (const std::exception& e) {
+      throw InvalidInputError(path.string() + ": " + e.what());
+    }
+    if (raw.size() != n * (encoding == "ASCII" ? 4 : width)) {
+      throw InvalidInputError(path.string() + ": data array size does not match its dimensions");
+    }
+    if (attribute(tag, "Endian") == "BigEndian" && width == 4) {
+      for (std::size_t i = 0; i < n; ++i) {
+        std::swap(raw[4 * i], raw[4 * i + 3]);
+        std::swap(raw[4 * i + 1], raw[4 * i + 2]);
+      }
+    }
+    a.is_float = type == "NIFTI_TYPE_FLOAT32";
+    if (a.is_float) {
+      a.floats.resize(n);
+      std::memcpy(a.floats.data(), raw.data(), n * 4);
+    } else if (width == 1 && encoding != "ASCII") {
+      a.ints.assign(raw.begin(), raw.end());
+    } else {
+      a.ints.resize(n);
+      std::memcpy(a.ints.data(), raw.data(), n * 4);
+    }
+    file.arrays.push_back(std::move(a));
+    p = end;
+  }
+  return file;
+}
+
+GiftiFile surface_to_gifti(const TriangleMesh& mesh, const std::string& anatomical_structure) {
+  GiftiFile file;
+  GiftiArray points;
+  points.intent = "NIFTI_INTENT_POINTSET";
+  points.rows = mesh.vertex_count();
+  points.columns = 3;
+  points.floats.reserve(static_cast<std::size_t>(points.rows) * 3);
+  for (const auto& v : mesh.vertices) {
+    for (int i = 0; i < 3; ++i) points.floats.push_back(static_cast<float>(v[i]));
+  }
+  points.metadata["AnatomicalStructurePrimary"] = anatomical_structure;
+  points.metadata["GeometricType"] = "Anatomical";
+  GiftiArray tris;
+  tris.intent = "NIFTI_INTENT_TRIANGLE";
+  tris.is_float = false;
+  tris.rows = mesh.face_count();
+  tris.columns = 3;
+  tris.ints.reserve(static_cast<std::size_t>(tris.rows) * 3);
+  for (const auto& f : mesh.faces) tris.ints.insert(tris.ints.end(), f.begin(), f.end());
+  tris.metadata["TopologicalType"] = "Closed";
+  file.arrays = {std::move(points), std::move(tris)};
+  return file;
+}
+
+TriangleMesh gifti_to_surface(const GiftiFile& file, const std::filesystem::path& source) {
+  const GiftiArray* points = nullptr;
+  const GiftiArray* tris = nullptr;
+  for (const auto& a : file.arrays) {
+    if (a.intent == "NIFTI_INTENT_POINTSET" && points == nullptr) points = &a;
+    if (a.intent == "NIFTI_INTENT_TRIANGLE" && tris == nullptr) tris = &a;
+  }
+  if (points == nullptr || tris == nullptr || points->columns != 3 || tris->columns != 3 ||
+      !points->is_float || tris->is_float) {
+    throw InvalidInputError(source.string() + ": not a GIFTI surface (needs float POINTSET and int TRIANGLE arrays)");
+  }
+  TriangleMesh mesh;
+  mesh.vertices.resize(static_cast<std::size_t>(points->rows));
+  for (int i = 0; i < points->rows; ++i) {
+    mesh.vertices[i] = Eigen::Vector3d(points->floats[3 * i], points->floats[3 * i + 1], points->floats[3 * i + 2]);
+  }
+  mesh.faces.resize(static_cast<std::size_t>(tris->rows));
+  for (int i = 0; i < tris->rows; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      const int v = tris->ints[3 * i + k];
+      if (v < 0 || v >= points->rows) {
+        throw InvalidInputError(source.string() + ": triangle " + std::to_string(i) + " refers to a missing vertex");
+      }
+      mesh.faces[i][k] = v;
+    }
+  }
+  return mesh;
+}
+
+}  // namespace brainmatch::mesh

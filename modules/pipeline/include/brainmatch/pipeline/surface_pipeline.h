@@ -1,0 +1,53 @@
+#pragma once
+//! \file The `surface` job: volume -> smoothed volume -> isosurface -> largest component ->
+//! multiresolution hierarchy, and its outputs.
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "brainmatch/hierarchy/hierarchy.h"
+#include "brainmatch/mesh/triangle_mesh.h"
+#include "brainmatch/volume/io.h"
+#include "brainmatch/volume/isovalue.h"
+#include "brainmatch/volume/smooth.h"
+
+namespace brainmatch::pipeline {
+
+//! Every option of the surface job.
+struct SurfaceOptions {
+  volume::ReadOptions read;
+  volume::SmoothOptions smooth;
+  volume::IsovalueOptions isovalue;
+  hierarchy::HierarchyOptions hierarchy;
+  bool quiet = false;  //!< no progress on stderr
+  void validate() const;
+};
+
+//! What the surface job computed, ready to be written or used by later stages.
+struct SurfaceResult {
+  std::filesystem::path input;
+  volume::VolumeInfo info;
+  volume::VolumeGeometry geometry;
+  volume::IsovalueChoice isovalue;
+  int marching_cubes_vertices = 0;
+  int marching_cubes_faces = 0;
+  mesh::ComponentReport components;
+  hierarchy::SurfaceHierarchy hierarchy;
+  std::vector<std::pair<std::string, double>> stage_seconds;
+  long long peak_rss_bytes = 0;
+};
+
+//! Reads and checks the image (InvalidInputError before anything else happens), then runs the
+//! stages. The smoothed volume is returned through `smoothed` when not null.
+SurfaceResult run_surface(const std::filesystem::path& image, const SurfaceOptions& options,
+                          volume::Volume* smoothed = nullptr);
+
+//! Writes DIR/surf/level-K.surf.gii and DIR/run.json (each file atomically).
+void write_surface_outputs(const std::filesystem::path& dir, const SurfaceResult& result,
+                           const SurfaceOptions& options, const std::string& command_line);
+
+//! Fails early, before any work, when `dir` cannot be an output folder.
+void check_output_folder(const std::filesystem::path& dir);
+
+}  // namespace brainmatch::pipeline

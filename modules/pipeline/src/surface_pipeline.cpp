@@ -1,0 +1,172 @@
+#include "brainmatch/pipeline/surface_pipeline.h"
+
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/error.h"
+#include "brainmatch/core/progress.h"
+#include "brainmatch/isosurface/marching_cubes.h"
+#include "brainmatch/mesh/gifti.h"
+
+namespace brainmatch::pipeline {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+void SurfaceOptions::validate() const {
+  read.validate();
+  smooth.validate();
+  isovalue.validate();
+  hierarchy.validate();
+}
+
+void check_output_folder(const fs::path& dir) {
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) {
+    throw InvalidInputError(dir.string() + ": the output path exists and is not a folder; choose another -o");
+  }
+  fs::path probe = dir;
+  while (!probe.empty() && !fs::exists(probe, ec)) probe = probe.parent_path();
+  if (probe.empty()) probe = ".";
+  if (::access(probe.c_str(), W_OK) != 0) {
+    throw InvalidInputError(dir.string() + ": the output folder is not writable (" + probe.string() + "); choose another -o");
+  }
+}
+
+SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, volume::Volume* smoothed_out) {
+  options.validate();
+  StageTimer timer(options.quiet);
+  SurfaceResult r;
+  r.input = image;
+
+  timer.begin("read");
+  volume::Volume original = volume::read_volume(image, options.read, &r.info);
+  r.geometry = original.geometry;
+  timer.end(std::to_string(original.geometry.size[0]) + "x" + std::to_string(original.geometry.size[1]) +
+            "x" + std::to_string(original.geometry.size[2]) + " voxels, world from " + r.info.world_transform);
+
+  timer.begin("smooth");
+  volume::Volume smoothed = volume::smooth(original, options.smooth);
+  timer.end();
+
+  timer.begin("isovalue");
+  r.isovalue = volume::choose_isovalue(original, smoothed, options.isovalue);
+  timer.end("iso " + std::to_string(r.isovalue.iso) + " (" + r.isovalue.method + ")");
+  original = volume::Volume{};  // release memory early
+
+  timer.begin("marching_cubes");
+  mesh::TriangleMesh surface = isosurface::marching_cubes(smoothed, r.isovalue.iso);
+  r.marching_cubes_vertices = surface.vertex_count();
+  r.marching_cubes_faces = surface.face_count();
+  timer.end(std::to_string(surface.vertex_count()) + " vertices, " + std::to_string(surface.face_count()) + " faces");
+  if (surface.faces.empty()) {
+    throw InvalidInputError(image.string() + ": no surface at isovalue " + std::to_string(r.isovalue.iso) +
+                            "; choose an isovalue inside the intensity range with --iso");
+  }
+
+  timer.begin("largest_component");
+  surface = mesh::keep_largest_component(surface, &r.components);
+  timer.end("kept " + std::to_string(surface.face_count()) + " faces; dropped " +
+            std::to_string(r.components.dropped_components) + " components, " +
+            std::to_string(r.components.dropped_faces) + " faces");
+
+  timer.begin("hierarchy");
+  r.hierarchy = hierarchy::build_hierarchy(surface, options.hierarchy);
+  std::string counts;
+  for (const auto& l : r.hierarchy.levels) counts += (counts.empty() ? "" : ", ") + std::to_string(l.mesh.vertex_count());
+  timer.end("levels of " + counts + " vertices");
+  r.stage_seconds = timer.stages();
+  r.peak_rss_bytes = peak_rss_bytes();
+  if (smoothed_out != nullptr) *smoothed_out = std::move(smoothed);
+  return r;
+}
+
+void write_surface_outputs(const fs::path& dir, const SurfaceResult& r, const SurfaceOptions& o,
+                           const std::string& command_line) {
+  for (std::size_t k = 0; k < r.hierarchy.levels.size(); ++k) {
+    const auto& level = r.hierarchy.levels[k];
+    mesh::GiftiFile g = mesh::surface_to_gifti(level.mesh);
+    g.metadata["generated_by"] = "brainmatch " + version();
+    g.metadata["source_image"] = fs::absolute(r.input).string();
+    g.metadata["level"] = std::to_string(k);
+    g.metadata["vertex_fraction"] = std::to_string(level.fraction);
+    mesh::write_gifti(dir / "surf" / ("level-" + std::to_string(k) + ".surf.gii"), g);
+    // Ancestry map: for each level-0 vertex, its representative at this level.
+    mesh::GiftiFile a;
+    mesh::GiftiArray arr;
+    arr.intent = "NIFTI_INTENT_NONE";
+    arr.is_float = false;
+    arr.rows = static_cast<int>(level.ancestor.size());
+    arr.ints.assign(level.ancestor.begin(), level.ancestor.end());
+    arr.metadata["Name"] = "representative vertex at level " + std::to_string(k) + " of each level-0 vertex";
+    a.arrays.push_back(std::move(arr));
+    a.metadata["generated_by"] = "brainmatch " + version();
+    mesh::write_gifti(dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii"), a);
+  }
+
+  json j;
+  j["brainmatch_version"] = version();
+  j["command"] = command_line;
+  j["input"] = {{"path", fs::absolute(r.input).string()},
+                {"format", r.info.format},
+                {"world_transform", r.info.world_transform},
+                {"volumes_in_file", r.info.volumes_in_file},
+                {"size", r.geometry.size}};
+  if (!r.info.series_uid.empty()) j["input"]["dicom_series_uid"] = r.info.series_uid;
+  json affine = json::array();
+  for (int i = 0; i < 4; ++i) affine.push_back({r.geometry.voxel_to_ras(i, 0), r.geometry.voxel_to_ras(i, 1),
+                                                r.geometry.voxel_to_ras(i, 2), r.geometry.voxel_to_ras(i, 3)});
+  j["input"]["voxel_to_ras"] = affine;
+  std::vector<double> percent;
+  for (double f : o.hierarchy.fractions) percent.push_back(100.0 * f);
+  j["options"] = {{"volume", o.read.volume_index},
+                  {"series", o.read.series_uid},
+                  {"max_memory_gb", o.read.max_memory_gb},
+                  {"smooth", o.smooth.enabled},
+                  {"smooth_sigma_mm", o.smooth.sigma_mm},
+                  {"smooth_kernel", o.smooth.sigma_mm == 0 ? "3x3x3 discrete Gaussian, variance 1 voxel^2" : "discrete Gaussian in mm"},
+                  {"surface", o.isovalue.surface == volume::SurfaceKind::kWhite ? "white" : "pial"},
+                  {"iso", o.isovalue.iso ? json(*o.isovalue.iso) : json(nullptr)},
+                  {"levels_percent", percent},
+                  {"max_normal_change_deg", o.hierarchy.max_normal_change_deg}};
+  const auto& iv = r.isovalue;
+  j["isovalue"] = {{"value", iv.iso},    {"method", iv.method},       {"white", iv.white},
+                   {"pial", iv.pial},    {"csf_class", iv.csf_class}, {"otsu2", iv.otsu2},
+                   {"otsu3", iv.otsu3},  {"otsu3_fractions", iv.fractions3},
+                   {"grey_mean", iv.grey_mean}, {"brain_voxels", iv.brain_voxels}};
+  j["counts"] = {{"marching_cubes_vertices", r.marching_cubes_vertices},
+                 {"marching_cubes_faces", r.marching_cubes_faces},
+                 {"components", r.components.components},
+                 {"dropped_components", r.components.dropped_components},
+                 {"dropped_faces", r.components.dropped_faces},
+                 {"dropped_vertices", r.components.dropped_vertices},
+                 {"collapses", r.hierarchy.stats.collapses},
+                 {"rejected_topology", r.hierarchy.stats.rejected_topology},
+                 {"rejected_flip", r.hierarchy.stats.rejected_flip},
+                 {"rejected_degenerate", r.hierarchy.stats.rejected_degenerate}};
+  json levels = json::array();
+  for (std::size_t k = 0; k < r.hierarchy.levels.size(); ++k) {
+    const auto& l = r.hierarchy.levels[k];
+    levels.push_back({{"level", k},
+                      {"vertex_fraction_requested", l.fraction},
+                      {"vertices", l.mesh.vertex_count()},
+                      {"faces", l.mesh.face_count()},
+                      {"surface", "surf/level-" + std::to_string(k) + ".surf.gii"},
+                      {"ancestor_map", "surf/level-" + std::to_string(k) + ".ancestor.gii"}});
+  }
+  j["levels"] = levels;
+  json stages = json::object();
+  double total = 0;
+  for (const auto& [name, s] : r.stage_seconds) {
+    stages[name] = s;
+    total += s;
+  }
+  j["timings_seconds"] = stages;
+  j["timings_seconds"]["total"] = total;
+  j["peak_rss_bytes"] = r.peak_rss_bytes;
+  write_file_atomically(dir / "run.json", j.dump(2) + "\n");
+}
+
+}  // namespace brainmatch::pipeline

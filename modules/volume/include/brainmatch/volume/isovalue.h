@@ -1,0 +1,56 @@
+#pragma once
+//! \file Automatic choice of the isovalue from tissue intensities (paper, section 4).
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "brainmatch/volume/volume.h"
+
+namespace brainmatch::volume {
+
+//! Which tissue boundary the surface follows.
+enum class SurfaceKind { kWhite, kPial };
+
+//! Options for choose_isovalue().
+struct IsovalueOptions {
+  SurfaceKind surface = SurfaceKind::kWhite;
+  std::optional<double> iso;        //!< user override
+  int bins = 256;                   //!< histogram bins between the 0.5th and 99.5th percentile
+  double csf_fraction_max = 0.20;   //!< a 3-class lowest class below this share is CSF
+  double pial_fraction = 0.5;       //!< without CSF, pial iso = this x grey-matter mean
+  void validate() const;
+};
+
+//! The tissue statistics behind the choice, for run.json and the isovalue check.
+struct IsovalueChoice {
+  double iso = 0;             //!< the isovalue to extract
+  double white = 0;           //!< grey/white boundary
+  double pial = 0;            //!< CSF/grey (or brain/background) boundary
+  bool csf_class = false;     //!< whether a CSF class was found
+  std::string method;         //!< how iso was chosen, in words
+  double otsu2 = 0;           //!< 2-class Otsu threshold of brain voxels
+  std::vector<double> otsu3;  //!< 3-class Otsu thresholds (t1 < t2)
+  std::vector<double> fractions3;  //!< voxel fraction of each 3-class class
+  double grey_mean = 0;       //!< mean of the lower 2-class class
+  long long brain_voxels = 0;
+};
+
+//! Chooses the isovalue.
+//!
+//! Brain voxels: value > 0 in `original`, eroded once (6-neighbourhood) so the smoothed
+//! brain/background edge does not mimic a CSF class. Intensities are taken from `smoothed`
+//! and binned (values beyond the percentiles go to the end bins). white = the 2-class Otsu
+//! threshold. A CSF class exists when the lowest class of the 3-class Otsu split holds less
+//! than csf_fraction_max of the brain voxels; then pial = the lower 3-class threshold, else
+//! (skull-stripped images with almost no CSF) pial = pial_fraction x the grey-class mean,
+//! the half-way point of the grey-to-background edge. Measured on Colin27 and five
+//! OASIS-TRT-20 subjects (docs/isovalue.md).
+IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
+                               const IsovalueOptions& options = {});
+
+//! Otsu thresholds splitting a histogram into `classes` classes (2 or 3), as bin indices k
+//! (bins [0, k) form the lower class); exhaustive search, first maximum wins.
+std::vector<int> otsu_split(const std::vector<double>& counts, const std::vector<double>& centres,
+                            int classes);
+
+}  // namespace brainmatch::volume

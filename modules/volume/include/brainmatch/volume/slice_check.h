@@ -1,0 +1,16 @@
+#pragma once
+//! \file The paper's Fig. 4 check: isosurface cross-sections drawn over image slices.
+#include "brainmatch/core/png.h"
+#include "brainmatch/volume/volume.h"
+
+namespace brainmatch::volume {
+
+//! Three orthogonal slices through the centre of the brain (axial, coronal, sagittal, side
+//! by side, in radiological-free "neurological" display: patient right on the right of the
+//! axial and coronal views, anterior up in the axial view, superior up otherwise) of the
+//! grey image, with the cross-section of the isosurface `iso` in red. The slice planes are
+//! the voxel planes closest to the world axial/coronal/sagittal planes. Each voxel is drawn
+//! as `zoom` x `zoom` pixels and the red contour follows the bilinearly interpolated image.
+RgbImage render_isovalue_check(const Volume& volume, double iso, int zoom = 3);
+
+}  // namespace brainmatch::volume

@@ -1,0 +1,150 @@
+#include "brainmatch/volume/isovalue.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "brainmatch/core/error.h"
+
+namespace brainmatch::volume {
+
+void IsovalueOptions::validate() const {
+  if (iso && !std::isfinite(*iso)) throw InvalidInputError("--iso must be a finite number");
+  if (bins < 16) throw InvalidInputError("isovalue histogram needs at least 16 bins");
+  if (!(csf_fraction_max > 0 && csf_fraction_max < 1)) {
+    throw InvalidInputError("csf_fraction_max must lie in (0, 1)");
+  }
+  if (!(pial_fraction > 0 && pial_fraction < 1)) throw InvalidInputError("pial_fraction must lie in (0, 1)");
+}
+
+std::vector<int> otsu_split(const std::vector<double>& counts, const std::vector<double>& centres,
+                            int classes) {
+  const int n = static_cast<int>(counts.size());
+  std::vector<double> p(n + 1, 0.0), s(n + 1, 0.0);  // prefix sums of count and count * centre
+  for (int i = 0; i < n; ++i) {
+    p[i + 1] = p[i] + counts[i];
+    s[i + 1] = s[i] + counts[i] * centres[i];
+  }
+  auto term = [&](int a, int b) {  // S^2 / P of bins [a, b)
+    const double pp = p[b] - p[a];
+    const double ss = s[b] - s[a];
+    return pp > 0 ? ss * ss / pp : -1.0;
+  };
+  double best = -1;
+  std::vector<int> split;
+  if (classes == 2) {
+    for (int k = 1; k < n; ++k) {
+      const double a = term(0, k), b = term(k, n);
+      if (a < 0 || b < 0) continue;
+      if (a + b > best) {
+        best = a + b;
+        split = {k};
+      }
+    }
+  } else if (classes == 3) {
+    for (int k1 = 1; k1 < n - 1; ++k1) {
+      const double a = term(0, k1);
+      if (a < 0) continue;
+      for (int k2 = k1 + 1; k2 < n; ++k2) {
+        const double b = term(k1, k2), c = term(k2, n);
+        if (b < 0 || c < 0) continue;
+        if (a + b + c > best) {
+          best = a + b + c;
+          split = {k1, k2};
+        }
+      }
+    }
+  } else {
+    throw InvalidInputError("otsu_split: only 2 or 3 classes");
+  }
+  if (split.empty()) throw InvalidInputError("otsu_split: too few distinct intensities to split");
+  return split;
+}
+
+IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
+                               const IsovalueOptions& options) {
+  options.validate();
+  const auto& g = original.geometry;
+  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
+  // Brain mask: original > 0, eroded once with the 6-neighbourhood.
+  std::vector<float> values;
+  values.reserve(original.voxels.size() / 2);
+  for (int k = 1; k + 1 < nz; ++k) {
+    for (int j = 1; j + 1 < ny; ++j) {
+      for (int i = 1; i + 1 < nx; ++i) {
+        const std::size_t q = original.index(i, j, k);
+        const std::size_t sx = 1, sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
+        const float* o = original.voxels.data();
+        if (o[q] > 0 && o[q - sx] > 0 && o[q + sx] > 0 && o[q - sy] > 0 && o[q + sy] > 0 &&
+            o[q - sz] > 0 && o[q + sz] > 0) {
+          values.push_back(smoothed.voxels[q]);
+        }
+      }
+    }
+  }
+  IsovalueChoice c;
+  c.brain_voxels = static_cast<long long>(values.size());
+  if (options.iso) {
+    c.iso = *options.iso;
+    c.method = "given with --iso";
+  }
+  if (values.size() < 1000) {
+    if (options.iso) return c;
+    throw InvalidInputError("fewer than 1000 brain voxels (value > 0); cannot choose an isovalue automatically, pass --iso");
+  }
+  // Percentiles by linear interpolation between order statistics (as numpy).
+  auto percentile = [&](double q) {
+    const double pos = q / 100.0 * static_cast<double>(values.size() - 1);
+    const auto lo = static_cast<std::size_t>(std::floor(pos));
+    std::nth_element(values.begin(), values.begin() + static_cast<long>(lo), values.end());
+    const double a = values[lo];
+    if (lo + 1 >= values.size()) return a;
+    const double b = *std::min_element(values.begin() + static_cast<long>(lo) + 1, values.end());
+    return a + (pos - static_cast<double>(lo)) * (b - a);
+  };
+  const double lo = percentile(0.5);
+  const double hi = percentile(99.5);
+  if (!(hi > lo)) {
+    if (options.iso) return c;
+    throw InvalidInputError("brain voxel intensities have no spread; cannot choose an isovalue automatically, pass --iso");
+  }
+  const int nb = options.bins;
+  const double w = (hi - lo) / nb;
+  std::vector<double> counts(nb, 0.0), centres(nb);
+  for (int b = 0; b < nb; ++b) centres[b] = lo + (b + 0.5) * w;
+  for (float v : values) {
+    const int b = std::clamp(static_cast<int>(std::floor((v - lo) / w)), 0, nb - 1);
+    counts[b] += 1;
+  }
+  const auto two = otsu_split(counts, centres, 2);
+  const auto three = otsu_split(counts, centres, 3);
+  c.otsu2 = lo + two[0] * w;
+  c.otsu3 = {lo + three[0] * w, lo + three[1] * w};
+  const double total = static_cast<double>(values.size());
+  double n0 = 0, n1 = 0, s0 = 0;
+  for (int b = 0; b < nb; ++b) {
+    if (b < three[0]) n0 += counts[b];
+    else if (b < three[1]) n1 += counts[b];
+    if (b < two[0]) s0 += counts[b] * centres[b];
+  }
+  double grey_count = 0;
+  for (int b = 0; b < two[0]; ++b) grey_count += counts[b];
+  c.fractions3 = {n0 / total, n1 / total, (total - n0 - n1) / total};
+  c.grey_mean = s0 / grey_count;
+  c.white = c.otsu2;
+  c.csf_class = c.fractions3[0] < options.csf_fraction_max;
+  c.pial = c.csf_class ? c.otsu3[0] : options.pial_fraction * c.grey_mean;
+  if (!options.iso) {
+    const bool white = options.surface == SurfaceKind::kWhite;
+    c.iso = white ? c.white : c.pial;
+    if (white) {
+      c.method = "white: 2-class Otsu threshold of brain voxels";
+    } else if (c.csf_class) {
+      c.method = "pial: lower 3-class Otsu threshold (CSF class present)";
+    } else {
+      c.method = "pial: half the grey-matter mean (no CSF class: skull-stripped image)";
+    }
+  }
+  return c;
+}
+
+}  // namespace brainmatch::volume

@@ -1,0 +1,467 @@
+// NIfTI-1 and NIfTI-2 reading and writing.
+//
+// brainmatch reads NIfTI itself rather than through ITK for three reasons: the world
+// transform must follow nibabel's precedence exactly (sform when its code is set, else
+// qform, else pixdim), a sheared sform must survive (ITK keeps only an orthonormal
+// direction), and truncated or corrupt gzip streams must be detected (zlib reports them).
+#include "nifti.h"
+
+#include <zlib.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/error.h"
+
+namespace brainmatch::volume::detail {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kNifti1HeaderSize = 348;
+constexpr int kNifti2HeaderSize = 540;
+
+// NIfTI datatype codes.
+enum : int {
+  kDtUint8 = 2, kDtInt16 = 4, kDtInt32 = 8, kDtFloat32 = 16, kDtFloat64 = 64,
+  kDtInt8 = 256, kDtUint16 = 512, kDtUint32 = 768, kDtInt64 = 1024, kDtUint64 = 1280,
+};
+
+int bytes_per_voxel(int datatype) {
+  switch (datatype) {
+    case kDtUint8: case kDtInt8: return 1;
+    case kDtInt16: case kDtUint16: return 2;
+    case kDtInt32: case kDtUint32: case kDtFloat32: return 4;
+    case kDtFloat64: case kDtInt64: case kDtUint64: return 8;
+    default: return 0;
+  }
+}
+
+class GzFile {
+ public:
+  explicit GzFile(const fs::path& path) : file_(::gzopen(path.c_str(), "rb")) {}
+  ~GzFile() {
+    if (file_ != nullptr) ::gzclose(file_);
+  }
+  GzFile(const GzFile&) = delete;
+  GzFile& operator=(const GzFile&) = delete;
+  explicit operator bool() const { return file_ != nullptr; }
+  // Reads up to n bytes; returns the count or -1 on a zlib error.
+  long long read(void* buffer, std::size_t n) {
+    auto* out = static_cast<char*>(buffer);
+    std::size_t done = 0;
+    while (done < n) {
+      const unsigned chunk = static_cast<unsigned>(std::min<std::size_t>(n - done, 1u << 30));
+      const int got = ::gzread(file_, out + done, chunk);
+      if (got < 0) return -1;
+      if (got == 0) break;
+      done += static_cast<std::size_t>(got);
+    }
+    return static_cast<long long>(done);
+  }
+  bool skip(long long n) {
+    char buffer[65536];
+    while (n > 0) {
+      const long long got = read(buffer, static_cast<std::size_t>(std::min<long long>(n, 65536)));
+      if (got <= 0) return false;
+      n -= got;
+    }
+    return true;
+  }
+  std::string error() {
+    int code = 0;
+    const char* msg = ::gzerror(file_, &code);
+    return msg != nullptr ? msg : "unknown zlib error";
+  }
+
+ private:
+  gzFile file_;
+};
+
+template <typename T>
+T get(const unsigned char* h, int offset, bool swap) {
+  T v;
+  unsigned char bytes[sizeof(T)];
+  std::memcpy(bytes, h + offset, sizeof(T));
+  if (swap) {
+    for (std::size_t i = 0; i < sizeof(T) / 2; ++i) std::swap(bytes[i], bytes[sizeof(T) - 1 - i]);
+  }
+  std::memcpy(&v, bytes, sizeof(T));
+  return v;
+}
+
+template <typename T>
+void put(unsigned char* h, int offset, T v) {
+  std::memcpy(h + offset, &v, sizeof(T));
+}
+
+void swap_in_place(unsigned char* data, std::size_t count, int width) {
+  for (std::size_t i = 0; i < count; ++i) {
+    unsigned char* p = data + i * width;
+    for (int b = 0; b < width / 2; ++b) std::swap(p[b], p[width - 1 - b]);
+  }
+}
+
+Eigen::Matrix3d quaternion_rotation(double b, double c, double d) {
+  double a = 1.0 - (b * b + c * c + d * d);
+  a = a < 1e-7 ? 0.0 : std::sqrt(a);  // nibabel: tiny negative values are treated as 0
+  Eigen::Matrix3d r;
+  r << a * a + b * b - c * c - d * d, 2 * b * c - 2 * a * d, 2 * b * d + 2 * a * c,
+      2 * b * c + 2 * a * d, a * a + c * c - b * b - d * d, 2 * c * d - 2 * a * b,
+      2 * b * d - 2 * a * c, 2 * c * d + 2 * a * b, a * a + d * d - c * c - b * b;
+  return r;
+}
+
+[[noreturn]] void fail(const fs::path& path, const std::string& what) {
+  throw InvalidInputError(path.string() + ": " + what);
+}
+
+}  // namespace
+
+bool looks_like_nifti(const fs::path& path) {
+  const std::string name = path.filename().string();
+  auto ends_with = [&](const std::string& s) {
+    return name.size() >= s.size() && name.compare(name.size() - s.size(), s.size(), s) == 0;
+  };
+  return ends_with(".nii") || ends_with(".nii.gz");
+}
+
+Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* info) {
+  GzFile file(path);
+  if (!file) fail(path, "cannot open the file; check it exists and is readable");
+  unsigned char h[kNifti2HeaderSize] = {};
+  const long long got = file.read(h, kNifti1HeaderSize);
+  if (got < 0) fail(path, "corrupt gzip data (" + file.error() + "); re-export or re-download the file");
+  if (got < kNifti1HeaderSize) fail(path, "too short to be a NIfTI file (truncated header); re-export the image");
+
+  bool swap = false;
+  int version = 0;
+  const int s1 = get<int>(h, 0, false);
+  const int s1s = get<int>(h, 0, true);
+  if (s1 == kNifti1HeaderSize || s1s == kNifti1HeaderSize) {
+    version = 1;
+    swap = s1 != kNifti1HeaderSize;
+  } else if (s1 == kNifti2HeaderSize || s1s == kNifti2HeaderSize) {
+    version = 2;
+    swap = s1 != kNifti2HeaderSize;
+    if (file.read(h + kNifti1HeaderSize, kNifti2HeaderSize - kNifti1HeaderSize) !=
+        kNifti2HeaderSize - kNifti1HeaderSize) {
+      fail(path, "truncated NIfTI-2 header; re-export the image");
+    }
+  } else {
+    fail(path, "not a NIfTI image (bad header size field); check the file type");
+  }
+  const bool magic_ok = version == 1 ? (std::memcmp(h + 344, "n+1", 4) == 0)
+                                     : (std::memcmp(h + 4, "n+2", 3) == 0);
+  if (!magic_ok) fail(path, "not a single-file NIfTI image (bad magic); convert it to .nii or .nii.gz");
+
+  std::array<long long, 8> dim{};
+  std::array<double, 8> pixdim{};
+  int datatype = 0, qform_code = 0, sform_code = 0;
+  long long vox_offset = 0;
+  double slope = 0, inter = 0;
+  double qb = 0, qc = 0, qd = 0, qx = 0, qy = 0, qz = 0;
+  Eigen::Matrix4d srow = Eigen::Matrix4d::Identity();
+  if (version == 1) {
+    for (int i = 0; i < 8; ++i) dim[i] = get<short>(h, 40 + 2 * i, swap);
+    for (int i = 0; i < 8; ++i) pixdim[i] = get<float>(h, 76 + 4 * i, swap);
+    datatype = get<short>(h, 70, swap);
+    vox_offset = static_cast<long long>(get<float>(h, 108, swap));
+    slope = get<float>(h, 112, swap);
+    inter = get<float>(h, 116, swap);
+    qform_code = get<short>(h, 252, swap);
+    sform_code = get<short>(h, 254, swap);
+    qb = get<float>(h, 256, swap); qc = get<float>(h, 260, swap); qd = get<float>(h, 264, swap);
+    qx = get<float>(h, 268, swap); qy = get<float>(h, 272, swap); qz = get<float>(h, 276, swap);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) srow(r, c) = get<float>(h, 280 + 16 * r + 4 * c, swap);
+  } else {
+    for (int i = 0; i < 8; ++i) dim[i] = get<long long>(h, 16 + 8 * i, swap);
+    for (int i = 0; i < 8; ++i) pixdim[i] = get<double>(h, 104 + 8 * i, swap);
+    datatype = get<short>(h, 12, swap);
+    vox_offset = get<long long>(h, 168, swap);
+    slope = get<double>(h, 176, swap);
+    inter = get<double>(h, 184, swap);
+    qform_code = get<int>(h, 344, swap);
+    sform_code = get<int>(h, 348, swap);
+    qb = get<double>(h, 352, swap); qc = get<double>(h, 360, swap); qd = get<double>(h, 368, swap);
+    qx = get<double>(h, 376, swap); qy = get<double>(h, 384, swap); qz = get<double>(h, 392, swap);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) srow(r, c) = get<double>(h, 400 + 32 * r + 8 * c, swap);
+  }
+
+  const long long ndim = dim[0];
+  if (ndim < 1 || ndim > 7) fail(path, "invalid NIfTI dim[0]=" + std::to_string(ndim) + "; the header is corrupt");
+  for (long long i = 1; i <= ndim; ++i) {
+    if (dim[i] < 1) fail(path, "invalid size " + std::to_string(dim[i]) + " along axis " + std::to_string(i) + "; the image is empty or the header is corrupt");
+  }
+  for (long long i = ndim + 1; i <= 7; ++i) dim[i] = 1;
+  if (ndim < 3 || dim[3] == 1) {
+    fail(path, "is a 2-D image (" + std::to_string(dim[1]) + "x" + std::to_string(dim[2]) + "); brainmatch needs a 3-D volume");
+  }
+  long long volumes = 1;
+  for (int i = 4; i <= 7; ++i) volumes *= dim[i];
+  int pick = 0;
+  if (volumes > 1) {
+    if (options.volume_index < 0) {
+      fail(path, "holds " + std::to_string(volumes) + " volumes (4-D); choose one with --volume N (0-based)");
+    }
+    if (options.volume_index >= volumes) {
+      fail(path, "--volume " + std::to_string(options.volume_index) + " is out of range: the file holds " + std::to_string(volumes) + " volumes");
+    }
+    pick = options.volume_index;
+  }
+  for (int i = 1; i <= 3; ++i) {
+    if (!(pixdim[i] > 0) || !std::isfinite(pixdim[i])) {
+      fail(path, "voxel spacing pixdim[" + std::to_string(i) + "]=" + std::to_string(pixdim[i]) + " is not positive; fix the header (e.g. with nibabel or fslhd/fslmodhd)");
+    }
+  }
+  const int bpv = bytes_per_voxel(datatype);
+  if (bpv == 0) fail(path, "unsupported NIfTI datatype " + std::to_string(datatype) + " (complex or RGB?); convert it to a scalar type");
+
+  VolumeGeometry g;
+  g.size = {static_cast<int>(dim[1]), static_cast<int>(dim[2]), static_cast<int>(dim[3])};
+  const double needed_gb = static_cast<double>(g.voxel_count()) * 4.0 / (1024.0 * 1024.0 * 1024.0);
+  if (needed_gb > options.max_memory_gb) {
+    fail(path, "image of " + std::to_string(dim[1]) + "x" + std::to_string(dim[2]) + "x" + std::to_string(dim[3]) + " voxels needs " + std::to_string(needed_gb) + " GB, over the memory budget of " + std::to_string(options.max_memory_gb) + " GB; raise --max-memory-gb or crop the image");
+  }
+
+  std::string transform;
+  if (sform_code > 0) {
+    g.voxel_to_ras = srow;
+    transform = "sform";
+  } else if (qform_code > 0) {
+    double qfac = pixdim[0] < 0 ? -1.0 : 1.0;
+    Eigen::Matrix3d r = quaternion_rotation(qb, qc, qd);
+    Eigen::Vector3d zooms(pixdim[1], pixdim[2], pixdim[3] * qfac);
+    g.voxel_to_ras.topLeftCorner<3, 3>() = r * zooms.asDiagonal();
+    g.voxel_to_ras.topRightCorner<3, 1>() = Eigen::Vector3d(qx, qy, qz);
+    transform = "qform";
+  } else {
+    // nibabel's fallback for unset transforms: pixdim scaling, x flipped, centred.
+    g.voxel_to_ras = Eigen::Matrix4d::Identity();
+    g.voxel_to_ras(0, 0) = -pixdim[1];
+    g.voxel_to_ras(1, 1) = pixdim[2];
+    g.voxel_to_ras(2, 2) = pixdim[3];
+    g.voxel_to_ras(0, 3) = static_cast<double>(dim[1] - 1) / 2.0 * pixdim[1];
+    g.voxel_to_ras(1, 3) = -static_cast<double>(dim[2] - 1) / 2.0 * pixdim[2];
+    g.voxel_to_ras(2, 3) = -static_cast<double>(dim[3] - 1) / 2.0 * pixdim[3];
+    transform = "pixdim";
+  }
+  if (std::abs(g.voxel_to_ras.topLeftCorner<3, 3>().determinant()) < 1e-12 ||
+      !g.voxel_to_ras.allFinite()) {
+    fail(path, "the " + transform + " matrix is singular or not finite (zero spacing?); fix the header");
+  }
+
+  const long long header_bytes = version == 1 ? kNifti1HeaderSize : kNifti2HeaderSize;
+  if (vox_offset < header_bytes) vox_offset = header_bytes;
+  const std::size_t n = g.voxel_count();
+  const long long volume_bytes = static_cast<long long>(n) * bpv;
+  if (!file.skip(vox_offset - header_bytes + static_cast<long long>(pick) * volume_bytes)) {
+    fail(path, "truncated or corrupt: the voxel data is missing (" + file.error() + "); re-export the image");
+  }
+  std::vector<unsigned char> raw(static_cast<std::size_t>(volume_bytes));
+  const long long read = file.read(raw.data(), raw.size());
+  if (read < 0) fail(path, "corrupt gzip data (" + file.error() + "); re-export or re-download the file");
+  if (read < volume_bytes) {
+    fail(path, "truncated: " + std::to_string(read) + " of " + std::to_string(volume_bytes) + " bytes of voxel data; re-export or re-download the file");
+  }
+  if (volumes == 1) {
+    // Reading past the end makes zlib verify the gzip trailer (CRC and length).
+    unsigned char extra = 0;
+    if (file.read(&extra, 1) < 0) {
+      fail(path, "corrupt gzip data (" + file.error() + "); re-export or re-download the file");
+    }
+  }
+  if (swap && bpv > 1) swap_in_place(raw.data(), n, bpv);
+
+  Volume v;
+  v.geometry = g;
+  v.voxels.resize(n);
+  auto convert = [&](auto tag) {
+    using T = decltype(tag);
+    const T* src = reinterpret_cast<const T*>(raw.data());
+    for (std::size_t i = 0; i < n; ++i) {
+      T value;
+      std::memcpy(&value, src + i, sizeof(T));
+      v.voxels[i] = static_cast<float>(value);
+    }
+  };
+  switch (datatype) {
+    case kDtUint8: convert(std::uint8_t{}); break;
+    case kDtInt8: convert(std::int8_t{}); break;
+    case kDtInt16: convert(std::int16_t{}); break;
+    case kDtUint16: convert(std::uint16_t{}); break;
+    case kDtInt32: convert(std::int32_t{}); break;
+    case kDtUint32: convert(std::uint32_t{}); break;
+    case kDtFloat32: convert(float{}); break;
+    case kDtFloat64: convert(double{}); break;
+    case kDtInt64: convert(std::int64_t{}); break;
+    case kDtUint64: convert(std::uint64_t{}); break;
+    default: break;
+  }
+  if (slope != 0 && std::isfinite(slope) && std::isfinite(inter) && !(slope == 1 && inter == 0)) {
+    for (float& x : v.voxels) x = static_cast<float>(x * slope + inter);
+  }
+  if (info != nullptr) {
+    info->format = version == 1 ? "nifti1" : "nifti2";
+    info->world_transform = transform;
+    info->volumes_in_file = static_cast<int>(volumes);
+  }
+  return v;
+}
+
+namespace {
+
+// Quaternion (b, c, d) and qfac of the rotation part of an orthogonal affine, following
+// the NIfTI reference implementation (nifti_mat44_to_quatern).
+bool to_quaternion(const Eigen::Matrix3d& linear, double& b, double& c, double& d, double& qfac) {
+  Eigen::Matrix3d r = linear;
+  for (int i = 0; i < 3; ++i) r.col(i).normalize();
+  if ((r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-4) return false;
+  qfac = 1.0;
+  if (r.determinant() < 0) {
+    qfac = -1.0;
+    r.col(2) = -r.col(2);
+  }
+  double a = r.trace() + 1.0;
+  if (a > 0.5) {
+    a = 0.5 * std::sqrt(a);
+    b = 0.25 * (r(2, 1) - r(1, 2)) / a;
+    c = 0.25 * (r(0, 2) - r(2, 0)) / a;
+    d = 0.25 * (r(1, 0) - r(0, 1)) / a;
+  } else {
+    const double xd = 1.0 + r(0, 0) - (r(1, 1) + r(2, 2));
+    const double yd = 1.0 + r(1, 1) - (r(0, 0) + r(2, 2));
+    const double zd = 1.0 + r(2, 2) - (r(0, 0) + r(1, 1));
+    if (xd > 1.0) {
+      b = 0.5 * std::sqrt(xd);
+      c = 0.25 * (r(0, 1) + r(1, 0)) / b;
+      d = 0.25 * (r(0, 2) + r(2, 0)) / b;
+      a = 0.25 * (r(2, 1) - r(1, 2)) / b;
+    } else if (yd > 1.0) {
+      c = 0.5 * std::sqrt(yd);
+      b = 0.25 * (r(0, 1) + r(1, 0)) / c;
+      d = 0.25 * (r(1, 2) + r(2, 1)) / c;
+      a = 0.25 * (r(0, 2) - r(2, 0)) / c;
+    } else {
+      d = 0.5 * std::sqrt(zd);
+      b = 0.25 * (r(0, 2) + r(2, 0)) / d;
+      c = 0.25 * (r(1, 2) + r(2, 1)) / d;
+      a = 0.25 * (r(1, 0) - r(0, 1)) / d;
+    }
+    if (a < 0) {
+      b = -b;
+      c = -c;
+      d = -d;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+void write_nifti_impl(const fs::path& path, const Volume& volume, NiftiType type,
+                      const NiftiHeaderOptions& opt) {
+  const auto& g = volume.geometry;
+  if (volume.voxels.size() != g.voxel_count()) {
+    throw InvalidInputError(path.string() + ": volume size and voxel buffer disagree");
+  }
+  unsigned char h[352] = {};
+  put<int>(h, 0, kNifti1HeaderSize);
+  const int volumes = std::max(1, opt.extra_volumes);
+  put<short>(h, 40, static_cast<short>(volumes > 1 ? 4 : 3));
+  for (int i = 0; i < 3; ++i) put<short>(h, 42 + 2 * i, static_cast<short>(g.size[i]));
+  for (int i = 4; i < 8; ++i) put<short>(h, 40 + 2 * i, static_cast<short>(i == 4 ? volumes : 1));
+  short datatype = kDtFloat32, bitpix = 32;
+  switch (type) {
+    case NiftiType::kUint8: datatype = kDtUint8; bitpix = 8; break;
+    case NiftiType::kInt16: datatype = kDtInt16; bitpix = 16; break;
+    case NiftiType::kInt32: datatype = kDtInt32; bitpix = 32; break;
+    case NiftiType::kFloat32: datatype = kDtFloat32; bitpix = 32; break;
+  }
+  put<short>(h, 70, datatype);
+  put<short>(h, 72, bitpix);
+  const Eigen::Vector3d sp = g.spacing();
+  double b = 0, c = 0, d = 0, qfac = 1;
+  const bool orthogonal = to_quaternion(g.voxel_to_ras.topLeftCorner<3, 3>(), b, c, d, qfac);
+  put<float>(h, 76, static_cast<float>(qfac));
+  for (int i = 0; i < 3; ++i) {
+    const float pd = opt.pixdim_override[i] != 0 ? opt.pixdim_override[i] : static_cast<float>(sp[i]);
+    put<float>(h, 80 + 4 * i, pd);
+  }
+  put<float>(h, 92, 1.0f);
+  put<float>(h, 108, 352.0f);
+  put<float>(h, 112, 1.0f);
+  put<float>(h, 116, 0.0f);
+  h[123] = 2 | 8;  // mm, seconds
+  std::strncpy(reinterpret_cast<char*>(h + 148), ("brainmatch " + version()).c_str(), 79);
+  const int qcode = orthogonal ? opt.qform_code : 0;
+  put<short>(h, 252, static_cast<short>(qcode));
+  put<short>(h, 254, static_cast<short>(opt.sform_code));
+  if (opt.fill_qform && orthogonal) {
+    put<float>(h, 256, static_cast<float>(b));
+    put<float>(h, 260, static_cast<float>(c));
+    put<float>(h, 264, static_cast<float>(d));
+    for (int i = 0; i < 3; ++i) put<float>(h, 268 + 4 * i, static_cast<float>(g.voxel_to_ras(i, 3)));
+  }
+  if (opt.fill_sform) {
+    for (int r = 0; r < 3; ++r)
+      for (int col = 0; col < 4; ++col)
+        put<float>(h, 280 + 16 * r + 4 * col, static_cast<float>(g.voxel_to_ras(r, col)));
+  }
+  std::memcpy(h + 344, "n+1\0", 4);
+
+  std::string bytes(reinterpret_cast<const char*>(h), sizeof(h));
+  const std::size_t n = volume.voxels.size();
+  std::string data(n * static_cast<std::size_t>(bitpix / 8), '\0');
+  for (std::size_t i = 0; i < n; ++i) {
+    const float x = volume.voxels[i];
+    switch (type) {
+      case NiftiType::kUint8: {
+        const auto v = static_cast<std::uint8_t>(std::clamp(std::lround(x), 0L, 255L));
+        std::memcpy(&data[i], &v, 1);
+        break;
+      }
+      case NiftiType::kInt16: {
+        const auto v = static_cast<std::int16_t>(std::clamp(std::lround(x), -32768L, 32767L));
+        std::memcpy(&data[2 * i], &v, 2);
+        break;
+      }
+      case NiftiType::kInt32: {
+        const auto v = static_cast<std::int32_t>(std::lround(x));
+        std::memcpy(&data[4 * i], &v, 4);
+        break;
+      }
+      case NiftiType::kFloat32: std::memcpy(&data[4 * i], &x, 4); break;
+    }
+  }
+  for (int k = 0; k < volumes; ++k) bytes += data;
+
+  const std::string name = path.filename().string();
+  const bool gz = name.size() > 3 && name.compare(name.size() - 3, 3, ".gz") == 0;
+  if (!gz) {
+    write_file_atomically(path, bytes);
+    return;
+  }
+  // gzip container (deflate with a gzip header), written through zlib's deflate.
+  z_stream zs{};
+  if (::deflateInit2(&zs, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) {
+    throw IoError(path.string() + ": zlib initialisation failed");
+  }
+  std::string out(::deflateBound(&zs, static_cast<uLong>(bytes.size())), '\0');
+  zs.next_in = reinterpret_cast<Bytef*>(bytes.data());
+  zs.avail_in = static_cast<uInt>(bytes.size());
+  zs.next_out = reinterpret_cast<Bytef*>(out.data());
+  zs.avail_out = static_cast<uInt>(out.size());
+  const int rc = ::deflate(&zs, Z_FINISH);
+  out.resize(zs.total_out);
+  ::deflateEnd(&zs);
+  if (rc != Z_STREAM_END) throw IoError(path.string() + ": gzip compression failed");
+  write_file_atomically(path, out);
+}
+
+}  // namespace brainmatch::volume::detail

@@ -1,0 +1,14 @@
+# Shared test support (analytic shapes) and the end-to-end tests of the command line.
+add_library(brainmatch_testing STATIC support/src/shapes.cpp)
+add_library(brainmatch::testing ALIAS brainmatch_testing)
+target_include_directories(brainmatch_testing PUBLIC support/include)
+target_link_libraries(brainmatch_testing PUBLIC brainmatch::volume)
+target_compile_definitions(brainmatch_testing PRIVATE _USE_MATH_DEFINES)
+
+find_program(SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+add_test(NAME cli.surface_end_to_end
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/surface_end_to_end.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+add_test(NAME cli.bad_input
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_input.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
