@@ -1,8 +1,9 @@
 #include "brainmatch/hierarchy/hierarchy.h"
 
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <algorithm>
 #include <cmath>
-#include <queue>
+
 
 #include "brainmatch/core/error.h"
 
@@ -21,14 +22,41 @@ struct Traits : public OpenMesh::DefaultTraits {
 using OMesh = OpenMesh::TriMesh_ArrayKernelT<Traits>;
 
 struct Candidate {
-  double length2;
   int edge;
   unsigned stamp;
-  // std::priority_queue is a max-heap: "less" means longer, then higher edge index.
-  bool operator<(const Candidate& o) const {
-    if (length2 != o.length2) return length2 > o.length2;
-    return edge > o.edge;
+};
+
+// Edge-length priority queue with buckets on a logarithmic scale: 512 buckets per octave of
+// squared length (edge lengths ordered to within 0.07 %), last in, first out within a
+// bucket. Push and pop are O(1) and touch memory sequentially, which makes it several
+// times faster than a binary heap of a million edges; the order is deterministic.
+class LengthQueue {
+ public:
+  static constexpr int kPerOctave = 512;
+  static constexpr int kMinOctave = -40;  // (1e-6 mm)^2
+  static constexpr int kMaxOctave = 24;   // (4 m)^2
+  LengthQueue() : buckets_((kMaxOctave - kMinOctave) * kPerOctave + 1) {}
+  void push(double length2, Candidate c) {
+    const double l = length2 > 0 ? std::log2(length2) : static_cast<double>(kMinOctave);
+    const double pos = (std::clamp(l, static_cast<double>(kMinOctave), static_cast<double>(kMaxOctave)) - kMinOctave) * kPerOctave;
+    const std::size_t b = static_cast<std::size_t>(pos);
+    buckets_[b].push_back(c);
+    cursor_ = std::min(cursor_, b);
+    ++size_;
   }
+  bool empty() const { return size_ == 0; }
+  Candidate pop() {
+    while (buckets_[cursor_].empty()) ++cursor_;
+    const Candidate c = buckets_[cursor_].back();
+    buckets_[cursor_].pop_back();
+    --size_;
+    return c;
+  }
+
+ private:
+  std::vector<std::vector<Candidate>> buckets_;
+  std::size_t cursor_ = 0;
+  std::size_t size_ = 0;
 };
 
 enum class Verdict { kOk, kTopology, kFlip, kDegenerate };
@@ -68,8 +96,7 @@ class Collapser {
   // Collapses edges until `target` vertices remain or no legal collapse is left.
   void run_to(int target) {
     while (live_ > target && !heap_.empty()) {
-      const Candidate c = heap_.top();
-      heap_.pop();
+      const Candidate c = heap_.pop();
       const OMesh::EdgeHandle eh(c.edge);
       if (m_.status(eh).deleted() || c.stamp != stamp_[c.edge]) continue;
       OMesh::HalfedgeHandle h = m_.halfedge_handle(eh, 0);
@@ -132,7 +159,7 @@ class Collapser {
     blocked_[e] = 0;
     const auto h = m_.halfedge_handle(eh, 0);
     const double l2 = (m_.point(m_.to_vertex_handle(h)) - m_.point(m_.from_vertex_handle(h))).sqrnorm();
-    heap_.push({l2, e, ++stamp_[e]});
+    heap_.push(l2, {e, ++stamp_[e]});
   }
 
   // Live representative of an input vertex, compressing the path.
@@ -181,7 +208,7 @@ class Collapser {
   std::vector<int> into_;
   std::vector<unsigned> stamp_;
   std::vector<unsigned char> blocked_;
-  std::priority_queue<Candidate> heap_;
+  LengthQueue heap_;
   HierarchyStats stats_;
 };
 

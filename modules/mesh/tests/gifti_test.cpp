@@ -1,1 +1,52 @@
 #include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "brainmatch/core/error.h"
+#include "brainmatch/mesh/gifti.h"
+
+using namespace brainmatch;
+using namespace brainmatch::mesh;
+namespace fs = std::filesystem;
+
+TEST(Gifti, SurfaceRoundTripKeepsCoordinatesAndTriangles) {
+  TriangleMesh m;
+  m.vertices = {{-71.25, 12.5, 3.0}, {1e-3, -2.0, 88.125}, {0, 0, 0}, {5, 6, 7}};
+  m.faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  const fs::path p = fs::temp_directory_path() / "bm_gifti_test.surf.gii";
+  write_gifti(p, surface_to_gifti(m));
+  const TriangleMesh back = gifti_to_surface(read_gifti(p), p);
+  ASSERT_EQ(back.vertex_count(), 4);
+  EXPECT_EQ(back.faces, m.faces);
+  for (int i = 0; i < 4; ++i) EXPECT_LT((back.vertices[i] - m.vertices[i]).norm(), 1e-5);
+  fs::remove(p);
+}
+
+TEST(Gifti, LabelTableAndIntArrayRoundTrip) {
+  GiftiFile f;
+  f.labels = {{0, "unknown", {0, 0, 0, 0}}, {7, "sulcus <7> & co", {1, 0.5f, 0.25f, 1}}};
+  GiftiArray a;
+  a.intent = "NIFTI_INTENT_LABEL";
+  a.is_float = false;
+  a.rows = 5;
+  a.ints = {0, 7, 7, 0, 7};
+  f.arrays.push_back(a);
+  const fs::path p = fs::temp_directory_path() / "bm_gifti_label.label.gii";
+  write_gifti(p, f);
+  const GiftiFile back = read_gifti(p);
+  ASSERT_EQ(back.labels.size(), 2u);
+  EXPECT_EQ(back.labels[1].key, 7);
+  EXPECT_EQ(back.labels[1].name, "sulcus <7> & co");
+  EXPECT_FLOAT_EQ(back.labels[1].rgba[1], 0.5f);
+  ASSERT_EQ(back.arrays.size(), 1u);
+  EXPECT_EQ(back.arrays[0].ints, a.ints);
+  fs::remove(p);
+}
+
+TEST(Gifti, RejectsFileThatIsNotGifti) {
+  const fs::path p = fs::temp_directory_path() / "bm_not_gifti.gii";
+  std::ofstream(p) << "hello";
+  EXPECT_THROW(read_gifti(p), InvalidInputError);
+  fs::remove(p);
+}

@@ -1,1 +1,69 @@
 #include <gtest/gtest.h>
+
+#include "brainmatch/mesh/triangle_mesh.h"
+
+using namespace brainmatch::mesh;
+
+namespace {
+
+TriangleMesh tetrahedron() {
+  TriangleMesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  m.faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  return m;
+}
+
+}  // namespace
+
+TEST(Topology, TetrahedronIsClosedSphere) {
+  const auto t = analyze_topology(tetrahedron());
+  EXPECT_TRUE(t.is_closed_manifold());
+  EXPECT_EQ(t.edges, 6);
+  EXPECT_EQ(t.euler_characteristic(), 2);
+  EXPECT_EQ(t.genus(), 0);
+  EXPECT_NEAR(enclosed_volume(tetrahedron()), 1.0 / 6.0, 1e-12);
+  EXPECT_NEAR(surface_area(tetrahedron()), 1.5 + std::sqrt(3.0) / 2.0, 1e-12);
+}
+
+TEST(Topology, DetectsBoundaryAndFlippedFace) {
+  auto open = tetrahedron();
+  open.faces.pop_back();
+  EXPECT_EQ(analyze_topology(open).boundary_edges, 3);
+  auto flipped = tetrahedron();
+  std::swap(flipped.faces[0][1], flipped.faces[0][2]);
+  EXPECT_EQ(analyze_topology(flipped).inconsistent_edges, 3);
+}
+
+TEST(Topology, DetectsNonManifoldEdgeAndVertex) {
+  auto m = tetrahedron();
+  m.vertices.push_back({1, 1, 1});
+  m.faces.push_back({1, 2, 4});  // third face on edge 1-2
+  EXPECT_EQ(analyze_topology(m).non_manifold_edges, 1);
+  // Two tetrahedra sharing only vertex 0: a non-manifold vertex.
+  TriangleMesh two = tetrahedron();
+  const int base = 4;
+  two.vertices.push_back({-1, 0, 0});
+  two.vertices.push_back({0, -1, 0});
+  two.vertices.push_back({0, 0, -1});
+  two.faces.push_back({0, base, base + 1});
+  two.faces.push_back({0, base + 1, base + 2});
+  two.faces.push_back({0, base + 2, base});
+  two.faces.push_back({base, base + 2, base + 1});
+  EXPECT_EQ(analyze_topology(two).non_manifold_vertices, 1);
+}
+
+TEST(LargestComponent, KeepsMostFacesAndReportsDropped) {
+  TriangleMesh m = tetrahedron();
+  m.vertices.push_back({5, 5, 5});
+  m.vertices.push_back({6, 5, 5});
+  m.vertices.push_back({5, 6, 5});
+  m.faces.push_back({4, 5, 6});
+  ComponentReport r;
+  const auto kept = keep_largest_component(m, &r);
+  EXPECT_EQ(kept.face_count(), 4);
+  EXPECT_EQ(kept.vertex_count(), 4);
+  EXPECT_EQ(r.components, 2);
+  EXPECT_EQ(r.dropped_components, 1);
+  EXPECT_EQ(r.dropped_faces, 1);
+  EXPECT_EQ(r.dropped_vertices, 3);
+}

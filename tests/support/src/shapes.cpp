@@ -3,7 +3,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
-namespace brainmatch::testing {
+namespace brainmatch::shapes {
 
 volume::VolumeGeometry oblique_geometry(const std::array<int, 3>& size, const Eigen::Vector3d& spacing,
                                         const Eigen::Matrix3d& rot, const Eigen::Vector3d& centre) {
@@ -45,4 +45,4 @@ double torus_field(const Eigen::Vector3d& p, const Eigen::Vector3d& centre, cons
   return r - std::hypot(rho - R, h);
 }
 
-}  // namespace brainmatch::testing
+}  // namespace brainmatch::shapes

@@ -50,7 +50,8 @@ struct SurfaceHierarchy {
 //! non-manifold edge or vertex), no face normal rotating more than max_normal_change_deg,
 //! no degenerate triangle. Levels are snapshots of one collapse sequence, so every coarser
 //! level is a simplification of every finer one. Requires a closed 2-manifold (throws
-//! TopologyError otherwise). Deterministic: ties are broken by edge index.
+//! TopologyError otherwise). Deterministic: the length order is resolved to 0.07 %, ties
+//! last-in first-out.
 SurfaceHierarchy build_hierarchy(const mesh::TriangleMesh& input, const HierarchyOptions& options = {});
 
 }  // namespace brainmatch::hierarchy

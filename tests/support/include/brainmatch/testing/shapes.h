@@ -6,7 +6,7 @@
 
 #include "brainmatch/volume/volume.h"
 
-namespace brainmatch::testing {
+namespace brainmatch::shapes {
 
 //! A voxel grid of `size` voxels with edge lengths `spacing` (mm), rotated by `rotation`
 //! (applied to the voxel axes) and centred on `centre` (world RAS mm).
@@ -26,4 +26,4 @@ double sphere_field(const Eigen::Vector3d& p, const Eigen::Vector3d& centre, dou
 double torus_field(const Eigen::Vector3d& p, const Eigen::Vector3d& centre, const Eigen::Vector3d& axis,
                    double R, double r);
 
-}  // namespace brainmatch::testing
+}  // namespace brainmatch::shapes
