@@ -1,9 +1,8 @@
 #include "brainmatch/hierarchy/hierarchy.h"
 
-#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-
 
 #include "brainmatch/core/error.h"
 
@@ -11,35 +10,29 @@ namespace brainmatch::hierarchy {
 
 namespace {
 
-struct Traits : public OpenMesh::DefaultTraits {
-  using Point = OpenMesh::Vec3d;
-  VertexAttributes(OpenMesh::Attributes::Status);
-  EdgeAttributes(OpenMesh::Attributes::Status);
-  FaceAttributes(OpenMesh::Attributes::Status);
-  HalfedgeAttributes(OpenMesh::Attributes::PrevHalfedge | OpenMesh::Attributes::Status);
-};
-// The one OpenMesh type of brainmatch; it stays inside this file.
-using OMesh = OpenMesh::TriMesh_ArrayKernelT<Traits>;
-
+// An edge in the queue: its endpoints and their move stamps when it was queued. The entry
+// is current while both endpoints are alive and neither has moved since.
 struct Candidate {
-  int edge;
-  unsigned stamp;
+  int u, w;
+  unsigned su, sw;
 };
 
 // Edge-length priority queue with buckets on a logarithmic scale: 512 buckets per octave of
 // squared length (edge lengths ordered to within 0.07 %), last in, first out within a
-// bucket. Push and pop are O(1) and touch memory sequentially, which makes it several
-// times faster than a binary heap of a million edges; the order is deterministic.
+// bucket. Push and pop are O(1) and touch memory sequentially, several times faster than a
+// binary heap of a million edges (measured on Colin27); the order is deterministic.
 class LengthQueue {
  public:
   static constexpr int kPerOctave = 512;
   static constexpr int kMinOctave = -40;  // (1e-6 mm)^2
   static constexpr int kMaxOctave = 24;   // (4 m)^2
   LengthQueue() : buckets_((kMaxOctave - kMinOctave) * kPerOctave + 1) {}
-  void push(double length2, Candidate c) {
+  void push(double length2, const Candidate& c) {
     const double l = length2 > 0 ? std::log2(length2) : static_cast<double>(kMinOctave);
-    const double pos = (std::clamp(l, static_cast<double>(kMinOctave), static_cast<double>(kMaxOctave)) - kMinOctave) * kPerOctave;
-    const std::size_t b = static_cast<std::size_t>(pos);
+    const double pos =
+        (std::clamp(l, static_cast<double>(kMinOctave), static_cast<double>(kMaxOctave)) - kMinOctave) *
+        kPerOctave;
+    const auto b = static_cast<std::size_t>(pos);
     buckets_[b].push_back(c);
     cursor_ = std::min(cursor_, b);
     ++size_;
@@ -61,92 +54,76 @@ class LengthQueue {
 
 enum class Verdict { kOk, kTopology, kFlip, kDegenerate };
 
+// Edge collapses on an indexed mesh with vertex-to-face lists. Faces keep their orientation
+// (a collapse only renames v0 to v1 in them), so the surface stays consistently oriented.
 class Collapser {
  public:
   Collapser(const mesh::TriangleMesh& input, const HierarchyOptions& options)
-      : cos_max_(std::cos(options.max_normal_change_deg * M_PI / 180.0)) {
-    m_.reserve(input.vertices.size(), input.faces.size() * 3 / 2, input.faces.size());
-    for (const auto& v : input.vertices) m_.add_vertex(OMesh::Point(v[0], v[1], v[2]));
-    for (std::size_t f = 0; f < input.faces.size(); ++f) {
-      const auto& t = input.faces[f];
-      const auto fh = m_.add_face(m_.vertex_handle(static_cast<unsigned>(t[0])),
-                                  m_.vertex_handle(static_cast<unsigned>(t[1])),
-                                  m_.vertex_handle(static_cast<unsigned>(t[2])));
-      if (!fh.is_valid()) {
-        throw TopologyError("hierarchy: face " + std::to_string(f) +
-                            " makes the surface non-manifold; the input must be a closed 2-manifold");
+      : cos_max_(std::cos(options.max_normal_change_deg * M_PI / 180.0)),
+        pos_(input.vertices),
+        faces_(input.faces),
+        face_alive_(input.faces.size(), 1),
+        vertex_faces_(input.vertices.size()),
+        alive_(input.vertices.size(), 1),
+        stamp_(input.vertices.size(), 0),
+        into_(input.vertices.size(), -1),
+        blocked_(input.vertices.size()) {
+    const int nv = input.vertex_count();
+    for (int f = 0; f < input.face_count(); ++f) {
+      for (int k = 0; k < 3; ++k) {
+        const int v = faces_[f][k];
+        if (v < 0 || v >= nv) throw TopologyError("hierarchy: face " + std::to_string(f) + " has an invalid vertex index");
+        vertex_faces_[v].push_back(f);
       }
     }
-    for (const auto& vh : m_.vertices()) {
-      if (m_.is_boundary(vh)) {
-        throw TopologyError("hierarchy: the surface has a boundary at vertex " +
-                            std::to_string(vh.idx()) + "; the input must be closed");
+    check_closed_manifold();
+    live_ = nv;
+    for (int f = 0; f < input.face_count(); ++f) {
+      for (int k = 0; k < 3; ++k) {
+        const int u = faces_[f][k], w = faces_[f][(k + 1) % 3];
+        if (u < w) push(u, w);  // each edge once: its two half-edges run in opposite directions
       }
     }
-    live_ = static_cast<int>(m_.n_vertices());
-    into_.assign(m_.n_vertices(), -1);
-    stamp_.assign(m_.n_edges(), 0);
-    blocked_.assign(m_.n_edges(), 0);
-    for (const auto& eh : m_.edges()) push(eh);
   }
 
-  int live() const { return live_; }
   const HierarchyStats& stats() const { return stats_; }
 
   // Collapses edges until `target` vertices remain or no legal collapse is left.
   void run_to(int target) {
-    while (live_ > target && !heap_.empty()) {
-      const Candidate c = heap_.pop();
-      const OMesh::EdgeHandle eh(c.edge);
-      if (m_.status(eh).deleted() || c.stamp != stamp_[c.edge]) continue;
-      OMesh::HalfedgeHandle h = m_.halfedge_handle(eh, 0);
-      const OMesh::Point mid = 0.5 * (m_.point(m_.from_vertex_handle(h)) + m_.point(m_.to_vertex_handle(h)));
-      Verdict v = check(h, mid);
-      if (v == Verdict::kTopology) {
-        h = m_.halfedge_handle(eh, 1);
-        v = check(h, mid);
-      }
+    while (live_ > target && !queue_.empty()) {
+      const Candidate c = queue_.pop();
+      if (!alive_[c.u] || !alive_[c.w] || stamp_[c.u] != c.su || stamp_[c.w] != c.sw) continue;
+      const Eigen::Vector3d mid = 0.5 * (pos_[c.u] + pos_[c.w]);
+      const Verdict v = check(c.u, c.w, mid);
       if (v != Verdict::kOk) {
         if (v == Verdict::kTopology) ++stats_.rejected_topology;
         if (v == Verdict::kFlip) ++stats_.rejected_flip;
         if (v == Verdict::kDegenerate) ++stats_.rejected_degenerate;
-        blocked_[c.edge] = 1;
+        block(c.u, c.w);
+        block(c.w, c.u);
         continue;
       }
-      const auto v0 = m_.from_vertex_handle(h), v1 = m_.to_vertex_handle(h);
-      m_.set_point(v1, mid);
-      m_.collapse(h);
-      into_[v0.idx()] = v1.idx();
-      --live_;
-      ++stats_.collapses;
-      // New lengths around v1; blocked edges one ring further may have become legal.
-      for (auto ve = m_.ve_iter(v1); ve.is_valid(); ++ve) push(*ve);
-      for (auto vv = m_.vv_iter(v1); vv.is_valid(); ++vv) {
-        for (auto ve = m_.ve_iter(*vv); ve.is_valid(); ++ve) {
-          if (blocked_[ve->idx()] != 0) push(*ve);
-        }
-      }
+      collapse(c.u, c.w, mid);
     }
   }
 
   HierarchyLevel snapshot(double fraction) {
     HierarchyLevel level;
     level.fraction = fraction;
-    const int n = static_cast<int>(m_.n_vertices());
+    const int n = static_cast<int>(pos_.size());
     std::vector<int> compact(static_cast<std::size_t>(n), -1);
+    level.source_vertex.reserve(static_cast<std::size_t>(live_));
+    level.mesh.vertices.reserve(static_cast<std::size_t>(live_));
     for (int v = 0; v < n; ++v) {
-      if (m_.status(OMesh::VertexHandle(v)).deleted()) continue;
+      if (!alive_[v]) continue;
       compact[v] = static_cast<int>(level.source_vertex.size());
       level.source_vertex.push_back(v);
-      const auto& p = m_.point(OMesh::VertexHandle(v));
-      level.mesh.vertices.emplace_back(p[0], p[1], p[2]);
+      level.mesh.vertices.push_back(pos_[v]);
     }
-    for (const auto& fh : m_.faces()) {
-      if (m_.status(fh).deleted()) continue;
-      std::array<int, 3> f{};
-      int k = 0;
-      for (auto fv = m_.cfv_iter(fh); fv.is_valid(); ++fv) f[k++] = compact[fv->idx()];
-      level.mesh.faces.push_back(f);
+    for (std::size_t f = 0; f < faces_.size(); ++f) {
+      if (!face_alive_[f]) continue;
+      const auto& t = faces_[f];
+      level.mesh.faces.push_back({compact[t[0]], compact[t[1]], compact[t[2]]});
     }
     level.ancestor.resize(static_cast<std::size_t>(n));
     for (int v = 0; v < n; ++v) level.ancestor[v] = compact[resolve(v)];
@@ -154,13 +131,7 @@ class Collapser {
   }
 
  private:
-  void push(OMesh::EdgeHandle eh) {
-    const int e = eh.idx();
-    blocked_[e] = 0;
-    const auto h = m_.halfedge_handle(eh, 0);
-    const double l2 = (m_.point(m_.to_vertex_handle(h)) - m_.point(m_.from_vertex_handle(h))).sqrnorm();
-    heap_.push(l2, {e, ++stamp_[e]});
-  }
+  void push(int u, int w) { queue_.push((pos_[u] - pos_[w]).squaredNorm(), {u, w, stamp_[u], stamp_[w]}); }
 
   // Live representative of an input vertex, compressing the path.
   int resolve(int v) {
@@ -174,41 +145,174 @@ class Collapser {
     return r;
   }
 
-  // Hoppe's consistency checks for collapsing h (v0 -> v1) to position p.
-  Verdict check(OMesh::HalfedgeHandle h, const OMesh::Point& p) {
-    if (!m_.is_collapse_ok(h)) return Verdict::kTopology;
-    const auto v0 = m_.from_vertex_handle(h), v1 = m_.to_vertex_handle(h);
-    const auto f0 = m_.face_handle(h), f1 = m_.face_handle(m_.opposite_halfedge_handle(h));
-    // Valence: the merged vertex keeps valence(v0) + valence(v1) - 4 neighbours; fewer than 3
-    // would pinch the surface.
-    if (static_cast<int>(m_.valence(v0) + m_.valence(v1)) - 4 < 3) return Verdict::kTopology;
-    for (const auto vh : {v0, v1}) {
-      for (auto vf = m_.cvf_iter(vh); vf.is_valid(); ++vf) {
-        if (*vf == f0 || *vf == f1) continue;
-        OMesh::Point q[3], r[3];
-        int k = 0;
-        for (auto fv = m_.cfv_iter(*vf); fv.is_valid(); ++fv, ++k) {
-          q[k] = m_.point(*fv);
-          r[k] = (*fv == v0 || *fv == v1) ? p : q[k];
+  // The vertex following v in face f (counter-clockwise).
+  int next_in_face(int f, int v) const {
+    const auto& t = faces_[f];
+    return t[0] == v ? t[1] : (t[1] == v ? t[2] : t[0]);
+  }
+
+  // Neighbours of v (the vertex after v in each of its faces; on a closed manifold these
+  // are all neighbours, each once).
+  void neighbours(int v, std::vector<int>& out) const {
+    out.clear();
+    for (int f : vertex_faces_[v]) out.push_back(next_in_face(f, v));
+  }
+
+  void check_closed_manifold() {
+    std::vector<int> out, back;
+    for (int v = 0; v < static_cast<int>(pos_.size()); ++v) {
+      const auto& fs = vertex_faces_[v];
+      if (fs.empty()) throw TopologyError("hierarchy: vertex " + std::to_string(v) + " has no face; the input must be a closed 2-manifold");
+      // Around a manifold vertex, "next" and "previous" vertices of its faces are the same
+      // set, each once, and following next -> face -> next visits one single fan.
+      out.clear();
+      back.clear();
+      for (int f : fs) {
+        const int n = next_in_face(f, v);
+        out.push_back(n);
+        back.push_back(next_in_face(f, n));
+      }
+      std::vector<int> a = out, b = back;
+      std::sort(a.begin(), a.end());
+      std::sort(b.begin(), b.end());
+      if (std::adjacent_find(a.begin(), a.end()) != a.end() || a != b) {
+        throw TopologyError("hierarchy: the surface is open, non-manifold or inconsistently oriented at vertex " +
+                            std::to_string(v) + "; the input must be a closed, oriented 2-manifold");
+      }
+      // Single fan: walk from the first face through shared edges.
+      std::size_t steps = 0;
+      int cur = out[0];
+      do {
+        const auto it = std::find(back.begin(), back.end(), cur);  // face whose previous vertex is cur
+        cur = out[static_cast<std::size_t>(it - back.begin())];
+        ++steps;
+      } while (cur != out[0] && steps <= out.size());
+      if (steps != out.size()) {
+        throw TopologyError("hierarchy: vertex " + std::to_string(v) +
+                            " joins several sheets of surface (non-manifold vertex); the input must be a 2-manifold");
+      }
+    }
+  }
+
+  // Hoppe's consistency checks for collapsing edge (a, b) to position p.
+  Verdict check(int a, int b, const Eigen::Vector3d& p) {
+    // Link condition: the common neighbours of a and b are exactly the two vertices
+    // opposite the edge; otherwise the collapse would pinch the surface or change its genus.
+    neighbours(a, na_);
+    neighbours(b, nb_);
+    int common = 0;
+    for (int x : na_) {
+      if (std::find(nb_.begin(), nb_.end(), x) != nb_.end()) ++common;
+    }
+    if (common != 2) return Verdict::kTopology;
+    if (na_.size() + nb_.size() < 7) return Verdict::kTopology;  // merged valence below 3
+    for (int f : vertex_faces_[a]) {
+      const auto& t = faces_[f];
+      const bool has_b = t[0] == b || t[1] == b || t[2] == b;
+      if (has_b) {
+        // The vertex opposite the edge loses a neighbour; valence 3 would become 2.
+        const int opp = t[0] != a && t[0] != b ? t[0] : (t[1] != a && t[1] != b ? t[1] : t[2]);
+        if (vertex_faces_[opp].size() <= 3) return Verdict::kTopology;
+      }
+    }
+    for (const int v : {a, b}) {
+      for (int f : vertex_faces_[v]) {
+        const auto& t = faces_[f];
+        const bool has_a = t[0] == a || t[1] == a || t[2] == a;
+        const bool has_b = t[0] == b || t[1] == b || t[2] == b;
+        if (has_a && has_b) continue;  // removed by the collapse
+        Eigen::Vector3d q[3], r[3];
+        for (int k = 0; k < 3; ++k) {
+          q[k] = pos_[t[k]];
+          r[k] = t[k] == v ? p : q[k];
         }
-        const OMesh::Point before = (q[1] - q[0]) % (q[2] - q[0]);
-        const OMesh::Point after = (r[1] - r[0]) % (r[2] - r[0]);
+        const Eigen::Vector3d before = (q[1] - q[0]).cross(q[2] - q[0]);
+        const Eigen::Vector3d after = (r[1] - r[0]).cross(r[2] - r[0]);
         const double nb = before.norm(), na = after.norm();
-        const double scale = std::max({(r[1] - r[0]).sqrnorm(), (r[2] - r[0]).sqrnorm(), (r[2] - r[1]).sqrnorm()});
+        const double scale = std::max({(r[1] - r[0]).squaredNorm(), (r[2] - r[0]).squaredNorm(),
+                                       (r[2] - r[1]).squaredNorm()});
         if (na <= 1e-10 * scale) return Verdict::kDegenerate;
-        if (nb > 0 && (before | after) < cos_max_ * nb * na) return Verdict::kFlip;
+        if (nb > 0 && before.dot(after) < cos_max_ * nb * na) return Verdict::kFlip;
       }
     }
     return Verdict::kOk;
   }
 
-  OMesh m_;
+  // Remembers that edge (u, w) was rejected, once per endpoint, to retry it when the
+  // neighbourhood changes.
+  void block(int u, int w) {
+    auto& b = blocked_[u];
+    if (std::find(b.begin(), b.end(), w) == b.end()) b.push_back(w);
+  }
+
+  void unblock(int u, int w) {
+    auto& b = blocked_[u];
+    const auto it = std::find(b.begin(), b.end(), w);
+    if (it != b.end()) {
+      *it = b.back();
+      b.pop_back();
+    }
+  }
+
+  void remove_face_from(int v, int f) {
+    auto& fs = vertex_faces_[v];
+    const auto it = std::find(fs.begin(), fs.end(), f);
+    *it = fs.back();
+    fs.pop_back();
+  }
+
+  // Collapses a into b (b survives, moved to p).
+  void collapse(int a, int b, const Eigen::Vector3d& p) {
+    for (int f : vertex_faces_[a]) {
+      auto& t = faces_[f];
+      if (t[0] == b || t[1] == b || t[2] == b) {
+        face_alive_[f] = 0;
+        for (int k = 0; k < 3; ++k) {
+          if (t[k] != a) remove_face_from(t[k], f);
+        }
+      } else {
+        for (int k = 0; k < 3; ++k) {
+          if (t[k] == a) t[k] = b;
+        }
+        vertex_faces_[b].push_back(f);
+      }
+    }
+    vertex_faces_[a].clear();
+    vertex_faces_[a].shrink_to_fit();
+    alive_[a] = 0;
+    into_[a] = b;
+    pos_[b] = p;
+    ++stamp_[b];
+    --live_;
+    ++stats_.collapses;
+    // New lengths around b; blocked edges one ring further may have become legal.
+    neighbours(b, na_);
+    for (int x : na_) push(b, x);
+    for (const int v : {a, b}) {
+      for (int y : blocked_[v]) unblock(y, v);
+      blocked_[v].clear();
+    }
+    for (int x : na_) {
+      for (int y : blocked_[x]) {
+        unblock(y, x);
+        if (alive_[y]) push(x, y);
+      }
+      blocked_[x].clear();
+    }
+  }
+
   double cos_max_;
-  int live_ = 0;
-  std::vector<int> into_;
+  std::vector<Eigen::Vector3d> pos_;
+  std::vector<std::array<int, 3>> faces_;
+  std::vector<unsigned char> face_alive_;
+  std::vector<std::vector<int>> vertex_faces_;
+  std::vector<unsigned char> alive_;
   std::vector<unsigned> stamp_;
-  std::vector<unsigned char> blocked_;
-  LengthQueue heap_;
+  std::vector<int> into_;
+  std::vector<std::vector<int>> blocked_;
+  std::vector<int> na_, nb_;
+  LengthQueue queue_;
+  int live_ = 0;
   HierarchyStats stats_;
 };
 
