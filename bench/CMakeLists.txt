@@ -1,0 +1,5 @@
+# Benchmarks (never tests): they print times and ratios against a peer run in the same process.
+add_executable(bench_hierarchy hierarchy_peer.cpp)
+target_link_libraries(bench_hierarchy PRIVATE brainmatch::hierarchy brainmatch::mesh OpenMeshCore OpenMeshTools)
+target_compile_options(bench_hierarchy PRIVATE -Wno-maybe-uninitialized)  # inside OpenMesh headers
+set_target_properties(bench_hierarchy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
