@@ -22,26 +22,40 @@ Volume gaussian_3x3x3(const Volume& input) {
   const float w1 = static_cast<float>(side / (1.0 + 2.0 * side));
   const float w0 = 1.0f - 2.0f * w1;
   const auto& sz = input.geometry.size;
-  const std::size_t stride[3] = {1, static_cast<std::size_t>(sz[0]),
-                                 static_cast<std::size_t>(sz[0]) * static_cast<std::size_t>(sz[1])};
+  const std::size_t nx = static_cast<std::size_t>(sz[0]), ny = static_cast<std::size_t>(sz[1]);
+  const std::size_t nz = static_cast<std::size_t>(sz[2]), plane = nx * ny;
   Volume out = input;
-  std::vector<float> line;
-  for (int axis = 0; axis < 3; ++axis) {
-    const int n = sz[axis];
-    const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
-    line.resize(static_cast<std::size_t>(n));
-    for (int q = 0; q < sz[a2]; ++q) {
-      for (int p = 0; p < sz[a1]; ++p) {
-        float* base = out.voxels.data() + stride[a1] * p + stride[a2] * q;
-        const std::size_t s = stride[axis];
-        for (int i = 0; i < n; ++i) line[i] = base[s * i];
-        for (int i = 0; i < n; ++i) {
-          const float l = line[i > 0 ? i - 1 : 0];
-          const float r = line[i + 1 < n ? i + 1 : n - 1];
-          base[s * i] = w1 * (l + r) + w0 * line[i];
-        }
-      }
+  float* v = out.voxels.data();
+  // Along x: rows are contiguous.
+  std::vector<float> line(nx);
+  for (std::size_t r = 0; r < ny * nz; ++r) {
+    float* row = v + r * nx;
+    std::copy(row, row + nx, line.begin());
+    for (std::size_t i = 0; i < nx; ++i) {
+      row[i] = w1 * (line[i > 0 ? i - 1 : 0] + line[i + 1 < nx ? i + 1 : nx - 1]) + w0 * line[i];
     }
+  }
+  // Along y, a slice at a time, whole rows at once (vectorisable).
+  std::vector<float> slice(plane);
+  for (std::size_t k = 0; k < nz; ++k) {
+    float* s = v + k * plane;
+    std::copy(s, s + plane, slice.begin());
+    for (std::size_t j = 0; j < ny; ++j) {
+      const float* a = slice.data() + (j > 0 ? j - 1 : 0) * nx;
+      const float* b = slice.data() + j * nx;
+      const float* c = slice.data() + (j + 1 < ny ? j + 1 : ny - 1) * nx;
+      float* d = s + j * nx;
+      for (std::size_t i = 0; i < nx; ++i) d[i] = w1 * (a[i] + c[i]) + w0 * b[i];
+    }
+  }
+  // Along z, keeping the unsmoothed previous and current slices.
+  std::vector<float> previous(v, v + plane), current(plane);
+  for (std::size_t k = 0; k < nz; ++k) {
+    float* s = v + k * plane;
+    std::copy(s, s + plane, current.begin());
+    const float* next = k + 1 < nz ? v + (k + 1) * plane : current.data();
+    for (std::size_t i = 0; i < plane; ++i) s[i] = w1 * (previous[i] + next[i]) + w0 * current[i];
+    std::swap(previous, current);
   }
   return out;
 }
