@@ -6,10 +6,10 @@
 
 namespace brainmatch {
 
-void StageTimer::begin(const std::string& name) {
+void StageTimer::begin(const std::string& name, bool announce) {
   current_ = name;
   watch_.restart();
-  if (!quiet_) std::fprintf(stderr, "[brainmatch] %s ...\n", name.c_str());
+  if (!quiet_ && announce) std::fprintf(stderr, "[brainmatch] %s ...\n", name.c_str());
 }
 
 void StageTimer::end(const std::string& detail) {

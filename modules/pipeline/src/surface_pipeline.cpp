@@ -41,7 +41,7 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
   SurfaceResult r;
   r.input = image;
 
-  timer.begin("read");
+  timer.begin("read", false);
   volume::Volume original = volume::read_volume(image, options.read, &r.info);
   r.geometry = original.geometry;
   timer.end(std::to_string(original.geometry.size[0]) + "x" + std::to_string(original.geometry.size[1]) +

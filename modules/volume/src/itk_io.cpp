@@ -9,6 +9,11 @@
 #include <itkImageIOFactory.h>
 #include <itkImageSeriesReader.h>
 #include <itkDiscreteGaussianImageFilter.h>
+#include <itkGDCMImageIOFactory.h>
+#include <itkMINCImageIOFactory.h>
+#include <itkMetaImageIOFactory.h>
+#include <itkNiftiImageIOFactory.h>
+#include <itkNrrdImageIOFactory.h>
 #include <cstring>
 
 #include <cmath>
@@ -61,13 +66,27 @@ void check_budget(const fs::path& path, const std::array<long long, 3>& size, lo
   }
 }
 
+// ITK finds ImageIO classes through its object factory, and nothing registers them unless
+// the build uses UseITK.cmake's generated register manager: register the formats we read.
+void register_io_factories() {
+  static const bool registered = [] {
+    itk::NrrdImageIOFactory::RegisterOneFactory();
+    itk::MetaImageIOFactory::RegisterOneFactory();
+    itk::MINCImageIOFactory::RegisterOneFactory();
+    itk::GDCMImageIOFactory::RegisterOneFactory();
+    itk::NiftiImageIOFactory::RegisterOneFactory();
+    return true;
+  }();
+  (void)registered;
+}
+
 }  // namespace
 
 std::vector<RawSeries> dicom_series_in(const fs::path& folder) {
   std::vector<RawSeries> out;
   try {
     auto names = itk::GDCMSeriesFileNames::New();
-    names->SetUseSeriesDetails(true);
+    names->SetUseSeriesDetails(false);  // identifiers are the plain SeriesInstanceUID (0020|000e)
     names->SetDirectory(folder.string());
     for (const auto& uid : names->GetSeriesUIDs()) {
       RawSeries s;
@@ -107,7 +126,7 @@ RawVolume read_dicom_series(const fs::path& folder, const RawReadOptions& option
     chosen = &series.front();
   }
   auto names = itk::GDCMSeriesFileNames::New();
-  names->SetUseSeriesDetails(true);
+  names->SetUseSeriesDetails(false);  // identifiers are the plain SeriesInstanceUID (0020|000e)
   names->SetDirectory(folder.string());
   const auto files = names->GetFileNames(chosen->uid);
   if (files.size() < 2) {
@@ -136,6 +155,7 @@ RawVolume read_dicom_series(const fs::path& folder, const RawReadOptions& option
 }
 
 RawVolume read_with_itk(const fs::path& path, const RawReadOptions& options) {
+  register_io_factories();
   itk::ImageIOBase::Pointer io;
   try {
     io = itk::ImageIOFactory::CreateImageIO(path.c_str(), itk::ImageIOFactory::IOFileModeEnum::ReadMode);

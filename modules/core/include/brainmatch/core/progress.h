@@ -26,8 +26,9 @@ class Stopwatch {
 class StageTimer {
  public:
   explicit StageTimer(bool quiet = false) : quiet_(quiet) {}
-  //! Announces the start of a stage.
-  void begin(const std::string& name);
+  //! Starts a stage; `announce` prints a start line (for stages long enough to need one;
+  //! the input-reading stage stays silent so a bad input gives exactly one error line).
+  void begin(const std::string& name, bool announce = true);
   //! Ends the current stage, recording its duration; `detail` is appended to the message.
   void end(const std::string& detail = "");
   const std::vector<std::pair<std::string, double>>& stages() const { return stages_; }
