@@ -1,5 +1,5 @@
 brainmatch_module(mesh
-  SOURCES src/triangle_mesh.cpp src/gifti.cpp
+  SOURCES src/triangle_mesh.cpp src/gifti.cpp src/adjacency.cpp
   PUBLIC_DEPS Eigen3::Eigen brainmatch::core
   PRIVATE_DEPS ZLIB::ZLIB)
 

@@ -25,7 +25,7 @@ mesh::TriangleMesh icosphere(int levels, double r) {
   for (int l = 0; l < levels; ++l) {
     std::map<std::pair<int, int>, int> mid;
     auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
+      const std::pair<int, int> key = std::minmax(a, b);
       const auto it = mid.find(key);
       if (it != mid.end()) return it->second;
       m.vertices.push_back(0.5 * (m.vertices[a] + m.vertices[b]));

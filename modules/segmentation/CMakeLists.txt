@@ -1,0 +1,9 @@
+find_package(Boost 1.74 REQUIRED)
+brainmatch_module(segmentation
+  SOURCES src/segmentation.cpp src/graph.cpp
+  PUBLIC_DEPS brainmatch::curvature brainmatch::hierarchy Boost::boost
+  PRIVATE_DEPS brainmatch::core nlohmann_json::nlohmann_json)
+
+brainmatch_test(segmentation_tests SOURCES tests/segmentation_test.cpp
+  DEPS brainmatch::segmentation brainmatch::isosurface brainmatch::testing)
+target_compile_definitions(segmentation_tests PRIVATE _USE_MATH_DEFINES)

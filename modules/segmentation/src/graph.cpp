@@ -1,0 +1,74 @@
+#include "brainmatch/segmentation/graph.h"
+
+#include <boost/graph/graphml.hpp>
+#include <boost/property_map/dynamic_property_map.hpp>
+#include <boost/property_map/function_property_map.hpp>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace brainmatch::segmentation {
+
+SulcusGraph make_graph(const LevelSegmentation& level) {
+  SulcusGraph g(level.nodes.size());
+  for (std::size_t i = 0; i < level.nodes.size(); ++i) g[static_cast<SulcusGraph::vertex_descriptor>(i)] = level.nodes[i];
+  for (const auto& e : level.edges) {
+    boost::add_edge(static_cast<SulcusGraph::vertex_descriptor>(e.a - 1),
+                    static_cast<SulcusGraph::vertex_descriptor>(e.b - 1), e, g);
+  }
+  return g;
+}
+
+std::string to_graphml(const SulcusGraph& graph) {
+  SulcusGraph& g = const_cast<SulcusGraph&>(graph);  // property maps need a mutable graph
+  using V = SulcusGraph::vertex_descriptor;
+  using E = SulcusGraph::edge_descriptor;
+  boost::dynamic_properties dp;
+  dp.property("id", boost::get(&SulcusNode::id, g));
+  dp.property("area_mm2", boost::get(&SulcusNode::area_mm2, g));
+  dp.property("vertex_count", boost::get(&SulcusNode::vertex_count, g));
+  dp.property("extent_mm", boost::get(&SulcusNode::extent_mm, g));
+  dp.property("depth_mm", boost::get(&SulcusNode::depth_mm, g));
+  dp.property("parent", boost::get(&SulcusNode::parent, g));
+  const char* axes[3] = {"x", "y", "z"};
+  for (int k = 0; k < 3; ++k) {
+    dp.property(std::string("centroid_") + axes[k],
+                boost::make_function_property_map<V, double>([&g, k](V v) { return g[v].centroid[k]; }));
+    dp.property(std::string("normal_") + axes[k],
+                boost::make_function_property_map<V, double>([&g, k](V v) { return g[v].mean_normal[k]; }));
+    dp.property(std::string("direction_") + axes[k],
+                boost::make_function_property_map<V, double>([&g, k](V v) { return g[v].principal_direction[k]; }));
+  }
+  dp.property("steps", boost::get(&SulcusEdge::steps, g));
+  dp.property("contact_length_mm", boost::get(&SulcusEdge::contact_length_mm, g));
+  (void)sizeof(E);
+  std::ostringstream out;
+  out.precision(9);
+  boost::write_graphml(out, g, dp, true);
+  return out.str();
+}
+
+std::string to_json(const SulcusGraph& g, int level) {
+  using nlohmann::json;
+  auto vec = [](const Eigen::Vector3d& v) { return json::array({v[0], v[1], v[2]}); };
+  json nodes = json::array(), edges = json::array();
+  for (auto v : boost::make_iterator_range(boost::vertices(g))) {
+    const SulcusNode& n = g[v];
+    nodes.push_back({{"id", n.id},
+                     {"centroid", vec(n.centroid)},
+                     {"area_mm2", n.area_mm2},
+                     {"vertex_count", n.vertex_count},
+                     {"mean_normal", vec(n.mean_normal)},
+                     {"principal_direction", vec(n.principal_direction)},
+                     {"extent_mm", n.extent_mm},
+                     {"depth_mm", n.depth_mm},
+                     {"parent", n.parent}});
+  }
+  for (auto e : boost::make_iterator_range(boost::edges(g))) {
+    const SulcusEdge& d = g[e];
+    edges.push_back({{"source", d.a}, {"target", d.b}, {"steps", d.steps}, {"contact_length_mm", d.contact_length_mm}});
+  }
+  json j = {{"level", level}, {"nodes", nodes}, {"edges", edges}};
+  return j.dump(1) + "\n";
+}
+
+}  // namespace brainmatch::segmentation

@@ -1,0 +1,324 @@
+#include "brainmatch/segmentation/segmentation.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <map>
+#include <unordered_map>
+
+#include "brainmatch/core/error.h"
+#include "brainmatch/mesh/adjacency.h"
+
+namespace brainmatch::segmentation {
+
+void SegmentOptions::validate() const {
+  if (majority_passes < 0 || majority_passes > 20) throw InvalidInputError("--majority-passes must lie in 0..20");
+  if (!(min_sulcus_area_mm2 >= 0) || !std::isfinite(min_sulcus_area_mm2)) {
+    throw InvalidInputError("--min-sulcus-area must be a non-negative area in mm^2");
+  }
+  if (graph_steps < 1 || graph_steps > 1000) throw InvalidInputError("--graph-steps must lie in 1..1000");
+}
+
+namespace {
+
+// Nearest-point queries on a fixed point set through a uniform grid.
+class PointGrid {
+ public:
+  PointGrid(const std::vector<Eigen::Vector3d>& points, double cell) : points_(points), cell_(cell) {
+    for (std::size_t i = 0; i < points.size(); ++i) cells_[key(cell_of(points[i]))].push_back(static_cast<int>(i));
+  }
+  // Distance to the nearest point (infinity when the set is empty).
+  double nearest(const Eigen::Vector3d& p) const {
+    if (points_.empty()) return std::numeric_limits<double>::infinity();
+    const Eigen::Vector3i c = cell_of(p);
+    double best = std::numeric_limits<double>::infinity();
+    for (int r = 0;; ++r) {
+      // Points in rings beyond r are at least (r - 1) * cell away... stop when that exceeds best.
+      if (r > 0 && (r - 1) * cell_ > best) break;
+      for (int dx = -r; dx <= r; ++dx)
+        for (int dy = -r; dy <= r; ++dy)
+          for (int dz = -r; dz <= r; ++dz) {
+            if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != r) continue;
+            const auto it = cells_.find(key(c + Eigen::Vector3i(dx, dy, dz)));
+            if (it == cells_.end()) continue;
+            for (int i : it->second) best = std::min(best, (points_[i] - p).norm());
+          }
+      if (r > 2000) break;
+    }
+    return best;
+  }
+
+ private:
+  Eigen::Vector3i cell_of(const Eigen::Vector3d& p) const {
+    return Eigen::Vector3i(static_cast<int>(std::floor(p[0] / cell_)), static_cast<int>(std::floor(p[1] / cell_)),
+                           static_cast<int>(std::floor(p[2] / cell_)));
+  }
+  static long long key(const Eigen::Vector3i& c) {
+    return ((static_cast<long long>(c[0]) + (1 << 20)) << 42) | ((static_cast<long long>(c[1]) + (1 << 20)) << 21) |
+           (static_cast<long long>(c[2]) + (1 << 20));
+  }
+  const std::vector<Eigen::Vector3d>& points_;
+  double cell_;
+  std::unordered_map<long long, std::vector<int>> cells_;
+};
+
+// 1-ring majority filter: a vertex takes the value held by most of itself and its
+// neighbours; ties keep the current value.
+std::vector<char> majority_filter(std::vector<char> flag, const mesh::VertexAdjacency& adj, int passes) {
+  std::vector<char> next(flag.size());
+  for (int p = 0; p < passes; ++p) {
+    for (std::size_t v = 0; v < flag.size(); ++v) {
+      int yes = flag[v] ? 1 : 0, total = 1;
+      for (int i = adj.begin(static_cast<int>(v)); i < adj.end(static_cast<int>(v)); ++i) {
+        yes += flag[adj.indices[i]] ? 1 : 0;
+        ++total;
+      }
+      next[v] = 2 * yes > total ? 1 : (2 * yes < total ? 0 : flag[v]);
+    }
+    std::swap(flag, next);
+  }
+  return flag;
+}
+
+// Connected regions of vertices with `member` set, growing only between vertices with the
+// same `group` value; a region is kept when it holds a seed and enough area. Returns per
+// vertex the region id (1-based, by decreasing area then lowest vertex) and each region's
+// group (index 0 unused).
+std::vector<int> grow_regions(const std::vector<char>& member, const std::vector<char>& seed,
+                              const std::vector<int>& group, const std::vector<double>& area,
+                              const mesh::VertexAdjacency& adj, double min_area, std::vector<int>* region_group) {
+  const int n = static_cast<int>(member.size());
+  std::vector<int> comp(static_cast<std::size_t>(n), -1);
+  struct Comp {
+    double area = 0;
+    bool seeded = false;
+    int first = 0;
+    int group = 0;
+  };
+  std::vector<Comp> comps;
+  std::vector<int> stack;
+  for (int s = 0; s < n; ++s) {
+    if (!member[s] || comp[s] >= 0) continue;
+    const int id = static_cast<int>(comps.size());
+    comps.push_back({0, false, s, group[s]});
+    comp[s] = id;
+    stack.assign(1, s);
+    while (!stack.empty()) {
+      const int v = stack.back();
+      stack.pop_back();
+      comps[id].area += area[v];
+      comps[id].seeded = comps[id].seeded || seed[v];
+      for (int i = adj.begin(v); i < adj.end(v); ++i) {
+        const int w = adj.indices[i];
+        if (member[w] && comp[w] < 0 && group[w] == group[s]) {
+          comp[w] = id;
+          stack.push_back(w);
+        }
+      }
+    }
+  }
+  std::vector<int> kept;
+  for (int c = 0; c < static_cast<int>(comps.size()); ++c) {
+    if (comps[c].seeded && comps[c].area >= min_area) kept.push_back(c);
+  }
+  std::sort(kept.begin(), kept.end(), [&](int a, int b) {
+    if (comps[a].area != comps[b].area) return comps[a].area > comps[b].area;
+    return comps[a].first < comps[b].first;
+  });
+  std::vector<int> id_of(comps.size(), 0);
+  region_group->assign(kept.size() + 1, 0);
+  for (std::size_t i = 0; i < kept.size(); ++i) {
+    id_of[kept[i]] = static_cast<int>(i) + 1;
+    (*region_group)[i + 1] = comps[kept[i]].group;
+  }
+  std::vector<int> out(static_cast<std::size_t>(n), 0);
+  for (int v = 0; v < n; ++v) out[v] = comp[v] >= 0 ? id_of[comp[v]] : 0;
+  return out;
+}
+
+std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const curvature::Curvature& c,
+                                       const std::vector<int>& sulcus, const std::vector<int>& parent_of, int count) {
+  std::vector<SulcusNode> nodes(static_cast<std::size_t>(count));
+  std::vector<std::vector<int>> members(static_cast<std::size_t>(count));
+  for (int v = 0; v < m.vertex_count(); ++v) {
+    if (sulcus[v] > 0) members[sulcus[v] - 1].push_back(v);
+  }
+  std::vector<Eigen::Vector3d> crowns;
+  for (int v = 0; v < m.vertex_count(); ++v) {
+    if (c.classes[v] == curvature::SurfaceClass::kConvexElliptic) crowns.push_back(m.vertices[v]);
+  }
+  const PointGrid grid(crowns, 4.0);
+  for (int s = 0; s < count; ++s) {
+    SulcusNode& node = nodes[s];
+    node.id = s + 1;
+    node.parent = parent_of[s + 1];
+    node.vertex_count = static_cast<int>(members[s].size());
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero(), nsum = Eigen::Vector3d::Zero();
+    double a = 0;
+    for (int v : members[s]) {
+      sum += c.area[v] * m.vertices[v];
+      nsum += c.area[v] * c.normals[v];
+      a += c.area[v];
+    }
+    node.area_mm2 = a;
+    node.centroid = a > 0 ? Eigen::Vector3d(sum / a) : Eigen::Vector3d::Zero();
+    node.mean_normal = nsum.norm() > 0 ? Eigen::Vector3d(nsum.normalized()) : Eigen::Vector3d::Zero();
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (int v : members[s]) {
+      const Eigen::Vector3d d = m.vertices[v] - node.centroid;
+      cov += c.area[v] * d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    Eigen::Vector3d axis = eig.eigenvectors().col(2);
+    // Deterministic sign: largest absolute component positive.
+    int big = 0;
+    for (int k = 1; k < 3; ++k) big = std::abs(axis[k]) > std::abs(axis[big]) ? k : big;
+    if (axis[big] < 0) axis = -axis;
+    node.principal_direction = axis;
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo, depth = 0;
+    for (int v : members[s]) {
+      const double t = (m.vertices[v] - node.centroid).dot(axis);
+      lo = std::min(lo, t);
+      hi = std::max(hi, t);
+      depth = std::max(depth, grid.nearest(m.vertices[v]));
+    }
+    node.extent_mm = members[s].empty() ? 0 : hi - lo;
+    node.depth_mm = std::isfinite(depth) ? depth : 0;
+  }
+  return nodes;
+}
+
+// Contour growing from all sulci at once over non-sulcal vertices, at most `steps` in total
+// between two sulci.
+std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::VertexAdjacency& adj,
+                                      const std::vector<int>& sulcus, int steps) {
+  const int n = m.vertex_count();
+  std::vector<int> owner(sulcus), dist(static_cast<std::size_t>(n), -1);
+  std::deque<int> queue;
+  for (int v = 0; v < n; ++v) {
+    if (owner[v] > 0) {
+      dist[v] = 0;
+      queue.push_back(v);
+    }
+  }
+  // Each region needs to grow at most half the allowed gap (rounded up).
+  const int reach = steps;
+  while (!queue.empty()) {
+    const int v = queue.front();
+    queue.pop_front();
+    if (dist[v] >= reach) continue;
+    for (int i = adj.begin(v); i < adj.end(v); ++i) {
+      const int w = adj.indices[i];
+      if (dist[w] >= 0) continue;
+      dist[w] = dist[v] + 1;
+      owner[w] = owner[v];
+      queue.push_back(w);
+    }
+  }
+  std::map<std::pair<int, int>, SulcusEdge> edges;
+  // Crossing mesh edges give the steps; faces with two crossing edges give the contact front.
+  for (int v = 0; v < n; ++v) {
+    if (owner[v] <= 0) continue;
+    for (int i = adj.begin(v); i < adj.end(v); ++i) {
+      const int w = adj.indices[i];
+      if (w < v || owner[w] <= 0 || owner[w] == owner[v]) continue;
+      const int s = dist[v] + dist[w] + 1;
+      if (s > steps) continue;
+      const std::pair<int, int> key = std::minmax(owner[v], owner[w]);
+      auto it = edges.find(key);
+      if (it == edges.end()) {
+        edges[key] = SulcusEdge{key.first, key.second, s, 0.0};
+      } else {
+        it->second.steps = std::min(it->second.steps, s);
+      }
+    }
+  }
+  for (const auto& f : m.faces) {
+    int cross[3], k_count = 0;
+    for (int k = 0; k < 3; ++k) {
+      const int a = f[k], b = f[(k + 1) % 3];
+      if (owner[a] > 0 && owner[b] > 0 && owner[a] != owner[b] && dist[a] + dist[b] + 1 <= steps) cross[k_count++] = k;
+    }
+    if (k_count != 2) continue;
+    const auto mid = [&](int k) { return 0.5 * (m.vertices[f[k]] + m.vertices[f[(k + 1) % 3]]); };
+    const int k0 = cross[0];
+    const std::pair<int, int> key = std::minmax(owner[f[k0]], owner[f[(k0 + 1) % 3]]);
+    const auto it = edges.find(key);
+    if (it != edges.end()) it->second.contact_length_mm += (mid(cross[0]) - mid(cross[1])).norm();
+  }
+  std::vector<SulcusEdge> out;
+  for (const auto& [key, e] : edges) out.push_back(e);
+  return out;
+}
+
+}  // namespace
+
+HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h, const SegmentOptions& options) {
+  options.validate();
+  const int levels = static_cast<int>(h.levels.size());
+  HierarchicalSegmentation out;
+  out.levels.resize(static_cast<std::size_t>(levels));
+  for (int k = levels - 1; k >= 0; --k) {
+    const auto& m = h.levels[k].mesh;
+    const int n = m.vertex_count();
+    LevelSegmentation& seg = out.levels[k];
+    seg.curvature = curvature::compute_curvature(m);
+    const auto adj = mesh::build_adjacency(m);
+    std::vector<char> concave(static_cast<std::size_t>(n));
+    for (int v = 0; v < n; ++v) concave[v] = curvature::is_concave(seg.curvature.classes[v]) ? 1 : 0;
+    concave = majority_filter(concave, adj, options.majority_passes);
+    std::vector<char> convex(concave.size()), sulcal_seed(concave.size()), gyral_seed(concave.size());
+    for (int v = 0; v < n; ++v) {
+      convex[v] = concave[v] ? 0 : 1;
+      sulcal_seed[v] = concave[v] && seg.curvature.classes[v] == curvature::SurfaceClass::kConcaveElliptic;
+      gyral_seed[v] = convex[v] && seg.curvature.classes[v] == curvature::SurfaceClass::kConvexElliptic;
+    }
+    // Parents: the region of each vertex's representative at the next coarser level.
+    std::vector<int> sulcus_group(static_cast<std::size_t>(n), 0), gyrus_group(static_cast<std::size_t>(n), 0);
+    if (k + 1 < levels) {
+      const auto& coarse = out.levels[k + 1];
+      for (int v = 0; v < n; ++v) {
+        const int r = h.map_vertex(k, v, k + 1);
+        sulcus_group[v] = coarse.sulcus[r];
+        gyrus_group[v] = coarse.gyrus[r];
+      }
+      for (int v = 0; v < n; ++v) {
+        if (concave[v] && sulcus_group[v] == 0) {
+          concave[v] = 0;  // orphan: no coarse sulcus above it
+          sulcal_seed[v] = 0;
+        }
+        if (convex[v] && gyrus_group[v] == 0) {
+          convex[v] = 0;
+          gyral_seed[v] = 0;
+        }
+      }
+    } else {
+      std::fill(sulcus_group.begin(), sulcus_group.end(), 1);
+      std::fill(gyrus_group.begin(), gyrus_group.end(), 1);
+    }
+    std::vector<int> sulcus_parent, gyrus_parent;
+    seg.sulcus = grow_regions(concave, sulcal_seed, sulcus_group, seg.curvature.area, adj,
+                              options.min_sulcus_area_mm2, &sulcus_parent);
+    seg.gyrus = grow_regions(convex, gyral_seed, gyrus_group, seg.curvature.area, adj, options.min_sulcus_area_mm2,
+                             &gyrus_parent);
+    if (k + 1 == levels) {
+      std::fill(sulcus_parent.begin(), sulcus_parent.end(), 0);
+      std::fill(gyrus_parent.begin(), gyrus_parent.end(), 0);
+    }
+    // Orphans: concave fine regions that were not allowed a parent.
+    if (k + 1 < levels) {
+      for (int v = 0; v < n; ++v) {
+        if (curvature::is_concave(seg.curvature.classes[v]) && sulcus_group[v] == 0) ++out.orphan_vertices;
+      }
+    }
+    seg.gyrus_parent = gyrus_parent;
+    const int count = static_cast<int>(sulcus_parent.size()) - 1;
+    seg.nodes = describe_sulci(m, seg.curvature, seg.sulcus, sulcus_parent, count);
+    seg.edges = grow_contours(m, adj, seg.sulcus, options.graph_steps);
+  }
+  return out;
+}
+
+}  // namespace brainmatch::segmentation

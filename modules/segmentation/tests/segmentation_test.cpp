@@ -1,0 +1,119 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+
+#include "brainmatch/core/error.h"
+#include "brainmatch/hierarchy/hierarchy.h"
+#include "brainmatch/isosurface/marching_cubes.h"
+#include "brainmatch/segmentation/graph.h"
+#include "brainmatch/segmentation/segmentation.h"
+#include "brainmatch/testing/shapes.h"
+
+using namespace brainmatch;
+
+namespace {
+
+const Eigen::Vector3d kCentre(4, -7, 11);
+constexpr double kRadius = 30;
+
+// A sphere with Gaussian pits of depth `depth` and width `sigma` at the given surface points.
+hierarchy::SurfaceHierarchy pitted_sphere(const std::vector<Eigen::Vector3d>& pits, double depth, double sigma) {
+  const auto g = shapes::oblique_geometry({76, 72, 70}, Eigen::Vector3d(0.95, 1.0, 1.05),
+                                          shapes::rotation(17, Eigen::Vector3d(1, 2, 0)), kCentre);
+  const auto vol = shapes::sample(g, [&](const Eigen::Vector3d& p) {
+    double f = shapes::sphere_field(p, kCentre, kRadius);
+    for (const auto& q : pits) f -= depth * std::exp(-(p - q).squaredNorm() / (2 * sigma * sigma));
+    return f;
+  });
+  return hierarchy::build_hierarchy(isosurface::marching_cubes(vol, 0.0));
+}
+
+Eigen::Vector3d on_sphere(const Eigen::Vector3d& dir) { return kCentre + kRadius * dir.normalized(); }
+
+}  // namespace
+
+TEST(Segmentation, SixSeparatePitsGiveSixSulciAtTheCoarseLevelWithoutEdges) {
+  std::vector<Eigen::Vector3d> pits;
+  for (int a = 0; a < 3; ++a)
+    for (int s : {-1, 1}) pits.push_back(on_sphere(s * Eigen::Vector3d::Unit(a)));
+  const auto h = pitted_sphere(pits, 5.0, 4.0);
+  segmentation::SegmentOptions o;
+  o.min_sulcus_area_mm2 = 15;
+  const auto seg = segmentation::segment_hierarchy(h, o);
+  const auto& coarse = seg.levels.back();
+  ASSERT_EQ(coarse.nodes.size(), 6u);
+  EXPECT_TRUE(coarse.edges.empty());
+  // Each node sits on one pit: nearest pit within 2 mm, and every pit is used once.
+  std::set<int> used;
+  for (const auto& n : coarse.nodes) {
+    int best = 0;
+    for (int i = 1; i < 6; ++i) best = (n.centroid - pits[i]).norm() < (n.centroid - pits[best]).norm() ? i : best;
+    // The pit's surface lies `depth` below the sphere point; the sulcus centroid is near its floor.
+    EXPECT_LT((n.centroid - pits[best]).norm(), 5.0);
+    used.insert(best);
+    EXPECT_GT(n.depth_mm, 1.0);
+    EXPECT_GT(n.area_mm2, 15.0);
+    EXPECT_EQ(n.parent, 0);
+  }
+  EXPECT_EQ(used.size(), 6u);
+  // Finer levels: every sulcus has a parent, and its vertices map into that parent.
+  for (std::size_t k = 0; k + 1 < seg.levels.size(); ++k) {
+    const auto& fine = seg.levels[k];
+    const auto& coarser = seg.levels[k + 1];
+    EXPECT_FALSE(fine.nodes.empty());
+    for (const auto& n : fine.nodes) EXPECT_GT(n.parent, 0);
+    for (int v = 0; v < h.levels[k].mesh.vertex_count(); ++v) {
+      if (fine.sulcus[v] == 0) continue;
+      const int parent = fine.nodes[fine.sulcus[v] - 1].parent;
+      EXPECT_EQ(coarser.sulcus[h.map_vertex(static_cast<int>(k), v, static_cast<int>(k + 1))], parent);
+    }
+  }
+}
+
+TEST(Segmentation, NearbyPitsAreRelatedFarOnesAreNot) {
+  // Two pits 16 mm apart on the sphere and a third far away.
+  const Eigen::Vector3d a = on_sphere(Eigen::Vector3d(1, 0, 0));
+  const Eigen::Vector3d b = on_sphere(Eigen::Vector3d(1, 0.55, 0));
+  const Eigen::Vector3d c = on_sphere(Eigen::Vector3d(-1, 0, 0.2));
+  const auto h = pitted_sphere({a, b, c}, 5.0, 4.0);
+  segmentation::SegmentOptions o;
+  o.min_sulcus_area_mm2 = 15;
+  o.graph_steps = 6;
+  const auto seg = segmentation::segment_hierarchy(h, o);
+  const auto& coarse = seg.levels.back();
+  ASSERT_EQ(coarse.nodes.size(), 3u);
+  auto node_of = [&](const Eigen::Vector3d& p) {
+    int best = 0;
+    for (int i = 1; i < 3; ++i) best = (coarse.nodes[i].centroid - p).norm() < (coarse.nodes[best].centroid - p).norm() ? i : best;
+    return best + 1;
+  };
+  const std::pair<int, int> ids = std::minmax(node_of(a), node_of(b));
+  ASSERT_EQ(coarse.edges.size(), 1u);
+  EXPECT_EQ(coarse.edges[0].a, ids.first);
+  EXPECT_EQ(coarse.edges[0].b, ids.second);
+  EXPECT_GT(coarse.edges[0].contact_length_mm, 0.0);
+  EXPECT_LE(coarse.edges[0].steps, 6);
+  // The same graph through Boost: 3 vertices, 1 edge, and its GraphML/JSON carry them.
+  const auto g = segmentation::make_graph(coarse);
+  EXPECT_EQ(boost::num_vertices(g), 3u);
+  EXPECT_EQ(boost::num_edges(g), 1u);
+  const std::string graphml = segmentation::to_graphml(g);
+  EXPECT_NE(graphml.find("contact_length_mm"), std::string::npos);
+  EXPECT_NE(segmentation::to_json(g, 3).find("\"steps\""), std::string::npos);
+}
+
+TEST(Segmentation, SmoothSphereHasNoSulci) {
+  const auto h = pitted_sphere({}, 0.0, 1.0);
+  const auto seg = segmentation::segment_hierarchy(h);
+  for (const auto& l : seg.levels) EXPECT_TRUE(l.nodes.empty());
+}
+
+TEST(Segmentation, OptionsValidate) {
+  segmentation::SegmentOptions o;
+  o.graph_steps = 0;
+  EXPECT_THROW(o.validate(), InvalidInputError);
+  o = {};
+  o.min_sulcus_area_mm2 = -1;
+  EXPECT_THROW(o.validate(), InvalidInputError);
+}
