@@ -8,6 +8,7 @@
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/png.h"
+#include "brainmatch/pipeline/segment_pipeline.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
 #include "brainmatch/volume/io.h"
 #include "brainmatch/volume/slice_check.h"
@@ -98,6 +99,27 @@ int surface_command(const ImageArgs& a, const std::string& iso, const std::strin
   return 0;
 }
 
+int segment_command(const ImageArgs& a, const std::string& iso, const std::string& levels,
+                    pipeline::SegmentJobOptions o, const std::string& command_line) {
+  o.surface = a.options();
+  if (!iso.empty()) {
+    const auto v = parse_list(iso, "--iso");
+    if (v.size() != 1) throw InvalidInputError("--iso takes one value for the segment command");
+    o.surface.isovalue.iso = v[0];
+  }
+  if (!levels.empty()) {
+    o.surface.hierarchy.fractions.clear();
+    for (double p : parse_list(levels, "--levels")) o.surface.hierarchy.fractions.push_back(p / 100.0);
+  }
+  o.validate();
+  pipeline::check_output_folder(a.out);
+  const auto result = pipeline::run_segment(a.image, o);
+  pipeline::write_segment_outputs(a.out, result, o, command_line);
+  std::fprintf(stderr, "[brainmatch] wrote surfaces, labels, curvature, graphs and pictures to %s/ (see run.json)\n",
+               a.out.c_str());
+  return 0;
+}
+
 int isovalue_check_command(const ImageArgs& a, const std::string& iso) {
   pipeline::SurfaceOptions o = a.options();
   o.validate();
@@ -141,6 +163,22 @@ int run(const std::vector<std::string>& args) {
   surface->add_option("--iso", surface_iso, "isovalue (default: automatic from tissue intensities)");
   surface->add_option("--levels", levels, "vertex percentages of the levels (default 100,50,20,8)");
 
+  ImageArgs segment_args;
+  std::string segment_iso, segment_levels;
+  pipeline::SegmentJobOptions segment_options;
+  bool no_pictures = false;
+  auto* segment = app.add_subcommand("segment", "surface, then curvature classes, hierarchical sulci and sulcus graphs");
+  segment_args.add(segment);
+  segment->add_option("--iso", segment_iso, "isovalue (default: automatic from tissue intensities)");
+  segment->add_option("--levels", segment_levels, "vertex percentages of the levels (default 100,50,20,8)");
+  segment->add_option("--graph-steps", segment_options.segment.graph_steps,
+                      "contour-growing steps that relate two sulci (default 4)");
+  segment->add_option("--min-sulcus-area", segment_options.segment.min_sulcus_area_mm2,
+                      "smallest sulcus kept, mm^2 (default 40)");
+  segment->add_option("--majority-passes", segment_options.segment.majority_passes,
+                      "1-ring majority filter passes on concave/convex (default 2)");
+  segment->add_flag("--no-pictures", no_pictures, "do not render qc/ pictures");
+
   ImageArgs check_args;
   std::string check_iso;
   auto* check = app.add_subcommand("isovalue-check",
@@ -157,6 +195,10 @@ int run(const std::vector<std::string>& args) {
   try {
     if (*surface) return surface_command(surface_args, surface_iso, levels, joined(args));
     if (*check) return isovalue_check_command(check_args, check_iso);
+    if (*segment) {
+      segment_options.pictures = !no_pictures;
+      return segment_command(segment_args, segment_iso, segment_levels, segment_options, joined(args));
+    }
   } catch (const InvalidInputError& e) {
     std::fprintf(stderr, "brainmatch: error: %s\n", e.what());
     return 2;

@@ -9,6 +9,7 @@
 #include "brainmatch/core/progress.h"
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/mesh/gifti.h"
+#include "run_json.h"
 
 namespace brainmatch::pipeline {
 
@@ -83,8 +84,7 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
   return r;
 }
 
-void write_surface_outputs(const fs::path& dir, const SurfaceResult& r, const SurfaceOptions& o,
-                           const std::string& command_line) {
+void write_surface_levels(const fs::path& dir, const SurfaceResult& r) {
   for (std::size_t k = 0; k < r.hierarchy.levels.size(); ++k) {
     const auto& level = r.hierarchy.levels[k];
     mesh::GiftiFile g = mesh::surface_to_gifti(level.mesh);
@@ -105,7 +105,9 @@ void write_surface_outputs(const fs::path& dir, const SurfaceResult& r, const Su
     a.metadata["generated_by"] = "brainmatch " + version();
     mesh::write_gifti(dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii"), a);
   }
+}
 
+json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std::string& command_line) {
   json j;
   j["brainmatch_version"] = version();
   j["command"] = command_line;
@@ -166,7 +168,13 @@ void write_surface_outputs(const fs::path& dir, const SurfaceResult& r, const Su
   j["timings_seconds"] = stages;
   j["timings_seconds"]["total"] = total;
   j["peak_rss_bytes"] = r.peak_rss_bytes;
-  write_file_atomically(dir / "run.json", j.dump(2) + "\n");
+  return j;
+}
+
+void write_surface_outputs(const fs::path& dir, const SurfaceResult& r, const SurfaceOptions& o,
+                           const std::string& command_line) {
+  write_surface_levels(dir, r);
+  write_file_atomically(dir / "run.json", surface_run_json(r, o, command_line).dump(2) + "\n");
 }
 
 }  // namespace brainmatch::pipeline

@@ -1,0 +1,37 @@
+#pragma once
+//! \file The `segment` job: the surface job, then curvature classes, hierarchical sulci and
+//! sulcus topology graphs at every level, and their outputs.
+#include <filesystem>
+#include <string>
+
+#include "brainmatch/pipeline/surface_pipeline.h"
+#include "brainmatch/segmentation/segmentation.h"
+
+namespace brainmatch::pipeline {
+
+//! Every option of the segment job.
+struct SegmentJobOptions {
+  SurfaceOptions surface;
+  segmentation::SegmentOptions segment;
+  bool pictures = true;  //!< write qc/level-K-{classes,sulci}.png
+  void validate() const;
+};
+
+//! What the segment job computed.
+struct SegmentResult {
+  SurfaceResult surface;
+  segmentation::HierarchicalSegmentation segmentation;
+  std::vector<std::pair<std::string, double>> stage_seconds;  //!< segment stages only
+};
+
+//! Runs the surface job, then segments every level (stage timings on stderr).
+SegmentResult run_segment(const std::filesystem::path& image, const SegmentJobOptions& options);
+
+//! Writes everything write_surface_outputs() writes, plus per level K
+//! label/level-K.{classes,sulci,gyri}.label.gii, shape/level-K.curv.shape.gii,
+//! graph/level-K.{graphml,json}, graph/hierarchy.json and (with pictures) qc/ PNGs; run.json
+//! gains the segment options, counts and timings.
+void write_segment_outputs(const std::filesystem::path& dir, const SegmentResult& result,
+                           const SegmentJobOptions& options, const std::string& command_line);
+
+}  // namespace brainmatch::pipeline

@@ -1,0 +1,18 @@
+#pragma once
+// Internal to the pipeline module: the pieces of the surface job's outputs that later jobs
+// extend.
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "brainmatch/pipeline/surface_pipeline.h"
+
+namespace brainmatch::pipeline {
+
+//! surf/level-K.surf.gii and surf/level-K.ancestor.gii.
+void write_surface_levels(const std::filesystem::path& dir, const SurfaceResult& result);
+//! The run.json content of the surface job.
+nlohmann::json surface_run_json(const SurfaceResult& result, const SurfaceOptions& options,
+                                const std::string& command_line);
+
+}  // namespace brainmatch::pipeline

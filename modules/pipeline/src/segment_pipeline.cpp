@@ -1,0 +1,194 @@
+#include "brainmatch/pipeline/segment_pipeline.h"
+
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/error.h"
+#include "brainmatch/core/png.h"
+#include "brainmatch/core/progress.h"
+#include "brainmatch/mesh/gifti.h"
+#include "brainmatch/render/render.h"
+#include "brainmatch/segmentation/graph.h"
+#include "run_json.h"
+
+namespace brainmatch::pipeline {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+void SegmentJobOptions::validate() const {
+  surface.validate();
+  segment.validate();
+}
+
+SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& options) {
+  options.validate();
+  SegmentResult r;
+  r.surface = run_surface(image, options.surface);
+  StageTimer timer(options.surface.quiet);
+  timer.begin("segment");
+  r.segmentation = segmentation::segment_hierarchy(r.surface.hierarchy, options.segment);
+  std::string counts;
+  for (const auto& l : r.segmentation.levels) {
+    counts += (counts.empty() ? "" : ", ") + std::to_string(l.nodes.size()) + "/" + std::to_string(l.edges.size());
+  }
+  timer.end("sulci/edges per level " + counts);
+  r.stage_seconds = timer.stages();
+  r.surface.peak_rss_bytes = peak_rss_bytes();
+  return r;
+}
+
+namespace {
+
+mesh::GiftiArray int_array(const std::vector<int>& values, const std::string& intent, const std::string& name) {
+  mesh::GiftiArray a;
+  a.intent = intent;
+  a.is_float = false;
+  a.rows = static_cast<int>(values.size());
+  a.ints.assign(values.begin(), values.end());
+  a.metadata["Name"] = name;
+  return a;
+}
+
+mesh::GiftiArray float_array(const std::vector<double>& values, const std::string& name) {
+  mesh::GiftiArray a;
+  a.intent = "NIFTI_INTENT_SHAPE";
+  a.rows = static_cast<int>(values.size());
+  a.floats.reserve(values.size());
+  for (double v : values) a.floats.push_back(static_cast<float>(v));
+  a.metadata["Name"] = name;
+  return a;
+}
+
+std::array<float, 4> rgba(std::uint8_t r, std::uint8_t g, std::uint8_t b, float alpha = 1.0f) {
+  return {r / 255.0f, g / 255.0f, b / 255.0f, alpha};
+}
+
+void write_region_labels(const fs::path& path, const std::vector<int>& region, int count, const std::string& prefix,
+                         const std::string& name) {
+  mesh::GiftiFile f;
+  f.metadata["generated_by"] = "brainmatch " + version();
+  f.labels.push_back({0, "none", {0.8f, 0.8f, 0.8f, 0.0f}});
+  for (int i = 1; i <= count; ++i) {
+    const auto c = render::label_colour(i);
+    f.labels.push_back({i, prefix + "-" + std::to_string(i), rgba(c.r, c.g, c.b)});
+  }
+  f.arrays.push_back(int_array(region, "NIFTI_INTENT_LABEL", name));
+  mesh::write_gifti(path, f);
+}
+
+std::vector<render::Rgb> class_colours(const curvature::Curvature& c) {
+  std::vector<render::Rgb> out;
+  out.reserve(c.classes.size());
+  for (auto cls : c.classes) {
+    const auto col = curvature::class_colour(cls);
+    out.push_back({col[0], col[1], col[2]});
+  }
+  return out;
+}
+
+void write_pictures(const fs::path& dir, int k, const mesh::TriangleMesh& m,
+                    const segmentation::LevelSegmentation& seg) {
+  render::RenderOptions o;
+  o.width = 640;
+  o.height = 520;
+  const std::vector<render::View> views{render::View::kLeft, render::View::kRight, render::View::kTop};
+  write_png(dir / "qc" / ("level-" + std::to_string(k) + "-classes.png"),
+            render::render_views(m, class_colours(seg.curvature), views, o));
+  // Sulci coloured by id on grey, gyri in a light tone; the graph on top.
+  std::vector<render::Rgb> colours(static_cast<std::size_t>(m.vertex_count()));
+  for (int v = 0; v < m.vertex_count(); ++v) {
+    colours[v] = seg.sulcus[v] > 0 ? render::label_colour(seg.sulcus[v]) : render::Rgb{225, 225, 225};
+  }
+  // Nodes are drawn at the sulcus vertex nearest to the centroid (the centroid of a fold
+  // lies inside the brain), so the surface hides the nodes of the far side.
+  render::GraphOverlay g;
+  std::vector<double> best(seg.nodes.size(), std::numeric_limits<double>::infinity());
+  g.nodes.assign(seg.nodes.size(), Eigen::Vector3d::Zero());
+  for (int v = 0; v < m.vertex_count(); ++v) {
+    const int s = seg.sulcus[v];
+    if (s == 0) continue;
+    const double d = (m.vertices[v] - seg.nodes[s - 1].centroid).squaredNorm();
+    if (d < best[s - 1]) {
+      best[s - 1] = d;
+      g.nodes[s - 1] = m.vertices[v];
+    }
+  }
+  for (const auto& e : seg.edges) g.edges.emplace_back(e.a - 1, e.b - 1);
+  o.graph_through_surface = false;
+  o.occlusion_tolerance_mm = 3.0;
+  o.occluded_graph_opacity = 0.35;
+  write_png(dir / "qc" / ("level-" + std::to_string(k) + "-sulci.png"), render::render_views(m, colours, views, o, &g));
+}
+
+}  // namespace
+
+void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
+                           const std::string& command_line) {
+  write_surface_levels(dir, r.surface);
+  const auto& levels = r.segmentation.levels;
+  json hierarchy_json = {{"levels", json::array()}};
+  Stopwatch watch;
+  for (std::size_t k = 0; k < levels.size(); ++k) {
+    const auto& seg = levels[k];
+    const auto& m = r.surface.hierarchy.levels[k].mesh;
+    const std::string K = std::to_string(k);
+    // Classes with the Table 1 names and colours.
+    mesh::GiftiFile classes;
+    classes.metadata["generated_by"] = "brainmatch " + version();
+    classes.labels.push_back({0, "unknown", {0, 0, 0, 0}});
+    for (int c = 1; c <= 4; ++c) {
+      const auto cls = static_cast<curvature::SurfaceClass>(c);
+      const auto col = curvature::class_colour(cls);
+      classes.labels.push_back({c, curvature::class_name(cls), rgba(col[0], col[1], col[2])});
+    }
+    std::vector<int> class_ids;
+    class_ids.reserve(seg.curvature.classes.size());
+    for (auto c : seg.curvature.classes) class_ids.push_back(static_cast<int>(c));
+    classes.arrays.push_back(int_array(class_ids, "NIFTI_INTENT_LABEL", "curvature class (Table 1)"));
+    mesh::write_gifti(dir / "label" / ("level-" + K + ".classes.label.gii"), classes);
+    write_region_labels(dir / "label" / ("level-" + K + ".sulci.label.gii"), seg.sulcus,
+                        static_cast<int>(seg.nodes.size()), "sulcus", "sulcus id");
+    write_region_labels(dir / "label" / ("level-" + K + ".gyri.label.gii"), seg.gyrus,
+                        static_cast<int>(seg.gyrus_parent.size()) - 1, "gyrus", "gyrus id");
+    mesh::GiftiFile shape;
+    shape.metadata["generated_by"] = "brainmatch " + version();
+    shape.arrays.push_back(float_array(seg.curvature.mean, "mean curvature (1/mm), Meyer et al."));
+    shape.arrays.push_back(float_array(seg.curvature.gaussian, "Gaussian curvature (1/mm^2), Meyer et al."));
+    shape.arrays.push_back(float_array(seg.curvature.kdir_dot_normal, "Kdir . n (section 6.1)"));
+    shape.arrays.push_back(float_array(seg.curvature.angle_deficit, "angle deficit (rad, section 6.2)"));
+    mesh::write_gifti(dir / "shape" / ("level-" + K + ".curv.shape.gii"), shape);
+    const auto graph = segmentation::make_graph(seg);
+    write_file_atomically(dir / "graph" / ("level-" + K + ".graphml"), segmentation::to_graphml(graph));
+    write_file_atomically(dir / "graph" / ("level-" + K + ".json"), segmentation::to_json(graph, static_cast<int>(k)));
+    json sulci = json::array();
+    for (const auto& n : seg.nodes) sulci.push_back({{"id", n.id}, {"parent", n.parent}, {"area_mm2", n.area_mm2}});
+    hierarchy_json["levels"].push_back({{"level", k},
+                                        {"parent_level", k + 1 < levels.size() ? json(k + 1) : json(nullptr)},
+                                        {"sulci", sulci}});
+    if (o.pictures) write_pictures(dir, static_cast<int>(k), m, seg);
+  }
+  write_file_atomically(dir / "graph" / "hierarchy.json", hierarchy_json.dump(1) + "\n");
+  const double write_seconds = watch.seconds();
+
+  json j = surface_run_json(r.surface, o.surface, command_line);
+  j["options"]["majority_passes"] = o.segment.majority_passes;
+  j["options"]["min_sulcus_area_mm2"] = o.segment.min_sulcus_area_mm2;
+  j["options"]["graph_steps"] = o.segment.graph_steps;
+  j["options"]["pictures"] = o.pictures;
+  for (std::size_t k = 0; k < levels.size(); ++k) {
+    j["levels"][k]["sulci"] = levels[k].nodes.size();
+    j["levels"][k]["graph_edges"] = levels[k].edges.size();
+    j["levels"][k]["gyri"] = levels[k].gyrus_parent.size() - 1;
+  }
+  j["counts"]["orphan_concave_vertices"] = r.segmentation.orphan_vertices;
+  for (const auto& [name, s] : r.stage_seconds) {
+    j["timings_seconds"][name] = s;
+    j["timings_seconds"]["total"] = j["timings_seconds"]["total"].get<double>() + s;
+  }
+  j["timings_seconds"]["write_outputs"] = write_seconds;
+  write_file_atomically(dir / "run.json", j.dump(2) + "\n");
+}
+
+}  // namespace brainmatch::pipeline
