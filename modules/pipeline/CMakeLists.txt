@@ -1,4 +1,4 @@
 brainmatch_module(pipeline
   SOURCES src/surface_pipeline.cpp src/segment_pipeline.cpp
   PUBLIC_DEPS brainmatch::volume brainmatch::mesh brainmatch::hierarchy brainmatch::segmentation
-  PRIVATE_DEPS brainmatch::isosurface brainmatch::core brainmatch::render nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS brainmatch::isosurface brainmatch::core brainmatch::render nlohmann_json::nlohmann_json Threads::Threads)

@@ -1,6 +1,8 @@
 #include "brainmatch/pipeline/segment_pipeline.h"
 
+#include <atomic>
 #include <limits>
+#include <thread>
 #include <nlohmann/json.hpp>
 
 #include "brainmatch/core/atomic_file.h"
@@ -126,13 +128,31 @@ void write_pictures(const fs::path& dir, int k, const mesh::TriangleMesh& m,
 
 void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
                            const std::string& command_line) {
-  write_surface_levels(dir, r.surface);
-  const auto& levels = r.segmentation.levels;
-  json hierarchy_json = {{"levels", json::array()}};
   Stopwatch watch;
+  const auto& levels = r.segmentation.levels;
+  // Pictures are independent of each other and of the files: two threads render them while
+  // this thread writes the files. Each picture depends only on its level, so the bytes do
+  // not depend on the scheduling.
+  std::atomic<int> next_picture{0};
+  std::vector<std::string> picture_errors(2);
+  auto render_worker = [&](int worker) {
+    try {
+      for (int k = next_picture++; k < static_cast<int>(levels.size()); k = next_picture++) {
+        write_pictures(dir, k, r.surface.hierarchy.levels[k].mesh, levels[k]);
+      }
+    } catch (const std::exception& e) {
+      picture_errors[worker] = e.what();
+      next_picture = static_cast<int>(levels.size());
+    }
+  };
+  std::vector<std::thread> workers;
+  if (o.pictures) {
+    for (int w = 0; w < 2; ++w) workers.emplace_back(render_worker, w);
+  }
+  write_surface_levels(dir, r.surface);
+  json hierarchy_json = {{"levels", json::array()}};
   for (std::size_t k = 0; k < levels.size(); ++k) {
     const auto& seg = levels[k];
-    const auto& m = r.surface.hierarchy.levels[k].mesh;
     const std::string K = std::to_string(k);
     // Classes with the Table 1 names and colours.
     mesh::GiftiFile classes;
@@ -167,7 +187,10 @@ void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const Se
     hierarchy_json["levels"].push_back({{"level", k},
                                         {"parent_level", k + 1 < levels.size() ? json(k + 1) : json(nullptr)},
                                         {"sulci", sulci}});
-    if (o.pictures) write_pictures(dir, static_cast<int>(k), m, seg);
+  }
+  for (auto& t : workers) t.join();
+  for (const auto& e : picture_errors) {
+    if (!e.empty()) throw IoError("qc pictures: " + e);
   }
   write_file_atomically(dir / "graph" / "hierarchy.json", hierarchy_json.dump(1) + "\n");
   const double write_seconds = watch.seconds();
