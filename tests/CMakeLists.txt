@@ -12,3 +12,6 @@ add_test(NAME cli.surface_end_to_end
 add_test(NAME cli.bad_input
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_input.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+add_test(NAME cli.segment_end_to_end
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/segment_end_to_end.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
