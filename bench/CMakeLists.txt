@@ -3,3 +3,6 @@ add_executable(bench_hierarchy hierarchy_peer.cpp)
 target_link_libraries(bench_hierarchy PRIVATE brainmatch::hierarchy brainmatch::mesh OpenMeshCore OpenMeshTools)
 target_compile_options(bench_hierarchy PRIVATE -Wno-maybe-uninitialized)  # inside OpenMesh headers
 set_target_properties(bench_hierarchy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+add_executable(bench_marching_cubes marching_cubes_threads.cpp)
+target_link_libraries(bench_marching_cubes PRIVATE brainmatch::isosurface brainmatch::volume)
+set_target_properties(bench_marching_cubes PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

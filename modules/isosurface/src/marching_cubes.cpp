@@ -4,6 +4,8 @@
 #include <array>
 #include <cstdint>
 #include <vector>
+#include <atomic>
+#include <thread>
 
 namespace brainmatch::isosurface {
 
@@ -135,72 +137,97 @@ const Table& table() {
 
 }  // namespace
 
-mesh::TriangleMesh marching_cubes(const volume::Volume& volume, double iso) {
+namespace {
+
+// Marching cubes over the cell slabs [k_begin, k_end) of a volume, with its own vertex list.
+// The vertices of the chunk's first and last corner planes are recorded by cell edge so that
+// neighbouring chunks can be stitched together.
+struct Chunk {
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<std::array<int, 3>> faces;
+  std::vector<int> bottom_x, bottom_y;  // ids on corner plane k_begin, per (i, j), or -1
+  std::vector<int> top_x, top_y;        // ids on corner plane k_end
+};
+
+// For the column of corners (i, j), (i, j+1) in planes k and k+1: bit 0, 1, 2, 3. Spread
+// to the cell-state bits of corner x = 0: (x, y, z) -> bit x + 2y + 4z.
+constexpr std::array<int, 16> make_spread() {
+  std::array<int, 16> t{};
+  for (int c = 0; c < 16; ++c) t[c] = (c & 1) | ((c >> 1 & 1) << 2) | ((c >> 2 & 1) << 4) | ((c >> 3 & 1) << 6);
+  return t;
+}
+constexpr std::array<int, 16> kSpread = make_spread();
+
+void extract_chunk(const volume::Volume& volume, double iso, int k_begin, int k_end, Chunk& out) {
   const auto& g = volume.geometry;
-  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
-  mesh::TriangleMesh out;
-  if (nx < 2 || ny < 2 || nz < 2) return out;
+  const int nx = g.size[0], ny = g.size[1];
   const Table& tab = table();
   const float fiso = static_cast<float>(iso);
   const std::size_t plane = static_cast<std::size_t>(nx) * ny;
-
-  // Inside flags of two corner planes; vertex ids of the x/y edges in two planes and the
-  // z edges between them.
   std::vector<std::uint8_t> in0(plane), in1(plane);
+  // Vertex ids of the x and y edges of the lower (0) and upper (1) corner planes of the
+  // current slab and of its z edges. Entries are never cleared: an id is current when it is
+  // at least the first id made for that plane (see `valid`).
   std::vector<int> xe0(plane, -1), xe1(plane, -1), ye0(plane, -1), ye1(plane, -1), ze(plane, -1);
   auto fill_inside = [&](std::vector<std::uint8_t>& flags, int k) {
-    const float* p = volume.voxels.data() + plane * k;
+    const float* p = volume.voxels.data() + plane * static_cast<std::size_t>(k);
     for (std::size_t i = 0; i < plane; ++i) flags[i] = p[i] > fiso ? 1 : 0;
   };
   const bool flip = g.flips_handedness();
   constexpr double kMinT = 1e-3;
-
   auto make_vertex = [&](int i, int j, int k, int axis) {
-    int di = axis == 0, dj = axis == 1, dk = axis == 2;
+    const int di = axis == 0, dj = axis == 1, dk = axis == 2;
     const double a = volume.at(i, j, k);
     const double b = volume.at(i + di, j + dj, k + dk);
-    double t = (iso - a) / (b - a);
-    t = std::clamp(t, kMinT, 1.0 - kMinT);
-    Eigen::Vector3d ijk(i + t * di, j + t * dj, k + t * dk);
-    out.vertices.push_back(g.to_world(ijk));
-    return out.vertex_count() - 1;
+    const double t = std::clamp((iso - a) / (b - a), kMinT, 1.0 - kMinT);
+    out.vertices.push_back(g.to_world(Eigen::Vector3d(i + t * di, j + t * dj, k + t * dk)));
+    return static_cast<int>(out.vertices.size()) - 1;
   };
 
-  fill_inside(in0, 0);
-  for (int k = 0; k + 1 < nz; ++k) {
+  int lower_start = 0;  // first id made while the lower plane was current
+  fill_inside(in0, k_begin);
+  std::vector<int> column(static_cast<std::size_t>(nx));
+  for (int k = k_begin; k < k_end; ++k) {
     fill_inside(in1, k + 1);
-    std::fill(ze.begin(), ze.end(), -1);
+    const int upper_start = static_cast<int>(out.vertices.size());
     for (int j = 0; j + 1 < ny; ++j) {
       const std::size_t row = static_cast<std::size_t>(j) * nx;
-      for (int i = 0; i + 1 < nx; ++i) {
+      for (int i = 0; i < nx; ++i) {
         const std::size_t p = row + i;
-        const int state = in0[p] | (in0[p + 1] << 1) | (in0[p + nx] << 2) | (in0[p + nx + 1] << 3) |
-                          (in1[p] << 4) | (in1[p + 1] << 5) | (in1[p + nx] << 6) |
-                          (in1[p + nx + 1] << 7);
-        // Corner index bits are (x, y, z) = (1, 2, 4); the state above uses the same order.
+        column[i] = in0[p] | (in0[p + nx] << 1) | (in1[p] << 2) | (in1[p + nx] << 3);
+      }
+      for (int i = 0; i + 1 < nx; ++i) {
+        const int state = kSpread[column[i]] | (kSpread[column[i + 1]] << 1);
         if (state == 0 || state == 255) continue;
         int ids[16];
         for (int e = 0; e < 16; ++e) ids[e] = -2;
         auto edge_vertex = [&](int e) {
-            if (ids[e] == -2) {
-              const Edge& edge = kEdges[e];
-              const int ox = edge.from & 1, oy = (edge.from >> 1) & 1, oz = (edge.from >> 2) & 1;
-              const std::size_t q = static_cast<std::size_t>(j + oy) * nx + (i + ox);
-              int* slot = nullptr;
-              if (edge.axis == 0) slot = oz ? &xe1[q] : &xe0[q];
-              else if (edge.axis == 1) slot = oz ? &ye1[q] : &ye0[q];
-              else slot = &ze[q];
-              if (*slot < 0) *slot = make_vertex(i + ox, j + oy, k + oz, edge.axis);
-              ids[e] = *slot;
+          if (ids[e] == -2) {
+            const Edge& edge = kEdges[e];
+            const int ox = edge.from & 1, oy = (edge.from >> 1) & 1, oz = (edge.from >> 2) & 1;
+            const std::size_t q = static_cast<std::size_t>(j + oy) * nx + (i + ox);
+            int* slot = nullptr;
+            int first = upper_start;
+            if (edge.axis == 0) {
+              slot = oz ? &xe1[q] : &xe0[q];
+              if (!oz) first = lower_start;
+            } else if (edge.axis == 1) {
+              slot = oz ? &ye1[q] : &ye0[q];
+              if (!oz) first = lower_start;
+            } else {
+              slot = &ze[q];
             }
-            return ids[e];
+            if (*slot < first) *slot = make_vertex(i + ox, j + oy, k + oz, edge.axis);
+            ids[e] = *slot;
+          }
+          return ids[e];
         };
         const auto& centres = tab.centres[state];
         for (std::size_t c = 0; c < centres.size(); ++c) {
           Eigen::Vector3d sum = Eigen::Vector3d::Zero();
           for (int e : centres[c]) sum += out.vertices[edge_vertex(e)];
           out.vertices.push_back(sum / static_cast<double>(centres[c].size()));
-          ids[kCentreSlot + c] = out.vertex_count() - 1;
+          ids[kCentreSlot + c] = static_cast<int>(out.vertices.size()) - 1;
         }
         for (const auto& tri : tab.triangles[state]) {
           int v[3];
@@ -210,11 +237,84 @@ mesh::TriangleMesh marching_cubes(const volume::Volume& volume, double iso) {
         }
       }
     }
+    if (k == k_begin) {
+      // The chunk's first corner plane, for stitching to the chunk below.
+      out.bottom_x.resize(plane);
+      out.bottom_y.resize(plane);
+      for (std::size_t q = 0; q < plane; ++q) {
+        out.bottom_x[q] = xe0[q] >= lower_start ? xe0[q] : -1;
+        out.bottom_y[q] = ye0[q] >= lower_start ? ye0[q] : -1;
+      }
+    }
     std::swap(in0, in1);
     std::swap(xe0, xe1);
     std::swap(ye0, ye1);
-    std::fill(xe1.begin(), xe1.end(), -1);
-    std::fill(ye1.begin(), ye1.end(), -1);
+    lower_start = upper_start;
+  }
+  out.top_x.resize(plane);
+  out.top_y.resize(plane);
+  for (std::size_t q = 0; q < plane; ++q) {
+    out.top_x[q] = xe0[q] >= lower_start ? xe0[q] : -1;
+    out.top_y[q] = ye0[q] >= lower_start ? ye0[q] : -1;
+  }
+}
+
+// Fixed chunk height: the chunking, and so the output, does not depend on the thread count.
+constexpr int kSlabsPerChunk = 16;
+
+}  // namespace
+
+mesh::TriangleMesh marching_cubes(const volume::Volume& volume, double iso, int threads) {
+  const auto& g = volume.geometry;
+  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
+  mesh::TriangleMesh out;
+  if (nx < 2 || ny < 2 || nz < 2) return out;
+  table();  // build the table before the threads start
+  const int chunks = (nz - 1 + kSlabsPerChunk - 1) / kSlabsPerChunk;
+  std::vector<Chunk> parts(static_cast<std::size_t>(chunks));
+  std::atomic<int> next{0};
+  auto work = [&]() {
+    for (int c = next++; c < chunks; c = next++) {
+      extract_chunk(volume, iso, c * kSlabsPerChunk, std::min(nz - 1, (c + 1) * kSlabsPerChunk), parts[c]);
+    }
+  };
+  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  threads = std::min(threads, chunks);
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+
+  // Stitch: a chunk's first-plane vertices are the previous chunk's last-plane vertices.
+  std::size_t nv = 0, nf = 0;
+  for (const auto& p : parts) {
+    nv += p.vertices.size();
+    nf += p.faces.size();
+  }
+  out.vertices.reserve(nv);
+  out.faces.reserve(nf);
+  std::vector<int> remap;
+  const std::vector<int>* below_top_x = nullptr;
+  const std::vector<int>* below_top_y = nullptr;
+  std::vector<int> below_remap;
+  for (int c = 0; c < chunks; ++c) {
+    const Chunk& p = parts[c];
+    remap.assign(p.vertices.size(), -1);
+    if (c > 0) {
+      for (std::size_t q = 0; q < p.bottom_x.size(); ++q) {
+        if (p.bottom_x[q] >= 0) remap[p.bottom_x[q]] = below_remap[(*below_top_x)[q]];
+        if (p.bottom_y[q] >= 0) remap[p.bottom_y[q]] = below_remap[(*below_top_y)[q]];
+      }
+    }
+    for (std::size_t v = 0; v < p.vertices.size(); ++v) {
+      if (remap[v] >= 0) continue;
+      remap[v] = static_cast<int>(out.vertices.size());
+      out.vertices.push_back(p.vertices[v]);
+    }
+    for (const auto& f : p.faces) out.faces.push_back({remap[f[0]], remap[f[1]], remap[f[2]]});
+    below_top_x = &p.top_x;
+    below_top_y = &p.top_y;
+    below_remap = remap;
   }
   return out;
 }

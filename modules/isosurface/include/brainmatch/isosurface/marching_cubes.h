@@ -14,7 +14,10 @@ namespace brainmatch::isosurface {
 //! resolved the same way, separating the inside corners, so neighbouring cells agree and a
 //! closed object gives a closed, consistently oriented 2-manifold. Triangles are
 //! counter-clockwise seen from outside (normals point from bright to dark), whatever the
-//! handedness of the voxel-to-world map. Deterministic.
-mesh::TriangleMesh marching_cubes(const volume::Volume& volume, double iso);
+//! handedness of the voxel-to-world map. Loops whose fan would join two vertices of one cell
+//! face get a vertex at their centre. The volume is cut into fixed slabs of cells processed
+//! by `threads` threads (0: one per core) and stitched in slab order, so the output is the
+//! same for any thread count.
+mesh::TriangleMesh marching_cubes(const volume::Volume& volume, double iso, int threads = 0);
 
 }  // namespace brainmatch::isosurface
