@@ -119,3 +119,21 @@ TEST(MarchingCubes, SameInputSameOutput) {
   EXPECT_EQ(m1.faces, m2.faces);
   EXPECT_EQ(m1.vertices, m2.vertices);
 }
+
+TEST(MarchingCubes, SameOutputForOneAndSeveralThreads) {
+  // 60 slabs: several fixed chunks, stitched in order whatever the thread count.
+  volume::VolumeGeometry g = shapes::oblique_geometry({40, 44, 61}, Eigen::Vector3d(1, 1, 0.8),
+                                                      shapes::rotation(10, Eigen::Vector3d(0, 1, 1)), kCentre);
+  const auto vol = shapes::sample(g, [&](const Eigen::Vector3d& p) {
+    return shapes::torus_field(p, kCentre, Eigen::Vector3d(1, 0, 1), 11, 4) + 0.3 * std::sin(p[0] * 1.7);
+  });
+  const auto one = isosurface::marching_cubes(vol, 0.0, 1);
+  for (int threads : {2, 3, 8}) {
+    const auto many = isosurface::marching_cubes(vol, 0.0, threads);
+    EXPECT_EQ(one.faces, many.faces) << threads;
+    EXPECT_EQ(one.vertices, many.vertices) << threads;
+  }
+  EXPECT_TRUE(mesh::analyze_topology(one).is_closed_manifold() || mesh::analyze_topology(one).boundary_edges == 0);
+  EXPECT_EQ(mesh::analyze_topology(one).boundary_edges, 0);
+  EXPECT_EQ(mesh::analyze_topology(one).non_manifold_edges, 0);
+}
