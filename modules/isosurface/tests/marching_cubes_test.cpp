@@ -133,7 +133,6 @@ TEST(MarchingCubes, SameOutputForOneAndSeveralThreads) {
     EXPECT_EQ(one.faces, many.faces) << threads;
     EXPECT_EQ(one.vertices, many.vertices) << threads;
   }
-  EXPECT_TRUE(mesh::analyze_topology(one).is_closed_manifold() || mesh::analyze_topology(one).boundary_edges == 0);
   EXPECT_EQ(mesh::analyze_topology(one).boundary_edges, 0);
   EXPECT_EQ(mesh::analyze_topology(one).non_manifold_edges, 0);
 }
