@@ -105,7 +105,8 @@ int main(int argc, char** argv) {
     }
     peer.push_back(seconds_since(t));
   }
-  std::printf("hierarchy of %d vertices to 100/50/20/8 %%, median of %d runs\n", input.vertex_count(), repeats);
+  std::printf("hierarchy of %d vertices to 100/50/20/8 %%, median of %d runs\n", input.vertex_count(),
+              repeats);
   std::printf("  brainmatch (own engine, bucketed length queue): %.3f s, levels", median(ours));
   for (int c : our_counts) std::printf(" %d", c);
   std::printf("\n  OpenMesh Decimater + midpoint length module:    %.3f s, levels", median(peer));

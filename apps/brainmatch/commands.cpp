@@ -60,7 +60,8 @@ struct ImageArgs {
     cmd->add_option("--volume", volume, "which volume (0-based) of a 4-D image");
     cmd->add_option("--series", series, "which DICOM series (UID) when the folder holds several");
     cmd->add_option("--max-memory-gb", max_memory_gb, "refuse images larger than this (default 8)");
-    cmd->add_option("--smooth-sigma", smooth_sigma, "Gaussian sigma in mm (default: 3x3x3 discrete Gaussian)");
+    cmd->add_option("--smooth-sigma", smooth_sigma,
+                    "Gaussian sigma in mm (default: 3x3x3 discrete Gaussian)");
     cmd->add_flag("--no-smooth", no_smooth, "do not smooth the volume");
     cmd->add_option("--surface", surface, "white (grey/white boundary, default) or pial (CSF/grey)")
         ->check(CLI::IsMember({"white", "pial"}));
@@ -115,7 +116,8 @@ int segment_command(const ImageArgs& a, const std::string& iso, const std::strin
   pipeline::check_output_folder(a.out);
   const auto result = pipeline::run_segment(a.image, o);
   pipeline::write_segment_outputs(a.out, result, o, command_line);
-  std::fprintf(stderr, "[brainmatch] wrote surfaces, labels, curvature, graphs and pictures to %s/ (see run.json)\n",
+  std::fprintf(stderr,
+               "[brainmatch] wrote surfaces, labels, curvature, graphs and pictures to %s/ (see run.json)\n",
                a.out.c_str());
   return 0;
 }
@@ -167,7 +169,8 @@ int run(const std::vector<std::string>& args) {
   std::string segment_iso, segment_levels;
   pipeline::SegmentJobOptions segment_options;
   bool no_pictures = false;
-  auto* segment = app.add_subcommand("segment", "surface, then curvature classes, hierarchical sulci and sulcus graphs");
+  auto* segment =
+      app.add_subcommand("segment", "surface, then curvature classes, hierarchical sulci and sulcus graphs");
   segment_args.add(segment);
   segment->add_option("--iso", segment_iso, "isovalue (default: automatic from tissue intensities)");
   segment->add_option("--levels", segment_levels, "vertex percentages of the levels (default 100,50,20,8)");

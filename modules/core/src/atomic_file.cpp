@@ -14,8 +14,8 @@ namespace fs = std::filesystem;
 
 fs::path temporary_sibling(const fs::path& path) {
   static std::atomic<unsigned> counter{0};
-  const std::string name = "." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) +
-                           "-" + std::to_string(counter++);
+  const std::string name =
+      "." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
   return path.parent_path() / name;
 }
 
@@ -34,8 +34,7 @@ void write_file_atomically(const fs::path& path, const std::string& bytes) {
   if (path.has_parent_path()) {
     fs::create_directories(path.parent_path(), ec);
     if (ec) {
-      throw IoError(path.parent_path().string() + ": cannot create the output folder (" +
-                    ec.message() + ")");
+      throw IoError(path.parent_path().string() + ": cannot create the output folder (" + ec.message() + ")");
     }
   }
   const fs::path tmp = temporary_sibling(path);
@@ -43,8 +42,8 @@ void write_file_atomically(const fs::path& path, const std::string& bytes) {
   if (f == nullptr) {
     throw IoError(path.string() + ": cannot open for writing; check the output folder is writable");
   }
-  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size() &&
-                  std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
+  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size() && std::fflush(f) == 0 &&
+                  ::fsync(::fileno(f)) == 0;
   const bool closed = std::fclose(f) == 0;
   if (!ok || !closed) {
     fs::remove(tmp, ec);

@@ -21,8 +21,7 @@ void put_chunk(std::string& out, const char* type, const std::string& data) {
   std::string body(type, 4);
   body += data;
   out += body;
-  const auto crc = ::crc32(0L, reinterpret_cast<const Bytef*>(body.data()),
-                           static_cast<uInt>(body.size()));
+  const auto crc = ::crc32(0L, reinterpret_cast<const Bytef*>(body.data()), static_cast<uInt>(body.size()));
   put_u32(out, static_cast<std::uint32_t>(crc));
 }
 
@@ -49,9 +48,8 @@ std::string encode_png(const RgbImage& image) {
   }
   uLongf size = ::compressBound(static_cast<uLong>(raw.size()));
   std::string z(size, '\0');
-  if (::compress2(reinterpret_cast<Bytef*>(z.data()), &size,
-                  reinterpret_cast<const Bytef*>(raw.data()), static_cast<uLong>(raw.size()),
-                  6) != Z_OK) {
+  if (::compress2(reinterpret_cast<Bytef*>(z.data()), &size, reinterpret_cast<const Bytef*>(raw.data()),
+                  static_cast<uLong>(raw.size()), 6) != Z_OK) {
     throw IoError("encode_png: zlib compression failed");
   }
   z.resize(size);

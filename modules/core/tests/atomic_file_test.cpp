@@ -1,11 +1,12 @@
-#include <unistd.h>
+#include "brainmatch/core/atomic_file.h"
+
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
-#include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
 
 namespace fs = std::filesystem;

@@ -1,7 +1,7 @@
+#include "brainmatch/core/png.h"
+
 #include <gtest/gtest.h>
 #include <zlib.h>
-
-#include "brainmatch/core/png.h"
 
 using namespace brainmatch;
 

@@ -8,20 +8,28 @@ namespace brainmatch::curvature {
 
 std::string class_name(SurfaceClass c) {
   switch (c) {
-    case SurfaceClass::kConvexHyperbolic: return "convex-hyperbolic";
-    case SurfaceClass::kConvexElliptic: return "convex-elliptic";
-    case SurfaceClass::kConcaveHyperbolic: return "concave-hyperbolic";
-    case SurfaceClass::kConcaveElliptic: return "concave-elliptic";
+    case SurfaceClass::kConvexHyperbolic:
+      return "convex-hyperbolic";
+    case SurfaceClass::kConvexElliptic:
+      return "convex-elliptic";
+    case SurfaceClass::kConcaveHyperbolic:
+      return "concave-hyperbolic";
+    case SurfaceClass::kConcaveElliptic:
+      return "concave-elliptic";
   }
   return "unknown";
 }
 
 std::array<std::uint8_t, 3> class_colour(SurfaceClass c) {
   switch (c) {
-    case SurfaceClass::kConvexHyperbolic: return {0, 170, 0};     // green
-    case SurfaceClass::kConvexElliptic: return {235, 210, 0};     // yellow
-    case SurfaceClass::kConcaveHyperbolic: return {30, 60, 220};  // blue
-    case SurfaceClass::kConcaveElliptic: return {220, 20, 20};    // red
+    case SurfaceClass::kConvexHyperbolic:
+      return {0, 170, 0};  // green
+    case SurfaceClass::kConvexElliptic:
+      return {235, 210, 0};  // yellow
+    case SurfaceClass::kConcaveHyperbolic:
+      return {30, 60, 220};  // blue
+    case SurfaceClass::kConcaveElliptic:
+      return {220, 20, 20};  // red
   }
   return {128, 128, 128};
 }
@@ -54,7 +62,8 @@ Curvature compute_curvature(const mesh::TriangleMesh& m) {
     const Eigen::Vector3d* p[3] = {&m.vertices[f[0]], &m.vertices[f[1]], &m.vertices[f[2]]};
     const Eigen::Vector3d normal = (*p[1] - *p[0]).cross(*p[2] - *p[0]);
     const double double_area = normal.norm();
-    const Eigen::Vector3d unit = double_area > 0 ? Eigen::Vector3d(normal / double_area) : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d unit =
+        double_area > 0 ? Eigen::Vector3d(normal / double_area) : Eigen::Vector3d::Zero();
     double theta[3], cot[3];
     for (int k = 0; k < 3; ++k) {
       const Eigen::Vector3d u = *p[(k + 1) % 3] - *p[k], v = *p[(k + 2) % 3] - *p[k];

@@ -1,9 +1,10 @@
+#include "brainmatch/curvature/curvature.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <map>
 
-#include "brainmatch/curvature/curvature.h"
 #include "brainmatch/hierarchy/hierarchy.h"
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/testing/shapes.h"
@@ -17,11 +18,11 @@ namespace {
 mesh::TriangleMesh icosphere(int levels, double r) {
   const double t = (1 + std::sqrt(5.0)) / 2;
   mesh::TriangleMesh m;
-  m.vertices = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  m.faces = {{0, 11, 5}, {0, 5, 1}, {0, 1, 7}, {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-             {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
-             {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
+  m.vertices = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+                {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
+  m.faces = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+             {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+             {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
   for (int l = 0; l < levels; ++l) {
     std::map<std::pair<int, int>, int> mid;
     auto midpoint = [&](int a, int b) {
@@ -51,7 +52,8 @@ mesh::TriangleMesh torus(double R, double r, int nu, int nv) {
   for (int i = 0; i < nu; ++i)
     for (int j = 0; j < nv; ++j) {
       const double u = 2 * M_PI * i / nu, v = 2 * M_PI * j / nv;
-      m.vertices.emplace_back((R + r * std::cos(v)) * std::cos(u), (R + r * std::cos(v)) * std::sin(u), r * std::sin(v));
+      m.vertices.emplace_back((R + r * std::cos(v)) * std::cos(u), (R + r * std::cos(v)) * std::sin(u),
+                              r * std::sin(v));
     }
   auto id = [&](int i, int j) { return ((i + nu) % nu) * nv + (j + nv) % nv; };
   for (int i = 0; i < nu; ++i)
@@ -64,7 +66,8 @@ mesh::TriangleMesh torus(double R, double r, int nu, int nv) {
 
 // Surface of revolution about z: radius R0 (1 - g exp(-((phi - pi/2) / w)^2)) at polar
 // angle phi: a sphere with a groove around its equator.
-mesh::TriangleMesh grooved_sphere(double R0, double g, double w, int nphi, int ntheta, std::vector<double>* phis) {
+mesh::TriangleMesh grooved_sphere(double R0, double g, double w, int nphi, int ntheta,
+                                  std::vector<double>* phis) {
   mesh::TriangleMesh m;
   auto radius = [&](double phi) { return R0 * (1 - g * std::exp(-std::pow((phi - M_PI / 2) / w, 2))); };
   m.vertices.emplace_back(0, 0, radius(0));
@@ -73,7 +76,8 @@ mesh::TriangleMesh grooved_sphere(double R0, double g, double w, int nphi, int n
     const double phi = M_PI * i / nphi;
     for (int j = 0; j < ntheta; ++j) {
       const double th = 2 * M_PI * j / ntheta, rr = radius(phi);
-      m.vertices.emplace_back(rr * std::sin(phi) * std::cos(th), rr * std::sin(phi) * std::sin(th), rr * std::cos(phi));
+      m.vertices.emplace_back(rr * std::sin(phi) * std::cos(th), rr * std::sin(phi) * std::sin(th),
+                              rr * std::cos(phi));
       phis->push_back(phi);
     }
   }
@@ -162,7 +166,8 @@ TEST(Curvature, MarchingCubesSphereIsConvexEllipticAlmostEverywhere) {
   const Eigen::Vector3d centre(1, 2, 3);
   const auto g = shapes::oblique_geometry({70, 64, 60}, Eigen::Vector3d(0.9, 1.0, 1.1),
                                           shapes::rotation(20, Eigen::Vector3d(1, 0, 1)), centre);
-  const auto vol = shapes::sample(g, [&](const Eigen::Vector3d& p) { return shapes::sphere_field(p, centre, 25); });
+  const auto vol =
+      shapes::sample(g, [&](const Eigen::Vector3d& p) { return shapes::sphere_field(p, centre, 25); });
   const auto h = hierarchy::build_hierarchy(isosurface::marching_cubes(vol, 0.0));
   const double min_fraction[4] = {0.98, 0.995, 0.995, 0.995};
   for (int k = 0; k < 4; ++k) {

@@ -72,7 +72,8 @@ class Collapser {
     for (int f = 0; f < input.face_count(); ++f) {
       for (int k = 0; k < 3; ++k) {
         const int v = faces_[f][k];
-        if (v < 0 || v >= nv) throw TopologyError("hierarchy: face " + std::to_string(f) + " has an invalid vertex index");
+        if (v < 0 || v >= nv)
+          throw TopologyError("hierarchy: face " + std::to_string(f) + " has an invalid vertex index");
         vertex_faces_[v].push_back(f);
       }
     }
@@ -162,7 +163,9 @@ class Collapser {
     std::vector<int> out, back;
     for (int v = 0; v < static_cast<int>(pos_.size()); ++v) {
       const auto& fs = vertex_faces_[v];
-      if (fs.empty()) throw TopologyError("hierarchy: vertex " + std::to_string(v) + " has no face; the input must be a closed 2-manifold");
+      if (fs.empty())
+        throw TopologyError("hierarchy: vertex " + std::to_string(v) +
+                            " has no face; the input must be a closed 2-manifold");
       // Around a manifold vertex, "next" and "previous" vertices of its faces are the same
       // set, each once, and following next -> face -> next visits one single fan.
       out.clear();
@@ -176,8 +179,9 @@ class Collapser {
       std::sort(a.begin(), a.end());
       std::sort(b.begin(), b.end());
       if (std::adjacent_find(a.begin(), a.end()) != a.end() || a != b) {
-        throw TopologyError("hierarchy: the surface is open, non-manifold or inconsistently oriented at vertex " +
-                            std::to_string(v) + "; the input must be a closed, oriented 2-manifold");
+        throw TopologyError(
+            "hierarchy: the surface is open, non-manifold or inconsistently oriented at vertex " +
+            std::to_string(v) + "; the input must be a closed, oriented 2-manifold");
       }
       // Single fan: walk from the first face through shared edges.
       std::size_t steps = 0;
@@ -188,8 +192,9 @@ class Collapser {
         ++steps;
       } while (cur != out[0] && steps <= out.size());
       if (steps != out.size()) {
-        throw TopologyError("hierarchy: vertex " + std::to_string(v) +
-                            " joins several sheets of surface (non-manifold vertex); the input must be a 2-manifold");
+        throw TopologyError(
+            "hierarchy: vertex " + std::to_string(v) +
+            " joins several sheets of surface (non-manifold vertex); the input must be a 2-manifold");
       }
     }
   }
@@ -229,8 +234,8 @@ class Collapser {
         const Eigen::Vector3d before = (q[1] - q[0]).cross(q[2] - q[0]);
         const Eigen::Vector3d after = (r[1] - r[0]).cross(r[2] - r[0]);
         const double nb = before.norm(), na = after.norm();
-        const double scale = std::max({(r[1] - r[0]).squaredNorm(), (r[2] - r[0]).squaredNorm(),
-                                       (r[2] - r[1]).squaredNorm()});
+        const double scale =
+            std::max({(r[1] - r[0]).squaredNorm(), (r[2] - r[0]).squaredNorm(), (r[2] - r[1]).squaredNorm()});
         if (na <= 1e-10 * scale) return Verdict::kDegenerate;
         if (nb > 0 && before.dot(after) < cos_max_ * nb * na) return Verdict::kFlip;
       }

@@ -1,11 +1,12 @@
+#include "brainmatch/hierarchy/hierarchy.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "brainmatch/hierarchy/hierarchy.h"
+#include "brainmatch/core/error.h"
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/mesh/triangle_mesh.h"
-#include "brainmatch/core/error.h"
 #include "brainmatch/testing/shapes.h"
 
 using namespace brainmatch;
@@ -17,18 +18,18 @@ const Eigen::Vector3d kAxis = Eigen::Vector3d(0.3, -0.2, 1.0).normalized();
 
 volume::VolumeGeometry grid() {
   return shapes::oblique_geometry({64, 60, 50}, Eigen::Vector3d(0.8, 0.9, 1.1),
-                                   shapes::rotation(25, Eigen::Vector3d(1, 1, 0)), kCentre);
+                                  shapes::rotation(25, Eigen::Vector3d(1, 1, 0)), kCentre);
 }
 
 mesh::TriangleMesh sphere_mesh(double r) {
-  const auto vol = shapes::sample(grid(), [&](const Eigen::Vector3d& p) { return shapes::sphere_field(p, kCentre, r); });
+  const auto vol =
+      shapes::sample(grid(), [&](const Eigen::Vector3d& p) { return shapes::sphere_field(p, kCentre, r); });
   return isosurface::marching_cubes(vol, 0.0);
 }
 
 mesh::TriangleMesh torus_mesh(double R, double r) {
-  const auto vol = shapes::sample(grid(), [&](const Eigen::Vector3d& p) {
-    return shapes::torus_field(p, kCentre, kAxis, R, r);
-  });
+  const auto vol = shapes::sample(
+      grid(), [&](const Eigen::Vector3d& p) { return shapes::torus_field(p, kCentre, kAxis, R, r); });
   return isosurface::marching_cubes(vol, 0.0);
 }
 
@@ -58,7 +59,8 @@ void expect_valid_ancestry(const hierarchy::SurfaceHierarchy& h, int input_verti
     // Nested: going through level k to level k+1 equals going to level k+1 directly.
     if (k + 1 < h.levels.size()) {
       for (int x = 0; x < input_vertices; ++x) {
-        EXPECT_EQ(h.map_vertex(static_cast<int>(k), l.ancestor[x], static_cast<int>(k + 1)), h.levels[k + 1].ancestor[x]);
+        EXPECT_EQ(h.map_vertex(static_cast<int>(k), l.ancestor[x], static_cast<int>(k + 1)),
+                  h.levels[k + 1].ancestor[x]);
       }
     }
   }

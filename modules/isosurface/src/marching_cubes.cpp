@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdint>
-#include <vector>
 #include <atomic>
+#include <cstdint>
 #include <thread>
+#include <vector>
 
 namespace brainmatch::isosurface {
 
@@ -153,7 +153,8 @@ struct Chunk {
 // to the cell-state bits of corner x = 0: (x, y, z) -> bit x + 2y + 4z.
 constexpr std::array<int, 16> make_spread() {
   std::array<int, 16> t{};
-  for (int c = 0; c < 16; ++c) t[c] = (c & 1) | ((c >> 1 & 1) << 2) | ((c >> 2 & 1) << 4) | ((c >> 3 & 1) << 6);
+  for (int c = 0; c < 16; ++c)
+    t[c] = (c & 1) | ((c >> 1 & 1) << 2) | ((c >> 2 & 1) << 4) | ((c >> 3 & 1) << 6);
   return t;
 }
 constexpr std::array<int, 16> kSpread = make_spread();

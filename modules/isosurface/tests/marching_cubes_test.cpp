@@ -1,9 +1,10 @@
+#include "brainmatch/isosurface/marching_cubes.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 
-#include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/mesh/triangle_mesh.h"
 #include "brainmatch/testing/shapes.h"
 
@@ -29,7 +30,8 @@ class SphereOnObliqueGrid : public ::testing::TestWithParam<bool> {};
 TEST_P(SphereOnObliqueGrid, AreaVolumeAndPositionsMatchTheSphere) {
   const double r = 15.0;
   const auto g = oblique_grid(GetParam());
-  const auto vol = shapes::sample(g, [&](const Eigen::Vector3d& p) { return shapes::sphere_field(p, kCentre, r); });
+  const auto vol =
+      shapes::sample(g, [&](const Eigen::Vector3d& p) { return shapes::sphere_field(p, kCentre, r); });
   const mesh::TriangleMesh m = isosurface::marching_cubes(vol, 0.0);
   ASSERT_GT(m.face_count(), 1000);
   EXPECT_NEAR(mesh::surface_area(m) / (4 * M_PI * r * r), 1.0, 0.01);
@@ -48,7 +50,8 @@ INSTANTIATE_TEST_SUITE_P(Handedness, SphereOnObliqueGrid, ::testing::Values(fals
 
 TEST(MarchingCubes, FaceNormalsPointOutOfTheBrightObject) {
   const auto g = oblique_grid(true);
-  const auto vol = shapes::sample(g, [&](const Eigen::Vector3d& p) { return shapes::sphere_field(p, kCentre, 12); });
+  const auto vol =
+      shapes::sample(g, [&](const Eigen::Vector3d& p) { return shapes::sphere_field(p, kCentre, 12); });
   const mesh::TriangleMesh m = isosurface::marching_cubes(vol, 0.0);
   int inward = 0;
   for (int f = 0; f < m.face_count(); ++f) {
@@ -113,7 +116,8 @@ TEST(MarchingCubes, TwoBlobsLargestComponentIsTheBiggerSphere) {
 
 TEST(MarchingCubes, SameInputSameOutput) {
   const auto g = oblique_grid(false);
-  const auto vol = shapes::sample(g, [&](const Eigen::Vector3d& p) { return shapes::sphere_field(p, kCentre, 10); });
+  const auto vol =
+      shapes::sample(g, [&](const Eigen::Vector3d& p) { return shapes::sphere_field(p, kCentre, 10); });
   const auto m1 = isosurface::marching_cubes(vol, 0.0), m2 = isosurface::marching_cubes(vol, 0.0);
   ASSERT_EQ(m1.vertex_count(), m2.vertex_count());
   EXPECT_EQ(m1.faces, m2.faces);
@@ -122,8 +126,8 @@ TEST(MarchingCubes, SameInputSameOutput) {
 
 TEST(MarchingCubes, SameOutputForOneAndSeveralThreads) {
   // 60 slabs: several fixed chunks, stitched in order whatever the thread count.
-  volume::VolumeGeometry g = shapes::oblique_geometry({40, 44, 61}, Eigen::Vector3d(1, 1, 0.8),
-                                                      shapes::rotation(10, Eigen::Vector3d(0, 1, 1)), kCentre);
+  volume::VolumeGeometry g = shapes::oblique_geometry(
+      {40, 44, 61}, Eigen::Vector3d(1, 1, 0.8), shapes::rotation(10, Eigen::Vector3d(0, 1, 1)), kCentre);
   const auto vol = shapes::sample(g, [&](const Eigen::Vector3d& p) {
     return shapes::torus_field(p, kCentre, Eigen::Vector3d(1, 0, 1), 11, 4) + 0.3 * std::sin(p[0] * 1.7);
   });

@@ -62,8 +62,8 @@ std::string base64_decode(const std::string& in) {
 std::string zlib_compress(const std::string& in) {
   uLongf size = ::compressBound(static_cast<uLong>(in.size()));
   std::string out(size, '\0');
-  if (::compress2(reinterpret_cast<Bytef*>(out.data()), &size,
-                  reinterpret_cast<const Bytef*>(in.data()), static_cast<uLong>(in.size()), 1) != Z_OK) {
+  if (::compress2(reinterpret_cast<Bytef*>(out.data()), &size, reinterpret_cast<const Bytef*>(in.data()),
+                  static_cast<uLong>(in.size()), 1) != Z_OK) {
     throw IoError("GIFTI: zlib compression failed");
   }
   out.resize(size);
@@ -175,7 +175,8 @@ std::string encode_gifti(const GiftiFile& file) {
       << "\" ArrayIndexingOrder=\"RowMajorOrder\" Dimensionality=\"" << (a.columns > 1 ? 2 : 1)
       << "\" Dim0=\"" << a.rows << "\"";
     if (a.columns > 1) x << " Dim1=\"" << a.columns << "\"";
-    x << " Encoding=\"GZipBase64Binary\" Endian=\"LittleEndian\" ExternalFileName=\"\" ExternalFileOffset=\"\">\n";
+    x << " Encoding=\"GZipBase64Binary\" Endian=\"LittleEndian\" ExternalFileName=\"\" "
+         "ExternalFileOffset=\"\">\n";
     x << metadata_xml(a.metadata, "    ");
     if (a.intent == "NIFTI_INTENT_POINTSET") {
       x << "    <CoordinateSystemTransformMatrix>\n"
@@ -231,7 +232,8 @@ GiftiFile read_gifti(const std::filesystem::path& path) {
     const auto close = xml.find('>', p);
     const std::string tag = xml.substr(p, close - p);
     const auto end = xml.find("</DataArray>", close);
-    if (end == std::string::npos) throw InvalidInputError(path.string() + ": truncated GIFTI (unclosed DataArray)");
+    if (end == std::string::npos)
+      throw InvalidInputError(path.string() + ": truncated GIFTI (unclosed DataArray)");
     const std::string body = xml.substr(close + 1, end - close - 1);
     GiftiArray a;
     a.intent = attribute(tag, "Intent");
@@ -325,19 +327,22 @@ TriangleMesh gifti_to_surface(const GiftiFile& file, const std::filesystem::path
   }
   if (points == nullptr || tris == nullptr || points->columns != 3 || tris->columns != 3 ||
       !points->is_float || tris->is_float) {
-    throw InvalidInputError(source.string() + ": not a GIFTI surface (needs float POINTSET and int TRIANGLE arrays)");
+    throw InvalidInputError(source.string() +
+                            ": not a GIFTI surface (needs float POINTSET and int TRIANGLE arrays)");
   }
   TriangleMesh mesh;
   mesh.vertices.resize(static_cast<std::size_t>(points->rows));
   for (int i = 0; i < points->rows; ++i) {
-    mesh.vertices[i] = Eigen::Vector3d(points->floats[3 * i], points->floats[3 * i + 1], points->floats[3 * i + 2]);
+    mesh.vertices[i] =
+        Eigen::Vector3d(points->floats[3 * i], points->floats[3 * i + 1], points->floats[3 * i + 2]);
   }
   mesh.faces.resize(static_cast<std::size_t>(tris->rows));
   for (int i = 0; i < tris->rows; ++i) {
     for (int k = 0; k < 3; ++k) {
       const int v = tris->ints[3 * i + k];
       if (v < 0 || v >= points->rows) {
-        throw InvalidInputError(source.string() + ": triangle " + std::to_string(i) + " refers to a missing vertex");
+        throw InvalidInputError(source.string() + ": triangle " + std::to_string(i) +
+                                " refers to a missing vertex");
       }
       mesh.faces[i][k] = v;
     }

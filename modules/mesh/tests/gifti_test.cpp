@@ -1,10 +1,11 @@
+#include "brainmatch/mesh/gifti.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
 #include "brainmatch/core/error.h"
-#include "brainmatch/mesh/gifti.h"
 
 using namespace brainmatch;
 using namespace brainmatch::mesh;

@@ -2,8 +2,8 @@
 
 #include <atomic>
 #include <limits>
-#include <thread>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
@@ -33,7 +33,8 @@ SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& option
   r.segmentation = segmentation::segment_hierarchy(r.surface.hierarchy, options.segment);
   std::string counts;
   for (const auto& l : r.segmentation.levels) {
-    counts += (counts.empty() ? "" : ", ") + std::to_string(l.nodes.size()) + "/" + std::to_string(l.edges.size());
+    counts +=
+        (counts.empty() ? "" : ", ") + std::to_string(l.nodes.size()) + "/" + std::to_string(l.edges.size());
   }
   timer.end("sulci/edges per level " + counts);
   r.stage_seconds = timer.stages();
@@ -43,7 +44,8 @@ SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& option
 
 namespace {
 
-mesh::GiftiArray int_array(const std::vector<int>& values, const std::string& intent, const std::string& name) {
+mesh::GiftiArray int_array(const std::vector<int>& values, const std::string& intent,
+                           const std::string& name) {
   mesh::GiftiArray a;
   a.intent = intent;
   a.is_float = false;
@@ -67,8 +69,8 @@ std::array<float, 4> rgba(std::uint8_t r, std::uint8_t g, std::uint8_t b, float 
   return {r / 255.0f, g / 255.0f, b / 255.0f, alpha};
 }
 
-void write_region_labels(const fs::path& path, const std::vector<int>& region, int count, const std::string& prefix,
-                         const std::string& name) {
+void write_region_labels(const fs::path& path, const std::vector<int>& region, int count,
+                         const std::string& prefix, const std::string& name) {
   mesh::GiftiFile f;
   f.metadata["generated_by"] = "brainmatch " + version();
   f.labels.push_back({0, "none", {0.8f, 0.8f, 0.8f, 0.0f}});
@@ -121,7 +123,8 @@ void write_pictures(const fs::path& dir, int k, const mesh::TriangleMesh& m,
   o.graph_through_surface = false;
   o.occlusion_tolerance_mm = 3.0;
   o.occluded_graph_opacity = 0.35;
-  write_png(dir / "qc" / ("level-" + std::to_string(k) + "-sulci.png"), render::render_views(m, colours, views, o, &g));
+  write_png(dir / "qc" / ("level-" + std::to_string(k) + "-sulci.png"),
+            render::render_views(m, colours, views, o, &g));
 }
 
 }  // namespace
@@ -181,9 +184,11 @@ void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const Se
     mesh::write_gifti(dir / "shape" / ("level-" + K + ".curv.shape.gii"), shape);
     const auto graph = segmentation::make_graph(seg);
     write_file_atomically(dir / "graph" / ("level-" + K + ".graphml"), segmentation::to_graphml(graph));
-    write_file_atomically(dir / "graph" / ("level-" + K + ".json"), segmentation::to_json(graph, static_cast<int>(k)));
+    write_file_atomically(dir / "graph" / ("level-" + K + ".json"),
+                          segmentation::to_json(graph, static_cast<int>(k)));
     json sulci = json::array();
-    for (const auto& n : seg.nodes) sulci.push_back({{"id", n.id}, {"parent", n.parent}, {"area_mm2", n.area_mm2}});
+    for (const auto& n : seg.nodes)
+      sulci.push_back({{"id", n.id}, {"parent", n.parent}, {"area_mm2", n.area_mm2}});
     hierarchy_json["levels"].push_back({{"level", k},
                                         {"parent_level", k + 1 < levels.size() ? json(k + 1) : json(nullptr)},
                                         {"sulci", sulci}});

@@ -32,11 +32,13 @@ void check_output_folder(const fs::path& dir) {
   while (!probe.empty() && !fs::exists(probe, ec)) probe = probe.parent_path();
   if (probe.empty()) probe = ".";
   if (::access(probe.c_str(), W_OK) != 0) {
-    throw InvalidInputError(dir.string() + ": the output folder is not writable (" + probe.string() + "); choose another -o");
+    throw InvalidInputError(dir.string() + ": the output folder is not writable (" + probe.string() +
+                            "); choose another -o");
   }
 }
 
-SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, volume::Volume* smoothed_out) {
+SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options,
+                          volume::Volume* smoothed_out) {
   options.validate();
   StageTimer timer(options.quiet);
   SurfaceResult r;
@@ -46,7 +48,8 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
   volume::Volume original = volume::read_volume(image, options.read, &r.info);
   r.geometry = original.geometry;
   timer.end(std::to_string(original.geometry.size[0]) + "x" + std::to_string(original.geometry.size[1]) +
-            "x" + std::to_string(original.geometry.size[2]) + " voxels, world from " + r.info.world_transform);
+            "x" + std::to_string(original.geometry.size[2]) + " voxels, world from " +
+            r.info.world_transform);
 
   timer.begin("smooth");
   volume::Volume smoothed = volume::smooth(original, options.smooth);
@@ -61,7 +64,8 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
   mesh::TriangleMesh surface = isosurface::marching_cubes(smoothed, r.isovalue.iso);
   r.marching_cubes_vertices = surface.vertex_count();
   r.marching_cubes_faces = surface.face_count();
-  timer.end(std::to_string(surface.vertex_count()) + " vertices, " + std::to_string(surface.face_count()) + " faces");
+  timer.end(std::to_string(surface.vertex_count()) + " vertices, " + std::to_string(surface.face_count()) +
+            " faces");
   if (surface.faces.empty()) {
     throw InvalidInputError(image.string() + ": no surface at isovalue " + std::to_string(r.isovalue.iso) +
                             "; choose an isovalue inside the intensity range with --iso");
@@ -76,7 +80,8 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
   timer.begin("hierarchy");
   r.hierarchy = hierarchy::build_hierarchy(surface, options.hierarchy);
   std::string counts;
-  for (const auto& l : r.hierarchy.levels) counts += (counts.empty() ? "" : ", ") + std::to_string(l.mesh.vertex_count());
+  for (const auto& l : r.hierarchy.levels)
+    counts += (counts.empty() ? "" : ", ") + std::to_string(l.mesh.vertex_count());
   timer.end("levels of " + counts + " vertices");
   r.stage_seconds = timer.stages();
   r.peak_rss_bytes = peak_rss_bytes();
@@ -118,8 +123,9 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                 {"size", r.geometry.size}};
   if (!r.info.series_uid.empty()) j["input"]["dicom_series_uid"] = r.info.series_uid;
   json affine = json::array();
-  for (int i = 0; i < 4; ++i) affine.push_back({r.geometry.voxel_to_ras(i, 0), r.geometry.voxel_to_ras(i, 1),
-                                                r.geometry.voxel_to_ras(i, 2), r.geometry.voxel_to_ras(i, 3)});
+  for (int i = 0; i < 4; ++i)
+    affine.push_back({r.geometry.voxel_to_ras(i, 0), r.geometry.voxel_to_ras(i, 1),
+                      r.geometry.voxel_to_ras(i, 2), r.geometry.voxel_to_ras(i, 3)});
   j["input"]["voxel_to_ras"] = affine;
   std::vector<double> percent;
   for (double f : o.hierarchy.fractions) percent.push_back(100.0 * f);
@@ -128,15 +134,17 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                   {"max_memory_gb", o.read.max_memory_gb},
                   {"smooth", o.smooth.enabled},
                   {"smooth_sigma_mm", o.smooth.sigma_mm},
-                  {"smooth_kernel", o.smooth.sigma_mm == 0 ? "3x3x3 discrete Gaussian, variance 1 voxel^2" : "discrete Gaussian in mm"},
+                  {"smooth_kernel", o.smooth.sigma_mm == 0 ? "3x3x3 discrete Gaussian, variance 1 voxel^2"
+                                                           : "discrete Gaussian in mm"},
                   {"surface", o.isovalue.surface == volume::SurfaceKind::kWhite ? "white" : "pial"},
                   {"iso", o.isovalue.iso ? json(*o.isovalue.iso) : json(nullptr)},
                   {"levels_percent", percent},
                   {"max_normal_change_deg", o.hierarchy.max_normal_change_deg}};
   const auto& iv = r.isovalue;
-  j["isovalue"] = {{"value", iv.iso},    {"method", iv.method},       {"white", iv.white},
-                   {"pial", iv.pial},    {"csf_class", iv.csf_class}, {"otsu2", iv.otsu2},
-                   {"otsu3", iv.otsu3},  {"otsu3_fractions", iv.fractions3},
+  j["isovalue"] = {{"value", iv.iso},           {"method", iv.method},
+                   {"white", iv.white},         {"pial", iv.pial},
+                   {"csf_class", iv.csf_class}, {"otsu2", iv.otsu2},
+                   {"otsu3", iv.otsu3},         {"otsu3_fractions", iv.fractions3},
                    {"grey_mean", iv.grey_mean}, {"brain_voxels", iv.brain_voxels}};
   j["counts"] = {{"marching_cubes_vertices", r.marching_cubes_vertices},
                  {"marching_cubes_faces", r.marching_cubes_faces},

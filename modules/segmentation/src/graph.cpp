@@ -10,7 +10,8 @@ namespace brainmatch::segmentation {
 
 SulcusGraph make_graph(const LevelSegmentation& level) {
   SulcusGraph g(level.nodes.size());
-  for (std::size_t i = 0; i < level.nodes.size(); ++i) g[static_cast<SulcusGraph::vertex_descriptor>(i)] = level.nodes[i];
+  for (std::size_t i = 0; i < level.nodes.size(); ++i)
+    g[static_cast<SulcusGraph::vertex_descriptor>(i)] = level.nodes[i];
   for (const auto& e : level.edges) {
     boost::add_edge(static_cast<SulcusGraph::vertex_descriptor>(e.a - 1),
                     static_cast<SulcusGraph::vertex_descriptor>(e.b - 1), e, g);
@@ -35,8 +36,9 @@ std::string to_graphml(const SulcusGraph& graph) {
                 boost::make_function_property_map<V, double>([&g, k](V v) { return g[v].centroid[k]; }));
     dp.property(std::string("normal_") + axes[k],
                 boost::make_function_property_map<V, double>([&g, k](V v) { return g[v].mean_normal[k]; }));
-    dp.property(std::string("direction_") + axes[k],
-                boost::make_function_property_map<V, double>([&g, k](V v) { return g[v].principal_direction[k]; }));
+    dp.property(
+        std::string("direction_") + axes[k],
+        boost::make_function_property_map<V, double>([&g, k](V v) { return g[v].principal_direction[k]; }));
   }
   dp.property("steps", boost::get(&SulcusEdge::steps, g));
   dp.property("contact_length_mm", boost::get(&SulcusEdge::contact_length_mm, g));
@@ -65,7 +67,8 @@ std::string to_json(const SulcusGraph& g, int level) {
   }
   for (auto e : boost::make_iterator_range(boost::edges(g))) {
     const SulcusEdge& d = g[e];
-    edges.push_back({{"source", d.a}, {"target", d.b}, {"steps", d.steps}, {"contact_length_mm", d.contact_length_mm}});
+    edges.push_back(
+        {{"source", d.a}, {"target", d.b}, {"steps", d.steps}, {"contact_length_mm", d.contact_length_mm}});
   }
   json j = {{"level", level}, {"nodes", nodes}, {"edges", edges}};
   return j.dump(1) + "\n";

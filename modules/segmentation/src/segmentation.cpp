@@ -14,7 +14,8 @@
 namespace brainmatch::segmentation {
 
 void SegmentOptions::validate() const {
-  if (majority_passes < 0 || majority_passes > 20) throw InvalidInputError("--majority-passes must lie in 0..20");
+  if (majority_passes < 0 || majority_passes > 20)
+    throw InvalidInputError("--majority-passes must lie in 0..20");
   if (!(min_sulcus_area_mm2 >= 0) || !std::isfinite(min_sulcus_area_mm2)) {
     throw InvalidInputError("--min-sulcus-area must be a non-negative area in mm^2");
   }
@@ -27,7 +28,8 @@ namespace {
 class PointGrid {
  public:
   PointGrid(const std::vector<Eigen::Vector3d>& points, double cell) : points_(points), cell_(cell) {
-    for (std::size_t i = 0; i < points.size(); ++i) cells_[key(cell_of(points[i]))].push_back(static_cast<int>(i));
+    for (std::size_t i = 0; i < points.size(); ++i)
+      cells_[key(cell_of(points[i]))].push_back(static_cast<int>(i));
   }
   // Distance to the nearest point (infinity when the set is empty).
   double nearest(const Eigen::Vector3d& p) const {
@@ -52,12 +54,13 @@ class PointGrid {
 
  private:
   Eigen::Vector3i cell_of(const Eigen::Vector3d& p) const {
-    return Eigen::Vector3i(static_cast<int>(std::floor(p[0] / cell_)), static_cast<int>(std::floor(p[1] / cell_)),
+    return Eigen::Vector3i(static_cast<int>(std::floor(p[0] / cell_)),
+                           static_cast<int>(std::floor(p[1] / cell_)),
                            static_cast<int>(std::floor(p[2] / cell_)));
   }
   static long long key(const Eigen::Vector3i& c) {
-    return ((static_cast<long long>(c[0]) + (1 << 20)) << 42) | ((static_cast<long long>(c[1]) + (1 << 20)) << 21) |
-           (static_cast<long long>(c[2]) + (1 << 20));
+    return ((static_cast<long long>(c[0]) + (1 << 20)) << 42) |
+           ((static_cast<long long>(c[1]) + (1 << 20)) << 21) | (static_cast<long long>(c[2]) + (1 << 20));
   }
   const std::vector<Eigen::Vector3d>& points_;
   double cell_;
@@ -88,7 +91,8 @@ std::vector<char> majority_filter(std::vector<char> flag, const mesh::VertexAdja
 // group (index 0 unused).
 std::vector<int> grow_regions(const std::vector<char>& member, const std::vector<char>& seed,
                               const std::vector<int>& group, const std::vector<double>& area,
-                              const mesh::VertexAdjacency& adj, double min_area, std::vector<int>* region_group) {
+                              const mesh::VertexAdjacency& adj, double min_area,
+                              std::vector<int>* region_group) {
   const int n = static_cast<int>(member.size());
   std::vector<int> comp(static_cast<std::size_t>(n), -1);
   struct Comp {
@@ -139,7 +143,8 @@ std::vector<int> grow_regions(const std::vector<char>& member, const std::vector
 }
 
 std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const curvature::Curvature& c,
-                                       const std::vector<int>& sulcus, const std::vector<int>& parent_of, int count) {
+                                       const std::vector<int>& sulcus, const std::vector<int>& parent_of,
+                                       int count) {
   std::vector<SulcusNode> nodes(static_cast<std::size_t>(count));
   std::vector<std::vector<int>> members(static_cast<std::size_t>(count));
   for (int v = 0; v < m.vertex_count(); ++v) {
@@ -239,7 +244,8 @@ std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::V
     int cross[3], k_count = 0;
     for (int k = 0; k < 3; ++k) {
       const int a = f[k], b = f[(k + 1) % 3];
-      if (owner[a] > 0 && owner[b] > 0 && owner[a] != owner[b] && dist[a] + dist[b] + 1 <= steps) cross[k_count++] = k;
+      if (owner[a] > 0 && owner[b] > 0 && owner[a] != owner[b] && dist[a] + dist[b] + 1 <= steps)
+        cross[k_count++] = k;
     }
     if (k_count != 2) continue;
     const auto mid = [&](int k) { return 0.5 * (m.vertices[f[k]] + m.vertices[f[(k + 1) % 3]]); };
@@ -255,7 +261,8 @@ std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::V
 
 }  // namespace
 
-HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h, const SegmentOptions& options) {
+HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
+                                           const SegmentOptions& options) {
   options.validate();
   const int levels = static_cast<int>(h.levels.size());
   HierarchicalSegmentation out;
@@ -276,7 +283,8 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
       gyral_seed[v] = convex[v] && seg.curvature.classes[v] == curvature::SurfaceClass::kConvexElliptic;
     }
     // Parents: the region of each vertex's representative at the next coarser level.
-    std::vector<int> sulcus_group(static_cast<std::size_t>(n), 0), gyrus_group(static_cast<std::size_t>(n), 0);
+    std::vector<int> sulcus_group(static_cast<std::size_t>(n), 0),
+        gyrus_group(static_cast<std::size_t>(n), 0);
     if (k + 1 < levels) {
       const auto& coarse = out.levels[k + 1];
       for (int v = 0; v < n; ++v) {
@@ -301,8 +309,8 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
     std::vector<int> sulcus_parent, gyrus_parent;
     seg.sulcus = grow_regions(concave, sulcal_seed, sulcus_group, seg.curvature.area, adj,
                               options.min_sulcus_area_mm2, &sulcus_parent);
-    seg.gyrus = grow_regions(convex, gyral_seed, gyrus_group, seg.curvature.area, adj, options.min_sulcus_area_mm2,
-                             &gyrus_parent);
+    seg.gyrus = grow_regions(convex, gyral_seed, gyrus_group, seg.curvature.area, adj,
+                             options.min_sulcus_area_mm2, &gyrus_parent);
     if (k + 1 == levels) {
       std::fill(sulcus_parent.begin(), sulcus_parent.end(), 0);
       std::fill(gyrus_parent.begin(), gyrus_parent.end(), 0);

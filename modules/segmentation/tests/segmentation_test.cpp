@@ -1,3 +1,5 @@
+#include "brainmatch/segmentation/segmentation.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,7 +9,6 @@
 #include "brainmatch/hierarchy/hierarchy.h"
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/segmentation/graph.h"
-#include "brainmatch/segmentation/segmentation.h"
 #include "brainmatch/testing/shapes.h"
 
 using namespace brainmatch;
@@ -18,7 +19,8 @@ const Eigen::Vector3d kCentre(4, -7, 11);
 constexpr double kRadius = 30;
 
 // A sphere with Gaussian pits of depth `depth` and width `sigma` at the given surface points.
-hierarchy::SurfaceHierarchy pitted_sphere(const std::vector<Eigen::Vector3d>& pits, double depth, double sigma) {
+hierarchy::SurfaceHierarchy pitted_sphere(const std::vector<Eigen::Vector3d>& pits, double depth,
+                                          double sigma) {
   const auto g = shapes::oblique_geometry({76, 72, 70}, Eigen::Vector3d(0.95, 1.0, 1.05),
                                           shapes::rotation(17, Eigen::Vector3d(1, 2, 0)), kCentre);
   const auto vol = shapes::sample(g, [&](const Eigen::Vector3d& p) {
@@ -48,7 +50,8 @@ TEST(Segmentation, SixSeparatePitsGiveSixSulciAtTheCoarseLevelWithoutEdges) {
   std::set<int> used;
   for (const auto& n : coarse.nodes) {
     int best = 0;
-    for (int i = 1; i < 6; ++i) best = (n.centroid - pits[i]).norm() < (n.centroid - pits[best]).norm() ? i : best;
+    for (int i = 1; i < 6; ++i)
+      best = (n.centroid - pits[i]).norm() < (n.centroid - pits[best]).norm() ? i : best;
     // The pit's surface lies `depth` below the sphere point; the sulcus centroid is near its floor.
     EXPECT_LT((n.centroid - pits[best]).norm(), 5.0);
     used.insert(best);
@@ -85,7 +88,8 @@ TEST(Segmentation, NearbyPitsAreRelatedFarOnesAreNot) {
   ASSERT_EQ(coarse.nodes.size(), 3u);
   auto node_of = [&](const Eigen::Vector3d& p) {
     int best = 0;
-    for (int i = 1; i < 3; ++i) best = (coarse.nodes[i].centroid - p).norm() < (coarse.nodes[best].centroid - p).norm() ? i : best;
+    for (int i = 1; i < 3; ++i)
+      best = (coarse.nodes[i].centroid - p).norm() < (coarse.nodes[best].centroid - p).norm() ? i : best;
     return best + 1;
   };
   const std::pair<int, int> ids = std::minmax(node_of(a), node_of(b));

@@ -40,8 +40,9 @@ void check_voxels(const fs::path& path, const Volume& v) {
     hi = std::max(hi, x);
   }
   if (bad > 0) {
-    throw InvalidInputError(path.string() + ": " + std::to_string(bad) +
-                            " voxels are NaN or infinite; replace them (e.g. with 0) before running brainmatch");
+    throw InvalidInputError(
+        path.string() + ": " + std::to_string(bad) +
+        " voxels are NaN or infinite; replace them (e.g. with 0) before running brainmatch");
   }
   if (!(hi > lo)) {
     throw InvalidInputError(path.string() + ": every voxel has the same value (" + std::to_string(lo) +

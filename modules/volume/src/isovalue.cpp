@@ -74,8 +74,8 @@ IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
         const std::size_t q = original.index(i, j, k);
         const std::size_t sx = 1, sy = static_cast<std::size_t>(nx), sz = static_cast<std::size_t>(nx) * ny;
         const float* o = original.voxels.data();
-        if (o[q] > 0 && o[q - sx] > 0 && o[q + sx] > 0 && o[q - sy] > 0 && o[q + sy] > 0 &&
-            o[q - sz] > 0 && o[q + sz] > 0) {
+        if (o[q] > 0 && o[q - sx] > 0 && o[q + sx] > 0 && o[q - sy] > 0 && o[q + sy] > 0 && o[q - sz] > 0 &&
+            o[q + sz] > 0) {
           values.push_back(smoothed.voxels[q]);
         }
       }
@@ -89,7 +89,8 @@ IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
   }
   if (values.size() < 1000) {
     if (options.iso) return c;
-    throw InvalidInputError("fewer than 1000 brain voxels (value > 0); cannot choose an isovalue automatically, pass --iso");
+    throw InvalidInputError(
+        "fewer than 1000 brain voxels (value > 0); cannot choose an isovalue automatically, pass --iso");
   }
   // Percentiles by linear interpolation between order statistics (as numpy).
   auto percentile = [&](double q) {
@@ -105,7 +106,8 @@ IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
   const double hi = percentile(99.5);
   if (!(hi > lo)) {
     if (options.iso) return c;
-    throw InvalidInputError("brain voxel intensities have no spread; cannot choose an isovalue automatically, pass --iso");
+    throw InvalidInputError(
+        "brain voxel intensities have no spread; cannot choose an isovalue automatically, pass --iso");
   }
   const int nb = options.bins;
   const double w = (hi - lo) / nb;
@@ -122,8 +124,10 @@ IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
   const double total = static_cast<double>(values.size());
   double n0 = 0, n1 = 0, s0 = 0;
   for (int b = 0; b < nb; ++b) {
-    if (b < three[0]) n0 += counts[b];
-    else if (b < three[1]) n1 += counts[b];
+    if (b < three[0])
+      n0 += counts[b];
+    else if (b < three[1])
+      n1 += counts[b];
     if (b < two[0]) s0 += counts[b] * centres[b];
   }
   double grey_count = 0;

@@ -2,21 +2,21 @@
 // MINC and the other ImageIO formats. ITK's physical frame is LPS; brainmatch's is RAS.
 #include "itk_io.h"
 
+#include <itkDiscreteGaussianImageFilter.h>
 #include <itkGDCMImageIO.h>
+#include <itkGDCMImageIOFactory.h>
 #include <itkGDCMSeriesFileNames.h>
 #include <itkImage.h>
 #include <itkImageFileReader.h>
 #include <itkImageIOFactory.h>
 #include <itkImageSeriesReader.h>
-#include <itkDiscreteGaussianImageFilter.h>
-#include <itkGDCMImageIOFactory.h>
 #include <itkMINCImageIOFactory.h>
 #include <itkMetaImageIOFactory.h>
 #include <itkNiftiImageIOFactory.h>
 #include <itkNrrdImageIOFactory.h>
-#include <cstring>
 
 #include <cmath>
+#include <cstring>
 
 #include "brainmatch/core/error.h"
 
@@ -143,10 +143,11 @@ RawVolume read_dicom_series(const fs::path& folder, const RawReadOptions& option
   Image3* image = reader->GetOutput();
   RawVolume v;
   const auto region = image->GetLargestPossibleRegion().GetSize();
-  v.size = {static_cast<int>(region[0]), static_cast<int>(region[1]),
-                     static_cast<int>(region[2])};
-  check_budget(folder, {static_cast<long long>(region[0]), static_cast<long long>(region[1]),
-                        static_cast<long long>(region[2])}, 1, options);
+  v.size = {static_cast<int>(region[0]), static_cast<int>(region[1]), static_cast<int>(region[2])};
+  check_budget(folder,
+               {static_cast<long long>(region[0]), static_cast<long long>(region[1]),
+                static_cast<long long>(region[2])},
+               1, options);
   v.voxel_to_ras = voxel_to_ras(image);
   v.voxels.assign(image->GetBufferPointer(), image->GetBufferPointer() + region[0] * region[1] * region[2]);
   v.format = "dicom";
@@ -163,16 +164,20 @@ RawVolume read_with_itk(const fs::path& path, const RawReadOptions& options) {
     io = nullptr;
   }
   if (io.IsNull()) {
-    fail(path, "is not an image brainmatch can read; use NIfTI (.nii/.nii.gz), a DICOM folder, NRRD, MetaImage or MINC");
+    fail(path,
+         "is not an image brainmatch can read; use NIfTI (.nii/.nii.gz), a DICOM folder, NRRD, MetaImage or "
+         "MINC");
   }
   io->SetFileName(path.string());
   try {
     io->ReadImageInformation();
   } catch (const itk::ExceptionObject& e) {
-    fail(path, "cannot read the image header (" + first_line(e.GetDescription()) + "); the file may be corrupt");
+    fail(path,
+         "cannot read the image header (" + first_line(e.GetDescription()) + "); the file may be corrupt");
   }
   if (io->GetNumberOfComponents() != 1) {
-    fail(path, "has " + std::to_string(io->GetNumberOfComponents()) + " components per voxel; brainmatch needs a scalar (grey-level) image");
+    fail(path, "has " + std::to_string(io->GetNumberOfComponents()) +
+                   " components per voxel; brainmatch needs a scalar (grey-level) image");
   }
   const unsigned ndim = io->GetNumberOfDimensions();
   std::array<long long, 4> size{1, 1, 1, 1};
@@ -180,20 +185,23 @@ RawVolume read_with_itk(const fs::path& path, const RawReadOptions& options) {
   long long volumes = 1;
   for (unsigned i = 3; i < ndim; ++i) volumes *= static_cast<long long>(io->GetDimensions(i));
   if (ndim < 3 || size[2] <= 1) {
-    fail(path, "is a 2-D image (" + std::to_string(size[0]) + "x" + std::to_string(size[1]) + "); brainmatch needs a 3-D volume");
+    fail(path, "is a 2-D image (" + std::to_string(size[0]) + "x" + std::to_string(size[1]) +
+                   "); brainmatch needs a 3-D volume");
   }
   if (ndim > 4) fail(path, "has " + std::to_string(ndim) + " dimensions; brainmatch reads 3-D or 4-D images");
   for (unsigned i = 0; i < 3; ++i) {
     const double s = io->GetSpacing(i);
     if (!(s > 0) || !std::isfinite(s)) {
-      fail(path, "voxel spacing along axis " + std::to_string(i) + " is " + std::to_string(s) + ", not positive; fix the header");
+      fail(path, "voxel spacing along axis " + std::to_string(i) + " is " + std::to_string(s) +
+                     ", not positive; fix the header");
     }
   }
   if (volumes > 1 && options.volume_index < 0) {
     fail(path, "holds " + std::to_string(volumes) + " volumes (4-D); choose one with --volume N (0-based)");
   }
   if (volumes > 1 && options.volume_index >= volumes) {
-    fail(path, "--volume " + std::to_string(options.volume_index) + " is out of range: the file holds " + std::to_string(volumes) + " volumes");
+    fail(path, "--volume " + std::to_string(options.volume_index) + " is out of range: the file holds " +
+                   std::to_string(volumes) + " volumes");
   }
   check_budget(path, {size[0], size[1], size[2]}, volumes, options);
 
@@ -203,7 +211,8 @@ RawVolume read_with_itk(const fs::path& path, const RawReadOptions& options) {
   try {
     reader->Update();
   } catch (const itk::ExceptionObject& e) {
-    fail(path, "cannot read the voxel data (" + first_line(e.GetDescription()) + "); the file may be truncated or corrupt");
+    fail(path, "cannot read the voxel data (" + first_line(e.GetDescription()) +
+                   "); the file may be truncated or corrupt");
   }
   Image4* image = reader->GetOutput();
   RawVolume v;

@@ -26,17 +26,36 @@ constexpr int kNifti2HeaderSize = 540;
 
 // NIfTI datatype codes.
 enum : int {
-  kDtUint8 = 2, kDtInt16 = 4, kDtInt32 = 8, kDtFloat32 = 16, kDtFloat64 = 64,
-  kDtInt8 = 256, kDtUint16 = 512, kDtUint32 = 768, kDtInt64 = 1024, kDtUint64 = 1280,
+  kDtUint8 = 2,
+  kDtInt16 = 4,
+  kDtInt32 = 8,
+  kDtFloat32 = 16,
+  kDtFloat64 = 64,
+  kDtInt8 = 256,
+  kDtUint16 = 512,
+  kDtUint32 = 768,
+  kDtInt64 = 1024,
+  kDtUint64 = 1280,
 };
 
 int bytes_per_voxel(int datatype) {
   switch (datatype) {
-    case kDtUint8: case kDtInt8: return 1;
-    case kDtInt16: case kDtUint16: return 2;
-    case kDtInt32: case kDtUint32: case kDtFloat32: return 4;
-    case kDtFloat64: case kDtInt64: case kDtUint64: return 8;
-    default: return 0;
+    case kDtUint8:
+    case kDtInt8:
+      return 1;
+    case kDtInt16:
+    case kDtUint16:
+      return 2;
+    case kDtInt32:
+    case kDtUint32:
+    case kDtFloat32:
+      return 4;
+    case kDtFloat64:
+    case kDtInt64:
+    case kDtUint64:
+      return 8;
+    default:
+      return 0;
   }
 }
 
@@ -109,9 +128,9 @@ Eigen::Matrix3d quaternion_rotation(double b, double c, double d) {
   double a = 1.0 - (b * b + c * c + d * d);
   a = a < 1e-7 ? 0.0 : std::sqrt(a);  // nibabel: tiny negative values are treated as 0
   Eigen::Matrix3d r;
-  r << a * a + b * b - c * c - d * d, 2 * b * c - 2 * a * d, 2 * b * d + 2 * a * c,
-      2 * b * c + 2 * a * d, a * a + c * c - b * b - d * d, 2 * c * d - 2 * a * b,
-      2 * b * d - 2 * a * c, 2 * c * d + 2 * a * b, a * a + d * d - c * c - b * b;
+  r << a * a + b * b - c * c - d * d, 2 * b * c - 2 * a * d, 2 * b * d + 2 * a * c, 2 * b * c + 2 * a * d,
+      a * a + c * c - b * b - d * d, 2 * c * d - 2 * a * b, 2 * b * d - 2 * a * c, 2 * c * d + 2 * a * b,
+      a * a + d * d - c * c - b * b;
   return r;
 }
 
@@ -135,7 +154,8 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
   unsigned char h[kNifti2HeaderSize] = {};
   const long long got = file.read(h, kNifti1HeaderSize);
   if (got < 0) fail(path, "corrupt gzip data (" + file.error() + "); re-export or re-download the file");
-  if (got < kNifti1HeaderSize) fail(path, "too short to be a NIfTI file (truncated header); re-export the image");
+  if (got < kNifti1HeaderSize)
+    fail(path, "too short to be a NIfTI file (truncated header); re-export the image");
 
   bool swap = false;
   int version = 0;
@@ -154,8 +174,8 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
   } else {
     fail(path, "not a NIfTI image (bad header size field); check the file type");
   }
-  const bool magic_ok = version == 1 ? (std::memcmp(h + 344, "n+1", 4) == 0)
-                                     : (std::memcmp(h + 4, "n+2", 3) == 0);
+  const bool magic_ok =
+      version == 1 ? (std::memcmp(h + 344, "n+1", 4) == 0) : (std::memcmp(h + 4, "n+2", 3) == 0);
   if (!magic_ok) fail(path, "not a single-file NIfTI image (bad magic); convert it to .nii or .nii.gz");
 
   std::array<long long, 8> dim{};
@@ -174,8 +194,12 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
     inter = get<float>(h, 116, swap);
     qform_code = get<short>(h, 252, swap);
     sform_code = get<short>(h, 254, swap);
-    qb = get<float>(h, 256, swap); qc = get<float>(h, 260, swap); qd = get<float>(h, 264, swap);
-    qx = get<float>(h, 268, swap); qy = get<float>(h, 272, swap); qz = get<float>(h, 276, swap);
+    qb = get<float>(h, 256, swap);
+    qc = get<float>(h, 260, swap);
+    qd = get<float>(h, 264, swap);
+    qx = get<float>(h, 268, swap);
+    qy = get<float>(h, 272, swap);
+    qz = get<float>(h, 276, swap);
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 4; ++c) srow(r, c) = get<float>(h, 280 + 16 * r + 4 * c, swap);
   } else {
@@ -187,20 +211,28 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
     inter = get<double>(h, 184, swap);
     qform_code = get<int>(h, 344, swap);
     sform_code = get<int>(h, 348, swap);
-    qb = get<double>(h, 352, swap); qc = get<double>(h, 360, swap); qd = get<double>(h, 368, swap);
-    qx = get<double>(h, 376, swap); qy = get<double>(h, 384, swap); qz = get<double>(h, 392, swap);
+    qb = get<double>(h, 352, swap);
+    qc = get<double>(h, 360, swap);
+    qd = get<double>(h, 368, swap);
+    qx = get<double>(h, 376, swap);
+    qy = get<double>(h, 384, swap);
+    qz = get<double>(h, 392, swap);
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 4; ++c) srow(r, c) = get<double>(h, 400 + 32 * r + 8 * c, swap);
   }
 
   const long long ndim = dim[0];
-  if (ndim < 1 || ndim > 7) fail(path, "invalid NIfTI dim[0]=" + std::to_string(ndim) + "; the header is corrupt");
+  if (ndim < 1 || ndim > 7)
+    fail(path, "invalid NIfTI dim[0]=" + std::to_string(ndim) + "; the header is corrupt");
   for (long long i = 1; i <= ndim; ++i) {
-    if (dim[i] < 1) fail(path, "invalid size " + std::to_string(dim[i]) + " along axis " + std::to_string(i) + "; the image is empty or the header is corrupt");
+    if (dim[i] < 1)
+      fail(path, "invalid size " + std::to_string(dim[i]) + " along axis " + std::to_string(i) +
+                     "; the image is empty or the header is corrupt");
   }
   for (long long i = ndim + 1; i <= 7; ++i) dim[i] = 1;
   if (ndim < 3 || dim[3] == 1) {
-    fail(path, "is a 2-D image (" + std::to_string(dim[1]) + "x" + std::to_string(dim[2]) + "); brainmatch needs a 3-D volume");
+    fail(path, "is a 2-D image (" + std::to_string(dim[1]) + "x" + std::to_string(dim[2]) +
+                   "); brainmatch needs a 3-D volume");
   }
   long long volumes = 1;
   for (int i = 4; i <= 7; ++i) volumes *= dim[i];
@@ -210,23 +242,30 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
       fail(path, "holds " + std::to_string(volumes) + " volumes (4-D); choose one with --volume N (0-based)");
     }
     if (options.volume_index >= volumes) {
-      fail(path, "--volume " + std::to_string(options.volume_index) + " is out of range: the file holds " + std::to_string(volumes) + " volumes");
+      fail(path, "--volume " + std::to_string(options.volume_index) + " is out of range: the file holds " +
+                     std::to_string(volumes) + " volumes");
     }
     pick = options.volume_index;
   }
   for (int i = 1; i <= 3; ++i) {
     if (!(pixdim[i] > 0) || !std::isfinite(pixdim[i])) {
-      fail(path, "voxel spacing pixdim[" + std::to_string(i) + "]=" + std::to_string(pixdim[i]) + " is not positive; fix the header (e.g. with nibabel or fslhd/fslmodhd)");
+      fail(path, "voxel spacing pixdim[" + std::to_string(i) + "]=" + std::to_string(pixdim[i]) +
+                     " is not positive; fix the header (e.g. with nibabel or fslhd/fslmodhd)");
     }
   }
   const int bpv = bytes_per_voxel(datatype);
-  if (bpv == 0) fail(path, "unsupported NIfTI datatype " + std::to_string(datatype) + " (complex or RGB?); convert it to a scalar type");
+  if (bpv == 0)
+    fail(path, "unsupported NIfTI datatype " + std::to_string(datatype) +
+                   " (complex or RGB?); convert it to a scalar type");
 
   VolumeGeometry g;
   g.size = {static_cast<int>(dim[1]), static_cast<int>(dim[2]), static_cast<int>(dim[3])};
   const double needed_gb = static_cast<double>(g.voxel_count()) * 4.0 / (1024.0 * 1024.0 * 1024.0);
   if (needed_gb > options.max_memory_gb) {
-    fail(path, "image of " + std::to_string(dim[1]) + "x" + std::to_string(dim[2]) + "x" + std::to_string(dim[3]) + " voxels needs " + std::to_string(needed_gb) + " GB, over the memory budget of " + std::to_string(options.max_memory_gb) + " GB; raise --max-memory-gb or crop the image");
+    fail(path, "image of " + std::to_string(dim[1]) + "x" + std::to_string(dim[2]) + "x" +
+                   std::to_string(dim[3]) + " voxels needs " + std::to_string(needed_gb) +
+                   " GB, over the memory budget of " + std::to_string(options.max_memory_gb) +
+                   " GB; raise --max-memory-gb or crop the image");
   }
 
   std::string transform;
@@ -251,8 +290,7 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
     g.voxel_to_ras(2, 3) = -static_cast<double>(dim[3] - 1) / 2.0 * pixdim[3];
     transform = "pixdim";
   }
-  if (std::abs(g.voxel_to_ras.topLeftCorner<3, 3>().determinant()) < 1e-12 ||
-      !g.voxel_to_ras.allFinite()) {
+  if (std::abs(g.voxel_to_ras.topLeftCorner<3, 3>().determinant()) < 1e-12 || !g.voxel_to_ras.allFinite()) {
     fail(path, "the " + transform + " matrix is singular or not finite (zero spacing?); fix the header");
   }
 
@@ -267,7 +305,8 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
   const long long read = file.read(raw.data(), raw.size());
   if (read < 0) fail(path, "corrupt gzip data (" + file.error() + "); re-export or re-download the file");
   if (read < volume_bytes) {
-    fail(path, "truncated: " + std::to_string(read) + " of " + std::to_string(volume_bytes) + " bytes of voxel data; re-export or re-download the file");
+    fail(path, "truncated: " + std::to_string(read) + " of " + std::to_string(volume_bytes) +
+                   " bytes of voxel data; re-export or re-download the file");
   }
   if (volumes == 1) {
     // Reading past the end makes zlib verify the gzip trailer (CRC and length).
@@ -291,17 +330,38 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
     }
   };
   switch (datatype) {
-    case kDtUint8: convert(std::uint8_t{}); break;
-    case kDtInt8: convert(std::int8_t{}); break;
-    case kDtInt16: convert(std::int16_t{}); break;
-    case kDtUint16: convert(std::uint16_t{}); break;
-    case kDtInt32: convert(std::int32_t{}); break;
-    case kDtUint32: convert(std::uint32_t{}); break;
-    case kDtFloat32: convert(float{}); break;
-    case kDtFloat64: convert(double{}); break;
-    case kDtInt64: convert(std::int64_t{}); break;
-    case kDtUint64: convert(std::uint64_t{}); break;
-    default: break;
+    case kDtUint8:
+      convert(std::uint8_t{});
+      break;
+    case kDtInt8:
+      convert(std::int8_t{});
+      break;
+    case kDtInt16:
+      convert(std::int16_t{});
+      break;
+    case kDtUint16:
+      convert(std::uint16_t{});
+      break;
+    case kDtInt32:
+      convert(std::int32_t{});
+      break;
+    case kDtUint32:
+      convert(std::uint32_t{});
+      break;
+    case kDtFloat32:
+      convert(float{});
+      break;
+    case kDtFloat64:
+      convert(double{});
+      break;
+    case kDtInt64:
+      convert(std::int64_t{});
+      break;
+    case kDtUint64:
+      convert(std::uint64_t{});
+      break;
+    default:
+      break;
   }
   if (slope != 0 && std::isfinite(slope) && std::isfinite(inter) && !(slope == 1 && inter == 0)) {
     for (float& x : v.voxels) x = static_cast<float>(x * slope + inter);
@@ -378,10 +438,22 @@ void write_nifti_impl(const fs::path& path, const Volume& volume, NiftiType type
   for (int i = 4; i < 8; ++i) put<short>(h, 40 + 2 * i, static_cast<short>(i == 4 ? volumes : 1));
   short datatype = kDtFloat32, bitpix = 32;
   switch (type) {
-    case NiftiType::kUint8: datatype = kDtUint8; bitpix = 8; break;
-    case NiftiType::kInt16: datatype = kDtInt16; bitpix = 16; break;
-    case NiftiType::kInt32: datatype = kDtInt32; bitpix = 32; break;
-    case NiftiType::kFloat32: datatype = kDtFloat32; bitpix = 32; break;
+    case NiftiType::kUint8:
+      datatype = kDtUint8;
+      bitpix = 8;
+      break;
+    case NiftiType::kInt16:
+      datatype = kDtInt16;
+      bitpix = 16;
+      break;
+    case NiftiType::kInt32:
+      datatype = kDtInt32;
+      bitpix = 32;
+      break;
+    case NiftiType::kFloat32:
+      datatype = kDtFloat32;
+      bitpix = 32;
+      break;
   }
   put<short>(h, 70, datatype);
   put<short>(h, 72, bitpix);
@@ -436,7 +508,9 @@ void write_nifti_impl(const fs::path& path, const Volume& volume, NiftiType type
         std::memcpy(&data[4 * i], &v, 4);
         break;
       }
-      case NiftiType::kFloat32: std::memcpy(&data[4 * i], &x, 4); break;
+      case NiftiType::kFloat32:
+        std::memcpy(&data[4 * i], &x, 4);
+        break;
     }
   }
   for (int k = 0; k < volumes; ++k) bytes += data;

@@ -74,7 +74,8 @@ RgbImage render_isovalue_check(const Volume& volume, double iso, int zoom) {
   RgbImage img(width, height);
   int x0 = 0;
   for (int v = 0; v < 3; ++v) {
-    const int ha = axis_of_world[views[v][0]], va = axis_of_world[views[v][1]], fa = axis_of_world[views[v][2]];
+    const int ha = axis_of_world[views[v][0]], va = axis_of_world[views[v][1]],
+              fa = axis_of_world[views[v][2]];
     const int hs = sign_of_world[views[v][0]], vs = sign_of_world[views[v][1]];
     const int W = widths[v], H = heights[v];
     std::vector<float> sample(static_cast<std::size_t>(W) * H);
@@ -83,8 +84,8 @@ RgbImage render_isovalue_check(const Volume& volume, double iso, int zoom) {
         // Continuous voxel coordinates along the two in-plane axes (pixel centres).
         double u = (px + 0.5) / zoom - 0.5, w = (py + 0.5) / zoom - 0.5;
         const int nu = g.size[ha], nw = g.size[va];
-        if (hs < 0) u = nu - 1 - u;   // world axis increases to the right
-        if (vs > 0) w = nw - 1 - w;   // world axis increases upwards
+        if (hs < 0) u = nu - 1 - u;  // world axis increases to the right
+        if (vs > 0) w = nw - 1 - w;  // world axis increases upwards
         u = std::clamp(u, 0.0, nu - 1.0);
         w = std::clamp(w, 0.0, nw - 1.0);
         const int u0 = std::min(static_cast<int>(u), nu - 2 < 0 ? 0 : nu - 2);

@@ -36,7 +36,8 @@ float noise(int i, int j, int k) {
   return static_cast<float>(h % 100000u) / 100.0f;
 }
 
-void expect_read_fails(const fs::path& path, const std::vector<std::string>& phrases, const ReadOptions& o = {}) {
+void expect_read_fails(const fs::path& path, const std::vector<std::string>& phrases,
+                       const ReadOptions& o = {}) {
   expect_invalid_input([&] { read_volume(path, o); }, path, phrases);
 }
 
@@ -80,7 +81,8 @@ TEST(BadInput, CorruptGzipIsRefused) {
   ScratchDir dir;
   write_nifti(dir / "c.nii.gz", make_volume({24, 24, 24}, one_mm(), noise));
   std::string bytes = read_bytes(dir / "c.nii.gz");
-  for (std::size_t i = bytes.size() / 2; i < bytes.size() / 2 + 16; ++i) bytes[i] = static_cast<char>(~bytes[i]);
+  for (std::size_t i = bytes.size() / 2; i < bytes.size() / 2 + 16; ++i)
+    bytes[i] = static_cast<char>(~bytes[i]);
   write_bytes(dir / "c.nii.gz", bytes);
   expect_read_fails(dir / "c.nii.gz", {"corrupt"});
 }
@@ -127,7 +129,8 @@ TEST(FourD, VolumeIndexReadsThatVolume) {
     ASSERT_EQ(v.geometry.size, (std::array<int, 3>{4, 3, 2}));
     for (int k = 0; k < 2; ++k)
       for (int j = 0; j < 3; ++j)
-        for (int i = 0; i < 4; ++i) EXPECT_EQ(v.at(i, j, k), index_value(i, j, k) + 1000.0f * static_cast<float>(vol));
+        for (int i = 0; i < 4; ++i)
+          EXPECT_EQ(v.at(i, j, k), index_value(i, j, k) + 1000.0f * static_cast<float>(vol));
   }
 }
 
@@ -175,7 +178,8 @@ TEST(BadInput, NegativeSpacingIsRefused) {
   ScratchDir dir;
   NiftiHeaderOptions h;
   h.pixdim_override = {0.0f, 0.0f, -1.5f};
-  write_nifti_with_header(dir / "neg.nii.gz", make_volume({6, 6, 6}, one_mm(), index_value), NiftiType::kFloat32, h);
+  write_nifti_with_header(dir / "neg.nii.gz", make_volume({6, 6, 6}, one_mm(), index_value),
+                          NiftiType::kFloat32, h);
   expect_read_fails(dir / "neg.nii.gz", {"pixdim[3]=-1.5", "not positive"});
 }
 

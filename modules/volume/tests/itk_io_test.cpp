@@ -41,7 +41,8 @@ ItkImage oblique_image(const std::array<int, 3>& size, int volumes = 1) {
   for (int t = 0; t < volumes; ++t)
     for (int k = 0; k < size[2]; ++k)
       for (int j = 0; j < size[1]; ++j)
-        for (int i = 0; i < size[0]; ++i) im.voxels.push_back(test::index_value(i, j, k) + 1000.0f * static_cast<float>(t));
+        for (int i = 0; i < size[0]; ++i)
+          im.voxels.push_back(test::index_value(i, j, k) + 1000.0f * static_cast<float>(t));
   return im;
 }
 
@@ -61,9 +62,10 @@ Eigen::Matrix4d expected_ras(const ItkImage& im) {
 void expect_geometry(const Volume& v, const ItkImage& im, double tol) {
   ASSERT_EQ(v.geometry.size, im.size);
   const Eigen::Matrix4d expected = expected_ras(im);
-  EXPECT_LT((v.geometry.voxel_to_ras - expected).cwiseAbs().maxCoeff(), tol) << "actual\n"
-                                                                            << v.geometry.voxel_to_ras
-                                                                            << "\nexpected\n" << expected;
+  EXPECT_LT((v.geometry.voxel_to_ras - expected).cwiseAbs().maxCoeff(), tol)
+      << "actual\n"
+      << v.geometry.voxel_to_ras << "\nexpected\n"
+      << expected;
 }
 
 void expect_values(const Volume& v, float offset = 0.0f) {
@@ -81,7 +83,8 @@ TEST(ItkIo, ReadsNrrdAndMhaInRas) {
     VolumeInfo info;
     const Volume v = read_volume(dir / name, {}, &info);
     EXPECT_EQ(info.world_transform, "itk");
-    EXPECT_EQ(info.format, std::string(name).find("nrrd") != std::string::npos ? "NrrdImageIO" : "MetaImageIO");
+    EXPECT_EQ(info.format,
+              std::string(name).find("nrrd") != std::string::npos ? "NrrdImageIO" : "MetaImageIO");
     expect_geometry(v, im, 1e-5);
     expect_values(v);
   }
@@ -147,7 +150,7 @@ TEST(ItkIo, ReadsHdrImgPair) {
   write_nifti(dir / "pair.nii", in);
   std::string bytes = test::read_bytes(dir / "pair.nii");
   std::string header = bytes.substr(0, 348);
-  header[345] = 'i';  // magic "ni1": header and data in two files
+  header[345] = 'i';                      // magic "ni1": header and data in two files
   test::patch<float>(header, 108, 0.0f);  // vox_offset
   test::write_bytes(dir / "pair.hdr", header);
   test::write_bytes(dir / "pair.img", bytes.substr(352));
@@ -186,7 +189,8 @@ TEST(Dicom, TwoSeriesInOneFolderNeedSeriesUid) {
                        {"2 DICOM series", s.uid_a, s.uid_b, "--series"});
   ReadOptions o;
   o.series_uid = "1.2.3.999";
-  expect_invalid_input([&] { read_volume(dir.path(), o); }, dir.path(), {"no series 1.2.3.999", s.uid_a, s.uid_b});
+  expect_invalid_input([&] { read_volume(dir.path(), o); }, dir.path(),
+                       {"no series 1.2.3.999", s.uid_a, s.uid_b});
 }
 
 TEST(Dicom, ListsBothSeriesWithTheirFiles) {

@@ -38,8 +38,8 @@ void write_image(const std::filesystem::path& path, const ItkImage& in) {
   typename Image::DirectionType direction;
   direction.SetIdentity();
   for (unsigned d = 0; d < D; ++d) {
-    size[d] = d < 3 ? static_cast<itk::SizeValueType>(in.size[d])
-                    : static_cast<itk::SizeValueType>(in.volumes);
+    size[d] =
+        d < 3 ? static_cast<itk::SizeValueType>(in.size[d]) : static_cast<itk::SizeValueType>(in.volumes);
     spacing[d] = d < 3 ? in.spacing[d] : 1.0;
     origin[d] = d < 3 ? in.origin[d] : 0.0;
   }
@@ -81,9 +81,8 @@ void write_itk_image(const std::filesystem::path& path, const ItkImage& image) {
   }
 }
 
-void write_dicom_series(const std::filesystem::path& folder, const std::string& prefix,
-                        const ItkImage& in, const std::string& study_uid,
-                        const std::string& series_uid) {
+void write_dicom_series(const std::filesystem::path& folder, const std::string& prefix, const ItkImage& in,
+                        const std::string& study_uid, const std::string& series_uid) {
   using Image3 = itk::Image<short, 3>;
   using Image2 = itk::Image<short, 2>;
   auto image = Image3::New();

@@ -13,11 +13,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-using test::ScratchDir;
 using test::index_value;
 using test::make_volume;
 using test::patch;
 using test::read_bytes;
+using test::ScratchDir;
 using test::write_bytes;
 
 // NIfTI-1 header offsets.
@@ -28,7 +28,8 @@ void expect_affine_near(const Eigen::Matrix4d& actual, const Eigen::Matrix4d& ex
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c)
       EXPECT_NEAR(actual(r, c), expected(r, c), tol) << "element (" << r << ", " << c << ")\nactual\n"
-                                                     << actual << "\nexpected\n" << expected;
+                                                     << actual << "\nexpected\n"
+                                                     << expected;
 }
 
 void expect_index_values(const Volume& v, float scale = 1.0f, float offset = 0.0f) {
@@ -129,7 +130,8 @@ TEST(NiftiIo, RoundTripKeepsObliqueAnisotropicGeometry) {
   ScratchDir dir;
   const Eigen::Matrix4d a = test::oblique_flipped_affine();
   ASSERT_LT((a.topLeftCorner<3, 3>().determinant()), 0);
-  const Volume in = make_volume({6, 5, 4}, a, [](int i, int j, int k) { return 0.25f * index_value(i, j, k) - 3.0f; });
+  const Volume in =
+      make_volume({6, 5, 4}, a, [](int i, int j, int k) { return 0.25f * index_value(i, j, k) - 3.0f; });
   write_nifti(dir / "rt.nii.gz", in);
   VolumeInfo info;
   const Volume out = read_volume(dir / "rt.nii.gz", {}, &info);
@@ -197,27 +199,29 @@ std::string byte_swapped_nifti1(std::string b, int bytes_per_voxel) {
   auto swap_at = [&](std::size_t offset, int width) {
     for (int i = 0; i < width / 2; ++i) std::swap(b[offset + i], b[offset + width - 1 - i]);
   };
-  swap_at(0, 4);                                              // sizeof_hdr
-  swap_at(32, 4);                                             // extents
-  swap_at(36, 2);                                             // session_error
-  for (int i = 0; i < 8; ++i) swap_at(40 + 2 * i, 2);         // dim
-  for (int i = 0; i < 3; ++i) swap_at(56 + 4 * i, 4);         // intent_p1..p3
-  for (std::size_t o : {68u, 70u, 72u, 74u}) swap_at(o, 2);   // intent_code .. slice_start
-  for (int i = 0; i < 8; ++i) swap_at(kPixdim + 4 * i, 4);    // pixdim
-  for (std::size_t o : {108u, 112u, 116u}) swap_at(o, 4);     // vox_offset, scl_slope, scl_inter
-  swap_at(120, 2);                                            // slice_end
-  for (int i = 0; i < 6; ++i) swap_at(124 + 4 * i, 4);        // cal_max .. glmin
+  swap_at(0, 4);                                             // sizeof_hdr
+  swap_at(32, 4);                                            // extents
+  swap_at(36, 2);                                            // session_error
+  for (int i = 0; i < 8; ++i) swap_at(40 + 2 * i, 2);        // dim
+  for (int i = 0; i < 3; ++i) swap_at(56 + 4 * i, 4);        // intent_p1..p3
+  for (std::size_t o : {68u, 70u, 72u, 74u}) swap_at(o, 2);  // intent_code .. slice_start
+  for (int i = 0; i < 8; ++i) swap_at(kPixdim + 4 * i, 4);   // pixdim
+  for (std::size_t o : {108u, 112u, 116u}) swap_at(o, 4);    // vox_offset, scl_slope, scl_inter
+  swap_at(120, 2);                                           // slice_end
+  for (int i = 0; i < 6; ++i) swap_at(124 + 4 * i, 4);       // cal_max .. glmin
   swap_at(kQformCode, 2);
   swap_at(kSformCode, 2);
-  for (int i = 0; i < 18; ++i) swap_at(256 + 4 * i, 4);       // quatern, qoffset, srow
-  for (std::size_t o = kData; o + bytes_per_voxel <= b.size(); o += bytes_per_voxel) swap_at(o, bytes_per_voxel);
+  for (int i = 0; i < 18; ++i) swap_at(256 + 4 * i, 4);  // quatern, qoffset, srow
+  for (std::size_t o = kData; o + bytes_per_voxel <= b.size(); o += bytes_per_voxel)
+    swap_at(o, bytes_per_voxel);
   return b;
 }
 
 TEST(NiftiIo, ByteSwappedHeaderReads) {
   ScratchDir dir;
   const Eigen::Matrix4d a = test::oblique_flipped_affine();
-  const Volume in = make_volume({5, 4, 3}, a, [](int i, int j, int k) { return index_value(i, j, k) * 40.0f - 2000.0f; });
+  const Volume in =
+      make_volume({5, 4, 3}, a, [](int i, int j, int k) { return index_value(i, j, k) * 40.0f - 2000.0f; });
   write_nifti(dir / "le.nii", in, NiftiType::kInt16);
   const std::string le = read_bytes(dir / "le.nii");
   const std::string be = byte_swapped_nifti1(le, 2);
@@ -241,8 +245,8 @@ TEST(NiftiIo, ByteSwappedHeaderReads) {
 }
 
 // A NIfTI-2 file written by hand (540-byte header, 4 bytes of extension flag, float32).
-std::string nifti2_file(const std::array<int, 3>& size, const Eigen::Matrix4d& sform, const std::vector<float>& voxels,
-                        int qform_code, int sform_code) {
+std::string nifti2_file(const std::array<int, 3>& size, const Eigen::Matrix4d& sform,
+                        const std::vector<float>& voxels, int qform_code, int sform_code) {
   std::string b(544, '\0');
   patch<int>(b, 0, 540);
   std::memcpy(&b[4], "n+2\0\r\n\032\n", 8);
@@ -258,7 +262,8 @@ std::string nifti2_file(const std::array<int, 3>& size, const Eigen::Matrix4d& s
   patch<int>(b, 344, qform_code);
   patch<int>(b, 348, sform_code);
   for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 4; ++c) patch<double>(b, 400 + 32 * static_cast<std::size_t>(r) + 8 * static_cast<std::size_t>(c), sform(r, c));
+    for (int c = 0; c < 4; ++c)
+      patch<double>(b, 400 + 32 * static_cast<std::size_t>(r) + 8 * static_cast<std::size_t>(c), sform(r, c));
   patch<int>(b, 500, 10);  // xyzt_units: mm, s
   b.append(reinterpret_cast<const char*>(voxels.data()), voxels.size() * sizeof(float));
   return b;

@@ -54,8 +54,9 @@ TEST(Smooth, ConstantRegionStaysConstant) {
 }
 
 TEST(Smooth, SingleBrightVoxelSpreadsIntoSeparableKernel) {
-  const Volume delta = make_volume({9, 9, 9}, spacing_affine(0.5, 1, 3),
-                                   [](int i, int j, int k) { return i == 4 && j == 4 && k == 4 ? 1000.0f : 0.0f; });
+  const Volume delta = make_volume({9, 9, 9}, spacing_affine(0.5, 1, 3), [](int i, int j, int k) {
+    return i == 4 && j == 4 && k == 4 ? 1000.0f : 0.0f;
+  });
   const Volume s = smooth(delta);  // the default kernel works in voxels, whatever the spacing
   auto w = [](int d) { return d == 0 ? kW0 : kW1; };
   for (int dk = -1; dk <= 1; ++dk)
@@ -64,10 +65,10 @@ TEST(Smooth, SingleBrightVoxelSpreadsIntoSeparableKernel) {
         const double expected = 1000.0 * w(di) * w(dj) * w(dk);
         EXPECT_NEAR(s.at(4 + di, 4 + dj, 4 + dk), expected, 1e-3) << di << "," << dj << "," << dk;
       }
-  EXPECT_NEAR(s.at(4, 4, 4), 1000.0 * kW0 * kW0 * kW0, 1e-3);   // 92.26
-  EXPECT_NEAR(s.at(5, 4, 4), 1000.0 * kW1 * kW0 * kW0, 1e-3);   // 55.96
-  EXPECT_NEAR(s.at(3, 5, 4), 1000.0 * kW1 * kW1 * kW0, 1e-3);   // 33.94
-  EXPECT_NEAR(s.at(5, 3, 5), 1000.0 * kW1 * kW1 * kW1, 1e-3);   // 20.59
+  EXPECT_NEAR(s.at(4, 4, 4), 1000.0 * kW0 * kW0 * kW0, 1e-3);  // 92.26
+  EXPECT_NEAR(s.at(5, 4, 4), 1000.0 * kW1 * kW0 * kW0, 1e-3);  // 55.96
+  EXPECT_NEAR(s.at(3, 5, 4), 1000.0 * kW1 * kW1 * kW0, 1e-3);  // 33.94
+  EXPECT_NEAR(s.at(5, 3, 5), 1000.0 * kW1 * kW1 * kW1, 1e-3);  // 20.59
   EXPECT_EQ(s.at(6, 4, 4), 0.0f);
   EXPECT_EQ(s.at(4, 2, 4), 0.0f);
   EXPECT_EQ(s.at(4, 4, 6), 0.0f);
@@ -110,9 +111,9 @@ TEST(Smooth, SigmaInMmGivesThatVarianceOnAnisotropicGrid) {
   const std::array<double, 3> spacing{0.5, 1.0, 2.0};
   const std::array<int, 3> size{81, 41, 21};
   const std::array<int, 3> centre{40, 20, 10};
-  const Volume delta = make_volume(size, spacing_affine(spacing[0], spacing[1], spacing[2]), [&](int i, int j, int k) {
-    return i == centre[0] && j == centre[1] && k == centre[2] ? 1.0f : 0.0f;
-  });
+  const Volume delta = make_volume(
+      size, spacing_affine(spacing[0], spacing[1], spacing[2]),
+      [&](int i, int j, int k) { return i == centre[0] && j == centre[1] && k == centre[2] ? 1.0f : 0.0f; });
   SmoothOptions o;
   o.sigma_mm = 2.0;
   const Volume s = smooth(delta, o);

@@ -40,9 +40,7 @@ struct SurfaceHierarchy {
   HierarchyStats stats;
 
   //! Representative at level `to` of vertex `v` of level `from` (to >= from).
-  int map_vertex(int from, int v, int to) const {
-    return levels[to].ancestor[levels[from].source_vertex[v]];
-  }
+  int map_vertex(int from, int v, int to) const { return levels[to].ancestor[levels[from].source_vertex[v]]; }
 };
 
 //! Builds the hierarchy by collapsing edges in order of increasing length, each to its

@@ -55,7 +55,7 @@ int count_flipped_faces(const TriangleMesh& before, const TriangleMesh& after, d
 
 //! Result of keep_largest_component().
 struct ComponentReport {
-  int components = 0;        //!< connected components in the input
+  int components = 0;  //!< connected components in the input
   int dropped_components = 0;
   int dropped_faces = 0;
   int dropped_vertices = 0;

@@ -22,7 +22,7 @@ struct SulcusNode {
   Eigen::Vector3d centroid{0, 0, 0};  //!< area-weighted, world RAS mm
   double area_mm2 = 0;
   int vertex_count = 0;
-  Eigen::Vector3d mean_normal{0, 0, 0};            //!< area-weighted, unit
+  Eigen::Vector3d mean_normal{0, 0, 0};          //!< area-weighted, unit
   Eigen::Vector3d principal_direction{0, 0, 0};  //!< main axis of the vertex positions
   double extent_mm = 0;                          //!< length along the principal direction
   double depth_mm = 0;  //!< largest distance of a sulcus vertex to the nearest gyral crown
@@ -31,16 +31,16 @@ struct SulcusNode {
 
 //! An edge: the contour grown from one sulcus reached the other.
 struct SulcusEdge {
-  int a = 0, b = 0;            //!< sulcus ids, a < b
-  int steps = 0;               //!< fewest growing steps (mesh edges) between the two sulci
+  int a = 0, b = 0;              //!< sulcus ids, a < b
+  int steps = 0;                 //!< fewest growing steps (mesh edges) between the two sulci
   double contact_length_mm = 0;  //!< length of the front where the two grown regions meet
 };
 
 //! Segmentation and graph of one level.
 struct LevelSegmentation {
   curvature::Curvature curvature;
-  std::vector<int> sulcus;  //!< per vertex: sulcus id, 0 outside sulci
-  std::vector<int> gyrus;   //!< per vertex: gyrus id, 0 outside gyri
+  std::vector<int> sulcus;        //!< per vertex: sulcus id, 0 outside sulci
+  std::vector<int> gyrus;         //!< per vertex: gyrus id, 0 outside gyri
   std::vector<int> gyrus_parent;  //!< gyrus id -> parent gyrus id (index 0 unused)
   std::vector<SulcusNode> nodes;  //!< sulcus id i is nodes[i - 1]
   std::vector<SulcusEdge> edges;  //!< sorted by (a, b)

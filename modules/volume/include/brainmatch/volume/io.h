@@ -10,16 +10,16 @@ namespace brainmatch::volume {
 
 //! Options for read_volume().
 struct ReadOptions {
-  int volume_index = -1;          //!< which volume of a 4-D image; -1: the image must be 3-D
-  std::string series_uid;         //!< which DICOM series when a folder holds several
-  double max_memory_gb = 8.0;     //!< refuse images whose float copy would exceed this
+  int volume_index = -1;       //!< which volume of a 4-D image; -1: the image must be 3-D
+  std::string series_uid;      //!< which DICOM series when a folder holds several
+  double max_memory_gb = 8.0;  //!< refuse images whose float copy would exceed this
   void validate() const;
 };
 
 //! What was read, for provenance (run.json).
 struct VolumeInfo {
-  std::string format;            //!< "nifti", "dicom" or the ITK ImageIO name
-  std::string world_transform;   //!< "sform", "qform", "pixdim" (no transform set) or "itk"
+  std::string format;           //!< "nifti", "dicom" or the ITK ImageIO name
+  std::string world_transform;  //!< "sform", "qform", "pixdim" (no transform set) or "itk"
   int volumes_in_file = 1;
   std::string series_uid;
 };
@@ -61,9 +61,9 @@ struct NiftiHeaderOptions {
   bool fill_sform = true;  //!< write srow_* even when sform_code is 0
   bool fill_qform = true;
   std::array<float, 3> pixdim_override{0, 0, 0};  //!< non-zero entries replace pixdim[1..3]
-  int extra_volumes = 1;                         //!< dim[4]; voxels are repeated per volume
+  int extra_volumes = 1;                          //!< dim[4]; voxels are repeated per volume
 };
-void write_nifti_with_header(const std::filesystem::path& path, const Volume& volume,
-                             NiftiType type, const NiftiHeaderOptions& header);
+void write_nifti_with_header(const std::filesystem::path& path, const Volume& volume, NiftiType type,
+                             const NiftiHeaderOptions& header);
 
 }  // namespace brainmatch::volume

@@ -14,24 +14,24 @@ enum class SurfaceKind { kWhite, kPial };
 //! Options for choose_isovalue().
 struct IsovalueOptions {
   SurfaceKind surface = SurfaceKind::kWhite;
-  std::optional<double> iso;        //!< user override
-  int bins = 256;                   //!< histogram bins between the 0.5th and 99.5th percentile
-  double csf_fraction_max = 0.20;   //!< a 3-class lowest class below this share is CSF
-  double pial_fraction = 0.5;       //!< without CSF, pial iso = this x grey-matter mean
+  std::optional<double> iso;       //!< user override
+  int bins = 256;                  //!< histogram bins between the 0.5th and 99.5th percentile
+  double csf_fraction_max = 0.20;  //!< a 3-class lowest class below this share is CSF
+  double pial_fraction = 0.5;      //!< without CSF, pial iso = this x grey-matter mean
   void validate() const;
 };
 
 //! The tissue statistics behind the choice, for run.json and the isovalue check.
 struct IsovalueChoice {
-  double iso = 0;             //!< the isovalue to extract
-  double white = 0;           //!< grey/white boundary
-  double pial = 0;            //!< CSF/grey (or brain/background) boundary
-  bool csf_class = false;     //!< whether a CSF class was found
-  std::string method;         //!< how iso was chosen, in words
-  double otsu2 = 0;           //!< 2-class Otsu threshold of brain voxels
-  std::vector<double> otsu3;  //!< 3-class Otsu thresholds (t1 < t2)
+  double iso = 0;                  //!< the isovalue to extract
+  double white = 0;                //!< grey/white boundary
+  double pial = 0;                 //!< CSF/grey (or brain/background) boundary
+  bool csf_class = false;          //!< whether a CSF class was found
+  std::string method;              //!< how iso was chosen, in words
+  double otsu2 = 0;                //!< 2-class Otsu threshold of brain voxels
+  std::vector<double> otsu3;       //!< 3-class Otsu thresholds (t1 < t2)
   std::vector<double> fractions3;  //!< voxel fraction of each 3-class class
-  double grey_mean = 0;       //!< mean of the lower 2-class class
+  double grey_mean = 0;            //!< mean of the lower 2-class class
   long long brain_voxels = 0;
 };
 

@@ -25,9 +25,7 @@ struct VolumeGeometry {
   }
   //! Continuous voxel index of a world position.
   Eigen::Vector3d to_voxel(const Eigen::Vector3d& ras) const;
-  std::size_t voxel_count() const {
-    return static_cast<std::size_t>(size[0]) * size[1] * size[2];
-  }
+  std::size_t voxel_count() const { return static_cast<std::size_t>(size[0]) * size[1] * size[2]; }
   //! True when the voxel-to-world map reverses orientation (negative determinant).
   bool flips_handedness() const { return voxel_to_ras.topLeftCorner<3, 3>().determinant() < 0; }
 };
