@@ -8,6 +8,7 @@
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/png.h"
+#include "brainmatch/phantom/phantom.h"
 #include "brainmatch/pipeline/segment_pipeline.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
 #include "brainmatch/volume/io.h"
@@ -122,6 +123,21 @@ int segment_command(const ImageArgs& a, const std::string& iso, const std::strin
   return 0;
 }
 
+int phantom_command(phantom::PhantomOptions o, const std::string& out, const std::string& spacing) {
+  if (!spacing.empty()) {
+    const auto v = parse_list(spacing, "--spacing");
+    if (v.size() != 3) throw InvalidInputError("--spacing takes three voxel sizes in mm, e.g. 1.2,1.5,1.8");
+    o.spacing = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
+  o.validate();
+  pipeline::check_output_folder(out);
+  const auto p = phantom::make_phantom(o);
+  phantom::write_phantom(out, p, o);
+  std::fprintf(stderr, "[brainmatch] phantom with %zu planted sulci written to %s/ (t1.nii.gz, labels.nii.gz, "
+               "sulci.json, deformation.json)\n", p.sulci.size(), out.c_str());
+  return 0;
+}
+
 int isovalue_check_command(const ImageArgs& a, const std::string& iso) {
   pipeline::SurfaceOptions o = a.options();
   o.validate();
@@ -182,6 +198,21 @@ int run(const std::vector<std::string>& args) {
                       "1-ring majority filter passes on concave/convex (default 2)");
   segment->add_flag("--no-pictures", no_pictures, "do not render qc/ pictures");
 
+  phantom::PhantomOptions phantom_options;
+  std::string phantom_out, phantom_spacing;
+  auto* phantom_cmd = app.add_subcommand("phantom", "synthetic brain-like T1 with planted sulci and ground truth");
+  phantom_cmd->add_option("-o,--output", phantom_out, "output folder")->required();
+  phantom_cmd->add_option("--seed", phantom_options.seed, "random seed (same seed, same bytes)");
+  phantom_cmd->add_option("--sulci", phantom_options.sulci, "number of planted sulci, 6..30 (default 12)");
+  phantom_cmd->add_option("--voxel-mm", phantom_options.voxel_mm, "isotropic voxel size in mm (default 1.5)");
+  phantom_cmd->add_option("--spacing", phantom_spacing, "anisotropic voxel size x,y,z in mm (overrides --voxel-mm)");
+  phantom_cmd->add_option("--oblique-deg", phantom_options.oblique_deg, "rotate the voxel grid (degrees)");
+  phantom_cmd->add_flag("--mirrored", phantom_options.mirrored, "negative-determinant voxel-to-world map");
+  phantom_cmd->add_option("--noise", phantom_options.noise, "Gaussian noise sigma, fraction of white (default 0)");
+  phantom_cmd->add_option("--bias", phantom_options.bias, "bias field amplitude, e.g. 0.1 for +-10 % (default 0)");
+  phantom_cmd->add_option("--deform-mm", phantom_options.deform_mm,
+                          "known smooth deformation (rigid + nonlinear), largest displacement in mm");
+
   ImageArgs check_args;
   std::string check_iso;
   auto* check = app.add_subcommand("isovalue-check",
@@ -198,6 +229,7 @@ int run(const std::vector<std::string>& args) {
   try {
     if (*surface) return surface_command(surface_args, surface_iso, levels, joined(args));
     if (*check) return isovalue_check_command(check_args, check_iso);
+    if (*phantom_cmd) return phantom_command(phantom_options, phantom_out, phantom_spacing);
     if (*segment) {
       segment_options.pictures = !no_pictures;
       return segment_command(segment_args, segment_iso, segment_levels, segment_options, joined(args));
