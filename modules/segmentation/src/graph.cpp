@@ -41,6 +41,7 @@ std::string to_graphml(const SulcusGraph& graph) {
         boost::make_function_property_map<V, double>([&g, k](V v) { return g[v].principal_direction[k]; }));
   }
   dp.property("steps", boost::get(&SulcusEdge::steps, g));
+  dp.property("gap_mm", boost::get(&SulcusEdge::gap_mm, g));
   dp.property("contact_length_mm", boost::get(&SulcusEdge::contact_length_mm, g));
   (void)sizeof(E);
   std::ostringstream out;
@@ -68,7 +69,7 @@ std::string to_json(const SulcusGraph& g, int level) {
   for (auto e : boost::make_iterator_range(boost::edges(g))) {
     const SulcusEdge& d = g[e];
     edges.push_back(
-        {{"source", d.a}, {"target", d.b}, {"steps", d.steps}, {"contact_length_mm", d.contact_length_mm}});
+        {{"source", d.a}, {"target", d.b}, {"steps", d.steps}, {"gap_mm", d.gap_mm}, {"contact_length_mm", d.contact_length_mm}});
   }
   json j = {{"level", level}, {"nodes", nodes}, {"edges", edges}};
   return j.dump(1) + "\n";

@@ -6,6 +6,7 @@
 #include <deque>
 #include <limits>
 #include <map>
+#include <queue>
 #include <unordered_map>
 
 #include "brainmatch/core/error.h"
@@ -66,6 +67,48 @@ class PointGrid {
   double cell_;
   std::unordered_map<long long, std::vector<int>> cells_;
 };
+
+// Area-weighted 1-ring averaging of a per-vertex field.
+std::vector<double> smooth_field(std::vector<double> f, const std::vector<double>& area,
+                                 const mesh::VertexAdjacency& adj, int passes) {
+  std::vector<double> next(f.size());
+  for (int p = 0; p < passes; ++p) {
+    for (std::size_t v = 0; v < f.size(); ++v) {
+      double sum = area[v] * f[v], weight = area[v];
+      for (int i = adj.begin(static_cast<int>(v)); i < adj.end(static_cast<int>(v)); ++i) {
+        sum += area[adj.indices[i]] * f[adj.indices[i]];
+        weight += area[adj.indices[i]];
+      }
+      next[v] = weight > 0 ? sum / weight : f[v];
+    }
+    std::swap(f, next);
+  }
+  return f;
+}
+
+// Members without a group take the group of a grouped member they reach through members
+// within `reach_mm` of path length (breadth-first in vertex order: deterministic).
+void extend_groups(const std::vector<char>& member, const mesh::TriangleMesh& m, const mesh::VertexAdjacency& adj,
+                   double reach_mm, std::vector<int>& group) {
+  std::deque<int> queue;
+  std::vector<double> travelled(member.size(), 0.0);
+  for (int v = 0; v < static_cast<int>(member.size()); ++v) {
+    if (member[v] && group[v] > 0) queue.push_back(v);
+  }
+  while (!queue.empty()) {
+    const int v = queue.front();
+    queue.pop_front();
+    for (int i = adj.begin(v); i < adj.end(v); ++i) {
+      const int w = adj.indices[i];
+      if (!member[w] || group[w] != 0) continue;
+      const double d = travelled[v] + (m.vertices[w] - m.vertices[v]).norm();
+      if (d > reach_mm) continue;
+      group[w] = group[v];
+      travelled[w] = d;
+      queue.push_back(w);
+    }
+  }
+}
 
 // 1-ring majority filter: a vertex takes the value held by most of itself and its
 // neighbours; ties keep the current value.
@@ -142,13 +185,20 @@ std::vector<int> grow_regions(const std::vector<char>& member, const std::vector
   return out;
 }
 
+// Node attributes. Position, area, normal and shape are measured on the finest surface (the
+// level-0 vertices whose representative lies in the sulcus), which the coarse mesh only
+// approximates; the depth uses the gyral crowns of the level itself.
 std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const curvature::Curvature& c,
                                        const std::vector<int>& sulcus, const std::vector<int>& parent_of,
-                                       int count) {
+                                       int count, const mesh::TriangleMesh& fine,
+                                       const curvature::Curvature& fine_c, const std::vector<int>& fine_sulcus) {
   std::vector<SulcusNode> nodes(static_cast<std::size_t>(count));
-  std::vector<std::vector<int>> members(static_cast<std::size_t>(count));
+  std::vector<std::vector<int>> members(static_cast<std::size_t>(count)), fine_members(members.size());
   for (int v = 0; v < m.vertex_count(); ++v) {
     if (sulcus[v] > 0) members[sulcus[v] - 1].push_back(v);
+  }
+  for (int v = 0; v < fine.vertex_count(); ++v) {
+    if (fine_sulcus[v] > 0) fine_members[fine_sulcus[v] - 1].push_back(v);
   }
   std::vector<Eigen::Vector3d> crowns;
   for (int v = 0; v < m.vertex_count(); ++v) {
@@ -162,18 +212,18 @@ std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const curvat
     node.vertex_count = static_cast<int>(members[s].size());
     Eigen::Vector3d sum = Eigen::Vector3d::Zero(), nsum = Eigen::Vector3d::Zero();
     double a = 0;
-    for (int v : members[s]) {
-      sum += c.area[v] * m.vertices[v];
-      nsum += c.area[v] * c.normals[v];
-      a += c.area[v];
+    for (int v : fine_members[s]) {
+      sum += fine_c.area[v] * fine.vertices[v];
+      nsum += fine_c.area[v] * fine_c.normals[v];
+      a += fine_c.area[v];
     }
     node.area_mm2 = a;
     node.centroid = a > 0 ? Eigen::Vector3d(sum / a) : Eigen::Vector3d::Zero();
     node.mean_normal = nsum.norm() > 0 ? Eigen::Vector3d(nsum.normalized()) : Eigen::Vector3d::Zero();
     Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (int v : members[s]) {
-      const Eigen::Vector3d d = m.vertices[v] - node.centroid;
-      cov += c.area[v] * d * d.transpose();
+    for (int v : fine_members[s]) {
+      const Eigen::Vector3d d = fine.vertices[v] - node.centroid;
+      cov += fine_c.area[v] * d * d.transpose();
     }
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
     Eigen::Vector3d axis = eig.eigenvectors().col(2);
@@ -183,74 +233,86 @@ std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const curvat
     if (axis[big] < 0) axis = -axis;
     node.principal_direction = axis;
     double lo = std::numeric_limits<double>::infinity(), hi = -lo, depth = 0;
-    for (int v : members[s]) {
-      const double t = (m.vertices[v] - node.centroid).dot(axis);
+    for (int v : fine_members[s]) {
+      const double t = (fine.vertices[v] - node.centroid).dot(axis);
       lo = std::min(lo, t);
       hi = std::max(hi, t);
-      depth = std::max(depth, grid.nearest(m.vertices[v]));
     }
-    node.extent_mm = members[s].empty() ? 0 : hi - lo;
+    for (int v : members[s]) depth = std::max(depth, grid.nearest(m.vertices[v]));
+    node.extent_mm = fine_members[s].empty() ? 0 : hi - lo;
     node.depth_mm = std::isfinite(depth) ? depth : 0;
   }
   return nodes;
 }
 
-// Contour growing from all sulci at once over non-sulcal vertices, at most `steps` in total
-// between two sulci.
+// Contour growing (section 7): the contours of all sulci advance at once over the vertices
+// outside sulci, nearest first by geodesic distance along mesh edges (Dijkstra; ties by
+// vertex index, so deterministic). Each vertex records the sulcus that reached it, the
+// distance and the number of rings (steps) on the way. Two sulci are related where their
+// regions meet with at most `max_steps` steps and `max_gap_mm` of path between them.
 std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::VertexAdjacency& adj,
-                                      const std::vector<int>& sulcus, int steps) {
+                                      const std::vector<int>& sulcus, int max_steps, double max_gap_mm) {
   const int n = m.vertex_count();
-  std::vector<int> owner(sulcus), dist(static_cast<std::size_t>(n), -1);
-  std::deque<int> queue;
+  std::vector<int> owner(sulcus), steps(static_cast<std::size_t>(n), -1);
+  std::vector<double> dist(static_cast<std::size_t>(n), std::numeric_limits<double>::infinity());
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
   for (int v = 0; v < n; ++v) {
     if (owner[v] > 0) {
       dist[v] = 0;
-      queue.push_back(v);
+      steps[v] = 0;
+      queue.emplace(0.0, v);
     }
   }
-  // Each region needs to grow at most half the allowed gap (rounded up).
-  const int reach = steps;
+  std::vector<char> done(static_cast<std::size_t>(n), 0);
   while (!queue.empty()) {
-    const int v = queue.front();
-    queue.pop_front();
-    if (dist[v] >= reach) continue;
+    const auto [d, v] = queue.top();
+    queue.pop();
+    if (done[v]) continue;
+    done[v] = 1;
+    if (steps[v] >= max_steps || d > max_gap_mm) continue;  // the front stops here
     for (int i = adj.begin(v); i < adj.end(v); ++i) {
       const int w = adj.indices[i];
-      if (dist[w] >= 0) continue;
-      dist[w] = dist[v] + 1;
-      owner[w] = owner[v];
-      queue.push_back(w);
-    }
-  }
-  std::map<std::pair<int, int>, SulcusEdge> edges;
-  // Crossing mesh edges give the steps; faces with two crossing edges give the contact front.
-  for (int v = 0; v < n; ++v) {
-    if (owner[v] <= 0) continue;
-    for (int i = adj.begin(v); i < adj.end(v); ++i) {
-      const int w = adj.indices[i];
-      if (w < v || owner[w] <= 0 || owner[w] == owner[v]) continue;
-      const int s = dist[v] + dist[w] + 1;
-      if (s > steps) continue;
-      const std::pair<int, int> key = std::minmax(owner[v], owner[w]);
-      auto it = edges.find(key);
-      if (it == edges.end()) {
-        edges[key] = SulcusEdge{key.first, key.second, s, 0.0};
-      } else {
-        it->second.steps = std::min(it->second.steps, s);
+      if (done[w] || (owner[w] > 0 && dist[w] == 0)) continue;
+      const double nd = d + (m.vertices[w] - m.vertices[v]).norm();
+      if (nd < dist[w]) {
+        dist[w] = nd;
+        steps[w] = steps[v] + 1;
+        owner[w] = owner[v];
+        queue.emplace(nd, w);
       }
     }
   }
-  for (const auto& f : m.faces) {
-    int cross[3], k_count = 0;
-    for (int k = 0; k < 3; ++k) {
-      const int a = f[k], b = f[(k + 1) % 3];
-      if (owner[a] > 0 && owner[b] > 0 && owner[a] != owner[b] && dist[a] + dist[b] + 1 <= steps)
-        cross[k_count++] = k;
+  std::map<std::pair<int, int>, SulcusEdge> edges;
+  auto meets = [&](int a, int b) {
+    return owner[a] > 0 && owner[b] > 0 && owner[a] != owner[b] && steps[a] + steps[b] + 1 <= max_steps &&
+           dist[a] + dist[b] + (m.vertices[a] - m.vertices[b]).norm() <= max_gap_mm;
+  };
+  for (int v = 0; v < n; ++v) {
+    for (int i = adj.begin(v); i < adj.end(v); ++i) {
+      const int w = adj.indices[i];
+      if (w < v || !meets(v, w)) continue;
+      const std::pair<int, int> key = std::minmax(owner[v], owner[w]);
+      const int s = steps[v] + steps[w] + 1;
+      const double gap = dist[v] + dist[w] + (m.vertices[v] - m.vertices[w]).norm();
+      auto it = edges.find(key);
+      if (it == edges.end()) {
+        edges[key] = SulcusEdge{key.first, key.second, s, gap, 0.0};
+      } else {
+        it->second.steps = std::min(it->second.steps, s);
+        it->second.gap_mm = std::min(it->second.gap_mm, gap);
+      }
     }
-    if (k_count != 2) continue;
+  }
+  // The contact front runs through the faces with two crossing edges, midpoint to midpoint.
+  for (const auto& f : m.faces) {
+    int cross[3], count = 0;
+    for (int k = 0; k < 3; ++k) {
+      if (meets(f[k], f[(k + 1) % 3])) cross[count++] = k;
+    }
+    if (count != 2) continue;
     const auto mid = [&](int k) { return 0.5 * (m.vertices[f[k]] + m.vertices[f[(k + 1) % 3]]); };
-    const int k0 = cross[0];
-    const std::pair<int, int> key = std::minmax(owner[f[k0]], owner[f[(k0 + 1) % 3]]);
+    const std::pair<int, int> key = std::minmax(owner[f[cross[0]]], owner[f[(cross[0] + 1) % 3]]);
     const auto it = edges.find(key);
     if (it != edges.end()) it->second.contact_length_mm += (mid(cross[0]) - mid(cross[1])).norm();
   }
@@ -267,14 +329,17 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
   const int levels = static_cast<int>(h.levels.size());
   HierarchicalSegmentation out;
   out.levels.resize(static_cast<std::size_t>(levels));
+  for (int k = 0; k < levels; ++k) out.levels[k].curvature = curvature::compute_curvature(h.levels[k].mesh);
+  const auto& fine = h.levels[0].mesh;
   for (int k = levels - 1; k >= 0; --k) {
     const auto& m = h.levels[k].mesh;
     const int n = m.vertex_count();
     LevelSegmentation& seg = out.levels[k];
-    seg.curvature = curvature::compute_curvature(m);
     const auto adj = mesh::build_adjacency(m);
     std::vector<char> concave(static_cast<std::size_t>(n));
-    for (int v = 0; v < n; ++v) concave[v] = curvature::is_concave(seg.curvature.classes[v]) ? 1 : 0;
+    const std::vector<double> mean =
+        smooth_field(seg.curvature.mean, seg.curvature.area, adj, options.smoothing_passes);
+    for (int v = 0; v < n; ++v) concave[v] = mean[v] < 0 ? 1 : 0;
     concave = majority_filter(concave, adj, options.majority_passes);
     std::vector<char> convex(concave.size()), sulcal_seed(concave.size()), gyral_seed(concave.size());
     for (int v = 0; v < n; ++v) {
@@ -292,6 +357,12 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
         sulcus_group[v] = coarse.sulcus[r];
         gyrus_group[v] = coarse.gyrus[r];
       }
+      // A concave vertex whose representative is outside every coarse sulcus joins the
+      // parent of the concave region it touches (breadth-first through concave vertices, so
+      // a sulcus reaches the shallow ends the coarse level smoothed away); those reached
+      // from no parent are orphans.
+      extend_groups(concave, m, adj, options.extension_mm, sulcus_group);
+      extend_groups(convex, m, adj, options.extension_mm, gyrus_group);
       for (int v = 0; v < n; ++v) {
         if (concave[v] && sulcus_group[v] == 0) {
           concave[v] = 0;  // orphan: no coarse sulcus above it
@@ -322,9 +393,30 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
       }
     }
     seg.gyrus_parent = gyrus_parent;
-    const int count = static_cast<int>(sulcus_parent.size()) - 1;
-    seg.nodes = describe_sulci(m, seg.curvature, seg.sulcus, sulcus_parent, count);
-    seg.edges = grow_contours(m, adj, seg.sulcus, options.graph_steps);
+    seg.nodes.resize(sulcus_parent.size() - 1);
+    for (std::size_t i = 1; i < sulcus_parent.size(); ++i) seg.nodes[i - 1].parent = sulcus_parent[i];
+    seg.edges = grow_contours(m, adj, seg.sulcus, options.graph_steps, options.graph_gap_mm);
+  }
+  // Node attributes, measured on the finest surface: a level-0 vertex belongs to sulcus S of
+  // level K when its representative at level K lies in S, or when the level-0 sulcus it
+  // lies in descends from S (the fine levels resolve the shallow ends of a fold better).
+  const int nf = fine.vertex_count();
+  std::vector<int> descendant(out.levels[0].sulcus);
+  for (int k = 0; k < levels; ++k) {
+    auto& seg = out.levels[k];
+    if (k > 0) {
+      const auto& finer = out.levels[k - 1];
+      for (int v = 0; v < nf; ++v) descendant[v] = descendant[v] > 0 ? finer.nodes[descendant[v] - 1].parent : 0;
+    }
+    std::vector<int> fine_sulcus(static_cast<std::size_t>(nf));
+    for (int v = 0; v < nf; ++v) {
+      const int a = seg.sulcus[h.levels[k].ancestor[v]];
+      fine_sulcus[v] = a > 0 ? a : descendant[v];
+    }
+    std::vector<int> parent_of(seg.nodes.size() + 1, 0);
+    for (std::size_t i = 0; i < seg.nodes.size(); ++i) parent_of[i + 1] = seg.nodes[i].parent;
+    seg.nodes = describe_sulci(h.levels[k].mesh, seg.curvature, seg.sulcus, parent_of,
+                               static_cast<int>(seg.nodes.size()), fine, out.levels[0].curvature, fine_sulcus);
   }
   return out;
 }

@@ -10,9 +10,12 @@ namespace brainmatch::segmentation {
 
 //! Options of segment_hierarchy(): the paper's level-of-detail controls and the clean-up.
 struct SegmentOptions {
-  int majority_passes = 2;            //!< 1-ring majority filter passes on concave/convex
+  int smoothing_passes = 2;  //!< area-weighted 1-ring averaging passes of the mean curvature
+  int majority_passes = 0;   //!< then 1-ring majority filter passes on concave/convex
   double min_sulcus_area_mm2 = 40.0;  //!< smaller sulci (and gyri) are dropped
-  int graph_steps = 4;                //!< contour-growing steps for graph edges
+  int graph_steps = 8;        //!< contour-growing steps (rings) that may separate related sulci
+  double graph_gap_mm = 11.0;  //!< and the longest geodesic gap between related sulci
+  double extension_mm = 8.0;  //!< how far a fine sulcus may extend beyond its parent's footprint
   void validate() const;
 };
 
@@ -33,6 +36,7 @@ struct SulcusNode {
 struct SulcusEdge {
   int a = 0, b = 0;              //!< sulcus ids, a < b
   int steps = 0;                 //!< fewest growing steps (mesh edges) between the two sulci
+  double gap_mm = 0;             //!< shortest geodesic gap (along mesh edges) between them
   double contact_length_mm = 0;  //!< length of the front where the two grown regions meet
 };
 
