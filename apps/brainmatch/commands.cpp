@@ -191,15 +191,15 @@ int run(const std::vector<std::string>& args) {
   segment->add_option("--iso", segment_iso, "isovalue (default: automatic from tissue intensities)");
   segment->add_option("--levels", segment_levels, "vertex percentages of the levels (default 100,50,20,8)");
   segment->add_option("--graph-steps", segment_options.segment.graph_steps,
-                      "contour-growing steps (rings) that may separate two related sulci (default 8)");
+                      "contour-growing steps (rings) that may separate two related sulci (default 12)");
   segment->add_option("--graph-gap-mm", segment_options.segment.graph_gap_mm,
-                      "longest geodesic gap between two related sulci, mm (default 11)");
+                      "longest geodesic gap between two related sulci, mm (default 19)");
   segment->add_option("--extension-mm", segment_options.segment.extension_mm,
-                      "how far a fine sulcus may reach beyond its parent's footprint, mm (default 8)");
+                      "how far a fine sulcus may reach beyond its parent's footprint, mm (default 4)");
   segment->add_option("--min-sulcus-area", segment_options.segment.min_sulcus_area_mm2,
                       "smallest sulcus kept, mm^2 (default 40)");
   segment->add_option("--smoothing-passes", segment_options.segment.smoothing_passes,
-                      "area-weighted 1-ring averaging passes of the mean curvature (default 2)");
+                      "area-weighted 1-ring averaging passes of the mean curvature (default 0)");
   segment->add_option("--majority-passes", segment_options.segment.majority_passes,
                       "then 1-ring majority filter passes on concave/convex (default 0)");
   segment->add_flag("--no-pictures", no_pictures, "do not render qc/ pictures");

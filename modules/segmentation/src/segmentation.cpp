@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 #include <queue>
+#include <tuple>
 #include <unordered_map>
 
 #include "brainmatch/core/error.h"
@@ -253,39 +254,41 @@ std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const curvat
 std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::VertexAdjacency& adj,
                                       const std::vector<int>& sulcus, int max_steps, double max_gap_mm) {
   const int n = m.vertex_count();
-  std::vector<int> owner(sulcus), steps(static_cast<std::size_t>(n), -1);
+  std::vector<int> owner(sulcus), steps(static_cast<std::size_t>(n), std::numeric_limits<int>::max());
   std::vector<double> dist(static_cast<std::size_t>(n), std::numeric_limits<double>::infinity());
-  using Item = std::pair<double, int>;
+  // Dijkstra by (steps, geodesic distance): each ring the contour advances is one step.
+  using Item = std::tuple<int, double, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
   for (int v = 0; v < n; ++v) {
     if (owner[v] > 0) {
       dist[v] = 0;
       steps[v] = 0;
-      queue.emplace(0.0, v);
+      queue.emplace(0, 0.0, v);
     }
   }
   std::vector<char> done(static_cast<std::size_t>(n), 0);
   while (!queue.empty()) {
-    const auto [d, v] = queue.top();
+    const auto [st, d, v] = queue.top();
     queue.pop();
     if (done[v]) continue;
     done[v] = 1;
-    if (steps[v] >= max_steps || d > max_gap_mm) continue;  // the front stops here
     for (int i = adj.begin(v); i < adj.end(v); ++i) {
       const int w = adj.indices[i];
-      if (done[w] || (owner[w] > 0 && dist[w] == 0)) continue;
+      if (done[w] || sulcus[w] > 0) continue;
+      const int ns = st + 1;
       const double nd = d + (m.vertices[w] - m.vertices[v]).norm();
-      if (nd < dist[w]) {
+      if (ns > max_steps || nd > max_gap_mm) continue;
+      if (ns < steps[w] || (ns == steps[w] && nd < dist[w])) {
+        steps[w] = ns;
         dist[w] = nd;
-        steps[w] = steps[v] + 1;
         owner[w] = owner[v];
-        queue.emplace(nd, w);
+        queue.emplace(ns, nd, w);
       }
     }
   }
   std::map<std::pair<int, int>, SulcusEdge> edges;
   auto meets = [&](int a, int b) {
-    return owner[a] > 0 && owner[b] > 0 && owner[a] != owner[b] && steps[a] + steps[b] + 1 <= max_steps &&
+    return owner[a] > 0 && owner[b] > 0 && owner[a] != owner[b] && steps[a] + steps[b] <= max_steps &&
            dist[a] + dist[b] + (m.vertices[a] - m.vertices[b]).norm() <= max_gap_mm;
   };
   for (int v = 0; v < n; ++v) {
@@ -293,7 +296,7 @@ std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::V
       const int w = adj.indices[i];
       if (w < v || !meets(v, w)) continue;
       const std::pair<int, int> key = std::minmax(owner[v], owner[w]);
-      const int s = steps[v] + steps[w] + 1;
+      const int s = steps[v] + steps[w];
       const double gap = dist[v] + dist[w] + (m.vertices[v] - m.vertices[w]).norm();
       auto it = edges.find(key);
       if (it == edges.end()) {

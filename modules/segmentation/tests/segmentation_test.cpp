@@ -60,17 +60,23 @@ TEST(Segmentation, SixSeparatePitsGiveSixSulciAtTheCoarseLevelWithoutEdges) {
     EXPECT_EQ(n.parent, 0);
   }
   EXPECT_EQ(used.size(), 6u);
-  // Finer levels: every sulcus has a parent, and its vertices map into that parent.
+  // Finer levels: every sulcus has a parent; its vertices map into that parent, or (within
+  // extension_mm of it) outside every coarse sulcus, never into another one; most map inside.
   for (std::size_t k = 0; k + 1 < seg.levels.size(); ++k) {
     const auto& fine = seg.levels[k];
     const auto& coarser = seg.levels[k + 1];
     EXPECT_FALSE(fine.nodes.empty());
     for (const auto& n : fine.nodes) EXPECT_GT(n.parent, 0);
+    std::vector<int> inside(fine.nodes.size(), 0), total(fine.nodes.size(), 0);
     for (int v = 0; v < h.levels[k].mesh.vertex_count(); ++v) {
       if (fine.sulcus[v] == 0) continue;
       const int parent = fine.nodes[fine.sulcus[v] - 1].parent;
-      EXPECT_EQ(coarser.sulcus[h.map_vertex(static_cast<int>(k), v, static_cast<int>(k + 1))], parent);
+      const int mapped = coarser.sulcus[h.map_vertex(static_cast<int>(k), v, static_cast<int>(k + 1))];
+      EXPECT_TRUE(mapped == parent || mapped == 0);
+      inside[fine.sulcus[v] - 1] += mapped == parent ? 1 : 0;
+      ++total[fine.sulcus[v] - 1];
     }
+    for (std::size_t s = 0; s < total.size(); ++s) EXPECT_GT(2 * inside[s], total[s]) << "level " << k;
   }
 }
 
@@ -83,6 +89,7 @@ TEST(Segmentation, NearbyPitsAreRelatedFarOnesAreNot) {
   segmentation::SegmentOptions o;
   o.min_sulcus_area_mm2 = 15;
   o.graph_steps = 6;
+  o.graph_gap_mm = 19;
   const auto seg = segmentation::segment_hierarchy(h, o);
   const auto& coarse = seg.levels.back();
   ASSERT_EQ(coarse.nodes.size(), 3u);
