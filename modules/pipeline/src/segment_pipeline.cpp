@@ -97,6 +97,8 @@ void write_pictures(const fs::path& dir, int k, const mesh::TriangleMesh& m,
   render::RenderOptions o;
   o.width = 640;
   o.height = 520;
+  // Dense levels have sub-pixel triangles already; supersampling them only costs time.
+  o.supersample = m.vertex_count() > 100000 ? 1 : 2;
   const std::vector<render::View> views{render::View::kLeft, render::View::kRight, render::View::kTop};
   write_png(dir / "qc" / ("level-" + std::to_string(k) + "-classes.png"),
             render::render_views(m, class_colours(seg.curvature), views, o));
