@@ -133,8 +133,10 @@ int phantom_command(phantom::PhantomOptions o, const std::string& out, const std
   pipeline::check_output_folder(out);
   const auto p = phantom::make_phantom(o);
   phantom::write_phantom(out, p, o);
-  std::fprintf(stderr, "[brainmatch] phantom with %zu planted sulci written to %s/ (t1.nii.gz, labels.nii.gz, "
-               "sulci.json, deformation.json)\n", p.sulci.size(), out.c_str());
+  std::fprintf(stderr,
+               "[brainmatch] phantom with %zu planted sulci written to %s/ (t1.nii.gz, labels.nii.gz, "
+               "sulci.json, deformation.json)\n",
+               p.sulci.size(), out.c_str());
   return 0;
 }
 
@@ -206,16 +208,20 @@ int run(const std::vector<std::string>& args) {
 
   phantom::PhantomOptions phantom_options;
   std::string phantom_out, phantom_spacing;
-  auto* phantom_cmd = app.add_subcommand("phantom", "synthetic brain-like T1 with planted sulci and ground truth");
+  auto* phantom_cmd =
+      app.add_subcommand("phantom", "synthetic brain-like T1 with planted sulci and ground truth");
   phantom_cmd->add_option("-o,--output", phantom_out, "output folder")->required();
   phantom_cmd->add_option("--seed", phantom_options.seed, "random seed (same seed, same bytes)");
   phantom_cmd->add_option("--sulci", phantom_options.sulci, "number of planted sulci, 6..30 (default 12)");
   phantom_cmd->add_option("--voxel-mm", phantom_options.voxel_mm, "isotropic voxel size in mm (default 1.5)");
-  phantom_cmd->add_option("--spacing", phantom_spacing, "anisotropic voxel size x,y,z in mm (overrides --voxel-mm)");
+  phantom_cmd->add_option("--spacing", phantom_spacing,
+                          "anisotropic voxel size x,y,z in mm (overrides --voxel-mm)");
   phantom_cmd->add_option("--oblique-deg", phantom_options.oblique_deg, "rotate the voxel grid (degrees)");
   phantom_cmd->add_flag("--mirrored", phantom_options.mirrored, "negative-determinant voxel-to-world map");
-  phantom_cmd->add_option("--noise", phantom_options.noise, "Gaussian noise sigma, fraction of white (default 0)");
-  phantom_cmd->add_option("--bias", phantom_options.bias, "bias field amplitude, e.g. 0.1 for +-10 % (default 0)");
+  phantom_cmd->add_option("--noise", phantom_options.noise,
+                          "Gaussian noise sigma, fraction of white (default 0)");
+  phantom_cmd->add_option("--bias", phantom_options.bias,
+                          "bias field amplitude, e.g. 0.1 for +-10 % (default 0)");
   phantom_cmd->add_option("--deform-mm", phantom_options.deform_mm,
                           "known smooth deformation (rigid + nonlinear), largest displacement in mm");
 

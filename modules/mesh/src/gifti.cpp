@@ -105,7 +105,7 @@ std::string attribute(const std::string& tag, const std::string& name) {
   return {};
 }
 
-std::string strip_cdata(std::string s) {
+std::string strip_cdata(const std::string& s) {
   const auto b = s.find("<![CDATA[");
   if (b != std::string::npos) {
     const auto e = s.find("]]>", b);

@@ -84,13 +84,16 @@ Outcome run_case(const Case& c) {
   for (const auto& e : truth) o.edge_missed += got.count(e) ? 0 : 1;
   o.edges_exact = got == truth;
   for (std::size_t k = 0; k + 1 < seg.levels.size(); ++k) {
-    for (const auto& n : seg.levels[k].nodes) o.all_fine_have_parents = o.all_fine_have_parents && n.parent > 0;
+    for (const auto& n : seg.levels[k].nodes)
+      o.all_fine_have_parents = o.all_fine_have_parents && n.parent > 0;
   }
-  std::printf("seed %llu K=%d noise %.2f voxel %.1f mm: %d nodes, %d found once, exact %d, edges exact %d "
-              "(%d true, %d false, %d missed), worst centroid %.2f mm\n",
-              static_cast<unsigned long long>(c.seed), c.sulci, c.noise, c.voxel_mm, o.nodes, o.found_once, o.exact,
-              o.edges_exact, o.edge_true, o.edge_false, o.edge_missed,
-              o.centroid_errors.empty() ? 0.0 : *std::max_element(o.centroid_errors.begin(), o.centroid_errors.end()));
+  std::printf(
+      "seed %llu K=%d noise %.2f voxel %.1f mm: %d nodes, %d found once, exact %d, edges exact %d "
+      "(%d true, %d false, %d missed), worst centroid %.2f mm\n",
+      static_cast<unsigned long long>(c.seed), c.sulci, c.noise, c.voxel_mm, o.nodes, o.found_once, o.exact,
+      o.edges_exact, o.edge_true, o.edge_false, o.edge_missed,
+      o.centroid_errors.empty() ? 0.0
+                                : *std::max_element(o.centroid_errors.begin(), o.centroid_errors.end()));
   return o;
 }
 
@@ -122,14 +125,16 @@ TEST(SegmentPhantom, CoarseGraphRecoversPlantedSulciAndNeighbours) {
   std::sort(errors.begin(), errors.end());
   const double median = errors[errors.size() / 2];
   const double p90 = errors[errors.size() * 9 / 10];
-  const double within2 = static_cast<double>(std::count_if(errors.begin(), errors.end(), [](double e) { return e <= 2.0; })) /
-                         static_cast<double>(errors.size());
-  std::printf("phantoms exact %d/%zu, edges exact %d/%zu, planted found once %d/%d, centroid median %.2f mm, "
-              "p90 %.2f mm, within 2 mm %.1f %%, edges %d true %d false %d missed\n",
-              exact, cases.size(), edges_exact, cases.size(), found, planted, median, p90, 100 * within2, edge_true,
-              edge_false, edge_missed);
+  const double within2 =
+      static_cast<double>(std::count_if(errors.begin(), errors.end(), [](double e) { return e <= 2.0; })) /
+      static_cast<double>(errors.size());
+  std::printf(
+      "phantoms exact %d/%zu, edges exact %d/%zu, planted found once %d/%d, centroid median %.2f mm, "
+      "p90 %.2f mm, within 2 mm %.1f %%, edges %d true %d false %d missed\n",
+      exact, cases.size(), edges_exact, cases.size(), found, planted, median, p90, 100 * within2, edge_true,
+      edge_false, edge_missed);
   EXPECT_GE(static_cast<double>(found) / planted, 0.95);
-  EXPECT_GE(exact, 6);  // measured 7 of 8
+  EXPECT_GE(exact, 6);        // measured 7 of 8
   EXPECT_GE(edges_exact, 7);  // measured 8 of 8
   EXPECT_LT(median, 1.5);
   EXPECT_GE(within2, 0.95);  // measured 98.6 %

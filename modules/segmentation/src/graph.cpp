@@ -68,8 +68,11 @@ std::string to_json(const SulcusGraph& g, int level) {
   }
   for (auto e : boost::make_iterator_range(boost::edges(g))) {
     const SulcusEdge& d = g[e];
-    edges.push_back(
-        {{"source", d.a}, {"target", d.b}, {"steps", d.steps}, {"gap_mm", d.gap_mm}, {"contact_length_mm", d.contact_length_mm}});
+    edges.push_back({{"source", d.a},
+                     {"target", d.b},
+                     {"steps", d.steps},
+                     {"gap_mm", d.gap_mm},
+                     {"contact_length_mm", d.contact_length_mm}});
   }
   json j = {{"level", level}, {"nodes", nodes}, {"edges", edges}};
   return j.dump(1) + "\n";

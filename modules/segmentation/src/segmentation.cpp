@@ -89,8 +89,8 @@ std::vector<double> smooth_field(std::vector<double> f, const std::vector<double
 
 // Members without a group take the group of a grouped member they reach through members
 // within `reach_mm` of path length (breadth-first in vertex order: deterministic).
-void extend_groups(const std::vector<char>& member, const mesh::TriangleMesh& m, const mesh::VertexAdjacency& adj,
-                   double reach_mm, std::vector<int>& group) {
+void extend_groups(const std::vector<char>& member, const mesh::TriangleMesh& m,
+                   const mesh::VertexAdjacency& adj, double reach_mm, std::vector<int>& group) {
   std::deque<int> queue;
   std::vector<double> travelled(member.size(), 0.0);
   for (int v = 0; v < static_cast<int>(member.size()); ++v) {
@@ -192,7 +192,8 @@ std::vector<int> grow_regions(const std::vector<char>& member, const std::vector
 std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const curvature::Curvature& c,
                                        const std::vector<int>& sulcus, const std::vector<int>& parent_of,
                                        int count, const mesh::TriangleMesh& fine,
-                                       const curvature::Curvature& fine_c, const std::vector<int>& fine_sulcus) {
+                                       const curvature::Curvature& fine_c,
+                                       const std::vector<int>& fine_sulcus) {
   std::vector<SulcusNode> nodes(static_cast<std::size_t>(count));
   std::vector<std::vector<int>> members(static_cast<std::size_t>(count)), fine_members(members.size());
   for (int v = 0; v < m.vertex_count(); ++v) {
@@ -320,6 +321,7 @@ std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::V
     if (it != edges.end()) it->second.contact_length_mm += (mid(cross[0]) - mid(cross[1])).norm();
   }
   std::vector<SulcusEdge> out;
+  out.reserve(edges.size());
   for (const auto& [key, e] : edges) out.push_back(e);
   return out;
 }
@@ -409,7 +411,8 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
     auto& seg = out.levels[k];
     if (k > 0) {
       const auto& finer = out.levels[k - 1];
-      for (int v = 0; v < nf; ++v) descendant[v] = descendant[v] > 0 ? finer.nodes[descendant[v] - 1].parent : 0;
+      for (int v = 0; v < nf; ++v)
+        descendant[v] = descendant[v] > 0 ? finer.nodes[descendant[v] - 1].parent : 0;
     }
     std::vector<int> fine_sulcus(static_cast<std::size_t>(nf));
     for (int v = 0; v < nf; ++v) {
@@ -418,8 +421,9 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
     }
     std::vector<int> parent_of(seg.nodes.size() + 1, 0);
     for (std::size_t i = 0; i < seg.nodes.size(); ++i) parent_of[i + 1] = seg.nodes[i].parent;
-    seg.nodes = describe_sulci(h.levels[k].mesh, seg.curvature, seg.sulcus, parent_of,
-                               static_cast<int>(seg.nodes.size()), fine, out.levels[0].curvature, fine_sulcus);
+    seg.nodes =
+        describe_sulci(h.levels[k].mesh, seg.curvature, seg.sulcus, parent_of,
+                       static_cast<int>(seg.nodes.size()), fine, out.levels[0].curvature, fine_sulcus);
   }
   return out;
 }

@@ -9,6 +9,6 @@ namespace brainmatch::volume::detail {
 bool looks_like_nifti(const std::filesystem::path& path);
 Volume read_nifti(const std::filesystem::path& path, const ReadOptions& options, VolumeInfo* info);
 void write_nifti_impl(const std::filesystem::path& path, const Volume& volume, NiftiType type,
-                      const NiftiHeaderOptions& header);
+                      const NiftiHeaderOptions& opt);
 
 }  // namespace brainmatch::volume::detail

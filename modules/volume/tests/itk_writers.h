@@ -23,9 +23,9 @@ struct ItkImage {
 //! Writes `image` with the ImageIO of the extension: .nrrd, .mha or .mnc.
 void write_itk_image(const std::filesystem::path& path, const ItkImage& image);
 
-//! Writes `image` (rounded to int16) as one DICOM MR file per slice into `folder`, named
+//! Writes `in` (rounded to int16) as one DICOM MR file per slice into `folder`, named
 //! `prefix`NNN.dcm, with the given Study and Series Instance UIDs.
-void write_dicom_series(const std::filesystem::path& folder, const std::string& prefix, const ItkImage& image,
+void write_dicom_series(const std::filesystem::path& folder, const std::string& prefix, const ItkImage& in,
                         const std::string& study_uid, const std::string& series_uid);
 
 }  // namespace brainmatch::volume::test

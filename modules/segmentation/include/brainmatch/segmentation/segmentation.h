@@ -10,12 +10,12 @@ namespace brainmatch::segmentation {
 
 //! Options of segment_hierarchy(): the paper's level-of-detail controls and the clean-up.
 struct SegmentOptions {
-  int smoothing_passes = 0;  //!< area-weighted 1-ring averaging passes of the mean curvature
-  int majority_passes = 0;   //!< then 1-ring majority filter passes on concave/convex
+  int smoothing_passes = 0;           //!< area-weighted 1-ring averaging passes of the mean curvature
+  int majority_passes = 0;            //!< then 1-ring majority filter passes on concave/convex
   double min_sulcus_area_mm2 = 40.0;  //!< smaller sulci (and gyri) are dropped
-  int graph_steps = 12;       //!< contour-growing steps (rings) that may separate related sulci
-  double graph_gap_mm = 19.0;  //!< and the longest geodesic gap between related sulci
-  double extension_mm = 4.0;  //!< how far a fine sulcus may extend beyond its parent's footprint
+  int graph_steps = 12;               //!< contour-growing steps (rings) that may separate related sulci
+  double graph_gap_mm = 19.0;         //!< and the longest geodesic gap between related sulci
+  double extension_mm = 4.0;          //!< how far a fine sulcus may extend beyond its parent's footprint
   void validate() const;
 };
 
