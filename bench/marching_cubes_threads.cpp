@@ -1,4 +1,4 @@
-// Marching cubes on a real volume with 1 and 2 threads (median of 5 runs each); checks the
+// Marching cubes on a real volume with 1 and 2 threads (median of 9 runs each); checks the
 // outputs are identical. Usage: bench_marching_cubes IMAGE [ISO]
 #include <algorithm>
 #include <chrono>
@@ -24,7 +24,7 @@ int main(int argc, char** argv) {
   for (int threads : {1, 2}) {
     std::vector<double> times;
     mesh::TriangleMesh m;
-    for (int r = 0; r < 5; ++r) {
+    for (int r = 0; r < 9; ++r) {
       const auto t = std::chrono::steady_clock::now();
       m = isosurface::marching_cubes(smoothed, iso, threads);
       times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count());
@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
     if (threads == 1) reference = m;
     const bool same = m.faces == reference.faces && m.vertices == reference.vertices;
     std::printf("marching cubes, %d thread(s): median %.4f s (min %.4f), %d vertices, %d faces%s\n", threads,
-                times[2], times[0], m.vertex_count(), m.face_count(), same ? "" : "  OUTPUT DIFFERS");
+                times[4], times[0], m.vertex_count(), m.face_count(), same ? "" : "  OUTPUT DIFFERS");
   }
   return 0;
 }
