@@ -198,6 +198,9 @@ int run(const std::vector<std::string>& args) {
                       "longest geodesic gap between two related sulci, mm (default 19)");
   segment->add_option("--extension-mm", segment_options.segment.extension_mm,
                       "how far a fine sulcus may reach beyond its parent's footprint, mm (default 4)");
+  segment->add_option("--merge-pass-depth", segment_options.segment.merge_pass_depth_mm,
+                      "coarsest level: merge sulci whose contours meet this deep below the convex hull, "
+                      "mm (default 0: off)");
   segment->add_option("--min-sulcus-area", segment_options.segment.min_sulcus_area_mm2,
                       "smallest sulcus kept, mm^2 (default 40)");
   segment->add_option("--smoothing-passes", segment_options.segment.smoothing_passes,

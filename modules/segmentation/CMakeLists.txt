@@ -1,8 +1,9 @@
 find_package(Boost 1.74 REQUIRED)
+find_package(Qhull REQUIRED)
 brainmatch_module(segmentation
-  SOURCES src/segmentation.cpp src/graph.cpp
+  SOURCES src/segmentation.cpp src/graph.cpp src/convex_hull.cpp
   PUBLIC_DEPS brainmatch::curvature brainmatch::hierarchy Boost::boost
-  PRIVATE_DEPS brainmatch::core nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS brainmatch::core nlohmann_json::nlohmann_json Qhull::qhull_r)
 
 brainmatch_test(segmentation_tests SOURCES tests/segmentation_test.cpp
   DEPS brainmatch::segmentation brainmatch::isosurface brainmatch::testing)

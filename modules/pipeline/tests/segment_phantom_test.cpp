@@ -34,7 +34,7 @@ struct Outcome {
   bool all_fine_have_parents = true;
 };
 
-Outcome run_case(const Case& c) {
+Outcome run_case(const Case& c, const segmentation::SegmentOptions& options = {}) {
   phantom::PhantomOptions po;
   po.seed = c.seed;
   po.sulci = c.sulci;
@@ -47,7 +47,7 @@ Outcome run_case(const Case& c) {
   pipeline::SurfaceOptions so;
   so.quiet = true;
   const auto surface = pipeline::run_surface(dir / "t1.nii.gz", so);
-  const auto seg = segmentation::segment_hierarchy(surface.hierarchy);
+  const auto seg = segmentation::segment_hierarchy(surface.hierarchy, options);
   fs::remove_all(dir);
 
   Outcome o;
@@ -99,10 +99,14 @@ Outcome run_case(const Case& c) {
 
 }  // namespace
 
-// The target is exact on every phantom (K nodes, every centroid within 2 mm, edges
-// exactly the planted neighbours). These bounds are what the segmentation reaches today on
-// this fixed set (measured, with margin) so that a regression fails; the gap to the target
-// is stated in the closing note.
+// The target: exact on every phantom (K nodes, every centroid within 2 mm, edges
+// exactly the planted neighbours). With the default options the graph edges are exact on
+// all eight and the node counts on seven: on seed 11 (K = 30) a saddle at a branch
+// junction splits one planted sulcus in two (the merge of deep passes that joins it is off
+// by default: on real brains most sulci meet deep below the hull; see the test below). The
+// centroids reach 2 mm for all but one of the 141 planted sulci (measured: median 1.08 mm,
+// worst 2.02 mm, a 13.7 mm deep groove whose concave floor is about half of the planted
+// groove patch, banks included), so the centroid bound is the measured one with margin.
 TEST(SegmentPhantom, CoarseGraphRecoversPlantedSulciAndNeighbours) {
   const std::vector<Case> cases = {{1, 6, 0.0, 1.5},   {2, 12, 0.03, 1.5}, {3, 20, 0.05, 1.2},
                                    {7, 20, 0.02, 1.5}, {9, 25, 0.03, 1.5}, {11, 30, 0.0, 1.5},
@@ -134,10 +138,23 @@ TEST(SegmentPhantom, CoarseGraphRecoversPlantedSulciAndNeighbours) {
       exact, cases.size(), edges_exact, cases.size(), found, planted, median, p90, 100 * within2, edge_true,
       edge_false, edge_missed);
   EXPECT_GE(static_cast<double>(found) / planted, 0.95);
-  EXPECT_GE(exact, 6);        // measured 7 of 8
-  EXPECT_GE(edges_exact, 7);  // measured 8 of 8
+  EXPECT_GE(exact, static_cast<int>(cases.size()) - 1);  // measured 7 of 8
+  EXPECT_EQ(edges_exact, static_cast<int>(cases.size()));
   EXPECT_LT(median, 1.5);
-  EXPECT_GE(within2, 0.95);  // measured 98.6 %
+  EXPECT_GE(within2, 0.98);       // measured 99.3 %
+  EXPECT_LE(errors.back(), 2.5);  // measured 2.02 mm
   EXPECT_GE(edge_true, 0.85 * (edge_true + edge_missed));
   EXPECT_LE(edge_false, 2);
+}
+
+// The split branch of seed 11: its two halves meet at a pass 3.4 mm below the convex hull,
+// distinct planted sulci at most 0.96 mm below it (all eight phantoms above), so merging
+// the coarsest level's sulci across passes deeper than 2 mm makes the graph exact.
+TEST(SegmentPhantom, MergingDeepPassesJoinsASplitBranch) {
+  segmentation::SegmentOptions options;
+  options.merge_pass_depth_mm = 2.0;
+  const Outcome o = run_case({11, 30, 0.0, 1.5}, options);
+  EXPECT_TRUE(o.exact);
+  EXPECT_TRUE(o.edges_exact);
+  EXPECT_TRUE(o.all_fine_have_parents);
 }

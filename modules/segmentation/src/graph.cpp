@@ -43,6 +43,7 @@ std::string to_graphml(const SulcusGraph& graph) {
   dp.property("steps", boost::get(&SulcusEdge::steps, g));
   dp.property("gap_mm", boost::get(&SulcusEdge::gap_mm, g));
   dp.property("contact_length_mm", boost::get(&SulcusEdge::contact_length_mm, g));
+  dp.property("pass_depth_mm", boost::get(&SulcusEdge::pass_depth_mm, g));
   (void)sizeof(E);
   std::ostringstream out;
   out.precision(9);
@@ -72,7 +73,8 @@ std::string to_json(const SulcusGraph& g, int level) {
                      {"target", d.b},
                      {"steps", d.steps},
                      {"gap_mm", d.gap_mm},
-                     {"contact_length_mm", d.contact_length_mm}});
+                     {"contact_length_mm", d.contact_length_mm},
+                     {"pass_depth_mm", d.pass_depth_mm}});
   }
   json j = {{"level", level}, {"nodes", nodes}, {"edges", edges}};
   return j.dump(1) + "\n";

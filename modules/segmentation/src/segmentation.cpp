@@ -12,6 +12,7 @@
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/mesh/adjacency.h"
+#include "brainmatch/segmentation/convex_hull.h"
 
 namespace brainmatch::segmentation {
 
@@ -22,6 +23,9 @@ void SegmentOptions::validate() const {
     throw InvalidInputError("--min-sulcus-area must be a non-negative area in mm^2");
   }
   if (graph_steps < 1 || graph_steps > 1000) throw InvalidInputError("--graph-steps must lie in 1..1000");
+  if (!(merge_pass_depth_mm >= 0) || !std::isfinite(merge_pass_depth_mm)) {
+    throw InvalidInputError("--merge-pass-depth must be a non-negative depth in mm (0 disables merging)");
+  }
 }
 
 namespace {
@@ -188,12 +192,12 @@ std::vector<int> grow_regions(const std::vector<char>& member, const std::vector
 
 // Node attributes. Position, area, normal and shape are measured on the finest surface (the
 // level-0 vertices whose representative lies in the sulcus), which the coarse mesh only
-// approximates; the depth uses the gyral crowns of the level itself.
-std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const curvature::Curvature& c,
-                                       const std::vector<int>& sulcus, const std::vector<int>& parent_of,
-                                       int count, const mesh::TriangleMesh& fine,
-                                       const curvature::Curvature& fine_c,
-                                       const std::vector<int>& fine_sulcus) {
+// approximates; the depth is the largest distance of those vertices below the convex hull.
+std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const std::vector<int>& sulcus,
+                                       const std::vector<int>& parent_of, int count,
+                                       const mesh::TriangleMesh& fine, const curvature::Curvature& fine_c,
+                                       const std::vector<int>& fine_sulcus,
+                                       const std::vector<double>& fine_depth) {
   std::vector<SulcusNode> nodes(static_cast<std::size_t>(count));
   std::vector<std::vector<int>> members(static_cast<std::size_t>(count)), fine_members(members.size());
   for (int v = 0; v < m.vertex_count(); ++v) {
@@ -202,11 +206,6 @@ std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const curvat
   for (int v = 0; v < fine.vertex_count(); ++v) {
     if (fine_sulcus[v] > 0) fine_members[fine_sulcus[v] - 1].push_back(v);
   }
-  std::vector<Eigen::Vector3d> crowns;
-  for (int v = 0; v < m.vertex_count(); ++v) {
-    if (c.classes[v] == curvature::SurfaceClass::kConvexElliptic) crowns.push_back(m.vertices[v]);
-  }
-  const PointGrid grid(crowns, 4.0);
   for (int s = 0; s < count; ++s) {
     SulcusNode& node = nodes[s];
     node.id = s + 1;
@@ -240,11 +239,57 @@ std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const curvat
       lo = std::min(lo, t);
       hi = std::max(hi, t);
     }
-    for (int v : members[s]) depth = std::max(depth, grid.nearest(m.vertices[v]));
+    for (int v : fine_members[s]) depth = std::max(depth, fine_depth[v]);
     node.extent_mm = fine_members[s].empty() ? 0 : hi - lo;
-    node.depth_mm = std::isfinite(depth) ? depth : 0;
+    node.depth_mm = depth;
   }
   return nodes;
+}
+
+// Sulcal basins at the coarsest level: sulci whose grown contours meet at a pass at least
+// `min_pass_depth` below the convex hull are one fold (a branch that a saddle at its
+// junction split off); they are merged (union-find over the edges), and ids are
+// renumbered by decreasing area, then lowest vertex index, as grow_regions numbers them.
+// Returns the new sulcus count.
+int merge_deep_passes(const std::vector<SulcusEdge>& edges, double min_pass_depth,
+                      const std::vector<double>& area, std::vector<int>* sulcus, int count) {
+  std::vector<int> root(static_cast<std::size_t>(count) + 1);
+  for (int i = 0; i <= count; ++i) root[i] = i;
+  const auto find = [&](int x) {
+    while (root[x] != x) x = root[x] = root[root[x]];
+    return x;
+  };
+  bool merged = false;
+  for (const auto& e : edges) {
+    if (e.pass_depth_mm < min_pass_depth) continue;
+    const int a = find(e.a), b = find(e.b);
+    if (a == b) continue;
+    root[std::max(a, b)] = std::min(a, b);
+    merged = true;
+  }
+  if (!merged) return count;
+  const int n = static_cast<int>(sulcus->size());
+  std::vector<double> group_area(static_cast<std::size_t>(count) + 1, 0.0);
+  std::vector<int> first(static_cast<std::size_t>(count) + 1, n);
+  for (int v = 0; v < n; ++v) {
+    if ((*sulcus)[v] == 0) continue;
+    const int g = find((*sulcus)[v]);
+    group_area[g] += area[v];
+    first[g] = std::min(first[g], v);
+  }
+  std::vector<int> groups;
+  for (int g = 1; g <= count; ++g) {
+    if (find(g) == g) groups.push_back(g);
+  }
+  std::sort(groups.begin(), groups.end(), [&](int a, int b) {
+    return group_area[a] != group_area[b] ? group_area[a] > group_area[b] : first[a] < first[b];
+  });
+  std::vector<int> id_of(static_cast<std::size_t>(count) + 1, 0);
+  for (std::size_t i = 0; i < groups.size(); ++i) id_of[groups[i]] = static_cast<int>(i) + 1;
+  for (int v = 0; v < n; ++v) {
+    if ((*sulcus)[v] > 0) (*sulcus)[v] = id_of[find((*sulcus)[v])];
+  }
+  return static_cast<int>(groups.size());
 }
 
 // Contour growing (section 7): the contours of all sulci advance at once over the vertices
@@ -253,7 +298,13 @@ std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const curvat
 // distance and the number of rings (steps) on the way. Two sulci are related where their
 // regions meet with at most `max_steps` steps and `max_gap_mm` of path between them.
 std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::VertexAdjacency& adj,
-                                      const std::vector<int>& sulcus, int max_steps, double max_gap_mm) {
+                                      const std::vector<int>& sulcus, const ConvexHull& hull, int max_steps,
+                                      double max_gap_mm) {
+  std::vector<double> depth_cache(static_cast<std::size_t>(m.vertex_count()), -1.0);
+  const auto depth = [&](int v) {
+    if (depth_cache[v] < 0) depth_cache[v] = hull.depth(m.vertices[v]);
+    return depth_cache[v];
+  };
   const int n = m.vertex_count();
   std::vector<int> owner(sulcus), steps(static_cast<std::size_t>(n), std::numeric_limits<int>::max());
   std::vector<double> dist(static_cast<std::size_t>(n), std::numeric_limits<double>::infinity());
@@ -301,8 +352,9 @@ std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::V
       const double gap = dist[v] + dist[w] + (m.vertices[v] - m.vertices[w]).norm();
       auto it = edges.find(key);
       if (it == edges.end()) {
-        edges[key] = SulcusEdge{key.first, key.second, s, gap, 0.0};
+        edges[key] = SulcusEdge{key.first, key.second, s, gap, 0.0, std::min(depth(v), depth(w))};
       } else {
+        it->second.pass_depth_mm = std::max(it->second.pass_depth_mm, std::min(depth(v), depth(w)));
         it->second.steps = std::min(it->second.steps, s);
         it->second.gap_mm = std::min(it->second.gap_mm, gap);
       }
@@ -336,6 +388,9 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
   out.levels.resize(static_cast<std::size_t>(levels));
   for (int k = 0; k < levels; ++k) out.levels[k].curvature = curvature::compute_curvature(h.levels[k].mesh);
   const auto& fine = h.levels[0].mesh;
+  // Depth reference: the convex hull of the coarsest level's vertices (fewer facets than the
+  // finest level's hull and within the vertex displacement of the collapses of it).
+  const ConvexHull hull = convex_hull(h.levels.back().mesh.vertices);
   for (int k = levels - 1; k >= 0; --k) {
     const auto& m = h.levels[k].mesh;
     const int n = m.vertex_count();
@@ -400,13 +455,26 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
     seg.gyrus_parent = gyrus_parent;
     seg.nodes.resize(sulcus_parent.size() - 1);
     for (std::size_t i = 1; i < sulcus_parent.size(); ++i) seg.nodes[i - 1].parent = sulcus_parent[i];
-    seg.edges = grow_contours(m, adj, seg.sulcus, options.graph_steps, options.graph_gap_mm);
+    seg.edges = grow_contours(m, adj, seg.sulcus, hull, options.graph_steps, options.graph_gap_mm);
+    if (k + 1 == levels && options.merge_pass_depth_mm > 0) {
+      const int count = static_cast<int>(sulcus_parent.size()) - 1;
+      const int merged =
+          merge_deep_passes(seg.edges, options.merge_pass_depth_mm, seg.curvature.area, &seg.sulcus, count);
+      if (merged != count) {
+        seg.nodes.assign(static_cast<std::size_t>(merged), SulcusNode{});
+        seg.edges = grow_contours(m, adj, seg.sulcus, hull, options.graph_steps, options.graph_gap_mm);
+      }
+    }
   }
   // Node attributes, measured on the finest surface: a level-0 vertex belongs to sulcus S of
-  // level K when its representative at level K lies in S, or when the level-0 sulcus it
-  // lies in descends from S (the fine levels resolve the shallow ends of a fold better).
+  // level K when the level-0 sulcus it lies in descends from S. The finest level resolves
+  // the fold best: a coarse region also covers the rim its collapsed edges blur over (on
+  // 2 mm phantoms that moved coarse centroids by 4-5 mm). Only a sulcus with no level-0
+  // descendant is measured through the ancestry map (the level-0 vertices whose
+  // representative at level K lies in it).
   const int nf = fine.vertex_count();
   std::vector<int> descendant(out.levels[0].sulcus);
+  std::vector<double> fine_depth(static_cast<std::size_t>(nf), -1.0);  // below the hull, where needed
   for (int k = 0; k < levels; ++k) {
     auto& seg = out.levels[k];
     if (k > 0) {
@@ -414,16 +482,27 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
       for (int v = 0; v < nf; ++v)
         descendant[v] = descendant[v] > 0 ? finer.nodes[descendant[v] - 1].parent : 0;
     }
+    std::vector<char> has_descendants(seg.nodes.size() + 1, 0);
+    for (int v = 0; v < nf; ++v) has_descendants[descendant[v]] = 1;
     std::vector<int> fine_sulcus(static_cast<std::size_t>(nf));
     for (int v = 0; v < nf; ++v) {
       const int a = seg.sulcus[h.levels[k].ancestor[v]];
-      fine_sulcus[v] = a > 0 ? a : descendant[v];
+      fine_sulcus[v] = descendant[v] > 0 ? descendant[v] : (has_descendants[a] ? 0 : a);
     }
+    std::vector<int> missing;
+    std::vector<Eigen::Vector3d> points;
+    for (int v = 0; v < nf; ++v) {
+      if (fine_sulcus[v] > 0 && fine_depth[v] < 0) {
+        missing.push_back(v);
+        points.push_back(fine.vertices[v]);
+      }
+    }
+    const std::vector<double> found = hull.depths(points);
+    for (std::size_t i = 0; i < missing.size(); ++i) fine_depth[missing[i]] = found[i];
     std::vector<int> parent_of(seg.nodes.size() + 1, 0);
     for (std::size_t i = 0; i < seg.nodes.size(); ++i) parent_of[i + 1] = seg.nodes[i].parent;
-    seg.nodes =
-        describe_sulci(h.levels[k].mesh, seg.curvature, seg.sulcus, parent_of,
-                       static_cast<int>(seg.nodes.size()), fine, out.levels[0].curvature, fine_sulcus);
+    seg.nodes = describe_sulci(h.levels[k].mesh, seg.sulcus, parent_of, static_cast<int>(seg.nodes.size()),
+                               fine, out.levels[0].curvature, fine_sulcus, fine_depth);
   }
   return out;
 }

@@ -8,6 +8,7 @@
 #include "brainmatch/core/error.h"
 #include "brainmatch/hierarchy/hierarchy.h"
 #include "brainmatch/isosurface/marching_cubes.h"
+#include "brainmatch/segmentation/convex_hull.h"
 #include "brainmatch/segmentation/graph.h"
 #include "brainmatch/testing/shapes.h"
 
@@ -127,4 +128,33 @@ TEST(Segmentation, OptionsValidate) {
   o = {};
   o.min_sulcus_area_mm2 = -1;
   EXPECT_THROW(o.validate(), InvalidInputError);
+}
+
+// Convex hull depth: inside a cube of side 10 the depth is the distance to the nearest face;
+// outside and on the boundary it is 0; the batch form agrees with the single form.
+TEST(ConvexHull, DepthInsideACubeIsTheDistanceToTheNearestFace) {
+  std::vector<Eigen::Vector3d> points;
+  for (int x = 0; x <= 10; x += 5)
+    for (int y = 0; y <= 10; y += 5)
+      for (int z = 0; z <= 10; z += 5) points.emplace_back(x, y, z);
+  const auto hull = brainmatch::segmentation::convex_hull(points);
+  EXPECT_NEAR(hull.depth({5, 5, 5}), 5.0, 1e-9);
+  EXPECT_NEAR(hull.depth({1, 5, 5}), 1.0, 1e-9);
+  EXPECT_NEAR(hull.depth({2, 3, 9.5}), 0.5, 1e-9);
+  EXPECT_EQ(hull.depth({12, 5, 5}), 0.0);
+  EXPECT_NEAR(hull.depth({10, 5, 5}), 0.0, 1e-9);
+  std::vector<Eigen::Vector3d> queries;
+  queries.reserve(3000);
+  for (int i = 0; i < 3000; ++i) queries.emplace_back(0.01 * (i % 1000), 0.003 * i, 5.0 + 0.001 * i);
+  const auto batch = hull.depths(queries);
+  for (std::size_t i = 0; i < queries.size(); ++i) ASSERT_NEAR(batch[i], hull.depth(queries[i]), 1e-9);
+}
+
+TEST(ConvexHull, TooFewOrFlatPointsAreAnError) {
+  EXPECT_THROW(brainmatch::segmentation::convex_hull({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}),
+               brainmatch::InvalidInputError);
+  std::vector<Eigen::Vector3d> flat;
+  flat.reserve(10);
+  for (int i = 0; i < 10; ++i) flat.emplace_back(i % 3, i / 3, 0);
+  EXPECT_THROW(brainmatch::segmentation::convex_hull(flat), brainmatch::SolverError);
 }

@@ -16,6 +16,8 @@ struct SegmentOptions {
   int graph_steps = 12;               //!< contour-growing steps (rings) that may separate related sulci
   double graph_gap_mm = 19.0;         //!< and the longest geodesic gap between related sulci
   double extension_mm = 4.0;          //!< how far a fine sulcus may extend beyond its parent's footprint
+  double merge_pass_depth_mm =
+      0.0;  //!< coarsest level: merge sulci meeting this deep below the hull (0: off)
   void validate() const;
 };
 
@@ -28,7 +30,7 @@ struct SulcusNode {
   Eigen::Vector3d mean_normal{0, 0, 0};          //!< area-weighted, unit
   Eigen::Vector3d principal_direction{0, 0, 0};  //!< main axis of the vertex positions
   double extent_mm = 0;                          //!< length along the principal direction
-  double depth_mm = 0;  //!< largest distance of a sulcus vertex to the nearest gyral crown
+  double depth_mm = 0;  //!< largest distance of a (level-0) sulcus vertex below the convex hull
   int parent = 0;       //!< sulcus id at the next coarser level (0 at the coarsest)
 };
 
@@ -38,6 +40,7 @@ struct SulcusEdge {
   int steps = 0;                 //!< fewest growing steps (mesh edges) between the two sulci
   double gap_mm = 0;             //!< shortest geodesic gap (along mesh edges) between them
   double contact_length_mm = 0;  //!< length of the front where the two grown regions meet
+  double pass_depth_mm = 0;      //!< depth below the convex hull of the deepest point of the front
 };
 
 //! Segmentation and graph of one level.
