@@ -206,6 +206,10 @@ void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const Se
   j["options"]["majority_passes"] = o.segment.majority_passes;
   j["options"]["min_sulcus_area_mm2"] = o.segment.min_sulcus_area_mm2;
   j["options"]["graph_steps"] = o.segment.graph_steps;
+  j["options"]["graph_gap_mm"] = o.segment.graph_gap_mm;
+  j["options"]["smoothing_passes"] = o.segment.smoothing_passes;
+  j["options"]["extension_mm"] = o.segment.extension_mm;
+  j["options"]["merge_pass_depth_mm"] = o.segment.merge_pass_depth_mm;
   j["options"]["pictures"] = o.pictures;
   for (std::size_t k = 0; k < levels.size(); ++k) {
     j["levels"][k]["sulci"] = levels[k].nodes.size();
