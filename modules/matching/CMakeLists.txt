@@ -1,0 +1,9 @@
+find_package(Ceres REQUIRED)
+find_package(nanoflann REQUIRED)
+brainmatch_module(matching
+  SOURCES src/alignment.cpp src/nearest.cpp src/graph_match.cpp
+  PUBLIC_DEPS brainmatch::segmentation Eigen3::Eigen
+  PRIVATE_DEPS brainmatch::core Ceres::ceres nanoflann::nanoflann)
+
+brainmatch_test(matching_tests SOURCES tests/matching_test.cpp
+  DEPS brainmatch::matching brainmatch::pipeline brainmatch::phantom brainmatch::testing)

@@ -1,0 +1,211 @@
+#include "brainmatch/matching/alignment.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "brainmatch/core/error.h"
+#include "brainmatch/matching/nearest.h"
+
+namespace brainmatch::matching {
+
+Similarity Similarity::inverse() const {
+  Similarity s;
+  s.rotation = rotation.transpose();
+  s.scale = 1.0 / scale;
+  s.translation = -s.scale * (s.rotation * translation);
+  return s;
+}
+
+Eigen::Matrix4d Similarity::matrix() const {
+  Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+  m.topLeftCorner<3, 3>() = scale * rotation;
+  m.topRightCorner<3, 1>() = translation;
+  return m;
+}
+
+void AlignmentOptions::validate() const {
+  if (samples < 10) throw InvalidInputError("alignment: samples must be at least 10");
+  if (max_iterations < 1) throw InvalidInputError("alignment: max_iterations must be at least 1");
+  if (!(trim_fraction > 0.1 && trim_fraction <= 1.0))
+    throw InvalidInputError("alignment: trim_fraction must lie in (0.1, 1]");
+  if (!(huber_mm > 0)) throw InvalidInputError("alignment: huber_mm must be positive");
+}
+
+namespace {
+
+// Point-to-plane residual of one pair, plus a weak point-to-point term that keeps the
+// tangential drift in check: parameters angle-axis (3), log scale (1), translation (3).
+struct PairCost {
+  PairCost(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const Eigen::Vector3d& n, double tangential)
+      : p_(p), q_(q), n_(n), tangential_(tangential) {}
+
+  template <typename T>
+  bool operator()(const T* const aa, const T* const log_scale, const T* const t, T* residual) const {
+    const T p[3] = {T(p_[0]), T(p_[1]), T(p_[2])};
+    T rp[3];
+    ceres::AngleAxisRotatePoint(aa, p, rp);
+    const T s = exp(log_scale[0]);
+    T d[3];
+    for (int k = 0; k < 3; ++k) d[k] = s * rp[k] + t[k] - T(q_[k]);
+    residual[0] = d[0] * T(n_[0]) + d[1] * T(n_[1]) + d[2] * T(n_[2]);
+    for (int k = 0; k < 3; ++k) residual[1 + k] = T(tangential_) * d[k];
+    return true;
+  }
+
+  Eigen::Vector3d p_, q_, n_;
+  double tangential_;
+};
+
+Similarity from_parameters(const double* aa, double log_scale, const double* t) {
+  Similarity s;
+  ceres::AngleAxisToRotationMatrix(aa, ceres::ColumnMajorAdapter3x3(s.rotation.data()));
+  s.scale = std::exp(log_scale);
+  s.translation = Eigen::Vector3d(t[0], t[1], t[2]);
+  return s;
+}
+
+Eigen::Vector3d mean_of(const std::vector<Eigen::Vector3d>& p) {
+  Eigen::Vector3d m = Eigen::Vector3d::Zero();
+  for (const auto& x : p) m += x;
+  return m / static_cast<double>(p.size());
+}
+
+double rms_radius(const std::vector<Eigen::Vector3d>& p, const Eigen::Vector3d& c) {
+  double s = 0;
+  for (const auto& x : p) s += (x - c).squaredNorm();
+  return std::sqrt(s / static_cast<double>(p.size()));
+}
+
+struct IcpOutcome {
+  Similarity transform;
+  double trimmed_rms = 0;
+  int iterations = 0;
+  bool usable = false;
+};
+
+IcpOutcome run_icp(const std::vector<Eigen::Vector3d>& sample,
+                   const std::vector<Eigen::Vector3d>& sample_normals, const OrientedPoints& fixed,
+                   const NearestPoints& tree, Similarity start, const AlignmentOptions& o) {
+  IcpOutcome out;
+  Eigen::AngleAxisd aa0(start.rotation);
+  double aa[3] = {aa0.angle() * aa0.axis()[0], aa0.angle() * aa0.axis()[1], aa0.angle() * aa0.axis()[2]};
+  double log_scale = std::log(start.scale);
+  double t[3] = {start.translation[0], start.translation[1], start.translation[2]};
+  std::vector<std::pair<double, int>> order(sample.size());
+  std::vector<int> match(sample.size());
+  for (int it = 0; it < o.max_iterations; ++it) {
+    const Similarity cur = from_parameters(aa, log_scale, t);
+    // Correspondences: nearest fixed point; pairs whose normals disagree are dropped, then
+    // the farthest (1 - trim) of the rest.
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < sample.size(); ++i) {
+      const Eigen::Vector3d x = cur.apply(sample[i]);
+      const auto [j, d2] = tree.nearest(x);
+      match[i] = j;
+      if (fixed.normals[j].dot(cur.apply_direction(sample_normals[i])) < 0.3) continue;
+      order[kept++] = {d2, static_cast<int>(i)};
+    }
+    if (kept < 10) break;
+    const std::size_t keep =
+        std::max<std::size_t>(10, static_cast<std::size_t>(o.trim_fraction * static_cast<double>(kept)));
+    std::nth_element(order.begin(), order.begin() + static_cast<long>(keep - 1),
+                     order.begin() + static_cast<long>(kept));
+    ceres::Problem problem;
+    double ss = 0;
+    for (std::size_t r = 0; r < keep; ++r) {
+      const int i = order[r].second;
+      ss += order[r].first;
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PairCost, 4, 3, 1, 3>(new PairCost(
+                                   sample[i], fixed.points[match[i]], fixed.normals[match[i]], 0.1)),
+                               new ceres::HuberLoss(o.huber_mm), aa, &log_scale, t);
+    }
+    if (!o.fit_scale) problem.SetParameterBlockConstant(&log_scale);
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_QR;
+    so.max_num_iterations = 10;
+    so.num_threads = 1;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    if (!summary.IsSolutionUsable()) break;
+    out.usable = true;
+    out.trimmed_rms = std::sqrt(ss / static_cast<double>(keep));
+    out.iterations = it + 1;
+    const Similarity next = from_parameters(aa, log_scale, t);
+    double move = 0;
+    for (std::size_t i = 0; i < sample.size(); i += 97)
+      move = std::max(move, (next.apply(sample[i]) - cur.apply(sample[i])).norm());
+    if (move < 0.01) break;
+  }
+  out.transform = from_parameters(aa, log_scale, t);
+  return out;
+}
+
+}  // namespace
+
+AlignmentResult align_surfaces(const OrientedPoints& moving, const OrientedPoints& fixed,
+                               const AlignmentOptions& o) {
+  o.validate();
+  for (const auto* s : {&moving, &fixed}) {
+    if (s->points.size() < 10 || s->normals.size() != s->points.size())
+      throw InvalidInputError("alignment: a surface needs at least 10 points, each with a normal");
+  }
+  const NearestPoints tree(fixed.points);
+  std::vector<Eigen::Vector3d> sample, sample_normals;
+  const std::size_t stride =
+      std::max<std::size_t>(1, moving.points.size() / static_cast<std::size_t>(o.samples));
+  for (std::size_t i = 0; i < moving.points.size(); i += stride) {
+    sample.push_back(moving.points[i]);
+    sample_normals.push_back(moving.normals[i]);
+  }
+  const Eigen::Vector3d cm = mean_of(moving.points), cf = mean_of(fixed.points);
+  const double scale0 = o.fit_scale ? rms_radius(fixed.points, cf) / rms_radius(moving.points, cm) : 1.0;
+  std::vector<Eigen::Vector3d> starts{Eigen::Vector3d::Zero()};
+  for (int axis = 0; axis < 3; ++axis) {
+    for (double sign : {1.0, -1.0}) {
+      Eigen::Vector3d a = Eigen::Vector3d::Zero();
+      a[axis] = sign * o.start_rotation_deg;
+      starts.push_back(a);
+    }
+  }
+  const auto default_score = [&](const Similarity& s) {
+    int good = 0;
+    for (std::size_t i = 0; i < sample.size(); ++i) {
+      const Eigen::Vector3d x = s.apply(sample[i]);
+      const auto [j, d2] = tree.nearest(x);
+      if (d2 <= 4.0 && fixed.normals[j].dot(s.apply_direction(sample_normals[i])) > 0.8) ++good;
+    }
+    return static_cast<double>(good) / static_cast<double>(sample.size());
+  };
+  AlignmentResult result;
+  double best = -std::numeric_limits<double>::infinity();
+  for (const auto& deg : starts) {
+    const double angle = deg.norm() * M_PI / 180.0;
+    Similarity start;
+    start.rotation = angle > 0 ? Eigen::AngleAxisd(angle, deg.normalized()).toRotationMatrix()
+                               : Eigen::Matrix3d::Identity();
+    start.scale = scale0;
+    start.translation = cf - scale0 * (start.rotation * cm);
+    const IcpOutcome icp = run_icp(sample, sample_normals, fixed, tree, start, o);
+    if (!icp.usable) continue;
+    AlignmentStart s;
+    s.start_axis_angle_deg = deg;
+    s.transform = icp.transform;
+    s.trimmed_rms_mm = icp.trimmed_rms;
+    s.iterations = icp.iterations;
+    s.score = o.score ? o.score(icp.transform) : default_score(icp.transform);
+    result.starts.push_back(s);
+    if (s.score > best) {  // strict: ties keep the earlier start, so the choice is deterministic
+      best = s.score;
+      result.chosen = static_cast<int>(result.starts.size()) - 1;
+      result.transform = s.transform;
+    }
+  }
+  if (result.starts.empty()) throw SolverError("alignment: no ICP start gave a usable Ceres solution");
+  return result;
+}
+
+}  // namespace brainmatch::matching

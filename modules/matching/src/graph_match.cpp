@@ -1,0 +1,175 @@
+#include "brainmatch/matching/graph_match.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "brainmatch/core/error.h"
+
+namespace brainmatch::matching {
+
+void MatchOptions::validate() const {
+  if (!(distance_scale_mm > 0) || !(max_distance_mm > 0))
+    throw InvalidInputError("matching: distance scales must be positive");
+  if (!(unmatched_cost > 0)) throw InvalidInputError("matching: unmatched_cost must be positive");
+  if (refit_rounds < 0 || refit_rounds > 50)
+    throw InvalidInputError("matching: refit_rounds must lie in 0..50");
+}
+
+std::vector<int> solve_assignment(const std::vector<double>& cost, int n) {
+  // Potentials u (rows), v (columns); p[j]: row assigned to column j (1-based, 0 = none).
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> u(static_cast<std::size_t>(n) + 1, 0), v(static_cast<std::size_t>(n) + 1, 0);
+  std::vector<int> p(static_cast<std::size_t>(n) + 1, 0), way(static_cast<std::size_t>(n) + 1, 0);
+  for (int i = 1; i <= n; ++i) {
+    p[0] = i;
+    int j0 = 0;
+    std::vector<double> minv(static_cast<std::size_t>(n) + 1, inf);
+    std::vector<char> used(static_cast<std::size_t>(n) + 1, 0);
+    do {
+      used[j0] = 1;
+      const int i0 = p[j0];
+      double delta = inf;
+      int j1 = 0;
+      for (int j = 1; j <= n; ++j) {
+        if (used[j]) continue;
+        const double cur = cost[static_cast<std::size_t>(i0 - 1) * n + (j - 1)] - u[i0] - v[j];
+        if (cur < minv[j]) {
+          minv[j] = cur;
+          way[j] = j0;
+        }
+        if (minv[j] < delta) {
+          delta = minv[j];
+          j1 = j;
+        }
+      }
+      if (j1 == 0) throw SolverError("assignment: no finite assignment exists");
+      for (int j = 0; j <= n; ++j) {
+        if (used[j]) {
+          u[p[j]] += delta;
+          v[j] -= delta;
+        } else {
+          minv[j] -= delta;
+        }
+      }
+      j0 = j1;
+    } while (p[j0] != 0);
+    do {
+      const int j1 = way[j0];
+      p[j0] = p[j1];
+      j0 = j1;
+    } while (j0 != 0);
+  }
+  std::vector<int> column(static_cast<std::size_t>(n), -1);
+  for (int j = 1; j <= n; ++j) column[p[j] - 1] = j - 1;
+  return column;
+}
+
+namespace {
+
+struct CentroidCost {
+  CentroidCost(const Eigen::Vector3d& p, const Eigen::Vector3d& q) : p_(p), q_(q) {}
+  template <typename T>
+  bool operator()(const T* const aa, const T* const log_scale, const T* const t, T* residual) const {
+    const T p[3] = {T(p_[0]), T(p_[1]), T(p_[2])};
+    T rp[3];
+    ceres::AngleAxisRotatePoint(aa, p, rp);
+    const T s = exp(log_scale[0]);
+    for (int k = 0; k < 3; ++k) residual[k] = s * rp[k] + t[k] - T(q_[k]);
+    return true;
+  }
+  Eigen::Vector3d p_, q_;
+};
+
+// Robust similarity fit of matched centroids, starting from `start`.
+Similarity refit(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to,
+                 const Similarity& start, double scale_mm) {
+  const Eigen::AngleAxisd a0(start.rotation);
+  double aa[3] = {a0.angle() * a0.axis()[0], a0.angle() * a0.axis()[1], a0.angle() * a0.axis()[2]};
+  double log_scale = std::log(start.scale);
+  double t[3] = {start.translation[0], start.translation[1], start.translation[2]};
+  ceres::Problem problem;
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<CentroidCost, 3, 3, 1, 3>(new CentroidCost(from[i], to[i])),
+        new ceres::CauchyLoss(scale_mm), aa, &log_scale, t);
+  }
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = 50;
+  so.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  if (!summary.IsSolutionUsable())
+    throw SolverError("matching: centroid re-fit failed: " + summary.BriefReport());
+  Similarity s;
+  ceres::AngleAxisToRotationMatrix(aa, ceres::ColumnMajorAdapter3x3(s.rotation.data()));
+  s.scale = std::exp(log_scale);
+  s.translation = Eigen::Vector3d(t[0], t[1], t[2]);
+  return s;
+}
+
+}  // namespace
+
+GraphMatch match_nodes(const std::vector<segmentation::SulcusNode>& patient,
+                       const std::vector<segmentation::SulcusNode>& atlas, const Similarity& alignment,
+                       const MatchOptions& o) {
+  o.validate();
+  const int np = static_cast<int>(patient.size()), na = static_cast<int>(atlas.size());
+  GraphMatch out;
+  out.transform = alignment;
+  const double big = 1e9;  // forbidden pairs (an assignment always exists through the slots)
+  for (int round = 0; round <= o.refit_rounds; ++round) {
+    const int n = np + na;
+    std::vector<double> cost(static_cast<std::size_t>(n) * n, big);
+    std::vector<double> pair_cost(static_cast<std::size_t>(np) * na, big);
+    for (int i = 0; i < np; ++i) {
+      const Eigen::Vector3d x = out.transform.apply(patient[i].centroid);
+      const Eigen::Vector3d nx = out.transform.apply_direction(patient[i].mean_normal);
+      for (int j = 0; j < na; ++j) {
+        const double d = (x - atlas[j].centroid).norm();
+        if (d > o.max_distance_mm) continue;
+        const double area = patient[i].area_mm2 > 0 && atlas[j].area_mm2 > 0
+                                ? std::abs(std::log(out.transform.scale * out.transform.scale *
+                                                    patient[i].area_mm2 / atlas[j].area_mm2))
+                                : 0.0;
+        const double c =
+            (d / o.distance_scale_mm) * (d / o.distance_scale_mm) +
+            o.normal_weight * (1.0 - nx.dot(atlas[j].mean_normal)) + o.area_weight * area +
+            o.depth_weight * std::abs(patient[i].depth_mm - atlas[j].depth_mm) / o.distance_scale_mm;
+        pair_cost[static_cast<std::size_t>(i) * na + j] = c;
+        cost[static_cast<std::size_t>(i) * n + j] = c;
+      }
+      cost[static_cast<std::size_t>(i) * n + na + i] = o.unmatched_cost;  // patient i unmatched
+    }
+    for (int j = 0; j < na; ++j) {
+      cost[static_cast<std::size_t>(np + j) * n + j] = o.unmatched_cost;  // atlas j unmatched
+      for (int i = 0; i < np; ++i) cost[static_cast<std::size_t>(np + j) * n + na + i] = 0;
+    }
+    const std::vector<int> column = solve_assignment(cost, n);
+    out.matches.clear();
+    std::vector<Eigen::Vector3d> from, to;
+    for (int i = 0; i < np; ++i) {
+      const int j = column[i];
+      if (j >= na || pair_cost[static_cast<std::size_t>(i) * na + j] >= big) continue;
+      out.matches.push_back(
+          {patient[i].id, atlas[j].id, pair_cost[static_cast<std::size_t>(i) * na + j], 0.0});
+      from.push_back(patient[i].centroid);
+      to.push_back(atlas[j].centroid);
+    }
+    if (round == o.refit_rounds || from.size() < 4) break;
+    out.transform = refit(from, to, out.transform, o.distance_scale_mm / 2);
+  }
+  for (auto& m : out.matches) {
+    m.residual_mm =
+        (out.transform.apply(patient[m.patient - 1].centroid) - atlas[m.atlas - 1].centroid).norm();
+  }
+  out.unmatched_patient = np - static_cast<int>(out.matches.size());
+  out.unmatched_atlas = na - static_cast<int>(out.matches.size());
+  return out;
+}
+
+}  // namespace brainmatch::matching

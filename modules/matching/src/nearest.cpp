@@ -1,0 +1,56 @@
+#include "brainmatch/matching/nearest.h"
+
+#include <nanoflann.hpp>
+
+#include "brainmatch/core/error.h"
+
+namespace brainmatch::matching {
+
+namespace {
+struct Cloud {
+  const std::vector<Eigen::Vector3d>* points;
+  std::size_t kdtree_get_point_count() const { return points->size(); }
+  double kdtree_get_pt(std::size_t i, std::size_t dim) const { return (*points)[i][static_cast<int>(dim)]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box& /*box*/) const {
+    return false;
+  }
+};
+using Tree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3, unsigned>;
+}  // namespace
+
+struct NearestPoints::Impl {
+  explicit Impl(const std::vector<Eigen::Vector3d>& p) : cloud{&p}, tree(3, cloud, {10}) {
+    tree.buildIndex();
+  }
+  Cloud cloud;
+  Tree tree;
+};
+
+NearestPoints::NearestPoints(const std::vector<Eigen::Vector3d>& points) {
+  if (points.empty()) throw InvalidInputError("nearest-neighbour search: empty point set");
+  impl_ = std::make_unique<Impl>(points);
+}
+
+NearestPoints::~NearestPoints() = default;
+
+std::pair<int, double> NearestPoints::nearest(const Eigen::Vector3d& q) const {
+  unsigned index = 0;
+  double d2 = 0;
+  impl_->tree.knnSearch(q.data(), 1, &index, &d2);
+  return {static_cast<int>(index), d2};
+}
+
+std::vector<std::pair<int, double>> NearestPoints::nearest(const Eigen::Vector3d& q, int k) const {
+  std::vector<unsigned> index(static_cast<std::size_t>(k));
+  std::vector<double> d2(static_cast<std::size_t>(k));
+  const std::size_t found =
+      impl_->tree.knnSearch(q.data(), static_cast<std::size_t>(k), index.data(), d2.data());
+  std::vector<std::pair<int, double>> out;
+  out.reserve(found);
+  for (std::size_t i = 0; i < found; ++i) out.emplace_back(static_cast<int>(index[i]), d2[i]);
+  return out;
+}
+
+}  // namespace brainmatch::matching

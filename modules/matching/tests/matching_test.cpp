@@ -1,0 +1,187 @@
+// Global alignment and sulcus-node matching: the assignment solver against brute force,
+// the ICP against a known similarity (30 degrees, scale, shift), and the coarse-level node
+// matching between phantoms of the same anatomy seen through different deformations, grids
+// and noise, against the planted ground truth.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <numeric>
+#include <random>
+
+#include "brainmatch/curvature/curvature.h"
+#include "brainmatch/matching/alignment.h"
+#include "brainmatch/matching/graph_match.h"
+#include "brainmatch/phantom/phantom.h"
+#include "brainmatch/pipeline/surface_pipeline.h"
+#include "brainmatch/segmentation/segmentation.h"
+#include "brainmatch/testing/shapes.h"
+
+using namespace brainmatch;
+namespace fs = std::filesystem;
+
+TEST(Assignment, MatchesBruteForceOnRandomMatrices) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0, 10);
+  for (int trial = 0; trial < 20; ++trial) {
+    const int n = 6;
+    std::vector<double> c(n * n);
+    for (auto& x : c) x = u(rng);
+    const auto col = matching::solve_assignment(c, n);
+    double got = 0;
+    for (int i = 0; i < n; ++i) got += c[i * n + col[i]];
+    std::vector<int> perm(n);
+    std::iota(perm.begin(), perm.end(), 0);
+    double best = 1e300;
+    do {
+      double s = 0;
+      for (int i = 0; i < n; ++i) s += c[i * n + perm[i]];
+      best = std::min(best, s);
+    } while (std::next_permutation(perm.begin(), perm.end()));
+    EXPECT_NEAR(got, best, 1e-9);
+    std::vector<int> sorted(col);
+    std::sort(sorted.begin(), sorted.end());
+    for (int i = 0; i < n; ++i) EXPECT_EQ(sorted[i], i);
+  }
+}
+
+TEST(Similarity, InverseUndoesApply) {
+  matching::Similarity s;
+  s.rotation = shapes::rotation(33, {1, 2, 3});
+  s.scale = 1.13;
+  s.translation = {4, -7, 12};
+  const Eigen::Vector3d x(10, 20, -5);
+  EXPECT_LT((s.inverse().apply(s.apply(x)) - x).norm(), 1e-12);
+  EXPECT_LT((s.matrix() * x.homogeneous()).head<3>().isApprox(s.apply(x)) ? 0 : 1, 1);
+}
+
+namespace {
+
+struct Subject {
+  phantom::Phantom ph;
+  pipeline::SurfaceResult surface;
+  segmentation::HierarchicalSegmentation seg;
+};
+
+Subject make_subject(const phantom::PhantomOptions& po, const std::string& tag) {
+  Subject s;
+  s.ph = phantom::make_phantom(po);
+  const fs::path dir = fs::temp_directory_path() / ("bm_matching_" + tag);
+  phantom::write_phantom(dir, s.ph, po);
+  pipeline::SurfaceOptions so;
+  so.quiet = true;
+  s.surface = pipeline::run_surface(dir / "t1.nii.gz", so);
+  fs::remove_all(dir);
+  s.seg = segmentation::segment_hierarchy(s.surface.hierarchy);
+  return s;
+}
+
+matching::OrientedPoints oriented(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
+  return {m.vertices, c.normals};
+}
+
+// Planted sulcus (1-based) nearest to each coarse node's centroid.
+std::vector<int> planted_of(const Subject& s) {
+  std::vector<int> out;
+  for (const auto& n : s.seg.levels.back().nodes) {
+    int best = 0;
+    for (std::size_t k = 1; k < s.ph.sulci.size(); ++k) {
+      if ((n.centroid - s.ph.sulci[k].centroid).norm() < (n.centroid - s.ph.sulci[best].centroid).norm())
+        best = static_cast<int>(k);
+    }
+    out.push_back(best + 1);
+  }
+  return out;
+}
+
+}  // namespace
+
+// The phantom's white surface moved by a known similarity (30 degrees about an oblique axis,
+// scale 1.08, 15 mm shift): the alignment recovers its inverse.
+TEST(Alignment, RecoversAKnownSimilarityOfAPhantomSurface) {
+  phantom::PhantomOptions po;
+  po.seed = 5;
+  po.sulci = 12;
+  const auto ph = phantom::make_phantom(po);
+  const auto c = curvature::compute_curvature(ph.white_surface);
+  matching::Similarity truth;
+  truth.rotation = shapes::rotation(30, {1, -2, 1});
+  truth.scale = 1.08;
+  truth.translation = {15, -6, 9};
+  matching::OrientedPoints fixed = oriented(ph.white_surface, c), moving = fixed;
+  for (std::size_t i = 0; i < moving.points.size(); ++i) {
+    moving.points[i] = truth.apply(fixed.points[i]);
+    moving.normals[i] = truth.apply_direction(fixed.normals[i]);
+  }
+  const auto r = matching::align_surfaces(moving, fixed);
+  const matching::Similarity want = truth.inverse();
+  double worst = 0;
+  for (std::size_t i = 0; i < moving.points.size(); i += 50)
+    worst = std::max(worst, (r.transform.apply(moving.points[i]) - want.apply(moving.points[i])).norm());
+  std::printf("alignment: %zu starts, chosen %d (score %.3f), worst point error %.3f mm, scale %.4f\n",
+              r.starts.size(), r.chosen, r.starts[r.chosen].score, worst, r.transform.scale);
+  EXPECT_LT(worst, 0.5);
+  EXPECT_NEAR(r.transform.scale, 1 / 1.08, 2e-3);
+}
+
+// Atlas: a phantom without deformation on a 1.5 mm grid. Patient: the same anatomy (seed)
+// deformed by a rigid + smooth nonlinear map of up to 8 mm, on an anisotropic oblique grid,
+// with noise and bias. The coarse graphs are matched after the surface alignment; a planted
+// sulcus counts as matched when its atlas node and its patient node are paired.
+TEST(Matching, CoarseNodesOfADeformedPhantomFindTheirPlantedCounterparts) {
+  int planted = 0, correct = 0;
+  for (const std::uint64_t seed : {3u, 8u, 21u}) {
+    phantom::PhantomOptions a;
+    a.seed = seed;
+    a.sulci = 16;
+    phantom::PhantomOptions p = a;
+    p.deform_mm = 8;
+    p.spacing = {1.3, 1.5, 1.8};
+    p.oblique_deg = 20;
+    p.noise = 0.03;
+    p.bias = 0.05;
+    const Subject atlas = make_subject(a, "atlas" + std::to_string(seed));
+    const Subject patient = make_subject(p, "patient" + std::to_string(seed));
+    ASSERT_EQ(atlas.ph.sulci.size(), patient.ph.sulci.size());
+    for (std::size_t k = 0; k < atlas.ph.sulci.size(); ++k)  // the same anatomy in the template frame
+      ASSERT_LT(
+          (atlas.ph.sulci[k].centre_line_template[0] - patient.ph.sulci[k].centre_line_template[0]).norm(),
+          1e-9);
+    const auto& al = atlas.seg.levels.back();
+    const auto& pl = patient.seg.levels.back();
+    const auto alignment =
+        matching::align_surfaces(oriented(patient.surface.hierarchy.levels.back().mesh, pl.curvature),
+                                 oriented(atlas.surface.hierarchy.levels.back().mesh, al.curvature));
+    const auto m = matching::match_nodes(pl.nodes, al.nodes, alignment.transform);
+    const auto pa = planted_of(atlas), pp = planted_of(patient);
+    std::map<int, int> atlas_node_of, patient_node_of;  // planted id -> node id (when unique)
+    for (std::size_t i = 0; i < pa.size(); ++i)
+      atlas_node_of[pa[i]] = atlas_node_of.count(pa[i]) ? -1 : static_cast<int>(i) + 1;
+    for (std::size_t i = 0; i < pp.size(); ++i)
+      patient_node_of[pp[i]] = patient_node_of.count(pp[i]) ? -1 : static_cast<int>(i) + 1;
+    int here = 0;
+    double residual = 0;
+    for (int s = 1; s <= a.sulci; ++s) {
+      const auto ia = atlas_node_of.find(s), ip = patient_node_of.find(s);
+      if (ia == atlas_node_of.end() || ip == patient_node_of.end() || ia->second < 0 || ip->second < 0)
+        continue;
+      for (const auto& x : m.matches) {
+        if (x.patient == ip->second && x.atlas == ia->second) {
+          ++here;
+          residual += x.residual_mm;
+        }
+      }
+    }
+    std::printf(
+        "seed %llu: %zu atlas / %zu patient nodes, %zu matches, %d of %d planted correct, mean residual "
+        "%.2f mm, alignment start %d score %.3f\n",
+        static_cast<unsigned long long>(seed), al.nodes.size(), pl.nodes.size(), m.matches.size(), here,
+        a.sulci, here ? residual / here : 0.0, alignment.chosen, alignment.starts[alignment.chosen].score);
+    planted += a.sulci;
+    correct += here;
+  }
+  std::printf("planted sulci matched to their counterpart: %d of %d\n", correct, planted);
+  EXPECT_GE(correct, 0.95 * planted);
+}
