@@ -9,6 +9,7 @@
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/phantom/phantom.h"
+#include "brainmatch/pipeline/compare_pipeline.h"
 #include "brainmatch/pipeline/segment_pipeline.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
 #include "brainmatch/volume/io.h"
@@ -98,6 +99,29 @@ int surface_command(const ImageArgs& a, const std::string& iso, const std::strin
   pipeline::write_surface_outputs(a.out, result, o, command_line);
   std::fprintf(stderr, "[brainmatch] wrote %zu surface levels to %s/surf/ and %s/run.json\n",
                result.hierarchy.levels.size(), a.out.c_str(), a.out.c_str());
+  return 0;
+}
+
+int compare_command(const std::string& a, const std::string& b, const std::string& out,
+                    const std::string& levels, const std::string& command_line) {
+  pipeline::CompareOptions o;
+  o.segment.pictures = false;
+  o.segment.surface.quiet = true;
+  if (!levels.empty()) {
+    o.segment.surface.hierarchy.fractions.clear();
+    for (double p : parse_list(levels, "--levels"))
+      o.segment.surface.hierarchy.fractions.push_back(p / 100.0);
+  }
+  pipeline::check_output_folder(out);
+  const auto r = pipeline::run_compare(a, b, o);
+  pipeline::write_compare_outputs(out, r, command_line);
+  const auto& coarse = r.similarity.back();
+  std::fprintf(
+      stderr,
+      "[brainmatch] compare: coarsest level %d/%d sulci, %d matched (%.0f %%), mean residual %.2f mm, "
+      "edit distance %.3f; wrote %s/similarity.tsv, similarity.json and match/\n",
+      coarse.nodes_a, coarse.nodes_b, coarse.matched, 100 * coarse.fraction_matched, coarse.mean_residual_mm,
+      coarse.edit_distance, out.c_str());
   return 0;
 }
 
@@ -235,6 +259,14 @@ int run(const std::vector<std::string>& args) {
   check_args.add(check);
   check->add_option("--iso", check_iso, "comma-separated isovalues (default: the automatic pial and white)");
 
+  std::string compare_a, compare_b, compare_out, compare_levels;
+  auto* compare =
+      app.add_subcommand("compare", "segment two images and match their sulcus graphs coarse to fine");
+  compare->add_option("A", compare_a, "first T1 image (its surface is aligned onto B's)")->required();
+  compare->add_option("B", compare_b, "second T1 image")->required();
+  compare->add_option("-o,--output", compare_out, "output folder")->required();
+  compare->add_option("--levels", compare_levels, "vertex percentages of the levels (default 100,50,20,8)");
+
   std::vector<std::string> reversed(args.rbegin(), args.rend());
   try {
     app.parse(reversed);
@@ -245,6 +277,7 @@ int run(const std::vector<std::string>& args) {
     if (*surface) return surface_command(surface_args, surface_iso, levels, joined(args));
     if (*check) return isovalue_check_command(check_args, check_iso);
     if (*phantom_cmd) return phantom_command(phantom_options, phantom_out, phantom_spacing);
+    if (*compare) return compare_command(compare_a, compare_b, compare_out, compare_levels, joined(args));
     if (*segment) {
       segment_options.pictures = !no_pictures;
       return segment_command(segment_args, segment_iso, segment_levels, segment_options, joined(args));

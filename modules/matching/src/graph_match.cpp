@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <set>
 
 #include "brainmatch/core/error.h"
 
@@ -116,7 +117,7 @@ Similarity refit(const std::vector<Eigen::Vector3d>& from, const std::vector<Eig
 
 GraphMatch match_nodes(const std::vector<segmentation::SulcusNode>& patient,
                        const std::vector<segmentation::SulcusNode>& atlas, const Similarity& alignment,
-                       const MatchOptions& o) {
+                       const MatchOptions& o, const std::function<bool(int, int)>& allowed) {
   o.validate();
   const int np = static_cast<int>(patient.size()), na = static_cast<int>(atlas.size());
   GraphMatch out;
@@ -131,7 +132,7 @@ GraphMatch match_nodes(const std::vector<segmentation::SulcusNode>& patient,
       const Eigen::Vector3d nx = out.transform.apply_direction(patient[i].mean_normal);
       for (int j = 0; j < na; ++j) {
         const double d = (x - atlas[j].centroid).norm();
-        if (d > o.max_distance_mm) continue;
+        if (d > o.max_distance_mm || (allowed && !allowed(patient[i].id, atlas[j].id))) continue;
         const double area = patient[i].area_mm2 > 0 && atlas[j].area_mm2 > 0
                                 ? std::abs(std::log(out.transform.scale * out.transform.scale *
                                                     patient[i].area_mm2 / atlas[j].area_mm2))
@@ -170,6 +171,64 @@ GraphMatch match_nodes(const std::vector<segmentation::SulcusNode>& patient,
   out.unmatched_patient = np - static_cast<int>(out.matches.size());
   out.unmatched_atlas = na - static_cast<int>(out.matches.size());
   return out;
+}
+
+std::vector<GraphMatch> match_hierarchy(const segmentation::HierarchicalSegmentation& patient,
+                                        const segmentation::HierarchicalSegmentation& atlas,
+                                        const Similarity& alignment, const MatchOptions& o) {
+  const int levels = static_cast<int>(patient.levels.size());
+  if (levels == 0 || static_cast<int>(atlas.levels.size()) != levels)
+    throw InvalidInputError("matching: the two segmentations have different numbers of levels");
+  std::vector<GraphMatch> out(static_cast<std::size_t>(levels));
+  out[levels - 1] =
+      match_nodes(patient.levels[levels - 1].nodes, atlas.levels[levels - 1].nodes, alignment, o);
+  MatchOptions fine = o;
+  fine.refit_rounds = std::min(o.refit_rounds, 1);
+  for (int k = levels - 2; k >= 0; --k) {
+    const auto& coarse = out[k + 1];
+    std::vector<int> partner(patient.levels[k + 1].nodes.size() + 1, 0);  // coarse patient id -> atlas id
+    std::vector<char> atlas_matched(atlas.levels[k + 1].nodes.size() + 1, 0);
+    for (const auto& m : coarse.matches) {
+      partner[m.patient] = m.atlas;
+      atlas_matched[m.atlas] = 1;
+    }
+    const auto& pn = patient.levels[k].nodes;
+    const auto& an = atlas.levels[k].nodes;
+    const auto allowed = [&](int p, int a) {
+      const int pp = pn[p - 1].parent, ap = an[a - 1].parent;
+      return partner[pp] != 0 ? partner[pp] == ap : !atlas_matched[ap];
+    };
+    out[k] = match_nodes(pn, an, coarse.transform, fine, allowed);
+  }
+  return out;
+}
+
+GraphSimilarity graph_similarity(const segmentation::LevelSegmentation& a,
+                                 const segmentation::LevelSegmentation& b, const GraphMatch& match) {
+  GraphSimilarity s;
+  s.nodes_a = static_cast<int>(a.nodes.size());
+  s.nodes_b = static_cast<int>(b.nodes.size());
+  s.edges_a = static_cast<int>(a.edges.size());
+  s.edges_b = static_cast<int>(b.edges.size());
+  s.matched = static_cast<int>(match.matches.size());
+  std::vector<int> partner(a.nodes.size() + 1, 0);
+  for (const auto& m : match.matches) {
+    partner[m.patient] = m.atlas;
+    s.mean_residual_mm += m.residual_mm;
+  }
+  if (s.matched > 0) s.mean_residual_mm /= s.matched;
+  std::set<std::pair<int, int>> b_edges;
+  for (const auto& e : b.edges) b_edges.insert(std::minmax(e.a, e.b));
+  for (const auto& e : a.edges) {
+    if (partner[e.a] && partner[e.b] && b_edges.count(std::minmax(partner[e.a], partner[e.b])))
+      ++s.edges_kept;
+  }
+  const int total = s.nodes_a + s.nodes_b + s.edges_a + s.edges_b;
+  s.fraction_matched = s.nodes_a + s.nodes_b > 0 ? 2.0 * s.matched / (s.nodes_a + s.nodes_b) : 0.0;
+  s.edit_distance =
+      total > 0 ? static_cast<double>(total - 2 * s.matched - 2 * s.edges_kept) / static_cast<double>(total)
+                : 0.0;
+  return s;
 }
 
 }  // namespace brainmatch::matching

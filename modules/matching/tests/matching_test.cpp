@@ -181,6 +181,32 @@ TEST(Matching, CoarseNodesOfADeformedPhantomFindTheirPlantedCounterparts) {
         a.sulci, here ? residual / here : 0.0, alignment.chosen, alignment.starts[alignment.chosen].score);
     planted += a.sulci;
     correct += here;
+    // Coarse to fine: at every level, matched pairs should lie on the same planted sulcus.
+    const auto levels = matching::match_hierarchy(patient.seg, atlas.seg, alignment.transform);
+    for (std::size_t k = 0; k < levels.size(); ++k) {
+      const auto near = [](const Subject& s, const segmentation::SulcusNode& n) {
+        int best = 0;
+        for (std::size_t q = 1; q < s.ph.sulci.size(); ++q)
+          if ((n.centroid - s.ph.sulci[q].centroid).norm() < (n.centroid - s.ph.sulci[best].centroid).norm())
+            best = static_cast<int>(q);
+        return best;
+      };
+      int same = 0;
+      for (const auto& x : levels[k].matches) {
+        same += near(patient, patient.seg.levels[k].nodes[x.patient - 1]) ==
+                        near(atlas, atlas.seg.levels[k].nodes[x.atlas - 1])
+                    ? 1
+                    : 0;
+      }
+      const auto sim = matching::graph_similarity(patient.seg.levels[k], atlas.seg.levels[k], levels[k]);
+      std::printf(
+          "  level %zu: %d/%d nodes, %zu matches, %d on the same planted sulcus, edges kept %d/%d, "
+          "edit distance %.3f\n",
+          k, sim.nodes_a, sim.nodes_b, levels[k].matches.size(), same, sim.edges_kept, sim.edges_a,
+          sim.edit_distance);
+      EXPECT_GE(same, 0.9 * static_cast<double>(levels[k].matches.size())) << "level " << k;
+      EXPECT_GE(sim.fraction_matched, 0.85) << "level " << k;
+    }
   }
   std::printf("planted sulci matched to their counterpart: %d of %d\n", correct, planted);
   EXPECT_GE(correct, 0.95 * planted);

@@ -1,5 +1,6 @@
 #pragma once
 //! \file Correspondences between the sulcus nodes of a patient graph and an atlas graph.
+#include <functional>
 #include <vector>
 
 #include "brainmatch/matching/alignment.h"
@@ -40,9 +41,35 @@ struct GraphMatch {
 
 //! Optimal one-to-one assignment (Hungarian algorithm with unmatched slots) of patient
 //! nodes to atlas nodes under the cost above, patient centroids mapped by `alignment`.
+//! `allowed(patient id, atlas id)`, when given, vetoes pairs (the parents' constraint).
 GraphMatch match_nodes(const std::vector<segmentation::SulcusNode>& patient,
                        const std::vector<segmentation::SulcusNode>& atlas, const Similarity& alignment,
-                       const MatchOptions& options = {});
+                       const MatchOptions& options = {},
+                       const std::function<bool(int, int)>& allowed = nullptr);
+
+//! Coarse to fine: the coarsest levels are matched under `alignment` (with re-fits); at each
+//! finer level a patient sulcus may pair only with an atlas sulcus whose parent is the match
+//! of its own parent (a sulcus whose parent is unmatched may pair with any atlas sulcus
+//! whose parent is unmatched too), under the next coarser level's transform, one re-fit.
+//! Both segmentations must have the same number of levels. Index = level.
+std::vector<GraphMatch> match_hierarchy(const segmentation::HierarchicalSegmentation& patient,
+                                        const segmentation::HierarchicalSegmentation& atlas,
+                                        const Similarity& alignment, const MatchOptions& options = {});
+
+//! How alike two levels' graphs are under a match.
+struct GraphSimilarity {
+  int nodes_a = 0, nodes_b = 0, matched = 0;
+  int edges_a = 0, edges_b = 0, edges_kept = 0;  //!< edges of A whose matched ends are an edge of B
+  double fraction_matched = 0;                   //!< 2 matched / (nodes_a + nodes_b)
+  double mean_residual_mm = 0;                   //!< over the matched pairs
+  //! Edit-distance-like: (unmatched nodes + edges not kept on either side) / (all nodes + all
+  //! edges); 0 for isomorphic matched graphs, 1 when nothing corresponds.
+  double edit_distance = 0;
+};
+
+//! A is the patient side of `match`, B the atlas side.
+GraphSimilarity graph_similarity(const segmentation::LevelSegmentation& a,
+                                 const segmentation::LevelSegmentation& b, const GraphMatch& match);
 
 //! Minimum-cost perfect assignment of a square cost matrix (row-major, n x n); returns the
 //! column of each row. Deterministic O(n^3) (Kuhn-Munkres with potentials).
