@@ -13,6 +13,7 @@
 
 #include "brainmatch/curvature/curvature.h"
 #include "brainmatch/matching/alignment.h"
+#include "brainmatch/matching/deformation.h"
 #include "brainmatch/matching/graph_match.h"
 #include "brainmatch/phantom/phantom.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
@@ -210,4 +211,65 @@ TEST(Matching, CoarseNodesOfADeformedPhantomFindTheirPlantedCounterparts) {
   }
   std::printf("planted sulci matched to their counterpart: %d of %d\n", correct, planted);
   EXPECT_GE(correct, 0.95 * planted);
+}
+
+namespace {
+
+matching::ClassedPoints classed(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
+  matching::ClassedPoints p{m.vertices, c.normals, {}};
+  for (auto cls : c.classes) p.cls.push_back(curvature::is_concave(cls) ? 1 : 0);
+  return p;
+}
+
+}  // namespace
+
+// The deformation graph against the known map: atlas = the template frame (no deformation),
+// so the true patient-to-atlas map is the inverse of the patient's phantom deformation.
+TEST(Deformation, CarriesADeformedPhantomOntoItsTemplate) {
+  phantom::PhantomOptions a;
+  a.seed = 8;
+  a.sulci = 16;
+  phantom::PhantomOptions p = a;
+  p.deform_mm = 8;
+  p.spacing = {1.3, 1.5, 1.8};
+  p.oblique_deg = 20;
+  p.noise = 0.03;
+  const Subject atlas = make_subject(a, "datlas");
+  const Subject patient = make_subject(p, "dpatient");
+  const int coarse = static_cast<int>(atlas.seg.levels.size()) - 1;
+  const auto& al = atlas.seg.levels[coarse];
+  const auto& pl = patient.seg.levels[coarse];
+  const auto alignment =
+      matching::align_surfaces(oriented(patient.surface.hierarchy.levels[coarse].mesh, pl.curvature),
+                               oriented(atlas.surface.hierarchy.levels[coarse].mesh, al.curvature));
+  const auto levels = matching::match_hierarchy(patient.seg, atlas.seg, alignment.transform);
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> landmarks;
+  for (const auto& m : levels[0].matches)
+    landmarks.emplace_back(patient.seg.levels[0].nodes[m.patient - 1].centroid,
+                           atlas.seg.levels[0].nodes[m.atlas - 1].centroid);
+  const int mid = 2;  // dense terms on the 20 % level
+  const auto graph = matching::fit_deformation(
+      classed(patient.surface.hierarchy.levels[mid].mesh, patient.seg.levels[mid].curvature),
+      classed(atlas.surface.hierarchy.levels[mid].mesh, atlas.seg.levels[mid].curvature),
+      levels.back().transform, landmarks);
+  std::vector<double> before, after;
+  const auto& verts = patient.ph.white_surface.vertices;
+  for (std::size_t i = 0; i < verts.size(); i += 40) {
+    const Eigen::Vector3d truth = phantom::invert_deformation(patient.ph.deformation, verts[i]);
+    before.push_back((levels.back().transform.apply(verts[i]) - truth).norm());
+    after.push_back((graph.apply(verts[i]) - truth).norm());
+  }
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return std::make_pair(v[v.size() / 2], v[v.size() * 9 / 10]);
+  };
+  const auto [b50, b90] = median(before);
+  const auto [a50, a90] = median(after);
+  std::printf(
+      "deformation: %zu nodes, %zu landmarks; map error median/p90 %.2f/%.2f mm (similarity only "
+      "%.2f/%.2f mm)\n",
+      graph.nodes().size(), landmarks.size(), a50, a90, b50, b90);
+  // Measured: median 0.50 mm (similarity 0.54), p90 1.12 mm (similarity 1.45).
+  EXPECT_LE(a50, b50);
+  EXPECT_LT(a90, 0.9 * b90);
 }

@@ -1,0 +1,71 @@
+#pragma once
+//! \file A smooth non-rigid map between patient and atlas world coordinates: an embedded
+//! deformation graph (Sumner, Schmid and Pauly 2007) fitted with Ceres.
+#include <Eigen/Core>
+#include <vector>
+
+#include "brainmatch/matching/alignment.h"
+
+namespace brainmatch::matching {
+
+//! x -> sum_k w_k(y) [A_k (y - g_k) + g_k + t_k], y = pre(x) (the global similarity), over
+//! the `neighbours` nearest graph nodes g_k of y, w_k = (1 - d_k / d_max)^2 normalised, d_max
+//! the distance to the next nearest node.
+class DeformationGraph {
+ public:
+  DeformationGraph() = default;
+  DeformationGraph(Similarity pre, std::vector<Eigen::Vector3d> nodes, int neighbours);
+
+  Eigen::Vector3d apply(const Eigen::Vector3d& x) const;
+  const Similarity& pre() const { return pre_; }
+  const std::vector<Eigen::Vector3d>& nodes() const { return nodes_; }
+  std::vector<Eigen::Matrix3d>& affine() { return affine_; }
+  std::vector<Eigen::Vector3d>& translation() { return translation_; }
+  const std::vector<Eigen::Matrix3d>& affine() const { return affine_; }
+  const std::vector<Eigen::Vector3d>& translation() const { return translation_; }
+  //! Nearest nodes of y (pre-aligned point) and their weights, as apply() uses them.
+  void influence(const Eigen::Vector3d& y, std::vector<int>* nodes, std::vector<double>* weights) const;
+  int neighbours() const { return neighbours_; }
+  //! Largest |apply(x) - pre(x)| over the nodes: the non-rigid part's size.
+  double largest_displacement() const;
+
+ private:
+  Similarity pre_;
+  std::vector<Eigen::Vector3d> nodes_;
+  std::vector<Eigen::Matrix3d> affine_;
+  std::vector<Eigen::Vector3d> translation_;
+  int neighbours_ = 4;
+};
+
+//! Options of fit_deformation().
+struct DeformationOptions {
+  double node_spacing_mm = 12.0;  //!< graph nodes: a greedy spacing-sampling of the moving points
+  int neighbours = 4;
+  int outer_iterations = 5;        //!< correspondence updates
+  int samples = 3000;              //!< dense moving points per iteration (strided)
+  double rigidity_weight = 1.0;    //!< A_k near a rotation
+  double smoothness_weight = 3.0;  //!< neighbouring nodes agree
+  double landmark_weight = 3.0;    //!< per landmark pair
+  double dense_weight = 1.0;       //!< per dense pair (point-to-plane to the same-class nearest point)
+  double huber_mm = 1.5;
+  double max_pair_mm = 10.0;  //!< dense pairs farther than this are dropped
+  void validate() const;
+};
+
+//! A surface with a class per point (0 convex, 1 concave), for class-consistent pairs.
+struct ClassedPoints {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<Eigen::Vector3d> normals;
+  std::vector<int> cls;
+};
+
+//! Fits the graph that carries `moving` onto `fixed`: landmark pairs (moving point -> fixed
+//! point, e.g. matched sulcus centroids) plus dense point-to-plane pairs from each moving
+//! sample to the nearest fixed point of its own class, re-paired each outer iteration.
+//! Throws SolverError when a Ceres solve is unusable.
+DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoints& fixed,
+                                 const Similarity& pre,
+                                 const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& landmarks,
+                                 const DeformationOptions& options = {});
+
+}  // namespace brainmatch::matching

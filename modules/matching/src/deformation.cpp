@@ -1,0 +1,256 @@
+#include "brainmatch/matching/deformation.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include "brainmatch/core/error.h"
+#include "brainmatch/matching/nearest.h"
+
+namespace brainmatch::matching {
+
+DeformationGraph::DeformationGraph(Similarity pre, std::vector<Eigen::Vector3d> nodes, int neighbours)
+    : pre_(pre),
+      nodes_(std::move(nodes)),
+      affine_(nodes_.size(), Eigen::Matrix3d::Identity()),
+      translation_(nodes_.size(), Eigen::Vector3d::Zero()),
+      neighbours_(neighbours) {}
+
+void DeformationGraph::influence(const Eigen::Vector3d& y, std::vector<int>* idx,
+                                 std::vector<double>* w) const {
+  // Brute force over the nodes (a few hundred): exact and deterministic.
+  const int k = std::min<int>(neighbours_ + 1, static_cast<int>(nodes_.size()));
+  std::vector<std::pair<double, int>> best;
+  best.reserve(nodes_.size());
+  for (std::size_t i = 0; i < nodes_.size(); ++i)
+    best.emplace_back((nodes_[i] - y).squaredNorm(), static_cast<int>(i));
+  std::partial_sort(best.begin(), best.begin() + k, best.end());
+  idx->clear();
+  w->clear();
+  const int use = std::max(1, k - 1);
+  const double dmax = std::sqrt(best[k - 1].first) + 1e-9;
+  double sum = 0;
+  for (int i = 0; i < use; ++i) {
+    const double a = 1.0 - std::sqrt(best[i].first) / dmax;
+    idx->push_back(best[i].second);
+    w->push_back(a * a + 1e-12);
+    sum += w->back();
+  }
+  for (auto& x : *w) x /= sum;
+}
+
+Eigen::Vector3d DeformationGraph::apply(const Eigen::Vector3d& x) const {
+  const Eigen::Vector3d y = pre_.apply(x);
+  if (nodes_.empty()) return y;
+  std::vector<int> idx;
+  std::vector<double> w;
+  influence(y, &idx, &w);
+  Eigen::Vector3d out = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < idx.size(); ++i) {
+    const int k = idx[i];
+    out += w[i] * (affine_[k] * (y - nodes_[k]) + nodes_[k] + translation_[k]);
+  }
+  return out;
+}
+
+double DeformationGraph::largest_displacement() const {
+  double d = 0;
+  for (const auto& t : translation_) d = std::max(d, t.norm());
+  return d;
+}
+
+void DeformationOptions::validate() const {
+  if (!(node_spacing_mm > 1)) throw InvalidInputError("deformation: node spacing must exceed 1 mm");
+  if (neighbours < 1 || neighbours > 12) throw InvalidInputError("deformation: neighbours must lie in 1..12");
+  if (outer_iterations < 1 || samples < 10)
+    throw InvalidInputError("deformation: bad iteration or sample count");
+}
+
+namespace {
+
+// Parameters per node: A (9, column-major) and t (3).
+struct Rigidity {
+  template <typename T>
+  bool operator()(const T* const a, T* r) const {
+    const T* c1 = a;
+    const T* c2 = a + 3;
+    const T* c3 = a + 6;
+    auto dot = [](const T* x, const T* y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; };
+    r[0] = dot(c1, c2);
+    r[1] = dot(c1, c3);
+    r[2] = dot(c2, c3);
+    r[3] = dot(c1, c1) - T(1);
+    r[4] = dot(c2, c2) - T(1);
+    r[5] = dot(c3, c3) - T(1);
+    return true;
+  }
+};
+
+// A_j (g_k - g_j) + g_j + t_j - (g_k + t_k).
+struct Smoothness {
+  Smoothness(const Eigen::Vector3d& gj, const Eigen::Vector3d& gk) : gj_(gj), gk_(gk) {}
+  template <typename T>
+  bool operator()(const T* const aj, const T* const tj, const T* const tk, T* r) const {
+    const Eigen::Vector3d d = gk_ - gj_;
+    for (int i = 0; i < 3; ++i) {
+      r[i] =
+          aj[i] * T(d[0]) + aj[3 + i] * T(d[1]) + aj[6 + i] * T(d[2]) + T(gj_[i]) + tj[i] - T(gk_[i]) - tk[i];
+    }
+    return true;
+  }
+  Eigen::Vector3d gj_, gk_;
+};
+
+// A point y (pre-aligned) carried by its nodes, compared with a target: point-to-point (3
+// residuals) or, with a normal, point-to-plane (1 residual).
+struct Carried {
+  Carried(const Eigen::Vector3d& y, const std::vector<Eigen::Vector3d>& g, const std::vector<double>& w,
+          const Eigen::Vector3d& q, const Eigen::Vector3d& n, bool plane)
+      : y_(y), g_(g), w_(w), q_(q), n_(n), plane_(plane) {}
+  template <typename T>
+  bool operator()(T const* const* p, T* r) const {
+    T x[3] = {T(0), T(0), T(0)};
+    for (std::size_t k = 0; k < g_.size(); ++k) {
+      const T* a = p[2 * k];
+      const T* t = p[2 * k + 1];
+      const Eigen::Vector3d d = y_ - g_[k];
+      for (int i = 0; i < 3; ++i) {
+        x[i] += T(w_[k]) * (a[i] * T(d[0]) + a[3 + i] * T(d[1]) + a[6 + i] * T(d[2]) + T(g_[k][i]) + t[i]);
+      }
+    }
+    if (plane_) {
+      r[0] = (x[0] - T(q_[0])) * T(n_[0]) + (x[1] - T(q_[1])) * T(n_[1]) + (x[2] - T(q_[2])) * T(n_[2]);
+    } else {
+      for (int i = 0; i < 3; ++i) r[i] = x[i] - T(q_[i]);
+    }
+    return true;
+  }
+  Eigen::Vector3d y_;
+  std::vector<Eigen::Vector3d> g_;
+  std::vector<double> w_;
+  Eigen::Vector3d q_, n_;
+  bool plane_;
+};
+
+std::vector<Eigen::Vector3d> spaced_sample(const std::vector<Eigen::Vector3d>& points, double spacing) {
+  // Greedy in index order: a point becomes a node when no node lies within `spacing`.
+  std::vector<Eigen::Vector3d> nodes;
+  const double s2 = spacing * spacing;
+  for (const auto& p : points) {
+    bool near = false;
+    for (const auto& g : nodes) {
+      if ((g - p).squaredNorm() < s2) {
+        near = true;
+        break;
+      }
+    }
+    if (!near) nodes.push_back(p);
+  }
+  return nodes;
+}
+
+}  // namespace
+
+DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoints& fixed,
+                                 const Similarity& pre,
+                                 const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& landmarks,
+                                 const DeformationOptions& o) {
+  o.validate();
+  std::vector<Eigen::Vector3d> y(moving.points.size());
+  for (std::size_t i = 0; i < y.size(); ++i) y[i] = pre.apply(moving.points[i]);
+  DeformationGraph graph(pre, spaced_sample(y, o.node_spacing_mm), o.neighbours);
+  const int nn = static_cast<int>(graph.nodes().size());
+  std::vector<std::array<double, 9>> a(static_cast<std::size_t>(nn));
+  std::vector<std::array<double, 3>> t(static_cast<std::size_t>(nn), {0, 0, 0});
+  for (auto& m : a) m = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  // Node neighbourhoods for the smoothness term: each node's `neighbours` nearest nodes.
+  std::vector<std::vector<int>> near(static_cast<std::size_t>(nn));
+  for (int j = 0; j < nn; ++j) {
+    std::vector<std::pair<double, int>> d;
+    for (int k = 0; k < nn; ++k)
+      if (k != j) d.emplace_back((graph.nodes()[k] - graph.nodes()[j]).squaredNorm(), k);
+    const int take = std::min<int>(o.neighbours, static_cast<int>(d.size()));
+    std::partial_sort(d.begin(), d.begin() + take, d.end());
+    for (int i = 0; i < take; ++i) near[j].push_back(d[i].second);
+  }
+  // Same-class trees of the fixed surface.
+  std::vector<Eigen::Vector3d> fixed_pts[2];
+  std::vector<int> fixed_idx[2];
+  for (std::size_t i = 0; i < fixed.points.size(); ++i) {
+    const int c = fixed.cls[i] ? 1 : 0;
+    fixed_pts[c].push_back(fixed.points[i]);
+    fixed_idx[c].push_back(static_cast<int>(i));
+  }
+  std::unique_ptr<NearestPoints> trees[2];
+  for (int c = 0; c < 2; ++c)
+    if (!fixed_pts[c].empty()) trees[c] = std::make_unique<NearestPoints>(fixed_pts[c]);
+  const std::size_t stride =
+      std::max<std::size_t>(1, moving.points.size() / static_cast<std::size_t>(o.samples));
+  auto add_carried = [&](ceres::Problem& problem, const Eigen::Vector3d& yi, const Eigen::Vector3d& q,
+                         const Eigen::Vector3d& n, bool plane, double weight) {
+    std::vector<int> idx;
+    std::vector<double> w;
+    graph.influence(yi, &idx, &w);
+    std::vector<Eigen::Vector3d> g;
+    for (int k : idx) g.push_back(graph.nodes()[k]);
+    auto* cost = new ceres::DynamicAutoDiffCostFunction<Carried, 8>(new Carried(yi, g, w, q, n, plane));
+    std::vector<double*> blocks;
+    for (int k : idx) {
+      cost->AddParameterBlock(9);
+      cost->AddParameterBlock(3);
+      blocks.push_back(a[k].data());
+      blocks.push_back(t[k].data());
+    }
+    cost->SetNumResiduals(plane ? 1 : 3);
+    problem.AddResidualBlock(
+        cost, new ceres::ScaledLoss(new ceres::HuberLoss(o.huber_mm), weight, ceres::TAKE_OWNERSHIP), blocks);
+  };
+  for (int outer = 0; outer < o.outer_iterations; ++outer) {
+    for (int k = 0; k < nn; ++k) {
+      graph.affine()[k] = Eigen::Map<const Eigen::Matrix3d>(a[k].data());
+      graph.translation()[k] = Eigen::Vector3d(t[k][0], t[k][1], t[k][2]);
+    }
+    ceres::Problem problem;
+    for (int j = 0; j < nn; ++j) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Rigidity, 6, 9>(new Rigidity),
+                               new ceres::ScaledLoss(nullptr, o.rigidity_weight, ceres::TAKE_OWNERSHIP),
+                               a[j].data());
+      for (int k : near[j]) {
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Smoothness, 3, 9, 3, 3>(
+                                     new Smoothness(graph.nodes()[j], graph.nodes()[k])),
+                                 new ceres::ScaledLoss(nullptr, o.smoothness_weight, ceres::TAKE_OWNERSHIP),
+                                 a[j].data(), t[j].data(), t[k].data());
+      }
+    }
+    for (const auto& [from, to] : landmarks)
+      add_carried(problem, pre.apply(from), to, Eigen::Vector3d::Zero(), false, o.landmark_weight);
+    int dense = 0;
+    for (std::size_t i = 0; i < moving.points.size(); i += stride) {
+      const int c = moving.cls[i] ? 1 : 0;
+      if (!trees[c]) continue;
+      const Eigen::Vector3d x = graph.apply(moving.points[i]);
+      const auto [j, d2] = trees[c]->nearest(x);
+      if (d2 > o.max_pair_mm * o.max_pair_mm) continue;
+      const int f = fixed_idx[c][j];
+      add_carried(problem, y[i], fixed.points[f], fixed.normals[f], true, o.dense_weight);
+      ++dense;
+    }
+    if (dense + static_cast<int>(landmarks.size()) < 10) break;
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    so.max_num_iterations = 15;
+    so.num_threads = 1;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    if (!summary.IsSolutionUsable()) throw SolverError("deformation: Ceres failed: " + summary.BriefReport());
+  }
+  for (int k = 0; k < nn; ++k) {
+    graph.affine()[k] = Eigen::Map<const Eigen::Matrix3d>(a[k].data());
+    graph.translation()[k] = Eigen::Vector3d(t[k][0], t[k][1], t[k][2]);
+  }
+  return graph;
+}
+
+}  // namespace brainmatch::matching

@@ -1,0 +1,67 @@
+#pragma once
+//! \file Label transfer: atlas labels sampled onto the atlas surface, carried to the patient
+//! surface through the matching's map with class-consistent voting, and painted into the
+//! patient's own cortical ribbon on exactly the patient's voxel grid.
+#include <functional>
+#include <vector>
+
+#include "brainmatch/matching/deformation.h"
+#include "brainmatch/mesh/triangle_mesh.h"
+#include "brainmatch/volume/volume.h"
+
+namespace brainmatch::transfer {
+
+//! Per-vertex labels from a label volume: the most frequent non-zero label (ties: the
+//! smaller) among nearest-voxel samples along the normal from `inner_mm` below to `outer_mm`
+//! above the vertex, every `step_mm` (across the cortical ribbon rather than at the vertex).
+struct RibbonSampling {
+  double inner_mm = -1.0;
+  double outer_mm = 3.0;
+  double step_mm = 0.5;
+};
+std::vector<int> sample_vertex_labels(const mesh::TriangleMesh& m,
+                                      const std::vector<Eigen::Vector3d>& normals,
+                                      const volume::Volume& labels, const RibbonSampling& sampling = {});
+
+//! Patient vertex labels: each patient vertex x is carried to map(x) in atlas space; its
+//! `neighbours` nearest atlas vertices vote with weight 1 / (d + 0.5 mm), times
+//! `other_class_weight` when their concave/convex class differs from the patient vertex's.
+struct SurfaceTransferOptions {
+  int neighbours = 6;
+  double other_class_weight = 0.3;
+};
+std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
+                                         const std::vector<int>& patient_concave,
+                                         const matching::DeformationGraph& map,
+                                         const mesh::TriangleMesh& atlas,
+                                         const std::vector<int>& atlas_concave,
+                                         const std::vector<int>& atlas_labels,
+                                         const SurfaceTransferOptions& options = {});
+
+//! The patient label map: on the patient's grid, a voxel of the cortical ribbon (intensity
+//! in [ribbon_low, ribbon_high), within `ribbon_mm` of a surface vertex, or above
+//! ribbon_high but with its centre within half a voxel of the surface: a partial-volume
+//! voxel the white surface passes through) takes the label of its nearest patient surface
+//! vertex; every other voxel is 0. Same geometry as `t1`.
+//! With `map` and `atlas_labels`, a ribbon voxel x is painted only where the atlas label
+//! volume is labelled at map(x) (interpolated indicator >= gate_threshold): the surface
+//! decides which label, the atlas how far its labels reach (a sulcus-only atlas leaves the
+//! grey matter over the gyri unpainted).
+struct PaintOptions {
+  double ribbon_low = 0;   //!< e.g. the pial isovalue (background and CSF below it)
+  double ribbon_high = 0;  //!< e.g. the white isovalue
+  double ribbon_mm = 4.0;
+  //! With an atlas gate: paint where the trilinearly interpolated indicator of labelled
+  //! atlas voxels at map(x) reaches this.
+  double gate_threshold = 0.3;
+};
+volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
+                            const std::vector<int>& vertex_labels, const PaintOptions& options,
+                            const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map = nullptr,
+                            const volume::Volume* atlas_labels = nullptr);
+
+//! Dice per label value (1..max_label) between two label volumes of one grid; labels absent
+//! from both give NaN.
+std::vector<double> dice_per_label(const volume::Volume& a, const volume::Volume& b, int max_label);
+
+}  // namespace brainmatch::transfer

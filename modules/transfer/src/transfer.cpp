@@ -1,0 +1,155 @@
+#include "brainmatch/transfer/transfer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+
+#include "brainmatch/core/error.h"
+#include "brainmatch/matching/nearest.h"
+
+namespace brainmatch::transfer {
+
+namespace {
+
+int label_at(const volume::Volume& v, const Eigen::Vector3d& world) {
+  const Eigen::Vector3d ijk = v.geometry.to_voxel(world);
+  const int i = static_cast<int>(std::lround(ijk[0])), j = static_cast<int>(std::lround(ijk[1])),
+            k = static_cast<int>(std::lround(ijk[2]));
+  const auto& s = v.geometry.size;
+  if (i < 0 || j < 0 || k < 0 || i >= s[0] || j >= s[1] || k >= s[2]) return 0;
+  return static_cast<int>(std::lround(v.voxels[v.index(i, j, k)]));
+}
+
+// Trilinear interpolation of the indicator "labelled" (label != 0) at a world point.
+double labelled_fraction(const volume::Volume& v, const Eigen::Vector3d& world) {
+  const Eigen::Vector3d ijk = v.geometry.to_voxel(world);
+  const int i0 = static_cast<int>(std::floor(ijk[0])), j0 = static_cast<int>(std::floor(ijk[1])),
+            k0 = static_cast<int>(std::floor(ijk[2]));
+  const double fx = ijk[0] - i0, fy = ijk[1] - j0, fz = ijk[2] - k0;
+  const auto& s = v.geometry.size;
+  double sum = 0;
+  for (int c = 0; c < 8; ++c) {
+    const int i = i0 + (c & 1), j = j0 + ((c >> 1) & 1), k = k0 + ((c >> 2) & 1);
+    if (i < 0 || j < 0 || k < 0 || i >= s[0] || j >= s[1] || k >= s[2]) continue;
+    if (v.voxels[v.index(i, j, k)] == 0.0f) continue;
+    sum += ((c & 1) ? fx : 1 - fx) * (((c >> 1) & 1) ? fy : 1 - fy) * (((c >> 2) & 1) ? fz : 1 - fz);
+  }
+  return sum;
+}
+
+}  // namespace
+
+std::vector<int> sample_vertex_labels(const mesh::TriangleMesh& m,
+                                      const std::vector<Eigen::Vector3d>& normals,
+                                      const volume::Volume& labels, const RibbonSampling& s) {
+  if (normals.size() != m.vertices.size())
+    throw InvalidInputError("label sampling: one normal per vertex needed");
+  if (!(s.step_mm > 0) || !(s.outer_mm >= s.inner_mm))
+    throw InvalidInputError("label sampling: bad ribbon range");
+  std::vector<int> out(m.vertices.size(), 0);
+  std::map<int, int> votes;
+  for (std::size_t v = 0; v < m.vertices.size(); ++v) {
+    votes.clear();
+    for (double d = s.inner_mm; d <= s.outer_mm + 1e-9; d += s.step_mm) {
+      const int l = label_at(labels, m.vertices[v] + d * normals[v]);
+      if (l != 0) ++votes[l];
+    }
+    int best = 0, count = 0;
+    for (const auto& [l, c] : votes) {  // ascending labels: ties keep the smaller
+      if (c > count) {
+        best = l;
+        count = c;
+      }
+    }
+    out[v] = best;
+  }
+  return out;
+}
+
+std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
+                                         const std::vector<int>& patient_concave,
+                                         const matching::DeformationGraph& map,
+                                         const mesh::TriangleMesh& atlas,
+                                         const std::vector<int>& atlas_concave,
+                                         const std::vector<int>& atlas_labels,
+                                         const SurfaceTransferOptions& o) {
+  if (patient_concave.size() != patient.vertices.size() || atlas_concave.size() != atlas.vertices.size() ||
+      atlas_labels.size() != atlas.vertices.size()) {
+    throw InvalidInputError("label transfer: per-vertex arrays do not match their surfaces");
+  }
+  const matching::NearestPoints tree(atlas.vertices);
+  std::vector<int> out(patient.vertices.size(), 0);
+  std::map<int, double> votes;
+  for (std::size_t v = 0; v < patient.vertices.size(); ++v) {
+    const Eigen::Vector3d x = map.apply(patient.vertices[v]);
+    votes.clear();
+    for (const auto& [j, d2] : tree.nearest(x, o.neighbours)) {
+      const double w = (1.0 / (std::sqrt(d2) + 0.5)) *
+                       (atlas_concave[j] == patient_concave[v] ? 1.0 : o.other_class_weight);
+      votes[atlas_labels[j]] += w;
+    }
+    int best = 0;
+    double weight = -1;
+    for (const auto& [l, w] : votes) {
+      if (w > weight) {
+        best = l;
+        weight = w;
+      }
+    }
+    out[v] = best;
+  }
+  return out;
+}
+
+volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
+                            const std::vector<int>& vertex_labels, const PaintOptions& o,
+                            const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map,
+                            const volume::Volume* atlas_labels) {
+  if (vertex_labels.size() != patient.vertices.size())
+    throw InvalidInputError("ribbon painting: one label per surface vertex needed");
+  const matching::NearestPoints tree(patient.vertices);
+  volume::Volume out;
+  out.geometry = t1.geometry;
+  out.voxels.assign(t1.voxels.size(), 0.0f);
+  const auto& s = t1.geometry.size;
+  const double r2 = o.ribbon_mm * o.ribbon_mm;
+  const Eigen::Vector3d sp = t1.geometry.spacing();
+  const double pv = 0.5 * (sp[0] + sp[1] + sp[2]) / 3.0, pv2 = pv * pv;
+  for (int k = 0; k < s[2]; ++k) {
+    for (int j = 0; j < s[1]; ++j) {
+      for (int i = 0; i < s[0]; ++i) {
+        const std::size_t q = t1.index(i, j, k);
+        const double value = t1.voxels[q];
+        if (!(value >= o.ribbon_low)) continue;
+        const Eigen::Vector3d x = t1.geometry.to_world(Eigen::Vector3d(i, j, k));
+        const auto [v, d2] = tree.nearest(x);
+        if (d2 > r2 || vertex_labels[v] == 0) continue;
+        // Above the white isovalue only the voxels the white surface passes through.
+        if (value >= o.ribbon_high && d2 > pv2) continue;
+        if (map && atlas_labels && labelled_fraction(*atlas_labels, map(x)) < o.gate_threshold) continue;
+        out.voxels[q] = static_cast<float>(vertex_labels[v]);
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<double> dice_per_label(const volume::Volume& a, const volume::Volume& b, int max_label) {
+  if (a.voxels.size() != b.voxels.size())
+    throw InvalidInputError("Dice: the two label maps have different grids");
+  std::vector<long long> na(static_cast<std::size_t>(max_label) + 1, 0), nb(na), both(na);
+  for (std::size_t q = 0; q < a.voxels.size(); ++q) {
+    const long la = std::lround(a.voxels[q]), lb = std::lround(b.voxels[q]);
+    if (la > 0 && la <= max_label) ++na[la];
+    if (lb > 0 && lb <= max_label) ++nb[lb];
+    if (la == lb && la > 0 && la <= max_label) ++both[la];
+  }
+  std::vector<double> d(static_cast<std::size_t>(max_label) + 1, std::numeric_limits<double>::quiet_NaN());
+  for (int l = 1; l <= max_label; ++l) {
+    if (na[l] + nb[l] > 0) d[l] = 2.0 * static_cast<double>(both[l]) / static_cast<double>(na[l] + nb[l]);
+  }
+  return d;
+}
+
+}  // namespace brainmatch::transfer

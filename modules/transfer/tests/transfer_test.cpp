@@ -1,0 +1,137 @@
+// Label transfer against phantoms: the atlas is a phantom with its planted-sulcus label
+// volume; the patient is the same anatomy deformed by up to 8 mm on another grid with noise.
+// The transferred planted-sulcus labels are scored by Dice against the patient's truth.
+#include "brainmatch/transfer/transfer.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "brainmatch/curvature/curvature.h"
+#include "brainmatch/matching/alignment.h"
+#include "brainmatch/matching/deformation.h"
+#include "brainmatch/matching/graph_match.h"
+#include "brainmatch/phantom/phantom.h"
+#include "brainmatch/pipeline/surface_pipeline.h"
+#include "brainmatch/segmentation/segmentation.h"
+
+using namespace brainmatch;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Subject {
+  phantom::Phantom ph;
+  pipeline::SurfaceResult surface;
+  segmentation::HierarchicalSegmentation seg;
+};
+
+Subject make_subject(const phantom::PhantomOptions& po, const std::string& tag) {
+  Subject s;
+  s.ph = phantom::make_phantom(po);
+  const fs::path dir = fs::temp_directory_path() / ("bm_transfer_" + tag);
+  phantom::write_phantom(dir, s.ph, po);
+  pipeline::SurfaceOptions so;
+  so.quiet = true;
+  s.surface = pipeline::run_surface(dir / "t1.nii.gz", so);
+  fs::remove_all(dir);
+  s.seg = segmentation::segment_hierarchy(s.surface.hierarchy);
+  return s;
+}
+
+std::vector<int> concave_flags(const curvature::Curvature& c) {
+  std::vector<int> out;
+  for (auto cls : c.classes) out.push_back(curvature::is_concave(cls) ? 1 : 0);
+  return out;
+}
+
+matching::ClassedPoints classed(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
+  return {m.vertices, c.normals, concave_flags(c)};
+}
+
+}  // namespace
+
+TEST(Transfer, DiceIsOneForIdenticalMapsAndZeroForDisjoint) {
+  volume::Volume a;
+  a.geometry.size = {4, 4, 4};
+  a.voxels.assign(64, 0.0f);
+  volume::Volume b = a;
+  for (int i = 0; i < 8; ++i) a.voxels[i] = b.voxels[i] = 1;
+  for (int i = 8; i < 16; ++i) a.voxels[i] = 2;
+  for (int i = 16; i < 20; ++i) b.voxels[i] = 2;
+  const auto d = transfer::dice_per_label(a, b, 3);
+  EXPECT_DOUBLE_EQ(d[1], 1.0);
+  EXPECT_DOUBLE_EQ(d[2], 0.0);
+  EXPECT_TRUE(std::isnan(d[3]));
+}
+
+TEST(Transfer, PlantedSulcusLabelsReachTheDeformedPhantom) {
+  std::vector<double> all;
+  for (const std::uint64_t seed : {3u, 40u}) {
+    phantom::PhantomOptions a;
+    a.seed = seed;
+    a.sulci = 16;
+    phantom::PhantomOptions p = a;
+    p.deform_mm = 8;
+    p.spacing = {1.3, 1.5, 1.8};
+    p.oblique_deg = 20;
+    p.noise = 0.03;
+    const Subject atlas = make_subject(a, "atlas" + std::to_string(seed));
+    const Subject patient = make_subject(p, "patient" + std::to_string(seed));
+    const int coarse = static_cast<int>(atlas.seg.levels.size()) - 1;
+    const auto alignment = matching::align_surfaces(
+        {patient.surface.hierarchy.levels[coarse].mesh.vertices,
+         patient.seg.levels[coarse].curvature.normals},
+        {atlas.surface.hierarchy.levels[coarse].mesh.vertices, atlas.seg.levels[coarse].curvature.normals});
+    const auto levels = matching::match_hierarchy(patient.seg, atlas.seg, alignment.transform);
+    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> landmarks;
+    for (const auto& m : levels[0].matches)
+      landmarks.emplace_back(patient.seg.levels[0].nodes[m.patient - 1].centroid,
+                             atlas.seg.levels[0].nodes[m.atlas - 1].centroid);
+    const auto map = matching::fit_deformation(
+        classed(patient.surface.hierarchy.levels[2].mesh, patient.seg.levels[2].curvature),
+        classed(atlas.surface.hierarchy.levels[2].mesh, atlas.seg.levels[2].curvature),
+        levels.back().transform, landmarks);
+    const auto& am = atlas.surface.hierarchy.levels[0].mesh;
+    const auto atlas_labels =
+        transfer::sample_vertex_labels(am, atlas.seg.levels[0].curvature.normals, atlas.ph.labels);
+    const auto& pm = patient.surface.hierarchy.levels[0].mesh;
+    const auto patient_labels =
+        transfer::transfer_surface_labels(pm, concave_flags(patient.seg.levels[0].curvature), map, am,
+                                          concave_flags(atlas.seg.levels[0].curvature), atlas_labels);
+    // The truth on the patient surface, sampled the same way as the atlas's.
+    const auto truth_labels =
+        transfer::sample_vertex_labels(pm, patient.seg.levels[0].curvature.normals, patient.ph.labels);
+    int agree = 0;
+    for (std::size_t v = 0; v < pm.vertices.size(); ++v)
+      agree += patient_labels[v] == truth_labels[v] ? 1 : 0;
+    transfer::PaintOptions po;
+    po.ribbon_low = 0.5 * patient.surface.isovalue.pial;  // inside the head: the atlas gate decides about CSF
+    po.ribbon_high = patient.surface.isovalue.white;
+    const auto carry = [&map](const Eigen::Vector3d& x) { return map.apply(x); };
+    const auto painted =
+        transfer::paint_ribbon(patient.ph.t1, pm, patient_labels, po, carry, &atlas.ph.labels);
+    const auto dice = transfer::dice_per_label(painted, patient.ph.labels, a.sulci);
+    std::vector<double> d;
+    for (int l = 1; l <= a.sulci; ++l)
+      if (!std::isnan(dice[l])) d.push_back(dice[l]);
+    std::sort(d.begin(), d.end());
+    double mean = 0;
+    for (double x : d) mean += x;
+    mean /= static_cast<double>(d.size());
+    std::printf(
+        "seed %llu: surface label agreement %.3f, volume Dice mean %.3f, min %.3f, median %.3f "
+        "(map: %zu nodes)\n",
+        static_cast<unsigned long long>(seed),
+        static_cast<double>(agree) / static_cast<double>(pm.vertices.size()), mean, d.front(),
+        d[d.size() / 2], map.nodes().size());
+    all.insert(all.end(), d.begin(), d.end());
+  }
+  double mean = 0;
+  for (double x : all) mean += x;
+  mean /= static_cast<double>(all.size());
+  EXPECT_GE(mean, 0.9);
+}
