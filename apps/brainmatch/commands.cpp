@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <sstream>
 
@@ -11,6 +12,7 @@
 #include "brainmatch/phantom/phantom.h"
 #include "brainmatch/pipeline/compare_pipeline.h"
 #include "brainmatch/pipeline/segment_pipeline.h"
+#include "brainmatch/pipeline/transfer_pipeline.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
 #include "brainmatch/volume/io.h"
 #include "brainmatch/volume/slice_check.h"
@@ -122,6 +124,46 @@ int compare_command(const std::string& a, const std::string& b, const std::strin
       "edit distance %.3f; wrote %s/similarity.tsv, similarity.json and match/\n",
       coarse.nodes_a, coarse.nodes_b, coarse.matched, 100 * coarse.fraction_matched, coarse.mean_residual_mm,
       coarse.edit_distance, out.c_str());
+  return 0;
+}
+
+std::filesystem::path default_atlas_dir() {
+  if (const char* env = std::getenv("BRAINMATCH_ATLAS")) return env;
+  // build/bin/brainmatch -> build/atlas/colin27-aal (scripts/setup builds it there).
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::filesystem::path("build/atlas/colin27-aal") : exe.parent_path().parent_path() / "atlas" / "colin27-aal";
+}
+
+int atlas_build_command(const std::string& t1, const std::string& labels, const std::string& lut, const std::string& out,
+                        const std::string& levels, const std::string& command_line) {
+  pipeline::AtlasBuildOptions o;
+  o.segment.surface.quiet = false;
+  if (!levels.empty()) {
+    o.segment.surface.hierarchy.fractions.clear();
+    for (double p : parse_list(levels, "--levels")) o.segment.surface.hierarchy.fractions.push_back(p / 100.0);
+  }
+  pipeline::build_atlas(t1, labels, lut, out, o, command_line);
+  std::fprintf(stderr, "[brainmatch] atlas written to %s/ (manifest.json, labels.nii.gz, lut.tsv, surfaces, graphs)\n",
+               out.c_str());
+  return 0;
+}
+
+int transfer_command(const ImageArgs& a, const std::string& atlas_dir, bool no_pictures, const std::string& command_line) {
+  pipeline::TransferOptions o;
+  o.segment.surface = a.options();
+  o.segment.pictures = !no_pictures;
+  o.segment.validate();
+  pipeline::check_output_folder(a.out);
+  const auto dir = atlas_dir.empty() ? default_atlas_dir() : std::filesystem::path(atlas_dir);
+  const auto atlas = pipeline::load_atlas(dir);
+  const auto r = pipeline::run_transfer(a.image, atlas, o);
+  pipeline::write_transfer_outputs(a.out, r, atlas, o, command_line);
+  std::fprintf(stderr,
+               "[brainmatch] transfer: %zu of %zu coarse patient sulci matched; labels in %s/labels/dseg.nii.gz "
+               "(+ dseg.tsv), surface labels in %s/label/level-0.atlas.label.gii, stats.tsv, qc/\n",
+               r.levels.back().matches.size(), r.patient.segmentation.levels.back().nodes.size(), a.out.c_str(),
+               a.out.c_str());
   return 0;
 }
 
@@ -267,6 +309,25 @@ int run(const std::vector<std::string>& args) {
   compare->add_option("-o,--output", compare_out, "output folder")->required();
   compare->add_option("--levels", compare_levels, "vertex percentages of the levels (default 100,50,20,8)");
 
+  std::string atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels;
+  auto* atlas_cmd = app.add_subcommand("atlas", "atlas tools");
+  auto* atlas_build = atlas_cmd->add_subcommand("build", "segment an atlas T1 and store what transfer needs");
+  atlas_cmd->require_subcommand(1);
+  atlas_build->add_option("--t1", atlas_t1, "atlas T1 image")->required();
+  atlas_build->add_option("--labels", atlas_labels, "label map on the T1's grid (NIfTI)")->required();
+  atlas_build->add_option("--lut", atlas_lut, "look-up table: TSV index/name[/color] or mricron .nii.txt")->required();
+  atlas_build->add_option("-o,--output", atlas_out, "atlas folder")->required();
+  atlas_build->add_option("--levels", atlas_levels, "vertex percentages of the levels (default 100,50,20,8)");
+
+  ImageArgs transfer_args;
+  std::string transfer_atlas;
+  bool transfer_no_pictures = false;
+  auto* transfer_cmd =
+      app.add_subcommand("transfer", "segment a patient, match it to the atlas and transfer the atlas labels");
+  transfer_args.add(transfer_cmd);
+  transfer_cmd->add_option("--atlas", transfer_atlas, "atlas folder (default: the Colin27/AAL atlas scripts/setup builds)");
+  transfer_cmd->add_flag("--no-pictures", transfer_no_pictures, "do not render qc/ pictures");
+
   std::vector<std::string> reversed(args.rbegin(), args.rend());
   try {
     app.parse(reversed);
@@ -277,6 +338,9 @@ int run(const std::vector<std::string>& args) {
     if (*surface) return surface_command(surface_args, surface_iso, levels, joined(args));
     if (*check) return isovalue_check_command(check_args, check_iso);
     if (*phantom_cmd) return phantom_command(phantom_options, phantom_out, phantom_spacing);
+    if (*atlas_build)
+      return atlas_build_command(atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels, joined(args));
+    if (*transfer_cmd) return transfer_command(transfer_args, transfer_atlas, transfer_no_pictures, joined(args));
     if (*compare) return compare_command(compare_a, compare_b, compare_out, compare_levels, joined(args));
     if (*segment) {
       segment_options.pictures = !no_pictures;

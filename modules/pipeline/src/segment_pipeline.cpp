@@ -12,6 +12,7 @@
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/render/render.h"
 #include "brainmatch/segmentation/graph.h"
+#include "gifti_arrays.h"
 #include "run_json.h"
 
 namespace brainmatch::pipeline {
@@ -43,27 +44,6 @@ SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& option
 }
 
 namespace {
-
-mesh::GiftiArray int_array(const std::vector<int>& values, const std::string& intent,
-                           const std::string& name) {
-  mesh::GiftiArray a;
-  a.intent = intent;
-  a.is_float = false;
-  a.rows = static_cast<int>(values.size());
-  a.ints.assign(values.begin(), values.end());
-  a.metadata["Name"] = name;
-  return a;
-}
-
-mesh::GiftiArray float_array(const std::vector<double>& values, const std::string& name) {
-  mesh::GiftiArray a;
-  a.intent = "NIFTI_INTENT_SHAPE";
-  a.rows = static_cast<int>(values.size());
-  a.floats.reserve(values.size());
-  for (double v : values) a.floats.push_back(static_cast<float>(v));
-  a.metadata["Name"] = name;
-  return a;
-}
 
 std::array<float, 4> rgba(std::uint8_t r, std::uint8_t g, std::uint8_t b, float alpha = 1.0f) {
   return {r / 255.0f, g / 255.0f, b / 255.0f, alpha};

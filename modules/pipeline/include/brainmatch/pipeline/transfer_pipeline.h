@@ -1,0 +1,86 @@
+#pragma once
+//! \file The atlas and transfer jobs: `brainmatch atlas build` stores what the matcher needs;
+//! `brainmatch transfer PATIENT --atlas DIR -o OUT` segments the patient, matches its sulcus
+//! graphs to the atlas's coarse to fine, fits the non-rigid map and transfers the labels.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "brainmatch/matching/alignment.h"
+#include "brainmatch/matching/deformation.h"
+#include "brainmatch/matching/graph_match.h"
+#include "brainmatch/pipeline/segment_pipeline.h"
+#include "brainmatch/transfer/transfer.h"
+
+namespace brainmatch::pipeline {
+
+constexpr int kAtlasFormatVersion = 1;
+
+//! One row of a look-up table (BIDS dseg.tsv: index, name, color "#rrggbb").
+struct LutEntry {
+  int index = 0;
+  std::string name;
+  std::array<std::uint8_t, 3> rgb{0, 0, 0};
+};
+
+//! Reads a TSV look-up table with columns `index` and `name` (and optionally `color` as
+//! #rrggbb), or the whitespace-separated "index name [code]" lists of mricron (.nii.txt).
+//! Colours missing: label_colour(index). InvalidInputError naming the file on bad rows.
+std::vector<LutEntry> read_lut(const std::filesystem::path& path);
+std::string lut_to_tsv(const std::vector<LutEntry>& lut);
+
+struct AtlasBuildOptions {
+  SegmentJobOptions segment;
+  transfer::RibbonSampling sampling;
+};
+
+//! Builds ATLASDIR: the segment outputs of the atlas T1, labels.nii.gz (the label volume on
+//! its own grid), lut.tsv, label/level-0.atlas.label.gii (per-vertex labels sampled across
+//! the ribbon) and manifest.json (format version, options, input CRC-32s, brainmatch
+//! version). The label volume must share the T1's grid (InvalidInputError otherwise).
+void build_atlas(const std::filesystem::path& t1, const std::filesystem::path& labels,
+                 const std::filesystem::path& lut, const std::filesystem::path& out, const AtlasBuildOptions& o,
+                 const std::string& command_line);
+
+//! A loaded atlas. Curvature is recomputed from the stored surfaces (deterministic).
+struct Atlas {
+  std::filesystem::path dir;
+  std::vector<mesh::TriangleMesh> meshes;  //!< per level
+  segmentation::HierarchicalSegmentation segmentation;  //!< curvature and nodes per level
+  std::vector<int> vertex_labels;                        //!< level 0
+  volume::Volume labels;
+  std::vector<LutEntry> lut;
+};
+
+//! Loads ATLASDIR; a missing file or another format version is an InvalidInputError naming
+//! the file and what to do.
+Atlas load_atlas(const std::filesystem::path& dir);
+
+struct TransferOptions {
+  SegmentJobOptions segment;
+  matching::AlignmentOptions alignment;
+  matching::MatchOptions match;
+  matching::DeformationOptions deformation;
+  transfer::SurfaceTransferOptions surface;
+  transfer::PaintOptions paint;  //!< ribbon bounds are set from the patient's isovalues
+};
+
+struct TransferResult {
+  SegmentResult patient;
+  matching::AlignmentResult alignment;
+  std::vector<matching::GraphMatch> levels;
+  matching::DeformationGraph map;
+  std::vector<int> vertex_labels;  //!< patient level 0
+  volume::Volume dseg;             //!< on the patient's grid
+  std::vector<std::pair<std::string, double>> stage_seconds;
+};
+
+TransferResult run_transfer(const std::filesystem::path& patient, const Atlas& atlas, const TransferOptions& o);
+
+//! Writes everything write_segment_outputs() writes, plus labels/dseg.nii.gz, labels/dseg.tsv,
+//! label/level-0.atlas.label.gii, match/level-K.tsv, stats.tsv, qc/level-0-atlas-labels.png
+//! and transfer.json.
+void write_transfer_outputs(const std::filesystem::path& dir, const TransferResult& r, const Atlas& atlas,
+                            const TransferOptions& o, const std::string& command_line);
+
+}  // namespace brainmatch::pipeline

@@ -1,0 +1,396 @@
+#include "brainmatch/pipeline/transfer_pipeline.h"
+
+#include <zlib.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/error.h"
+#include "brainmatch/core/png.h"
+#include "brainmatch/core/progress.h"
+#include "brainmatch/curvature/curvature.h"
+#include "brainmatch/mesh/gifti.h"
+#include "brainmatch/render/render.h"
+#include "brainmatch/volume/io.h"
+#include "gifti_arrays.h"
+
+namespace brainmatch::pipeline {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+std::string read_text(const fs::path& p, const std::string& what) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw InvalidInputError(p.string() + ": " + what + " is missing; rebuild it with `brainmatch atlas build`");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+json file_digest(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw InvalidInputError(p.string() + ": cannot be read; check the path");
+  std::vector<char> buf(1 << 20);
+  uLong crc = crc32(0L, Z_NULL, 0);
+  long long bytes = 0;
+  while (in) {
+    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    const auto n = in.gcount();
+    if (n <= 0) break;
+    crc = crc32(crc, reinterpret_cast<const Bytef*>(buf.data()), static_cast<uInt>(n));
+    bytes += n;
+  }
+  char hex[16];
+  std::snprintf(hex, sizeof hex, "%08lx", static_cast<unsigned long>(crc));
+  return {{"path", fs::absolute(p).string()}, {"bytes", bytes}, {"crc32", hex}};
+}
+
+std::string hex_colour(const std::array<std::uint8_t, 3>& c) {
+  char s[8];
+  std::snprintf(s, sizeof s, "#%02x%02x%02x", c[0], c[1], c[2]);
+  return s;
+}
+
+bool same_grid(const volume::VolumeGeometry& a, const volume::VolumeGeometry& b) {
+  return a.size == b.size && (a.voxel_to_ras - b.voxel_to_ras).cwiseAbs().maxCoeff() < 1e-3;
+}
+
+mesh::GiftiFile label_gifti(const std::vector<int>& labels, const std::vector<LutEntry>& lut, const std::string& name) {
+  mesh::GiftiFile f;
+  f.metadata["generated_by"] = "brainmatch " + version();
+  f.labels.push_back({0, "unknown", {0, 0, 0, 0}});
+  for (const auto& e : lut) {
+    if (e.index == 0) continue;
+    f.labels.push_back({e.index, e.name, {e.rgb[0] / 255.0f, e.rgb[1] / 255.0f, e.rgb[2] / 255.0f, 1.0f}});
+  }
+  f.arrays.push_back(int_array(labels, "NIFTI_INTENT_LABEL", name));
+  return f;
+}
+
+volume::NiftiType label_type(const volume::Volume& v) {
+  float hi = 0, lo = 0;
+  for (float x : v.voxels) {
+    hi = std::max(hi, x);
+    lo = std::min(lo, x);
+  }
+  return hi <= 32767 && lo >= -32768 ? volume::NiftiType::kInt16 : volume::NiftiType::kInt32;
+}
+
+}  // namespace
+
+std::vector<LutEntry> read_lut(const fs::path& path) {
+  std::istringstream in(read_text(path, "the look-up table"));
+  std::vector<LutEntry> out;
+  std::string line;
+  bool tsv = false;
+  int index_col = 0, name_col = 1, colour_col = -1, row = 0;
+  std::set<int> seen;
+  while (std::getline(in, line)) {
+    ++row;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> cols;
+    if (line.find('\t') != std::string::npos) {
+      std::stringstream s(line);
+      for (std::string c; std::getline(s, c, '\t');) cols.push_back(c);
+    } else {
+      std::stringstream s(line);
+      for (std::string c; s >> c;) cols.push_back(c);
+    }
+    if (row == 1 && !cols.empty() && cols[0] == "index") {
+      tsv = true;
+      for (std::size_t i = 0; i < cols.size(); ++i) {
+        if (cols[i] == "index") index_col = static_cast<int>(i);
+        if (cols[i] == "name") name_col = static_cast<int>(i);
+        if (cols[i] == "color") colour_col = static_cast<int>(i);
+      }
+      continue;
+    }
+    if (static_cast<int>(cols.size()) <= std::max(index_col, name_col)) {
+      throw InvalidInputError(path.string() + ": line " + std::to_string(row) +
+                              " lacks an index or a name; expected `index<TAB>name[<TAB>color]`");
+    }
+    LutEntry e;
+    try {
+      std::size_t used = 0;
+      e.index = std::stoi(cols[index_col], &used);
+      if (used != cols[index_col].size()) throw std::invalid_argument("trailing");
+    } catch (const std::exception&) {
+      throw InvalidInputError(path.string() + ": line " + std::to_string(row) + ": index '" + cols[index_col] +
+                              "' is not an integer");
+    }
+    e.name = cols[name_col];
+    const auto c = render::label_colour(e.index);
+    e.rgb = {c.r, c.g, c.b};
+    if (tsv && colour_col >= 0 && colour_col < static_cast<int>(cols.size()) && cols[colour_col].size() == 7 &&
+        cols[colour_col][0] == '#') {
+      const unsigned long v = std::stoul(cols[colour_col].substr(1), nullptr, 16);
+      e.rgb = {static_cast<std::uint8_t>(v >> 16), static_cast<std::uint8_t>(v >> 8), static_cast<std::uint8_t>(v)};
+    }
+    if (!seen.insert(e.index).second)
+      throw InvalidInputError(path.string() + ": index " + std::to_string(e.index) + " appears twice");
+    out.push_back(e);
+  }
+  if (out.empty()) throw InvalidInputError(path.string() + ": the look-up table has no entries");
+  return out;
+}
+
+std::string lut_to_tsv(const std::vector<LutEntry>& lut) {
+  std::ostringstream s;
+  s << "index\tname\tcolor\n";
+  for (const auto& e : lut) s << e.index << '\t' << e.name << '\t' << hex_colour(e.rgb) << '\n';
+  return s.str();
+}
+
+void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path& lut_path, const fs::path& out,
+                 const AtlasBuildOptions& o, const std::string& command_line) {
+  o.segment.validate();
+  check_output_folder(out);
+  const auto lut = read_lut(lut_path);
+  const volume::Volume labels = volume::read_volume(labels_path);
+  const volume::Volume image = volume::read_volume(t1, o.segment.surface.read);
+  if (!same_grid(labels.geometry, image.geometry)) {
+    throw InvalidInputError(labels_path.string() +
+                            ": the label map's grid (size or voxel-to-world matrix) differs from the atlas T1's; "
+                            "resample it onto the T1 grid first");
+  }
+  std::set<int> known;
+  for (const auto& e : lut) known.insert(e.index);
+  const SegmentResult seg = run_segment(t1, o.segment);
+  write_segment_outputs(out, seg, o.segment, command_line);
+  const auto& m0 = seg.surface.hierarchy.levels[0].mesh;
+  const auto vertex_labels =
+      transfer::sample_vertex_labels(m0, seg.segmentation.levels[0].curvature.normals, labels, o.sampling);
+  volume::write_nifti(out / "labels.nii.gz", labels, label_type(labels));
+  write_file_atomically(out / "lut.tsv", lut_to_tsv(lut));
+  mesh::write_gifti(out / "label" / "level-0.atlas.label.gii",
+                    label_gifti(vertex_labels, lut, "atlas label (sampled across the ribbon)"));
+  int unknown = 0;
+  for (float v : labels.voxels) unknown += v != 0 && !known.count(static_cast<int>(std::lround(v))) ? 1 : 0;
+  json manifest = {{"format", "brainmatch-atlas"},
+                   {"format_version", kAtlasFormatVersion},
+                   {"brainmatch_version", version()},
+                   {"command_line", command_line},
+                   {"levels", seg.surface.hierarchy.levels.size()},
+                   {"inputs", {{"t1", file_digest(t1)}, {"labels", file_digest(labels_path)}, {"lut", file_digest(lut_path)}}},
+                   {"options",
+                    {{"level_fractions", o.segment.surface.hierarchy.fractions},
+                     {"ribbon_sampling_mm", {o.sampling.inner_mm, o.sampling.outer_mm, o.sampling.step_mm}},
+                     {"min_sulcus_area_mm2", o.segment.segment.min_sulcus_area_mm2},
+                     {"graph_steps", o.segment.segment.graph_steps},
+                     {"graph_gap_mm", o.segment.segment.graph_gap_mm}}},
+                   {"label_voxels_without_lut_entry", unknown}};
+  // The manifest is written last: an atlas folder without one is incomplete.
+  write_file_atomically(out / "manifest.json", manifest.dump(2) + "\n");
+}
+
+Atlas load_atlas(const fs::path& dir) {
+  Atlas a;
+  a.dir = dir;
+  const fs::path mpath = dir / "manifest.json";
+  json manifest;
+  try {
+    manifest = json::parse(read_text(mpath, "the atlas manifest"));
+  } catch (const json::exception&) {
+    throw InvalidInputError(mpath.string() + ": not valid JSON; rebuild the atlas with `brainmatch atlas build`");
+  }
+  if (manifest.value("format", "") != "brainmatch-atlas" || manifest.value("format_version", -1) != kAtlasFormatVersion) {
+    throw InvalidInputError(mpath.string() + ": atlas format version " +
+                            std::to_string(manifest.value("format_version", -1)) + ", this brainmatch reads version " +
+                            std::to_string(kAtlasFormatVersion) + "; rebuild the atlas with `brainmatch atlas build`");
+  }
+  const int levels = manifest.value("levels", 0);
+  a.segmentation.levels.resize(static_cast<std::size_t>(levels));
+  for (int k = 0; k < levels; ++k) {
+    const std::string K = std::to_string(k);
+    const fs::path surf = dir / "surf" / ("level-" + K + ".surf.gii");
+    if (!fs::exists(surf)) throw InvalidInputError(surf.string() + ": missing from the atlas; rebuild it");
+    a.meshes.push_back(mesh::gifti_to_surface(mesh::read_gifti(surf), surf));
+    auto& level = a.segmentation.levels[k];
+    level.curvature = curvature::compute_curvature(a.meshes.back());
+    const fs::path gpath = dir / "graph" / ("level-" + K + ".json");
+    json g;
+    try {
+      g = json::parse(read_text(gpath, "a sulcus graph"));
+    } catch (const json::exception&) {
+      throw InvalidInputError(gpath.string() + ": not valid JSON; rebuild the atlas");
+    }
+    const auto vec = [](const json& v) { return Eigen::Vector3d(v[0].get<double>(), v[1].get<double>(), v[2].get<double>()); };
+    for (const auto& n : g.at("nodes")) {
+      segmentation::SulcusNode node;
+      node.id = n.at("id");
+      node.centroid = vec(n.at("centroid"));
+      node.area_mm2 = n.at("area_mm2");
+      node.vertex_count = n.at("vertex_count");
+      node.mean_normal = vec(n.at("mean_normal"));
+      node.principal_direction = vec(n.at("principal_direction"));
+      node.extent_mm = n.at("extent_mm");
+      node.depth_mm = n.at("depth_mm");
+      node.parent = n.at("parent");
+      if (node.id != static_cast<int>(level.nodes.size()) + 1)
+        throw InvalidInputError(gpath.string() + ": sulcus ids are not 1..N in order; rebuild the atlas");
+      level.nodes.push_back(node);
+    }
+    for (const auto& e : g.at("edges")) {
+      segmentation::SulcusEdge edge;
+      edge.a = e.at("source");
+      edge.b = e.at("target");
+      edge.steps = e.at("steps");
+      level.edges.push_back(edge);
+    }
+  }
+  const fs::path vl = dir / "label" / "level-0.atlas.label.gii";
+  if (!fs::exists(vl)) throw InvalidInputError(vl.string() + ": missing from the atlas; rebuild it");
+  const auto vf = mesh::read_gifti(vl);
+  if (vf.arrays.empty() || vf.arrays[0].is_float || vf.arrays[0].ints.size() != a.meshes[0].vertices.size())
+    throw InvalidInputError(vl.string() + ": does not hold one integer label per level-0 vertex; rebuild the atlas");
+  a.vertex_labels.assign(vf.arrays[0].ints.begin(), vf.arrays[0].ints.end());
+  const fs::path lv = dir / "labels.nii.gz";
+  if (!fs::exists(lv)) throw InvalidInputError(lv.string() + ": missing from the atlas; rebuild it");
+  a.labels = volume::read_volume(lv);
+  a.lut = read_lut(dir / "lut.tsv");
+  return a;
+}
+
+TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const TransferOptions& o) {
+  TransferResult r;
+  r.patient = run_segment(patient, o.segment);
+  const auto& ps = r.patient.segmentation;
+  const int levels = static_cast<int>(ps.levels.size());
+  if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
+    throw InvalidInputError(atlas.dir.string() + ": the atlas has " + std::to_string(atlas.segmentation.levels.size()) +
+                            " levels, the patient " + std::to_string(levels) +
+                            "; use the same --levels as the atlas build");
+  }
+  StageTimer timer(o.segment.surface.quiet);
+  timer.begin("align");
+  const auto& pm = r.patient.surface.hierarchy.levels;
+  r.alignment = matching::align_surfaces({pm.back().mesh.vertices, ps.levels.back().curvature.normals},
+                                         {atlas.meshes.back().vertices, atlas.segmentation.levels.back().curvature.normals},
+                                         o.alignment);
+  timer.end();
+  timer.begin("match");
+  r.levels = matching::match_hierarchy(ps, atlas.segmentation, r.alignment.transform, o.match);
+  timer.end();
+  timer.begin("deform");
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> landmarks;
+  for (const auto& m : r.levels[0].matches)
+    landmarks.emplace_back(ps.levels[0].nodes[m.patient - 1].centroid, atlas.segmentation.levels[0].nodes[m.atlas - 1].centroid);
+  const int dense = std::min(2, levels - 1);
+  const auto classed = [](const mesh::TriangleMesh& m, const curvature::Curvature& c) {
+    matching::ClassedPoints p{m.vertices, c.normals, {}};
+    for (auto cls : c.classes) p.cls.push_back(curvature::is_concave(cls) ? 1 : 0);
+    return p;
+  };
+  r.map = matching::fit_deformation(classed(pm[dense].mesh, ps.levels[dense].curvature),
+                                    classed(atlas.meshes[dense], atlas.segmentation.levels[dense].curvature),
+                                    r.levels.back().transform, landmarks, o.deformation);
+  timer.end();
+  timer.begin("transfer");
+  const auto concave = [](const curvature::Curvature& c) {
+    std::vector<int> f;
+    for (auto cls : c.classes) f.push_back(curvature::is_concave(cls) ? 1 : 0);
+    return f;
+  };
+  r.vertex_labels = transfer::transfer_surface_labels(pm[0].mesh, concave(ps.levels[0].curvature), r.map, atlas.meshes[0],
+                                                      concave(atlas.segmentation.levels[0].curvature), atlas.vertex_labels,
+                                                      o.surface);
+  const volume::Volume t1 = volume::read_volume(patient, o.segment.surface.read);
+  transfer::PaintOptions paint = o.paint;
+  paint.ribbon_low = 0.5 * r.patient.surface.isovalue.pial;  // inside the brain; the atlas gate decides about CSF
+  paint.ribbon_high = r.patient.surface.isovalue.white;
+  const auto carry = [&r](const Eigen::Vector3d& x) { return r.map.apply(x); };
+  r.dseg = transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint, carry, &atlas.labels);
+  timer.end();
+  r.stage_seconds = timer.stages();
+  return r;
+}
+
+void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const Atlas& atlas, const TransferOptions& o,
+                            const std::string& command_line) {
+  write_segment_outputs(dir, r.patient, o.segment, command_line);
+  fs::create_directories(dir / "labels");
+  fs::create_directories(dir / "match");
+  volume::write_nifti(dir / "labels" / "dseg.nii.gz", r.dseg, label_type(r.dseg));
+  write_file_atomically(dir / "labels" / "dseg.tsv", lut_to_tsv(atlas.lut));
+  mesh::write_gifti(dir / "label" / "level-0.atlas.label.gii",
+                    label_gifti(r.vertex_labels, atlas.lut, "atlas label (transferred)"));
+  for (std::size_t k = 0; k < r.levels.size(); ++k) {
+    std::ostringstream m;
+    m << "patient_node\tatlas_node\tcost\tresidual_mm\n";
+    for (const auto& x : r.levels[k].matches) m << x.patient << '\t' << x.atlas << '\t' << x.cost << '\t' << x.residual_mm << '\n';
+    write_file_atomically(dir / "match" / ("level-" + std::to_string(k) + ".tsv"), m.str());
+  }
+  // Per label: voxel volume, surface area and area-weighted mean curvature on level 0.
+  const auto& c0 = r.patient.segmentation.levels[0].curvature;
+  const double voxel_mm3 = std::abs(r.dseg.geometry.voxel_to_ras.topLeftCorner<3, 3>().determinant());
+  std::map<int, long long> voxels;
+  for (float v : r.dseg.voxels)
+    if (v != 0) ++voxels[static_cast<int>(std::lround(v))];
+  std::map<int, std::pair<double, double>> area;  // label -> (area, sum area * H)
+  for (std::size_t v = 0; v < r.vertex_labels.size(); ++v) {
+    auto& a = area[r.vertex_labels[v]];
+    a.first += c0.area[v];
+    a.second += c0.area[v] * c0.mean[v];
+  }
+  std::ostringstream stats;
+  stats << "index\tname\tvolume_mm3\tsurface_area_mm2\tmean_curvature_per_mm\n";
+  for (const auto& e : atlas.lut) {
+    if (e.index == 0) continue;
+    const auto it = area.find(e.index);
+    const double a = it == area.end() ? 0.0 : it->second.first;
+    const double h = a > 0 ? it->second.second / a : std::nan("");
+    stats << e.index << '\t' << e.name << '\t' << static_cast<double>(voxels.count(e.index) ? voxels[e.index] : 0) * voxel_mm3 << '\t' << a
+          << '\t' << (std::isnan(h) ? std::string("n/a") : std::to_string(h)) << '\n';
+  }
+  write_file_atomically(dir / "stats.tsv", stats.str());
+  if (o.segment.pictures) {
+    std::map<int, render::Rgb> colour;
+    for (const auto& e : atlas.lut) colour[e.index] = {e.rgb[0], e.rgb[1], e.rgb[2]};
+    std::vector<render::Rgb> colours;
+    for (int l : r.vertex_labels) colours.push_back(l == 0 || !colour.count(l) ? render::Rgb{200, 200, 200} : colour[l]);
+    render::RenderOptions ro;
+    ro.width = 640;
+    ro.height = 520;
+    ro.supersample = 1;
+    write_png(dir / "qc" / "level-0-atlas-labels.png",
+              render::render_views(r.patient.surface.hierarchy.levels[0].mesh, colours,
+                                   {render::View::kLeft, render::View::kRight, render::View::kTop}, ro));
+  }
+  const auto matrix = [](const Eigen::Matrix4d& m) {
+    json rows = json::array();
+    for (int i = 0; i < 4; ++i) rows.push_back({m(i, 0), m(i, 1), m(i, 2), m(i, 3)});
+    return rows;
+  };
+  json levels = json::array();
+  for (std::size_t k = 0; k < r.levels.size(); ++k) {
+    const auto& l = r.levels[k];
+    double res = 0;
+    for (const auto& m : l.matches) res += m.residual_mm;
+    levels.push_back({{"level", k},
+                      {"matched", l.matches.size()},
+                      {"unmatched_patient", l.unmatched_patient},
+                      {"unmatched_atlas", l.unmatched_atlas},
+                      {"mean_residual_mm", l.matches.empty() ? 0.0 : res / static_cast<double>(l.matches.size())}});
+  }
+  json times = json::object();
+  for (const auto& [name, s] : r.stage_seconds) times[name] = s;
+  json j = {{"brainmatch_version", version()},
+            {"command_line", command_line},
+            {"atlas", fs::absolute(atlas.dir).string()},
+            {"alignment", {{"patient_to_atlas_matrix", matrix(r.alignment.transform.matrix())}, {"chosen_start", r.alignment.chosen}}},
+            {"levels", levels},
+            {"deformation", {{"nodes", r.map.nodes().size()}, {"largest_node_translation_mm", r.map.largest_displacement()}}},
+            {"timings_seconds", times}};
+  write_file_atomically(dir / "transfer.json", j.dump(2) + "\n");
+}
+
+}  // namespace brainmatch::pipeline
