@@ -13,20 +13,19 @@ namespace brainmatch::matching {
 
 DeformationGraph::DeformationGraph(Similarity pre, std::vector<Eigen::Vector3d> nodes, int neighbours)
     : pre_(pre),
-      nodes_(std::move(nodes)),
-      affine_(nodes_.size(), Eigen::Matrix3d::Identity()),
-      translation_(nodes_.size(), Eigen::Vector3d::Zero()),
-      neighbours_(neighbours) {}
+      nodes_(std::make_shared<const std::vector<Eigen::Vector3d>>(std::move(nodes))),
+      affine_(nodes_->size(), Eigen::Matrix3d::Identity()),
+      translation_(nodes_->size(), Eigen::Vector3d::Zero()),
+      neighbours_(neighbours) {
+  if (!nodes_->empty()) tree_ = std::make_shared<const NearestPoints>(*nodes_);
+}
 
 void DeformationGraph::influence(const Eigen::Vector3d& y, std::vector<int>* idx,
                                  std::vector<double>* w) const {
-  // Brute force over the nodes (a few hundred): exact and deterministic.
-  const int k = std::min<int>(neighbours_ + 1, static_cast<int>(nodes_.size()));
+  // The k-d tree's k + 1 nearest nodes (exact; ties in the tree's fixed order).
+  const int k = std::min<int>(neighbours_ + 1, static_cast<int>(nodes_->size()));
   std::vector<std::pair<double, int>> best;
-  best.reserve(nodes_.size());
-  for (std::size_t i = 0; i < nodes_.size(); ++i)
-    best.emplace_back((nodes_[i] - y).squaredNorm(), static_cast<int>(i));
-  std::partial_sort(best.begin(), best.begin() + k, best.end());
+  for (const auto& [i, d2] : tree_->nearest(y, k)) best.emplace_back(d2, i);
   idx->clear();
   w->clear();
   const int use = std::max(1, k - 1);
@@ -43,14 +42,14 @@ void DeformationGraph::influence(const Eigen::Vector3d& y, std::vector<int>* idx
 
 Eigen::Vector3d DeformationGraph::apply(const Eigen::Vector3d& x) const {
   const Eigen::Vector3d y = pre_.apply(x);
-  if (nodes_.empty()) return y;
+  if (nodes_->empty()) return y;
   std::vector<int> idx;
   std::vector<double> w;
   influence(y, &idx, &w);
   Eigen::Vector3d out = Eigen::Vector3d::Zero();
   for (std::size_t i = 0; i < idx.size(); ++i) {
     const int k = idx[i];
-    out += w[i] * (affine_[k] * (y - nodes_[k]) + nodes_[k] + translation_[k]);
+    out += w[i] * (affine_[k] * (y - (*nodes_)[k]) + (*nodes_)[k] + translation_[k]);
   }
   return out;
 }

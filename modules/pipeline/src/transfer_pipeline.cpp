@@ -270,6 +270,14 @@ TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const T
                             " levels, the patient " + std::to_string(levels) +
                             "; use the same --levels as the atlas build");
   }
+  // A patient that is not a brain (a sphere, noise) has almost no folds to match.
+  const std::size_t coarse_sulci = ps.levels.back().nodes.size();
+  const std::size_t atlas_sulci = atlas.segmentation.levels.back().nodes.size();
+  if (coarse_sulci < std::max<std::size_t>(3, atlas_sulci / 5)) {
+    throw InvalidInputError(patient.string() + ": only " + std::to_string(coarse_sulci) +
+                            " sulci at the coarsest level against the atlas's " + std::to_string(atlas_sulci) +
+                            "; this does not look like a brain T1 (check the image, or --iso)");
+  }
   StageTimer timer(o.segment.surface.quiet);
   timer.begin("align");
   const auto& pm = r.patient.surface.hierarchy.levels;

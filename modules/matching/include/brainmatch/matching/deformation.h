@@ -2,9 +2,11 @@
 //! \file A smooth non-rigid map between patient and atlas world coordinates: an embedded
 //! deformation graph (Sumner, Schmid and Pauly 2007) fitted with Ceres.
 #include <Eigen/Core>
+#include <memory>
 #include <vector>
 
 #include "brainmatch/matching/alignment.h"
+#include "brainmatch/matching/nearest.h"
 
 namespace brainmatch::matching {
 
@@ -18,7 +20,7 @@ class DeformationGraph {
 
   Eigen::Vector3d apply(const Eigen::Vector3d& x) const;
   const Similarity& pre() const { return pre_; }
-  const std::vector<Eigen::Vector3d>& nodes() const { return nodes_; }
+  const std::vector<Eigen::Vector3d>& nodes() const { return *nodes_; }
   std::vector<Eigen::Matrix3d>& affine() { return affine_; }
   std::vector<Eigen::Vector3d>& translation() { return translation_; }
   const std::vector<Eigen::Matrix3d>& affine() const { return affine_; }
@@ -31,7 +33,9 @@ class DeformationGraph {
 
  private:
   Similarity pre_;
-  std::vector<Eigen::Vector3d> nodes_;
+  // Node positions and their k-d tree, shared by copies (the tree points into the vector).
+  std::shared_ptr<const std::vector<Eigen::Vector3d>> nodes_ = std::make_shared<const std::vector<Eigen::Vector3d>>();
+  std::shared_ptr<const NearestPoints> tree_;
   std::vector<Eigen::Matrix3d> affine_;
   std::vector<Eigen::Vector3d> translation_;
   int neighbours_ = 4;

@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# End to end: `brainmatch atlas build` on a phantom with its planted-sulcus labels, then
+# `brainmatch transfer` onto the same anatomy deformed by up to 8 mm on an anisotropic
+# oblique grid with noise. Checks the outputs (grid and header of dseg.nii.gz equal to the
+# patient's, LUT, stats, GIFTI labels), the Dice of the transferred labels, identical bytes
+# on a rerun, and the bad-input cases: atlas without manifest, atlas of another format
+# version, label map on another grid, a patient that is not a brain, a 2-D patient.
+set -euo pipefail
+BM=$1
+PY=${2:-/usr/bin/python3}
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+"$BM" phantom -o "$work/a" --seed 3 --sulci 16 2>/dev/null
+"$BM" phantom -o "$work/b" --seed 3 --sulci 16 --deform-mm 8 --spacing 1.3,1.5,1.8 --oblique-deg 20 --noise 0.03 2>/dev/null
+printf 'index\tname\tcolor\n' > "$work/lut.tsv"
+for i in $(seq 1 16); do printf '%d\tsulcus-%d\t#%02x8040\n' "$i" "$i" $((i * 12)) >> "$work/lut.tsv"; done
+"$BM" atlas build --t1 "$work/a/t1.nii.gz" --labels "$work/a/labels.nii.gz" --lut "$work/lut.tsv" -o "$work/atlas" 2>/dev/null
+"$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas" -o "$work/out" --no-pictures 2>/dev/null
+"$PY" - "$work" <<'PYEOF'
+import csv, json, sys
+import nibabel as nib, numpy as np
+w = sys.argv[1]
+d = nib.load(f"{w}/out/labels/dseg.nii.gz"); t = nib.load(f"{w}/b/labels.nii.gz"); p = nib.load(f"{w}/b/t1.nii.gz")
+assert d.shape == p.shape and np.allclose(d.affine, p.affine, atol=1e-4), (d.affine, p.affine)
+assert d.get_data_dtype().kind == "i"
+A = np.asarray(d.dataobj).astype(int); T = np.asarray(t.dataobj).astype(int)
+dice = [2 * np.sum((A == l) & (T == l)) / (np.sum(A == l) + np.sum(T == l)) for l in range(1, 17)]
+assert np.mean(dice) >= 0.85, dice
+lut = list(csv.DictReader(open(f"{w}/out/labels/dseg.tsv"), delimiter="\t"))
+assert [int(r["index"]) for r in lut] == list(range(1, 17)) and lut[0]["color"] == "#0c8040", lut[0]
+stats = list(csv.DictReader(open(f"{w}/out/stats.tsv"), delimiter="\t"))
+assert len(stats) == 16 and all(float(r["volume_mm3"]) > 0 for r in stats)
+g = nib.load(f"{w}/out/label/level-0.atlas.label.gii")
+assert set(np.unique(g.darrays[0].data)) <= set(range(0, 17)) and len(g.labeltable.labels) == 17
+m = json.load(open(f"{w}/atlas/manifest.json"))
+assert m["format_version"] == 1 and len(m["inputs"]["t1"]["crc32"]) == 8
+tj = json.load(open(f"{w}/out/transfer.json"))
+assert tj["levels"][-1]["matched"] >= 15, tj["levels"]
+print(f"transfer: Dice mean {np.mean(dice):.3f} min {np.min(dice):.3f}; coarse matched {tj['levels'][-1]['matched']}")
+PYEOF
+# Same inputs, same bytes.
+"$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas" -o "$work/out2" --no-pictures 2>/dev/null
+cmp "$work/out/labels/dseg.nii.gz" "$work/out2/labels/dseg.nii.gz"
+cmp "$work/out/label/level-0.atlas.label.gii" "$work/out2/label/level-0.atlas.label.gii"
+
+expect_error() {  # expect_error NAME PATTERN OUTDIR -- command...
+  local name=$1 pattern=$2 out=$3
+  shift 4
+  if "$@" 2>"$work/err"; then echo "$name: accepted"; exit 1; fi
+  # Progress lines may precede it; the error itself is one line.
+  [ "$(grep -c '^brainmatch: error:' "$work/err")" -eq 1 ] || { echo "$name: not one error line:"; cat "$work/err"; exit 1; }
+  grep '^brainmatch: error:' "$work/err" | grep -q -- "$pattern" || { echo "$name: message lacks '$pattern':"; cat "$work/err"; exit 1; }
+  [ ! -e "$out/labels/dseg.nii.gz" ] && [ ! -e "$out/manifest.json" ] || { echo "$name: wrote output"; exit 1; }
+}
+cp -r "$work/atlas" "$work/atlas-nomanifest"; rm "$work/atlas-nomanifest/manifest.json"
+expect_error "no manifest" "manifest.json" "$work/o1" -- "$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas-nomanifest" -o "$work/o1"
+cp -r "$work/atlas" "$work/atlas-v99"; sed -i 's/"format_version": 1/"format_version": 99/' "$work/atlas-v99/manifest.json"
+expect_error "format version" "format version 99" "$work/o2" -- "$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas-v99" -o "$work/o2"
+expect_error "label grid" "grid" "$work/o3" -- "$BM" atlas build --t1 "$work/a/t1.nii.gz" --labels "$work/b/labels.nii.gz" --lut "$work/lut.tsv" -o "$work/o3"
+"$PY" - "$work" <<'PYEOF'
+import sys, numpy as np, nibabel as nib
+w = sys.argv[1]
+g = np.stack(np.meshgrid(*[np.arange(96)] * 3, indexing="ij"), -1) - 47.5
+ball = (np.linalg.norm(g, axis=-1) < 40).astype(np.float32) * 100
+nib.save(nib.Nifti1Image(ball, np.diag([1.5, 1.5, 1.5, 1])), f"{w}/sphere.nii.gz")
+nib.save(nib.Nifti1Image(np.random.default_rng(1).random((64, 64)).astype(np.float32), np.eye(4)), f"{w}/flat.nii.gz")
+PYEOF
+expect_error "sphere" "does not look like a brain" "$work/o4" -- "$BM" transfer "$work/sphere.nii.gz" --atlas "$work/atlas" -o "$work/o4" --no-pictures
+expect_error "2-D" "flat.nii.gz" "$work/o5" -- "$BM" transfer "$work/flat.nii.gz" --atlas "$work/atlas" -o "$work/o5"
+echo "transfer end to end: ok"
