@@ -3,5 +3,5 @@ brainmatch_module(pipeline
   PUBLIC_DEPS brainmatch::volume brainmatch::mesh brainmatch::hierarchy brainmatch::segmentation brainmatch::matching brainmatch::transfer
   PRIVATE_DEPS ZLIB::ZLIB brainmatch::isosurface brainmatch::core brainmatch::render nlohmann_json::nlohmann_json Threads::Threads)
 
-brainmatch_test(pipeline_tests SOURCES tests/segment_phantom_test.cpp
-  DEPS brainmatch::pipeline brainmatch::phantom brainmatch::segmentation)
+brainmatch_test(pipeline_tests SOURCES tests/segment_phantom_test.cpp tests/surface_edge_test.cpp
+  DEPS brainmatch::pipeline brainmatch::phantom brainmatch::segmentation brainmatch::testing)
