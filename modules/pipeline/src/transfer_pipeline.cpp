@@ -3,6 +3,7 @@
 #include <zlib.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <fstream>
 #include <map>
@@ -169,6 +170,10 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
   const auto& m0 = seg.surface.hierarchy.levels[0].mesh;
   const auto vertex_labels =
       transfer::sample_vertex_labels(m0, seg.segmentation.levels[0].curvature.normals, labels, o.sampling);
+  transfer::PaintOptions ribbon;
+  ribbon.ribbon_low = 0.5 * seg.surface.isovalue.pial;
+  ribbon.ribbon_high = seg.surface.isovalue.white;
+  const double coverage = transfer::ribbon_coverage(image, m0, labels, ribbon);
   volume::write_nifti(out / "labels.nii.gz", labels, label_type(labels));
   write_file_atomically(out / "lut.tsv", lut_to_tsv(lut));
   mesh::write_gifti(out / "label" / "level-0.atlas.label.gii",
@@ -187,7 +192,8 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
                      {"min_sulcus_area_mm2", o.segment.segment.min_sulcus_area_mm2},
                      {"graph_steps", o.segment.segment.graph_steps},
                      {"graph_gap_mm", o.segment.segment.graph_gap_mm}}},
-                   {"label_voxels_without_lut_entry", unknown}};
+                   {"label_voxels_without_lut_entry", unknown},
+                   {"ribbon_coverage", coverage}};
   // The manifest is written last: an atlas folder without one is incomplete.
   write_file_atomically(out / "manifest.json", manifest.dump(2) + "\n");
 }
@@ -208,6 +214,7 @@ Atlas load_atlas(const fs::path& dir) {
                             std::to_string(kAtlasFormatVersion) + "; rebuild the atlas with `brainmatch atlas build`");
   }
   const int levels = manifest.value("levels", 0);
+  a.ribbon_coverage = manifest.value("ribbon_coverage", 1.0);
   a.segmentation.levels.resize(static_cast<std::size_t>(levels));
   for (int k = 0; k < levels; ++k) {
     const std::string K = std::to_string(k);
@@ -316,7 +323,11 @@ TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const T
   paint.ribbon_low = 0.5 * r.patient.surface.isovalue.pial;  // inside the brain; the atlas gate decides about CSF
   paint.ribbon_high = r.patient.surface.isovalue.white;
   const auto carry = [&r](const Eigen::Vector3d& x) { return r.map.apply(x); };
-  r.dseg = transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint, carry, &atlas.labels);
+  // A parcellation of the whole cortex paints the whole ribbon; an atlas that labels only
+  // some of it (coverage below one half) also decides how far its labels reach.
+  r.gated = atlas.ribbon_coverage < 0.5;
+  r.dseg = r.gated ? transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint, carry, &atlas.labels)
+                   : transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint);
   timer.end();
   r.stage_seconds = timer.stages();
   return r;
@@ -396,6 +407,8 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
             {"atlas", fs::absolute(atlas.dir).string()},
             {"alignment", {{"patient_to_atlas_matrix", matrix(r.alignment.transform.matrix())}, {"chosen_start", r.alignment.chosen}}},
             {"levels", levels},
+            {"ribbon_painting", r.gated ? "gated by the atlas label extent (atlas ribbon coverage < 0.5)"
+                                        : "whole ribbon (atlas ribbon coverage >= 0.5)"},
             {"deformation", {{"nodes", r.map.nodes().size()}, {"largest_node_translation_mm", r.map.largest_displacement()}}},
             {"timings_seconds", times}};
   write_file_atomically(dir / "transfer.json", j.dump(2) + "\n");

@@ -102,16 +102,13 @@ std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
   return out;
 }
 
-volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
-                            const std::vector<int>& vertex_labels, const PaintOptions& o,
-                            const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map,
-                            const volume::Volume* atlas_labels) {
-  if (vertex_labels.size() != patient.vertices.size())
-    throw InvalidInputError("ribbon painting: one label per surface vertex needed");
-  const matching::NearestPoints tree(patient.vertices);
-  volume::Volume out;
-  out.geometry = t1.geometry;
-  out.voxels.assign(t1.voxels.size(), 0.0f);
+namespace {
+
+// Visits the ribbon voxels of `t1` (see paint_ribbon) with their flat index, world position
+// and nearest surface vertex.
+void for_each_ribbon_voxel(const volume::Volume& t1, const mesh::TriangleMesh& surface, const PaintOptions& o,
+                           const std::function<void(std::size_t, const Eigen::Vector3d&, int)>& visit) {
+  const matching::NearestPoints tree(surface.vertices);
   const auto& s = t1.geometry.size;
   const double r2 = o.ribbon_mm * o.ribbon_mm;
   const Eigen::Vector3d sp = t1.geometry.spacing();
@@ -124,15 +121,43 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
         if (!(value >= o.ribbon_low)) continue;
         const Eigen::Vector3d x = t1.geometry.to_world(Eigen::Vector3d(i, j, k));
         const auto [v, d2] = tree.nearest(x);
-        if (d2 > r2 || vertex_labels[v] == 0) continue;
+        if (d2 > r2) continue;
         // Above the white isovalue only the voxels the white surface passes through.
         if (value >= o.ribbon_high && d2 > pv2) continue;
-        if (map && atlas_labels && labelled_fraction(*atlas_labels, map(x)) < o.gate_threshold) continue;
-        out.voxels[q] = static_cast<float>(vertex_labels[v]);
+        visit(q, x, v);
       }
     }
   }
+}
+
+}  // namespace
+
+volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
+                            const std::vector<int>& vertex_labels, const PaintOptions& o,
+                            const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map,
+                            const volume::Volume* atlas_labels) {
+  if (vertex_labels.size() != patient.vertices.size())
+    throw InvalidInputError("ribbon painting: one label per surface vertex needed");
+  volume::Volume out;
+  out.geometry = t1.geometry;
+  out.voxels.assign(t1.voxels.size(), 0.0f);
+  for_each_ribbon_voxel(t1, patient, o, [&](std::size_t q, const Eigen::Vector3d& x, int v) {
+    if (vertex_labels[v] == 0) return;
+    if (map && atlas_labels && labelled_fraction(*atlas_labels, map(x)) < o.gate_threshold) return;
+    out.voxels[q] = static_cast<float>(vertex_labels[v]);
+  });
   return out;
+}
+
+double ribbon_coverage(const volume::Volume& t1, const mesh::TriangleMesh& surface, const volume::Volume& labels,
+                       const PaintOptions& o) {
+  if (labels.voxels.size() != t1.voxels.size()) throw InvalidInputError("ribbon coverage: labels and T1 grids differ");
+  long long ribbon = 0, labelled = 0;
+  for_each_ribbon_voxel(t1, surface, o, [&](std::size_t q, const Eigen::Vector3d&, int) {
+    ++ribbon;
+    labelled += labels.voxels[q] != 0.0f ? 1 : 0;
+  });
+  return ribbon > 0 ? static_cast<double>(labelled) / static_cast<double>(ribbon) : 0.0;
 }
 
 std::vector<double> dice_per_label(const volume::Volume& a, const volume::Volume& b, int max_label) {

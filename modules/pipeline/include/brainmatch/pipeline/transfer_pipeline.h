@@ -50,6 +50,7 @@ struct Atlas {
   std::vector<int> vertex_labels;                        //!< level 0
   volume::Volume labels;
   std::vector<LutEntry> lut;
+  double ribbon_coverage = 1.0;  //!< manifest: share of the atlas ribbon its labels cover
 };
 
 //! Loads ATLASDIR; a missing file or another format version is an InvalidInputError naming
@@ -72,6 +73,7 @@ struct TransferResult {
   matching::DeformationGraph map;
   std::vector<int> vertex_labels;  //!< patient level 0
   volume::Volume dseg;             //!< on the patient's grid
+  bool gated = false;              //!< painting limited to the atlas label extent
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
 
