@@ -238,7 +238,12 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     }
     if (dense + static_cast<int>(landmarks.size()) < 10) break;
     ceres::Solver::Options so;
-    so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    // Conjugate gradients on the normal equations: the dense pairs couple neighbouring nodes
+    // so widely that a sparse Cholesky fills in (20 s on a brain); CGNR stays single-threaded
+    // and deterministic.
+    so.linear_solver_type = ceres::CGNR;
+    so.preconditioner_type = ceres::JACOBI;
+    so.max_linear_solver_iterations = 100;
     so.max_num_iterations = 15;
     so.num_threads = 1;
     ceres::Solver::Summary summary;
