@@ -24,7 +24,7 @@ struct Similarity {
 
 //! Options of align_surfaces().
 struct AlignmentOptions {
-  int samples = 4000;              //!< moving vertices used (evenly strided, deterministic)
+  int samples = 2000;              //!< moving vertices used (evenly strided, deterministic)
   int max_iterations = 40;         //!< ICP iterations per start
   double trim_fraction = 0.9;      //!< keep this fraction of the closest pairs
   double huber_mm = 1.0;           //!< robust loss scale
