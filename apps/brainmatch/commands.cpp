@@ -57,6 +57,7 @@ struct ImageArgs {
   double smooth_sigma = 0.0;
   bool no_smooth = false;
   std::string surface = "white";
+  int threads = 0;
 
   void add(CLI::App* cmd) {
     cmd->add_option("IMAGE", image, "T1 image: NIfTI, DICOM series folder, NRRD, MHA, MINC")->required();
@@ -69,6 +70,7 @@ struct ImageArgs {
     cmd->add_flag("--no-smooth", no_smooth, "do not smooth the volume");
     cmd->add_option("--surface", surface, "white (grey/white boundary, default) or pial (CSF/grey)")
         ->check(CLI::IsMember({"white", "pial"}));
+    cmd->add_option("--threads", threads, "worker threads, 0: one per core (outputs do not depend on it)");
   }
 
   pipeline::SurfaceOptions options() const {
@@ -79,6 +81,7 @@ struct ImageArgs {
     o.smooth.enabled = !no_smooth;
     o.smooth.sigma_mm = smooth_sigma;
     o.isovalue.surface = surface == "pial" ? volume::SurfaceKind::kPial : volume::SurfaceKind::kWhite;
+    o.threads = threads;
     return o;
   }
 };

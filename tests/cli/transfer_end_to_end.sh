@@ -38,10 +38,13 @@ tj = json.load(open(f"{w}/out/transfer.json"))
 assert tj["levels"][-1]["matched"] >= 15, tj["levels"]
 print(f"transfer: Dice mean {np.mean(dice):.3f} min {np.min(dice):.3f}; coarse matched {tj['levels'][-1]['matched']}")
 PYEOF
-# Same inputs, same bytes.
-"$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas" -o "$work/out2" --no-pictures 2>/dev/null
-cmp "$work/out/labels/dseg.nii.gz" "$work/out2/labels/dseg.nii.gz"
-cmp "$work/out/label/level-0.atlas.label.gii" "$work/out2/label/level-0.atlas.label.gii"
+# Same inputs, same bytes, with one thread and with two.
+"$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas" -o "$work/out1" --no-pictures --threads 1 2>/dev/null
+"$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas" -o "$work/out2" --no-pictures --threads 2 2>/dev/null
+for f in labels/dseg.nii.gz label/level-0.atlas.label.gii match/level-3.tsv stats.tsv surf/level-0.surf.gii graph/level-3.json; do
+  cmp "$work/out1/$f" "$work/out2/$f"
+  cmp "$work/out/$f" "$work/out2/$f"
+done
 
 expect_error() {  # expect_error NAME PATTERN OUTDIR -- command...
   local name=$1 pattern=$2 out=$3

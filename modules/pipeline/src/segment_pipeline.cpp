@@ -132,7 +132,8 @@ void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const Se
   };
   std::vector<std::thread> workers;
   if (o.pictures) {
-    for (int w = 0; w < 2; ++w) workers.emplace_back(render_worker, w);
+    const int n = o.surface.threads == 1 ? 1 : 2;
+    for (int w = 0; w < n; ++w) workers.emplace_back(render_worker, w);
   }
   write_surface_levels(dir, r.surface);
   json hierarchy_json = {{"levels", json::array()}};

@@ -62,6 +62,7 @@ void SurfaceOptions::validate() const {
   smooth.validate();
   isovalue.validate();
   hierarchy.validate();
+  if (threads < 0 || threads > 256) throw InvalidInputError("--threads must lie in 0..256 (0: one per core)");
 }
 
 void check_output_folder(const fs::path& dir) {
@@ -104,8 +105,8 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options,
   timer.begin("marching_cubes");
   mesh::TriangleMesh surface =
       touches_edge(&smoothed, r.isovalue.iso)
-          ? isosurface::marching_cubes(padded(&smoothed, r.isovalue.iso), r.isovalue.iso)
-          : isosurface::marching_cubes(smoothed, r.isovalue.iso);
+          ? isosurface::marching_cubes(padded(&smoothed, r.isovalue.iso), r.isovalue.iso, options.threads)
+          : isosurface::marching_cubes(smoothed, r.isovalue.iso, options.threads);
   r.marching_cubes_vertices = surface.vertex_count();
   r.marching_cubes_faces = surface.face_count();
   timer.end(std::to_string(surface.vertex_count()) + " vertices, " + std::to_string(surface.face_count()) +
