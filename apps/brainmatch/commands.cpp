@@ -12,8 +12,8 @@
 #include "brainmatch/phantom/phantom.h"
 #include "brainmatch/pipeline/compare_pipeline.h"
 #include "brainmatch/pipeline/segment_pipeline.h"
-#include "brainmatch/pipeline/transfer_pipeline.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
+#include "brainmatch/pipeline/transfer_pipeline.h"
 #include "brainmatch/volume/io.h"
 #include "brainmatch/volume/slice_check.h"
 
@@ -135,24 +135,28 @@ std::filesystem::path default_atlas_dir() {
   // build/bin/brainmatch -> build/atlas/colin27-aal (scripts/setup builds it there).
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  return ec ? std::filesystem::path("build/atlas/colin27-aal") : exe.parent_path().parent_path() / "atlas" / "colin27-aal";
+  return ec ? std::filesystem::path("build/atlas/colin27-aal")
+            : exe.parent_path().parent_path() / "atlas" / "colin27-aal";
 }
 
-int atlas_build_command(const std::string& t1, const std::string& labels, const std::string& lut, const std::string& out,
-                        const std::string& levels, const std::string& command_line) {
+int atlas_build_command(const std::string& t1, const std::string& labels, const std::string& lut,
+                        const std::string& out, const std::string& levels, const std::string& command_line) {
   pipeline::AtlasBuildOptions o;
   o.segment.surface.quiet = false;
   if (!levels.empty()) {
     o.segment.surface.hierarchy.fractions.clear();
-    for (double p : parse_list(levels, "--levels")) o.segment.surface.hierarchy.fractions.push_back(p / 100.0);
+    for (double p : parse_list(levels, "--levels"))
+      o.segment.surface.hierarchy.fractions.push_back(p / 100.0);
   }
   pipeline::build_atlas(t1, labels, lut, out, o, command_line);
-  std::fprintf(stderr, "[brainmatch] atlas written to %s/ (manifest.json, labels.nii.gz, lut.tsv, surfaces, graphs)\n",
-               out.c_str());
+  std::fprintf(
+      stderr, "[brainmatch] atlas written to %s/ (manifest.json, labels.nii.gz, lut.tsv, surfaces, graphs)\n",
+      out.c_str());
   return 0;
 }
 
-int transfer_command(const ImageArgs& a, const std::string& atlas_dir, bool no_pictures, const std::string& command_line) {
+int transfer_command(const ImageArgs& a, const std::string& atlas_dir, bool no_pictures,
+                     const std::string& command_line) {
   pipeline::TransferOptions o;
   o.segment.surface = a.options();
   o.segment.pictures = !no_pictures;
@@ -162,11 +166,12 @@ int transfer_command(const ImageArgs& a, const std::string& atlas_dir, bool no_p
   const auto atlas = pipeline::load_atlas(dir);
   const auto r = pipeline::run_transfer(a.image, atlas, o);
   pipeline::write_transfer_outputs(a.out, r, atlas, o, command_line);
-  std::fprintf(stderr,
-               "[brainmatch] transfer: %zu of %zu coarse patient sulci matched; labels in %s/labels/dseg.nii.gz "
-               "(+ dseg.tsv), surface labels in %s/label/level-0.atlas.label.gii, stats.tsv, qc/\n",
-               r.levels.back().matches.size(), r.patient.segmentation.levels.back().nodes.size(), a.out.c_str(),
-               a.out.c_str());
+  std::fprintf(
+      stderr,
+      "[brainmatch] transfer: %zu of %zu coarse patient sulci matched; labels in %s/labels/dseg.nii.gz "
+      "(+ dseg.tsv), surface labels in %s/label/level-0.atlas.label.gii, stats.tsv, qc/\n",
+      r.levels.back().matches.size(), r.patient.segmentation.levels.back().nodes.size(), a.out.c_str(),
+      a.out.c_str());
   return 0;
 }
 
@@ -318,17 +323,19 @@ int run(const std::vector<std::string>& args) {
   atlas_cmd->require_subcommand(1);
   atlas_build->add_option("--t1", atlas_t1, "atlas T1 image")->required();
   atlas_build->add_option("--labels", atlas_labels, "label map on the T1's grid (NIfTI)")->required();
-  atlas_build->add_option("--lut", atlas_lut, "look-up table: TSV index/name[/color] or mricron .nii.txt")->required();
+  atlas_build->add_option("--lut", atlas_lut, "look-up table: TSV index/name[/color] or mricron .nii.txt")
+      ->required();
   atlas_build->add_option("-o,--output", atlas_out, "atlas folder")->required();
   atlas_build->add_option("--levels", atlas_levels, "vertex percentages of the levels (default 100,50,20,8)");
 
   ImageArgs transfer_args;
   std::string transfer_atlas;
   bool transfer_no_pictures = false;
-  auto* transfer_cmd =
-      app.add_subcommand("transfer", "segment a patient, match it to the atlas and transfer the atlas labels");
+  auto* transfer_cmd = app.add_subcommand(
+      "transfer", "segment a patient, match it to the atlas and transfer the atlas labels");
   transfer_args.add(transfer_cmd);
-  transfer_cmd->add_option("--atlas", transfer_atlas, "atlas folder (default: the Colin27/AAL atlas scripts/setup builds)");
+  transfer_cmd->add_option("--atlas", transfer_atlas,
+                           "atlas folder (default: the Colin27/AAL atlas scripts/setup builds)");
   transfer_cmd->add_flag("--no-pictures", transfer_no_pictures, "do not render qc/ pictures");
 
   std::vector<std::string> reversed(args.rbegin(), args.rend());
@@ -343,7 +350,8 @@ int run(const std::vector<std::string>& args) {
     if (*phantom_cmd) return phantom_command(phantom_options, phantom_out, phantom_spacing);
     if (*atlas_build)
       return atlas_build_command(atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels, joined(args));
-    if (*transfer_cmd) return transfer_command(transfer_args, transfer_atlas, transfer_no_pictures, joined(args));
+    if (*transfer_cmd)
+      return transfer_command(transfer_args, transfer_atlas, transfer_no_pictures, joined(args));
     if (*compare) return compare_command(compare_a, compare_b, compare_out, compare_levels, joined(args));
     if (*segment) {
       segment_options.pictures = !no_pictures;

@@ -6,4 +6,4 @@ brainmatch_module(matching
   PRIVATE_DEPS brainmatch::core Ceres::ceres nanoflann::nanoflann)
 
 brainmatch_test(matching_tests SOURCES tests/matching_test.cpp
-  DEPS brainmatch::matching brainmatch::pipeline brainmatch::phantom brainmatch::testing)
+  DEPS brainmatch::matching brainmatch::pipeline brainmatch::phantom brainmatch::testing brainmatch::testing_phantom)

@@ -4,4 +4,4 @@ brainmatch_module(transfer
   PRIVATE_DEPS brainmatch::core)
 
 brainmatch_test(transfer_tests SOURCES tests/transfer_test.cpp
-  DEPS brainmatch::transfer brainmatch::pipeline brainmatch::phantom brainmatch::curvature brainmatch::testing)
+  DEPS brainmatch::transfer brainmatch::pipeline brainmatch::phantom brainmatch::curvature brainmatch::testing brainmatch::testing_phantom)

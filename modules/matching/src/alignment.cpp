@@ -9,6 +9,7 @@
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/matching/nearest.h"
+#include "similarity_parameters.h"
 
 namespace brainmatch::matching {
 
@@ -45,12 +46,8 @@ struct PairCost {
 
   template <typename T>
   bool operator()(const T* const aa, const T* const log_scale, const T* const t, T* residual) const {
-    const T p[3] = {T(p_[0]), T(p_[1]), T(p_[2])};
-    T rp[3];
-    ceres::AngleAxisRotatePoint(aa, p, rp);
-    const T s = exp(log_scale[0]);
     T d[3];
-    for (int k = 0; k < 3; ++k) d[k] = s * rp[k] + t[k] - T(q_[k]);
+    similarity_difference(aa, log_scale, t, p_, q_, d);
     residual[0] = d[0] * T(n_[0]) + d[1] * T(n_[1]) + d[2] * T(n_[2]);
     for (int k = 0; k < 3; ++k) residual[1 + k] = T(tangential_) * d[k];
     return true;
@@ -59,14 +56,6 @@ struct PairCost {
   Eigen::Vector3d p_, q_, n_;
   double tangential_;
 };
-
-Similarity from_parameters(const double* aa, double log_scale, const double* t) {
-  Similarity s;
-  ceres::AngleAxisToRotationMatrix(aa, ceres::ColumnMajorAdapter3x3(s.rotation.data()));
-  s.scale = std::exp(log_scale);
-  s.translation = Eigen::Vector3d(t[0], t[1], t[2]);
-  return s;
-}
 
 Eigen::Vector3d mean_of(const std::vector<Eigen::Vector3d>& p) {
   Eigen::Vector3d m = Eigen::Vector3d::Zero();
@@ -91,14 +80,11 @@ IcpOutcome run_icp(const std::vector<Eigen::Vector3d>& sample,
                    const std::vector<Eigen::Vector3d>& sample_normals, const OrientedPoints& fixed,
                    const NearestPoints& tree, Similarity start, const AlignmentOptions& o) {
   IcpOutcome out;
-  Eigen::AngleAxisd aa0(start.rotation);
-  double aa[3] = {aa0.angle() * aa0.axis()[0], aa0.angle() * aa0.axis()[1], aa0.angle() * aa0.axis()[2]};
-  double log_scale = std::log(start.scale);
-  double t[3] = {start.translation[0], start.translation[1], start.translation[2]};
+  SimilarityParameters params(start);
   std::vector<std::pair<double, int>> order(sample.size());
   std::vector<int> match(sample.size());
   for (int it = 0; it < o.max_iterations; ++it) {
-    const Similarity cur = from_parameters(aa, log_scale, t);
+    const Similarity cur = params.similarity();
     // Correspondences: nearest fixed point; pairs whose normals disagree are dropped, then
     // the farthest (1 - trim) of the rest.
     std::size_t kept = 0;
@@ -121,9 +107,9 @@ IcpOutcome run_icp(const std::vector<Eigen::Vector3d>& sample,
       ss += order[r].first;
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PairCost, 4, 3, 1, 3>(new PairCost(
                                    sample[i], fixed.points[match[i]], fixed.normals[match[i]], 0.1)),
-                               new ceres::HuberLoss(o.huber_mm), aa, &log_scale, t);
+                               new ceres::HuberLoss(o.huber_mm), params.aa, &params.log_scale, params.t);
     }
-    if (!o.fit_scale) problem.SetParameterBlockConstant(&log_scale);
+    if (!o.fit_scale) problem.SetParameterBlockConstant(&params.log_scale);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_QR;
     so.max_num_iterations = 10;
@@ -134,13 +120,13 @@ IcpOutcome run_icp(const std::vector<Eigen::Vector3d>& sample,
     out.usable = true;
     out.trimmed_rms = std::sqrt(ss / static_cast<double>(keep));
     out.iterations = it + 1;
-    const Similarity next = from_parameters(aa, log_scale, t);
+    const Similarity next = params.similarity();
     double move = 0;
     for (std::size_t i = 0; i < sample.size(); i += 97)
       move = std::max(move, (next.apply(sample[i]) - cur.apply(sample[i])).norm());
     if (move < 0.01) break;
   }
-  out.transform = from_parameters(aa, log_scale, t);
+  out.transform = params.similarity();
   return out;
 }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <utility>
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/matching/nearest.h"
@@ -12,7 +13,7 @@
 namespace brainmatch::matching {
 
 DeformationGraph::DeformationGraph(Similarity pre, std::vector<Eigen::Vector3d> nodes, int neighbours)
-    : pre_(pre),
+    : pre_(std::move(pre)),
       nodes_(std::make_shared<const std::vector<Eigen::Vector3d>>(std::move(nodes))),
       affine_(nodes_->size(), Eigen::Matrix3d::Identity()),
       translation_(nodes_->size(), Eigen::Vector3d::Zero()),
@@ -41,7 +42,7 @@ void DeformationGraph::influence(const Eigen::Vector3d& y, std::vector<int>* idx
 }
 
 Eigen::Vector3d DeformationGraph::apply(const Eigen::Vector3d& x) const {
-  const Eigen::Vector3d y = pre_.apply(x);
+  Eigen::Vector3d y = pre_.apply(x);
   if (nodes_->empty()) return y;
   std::vector<int> idx;
   std::vector<double> w;
@@ -152,6 +153,17 @@ std::vector<Eigen::Vector3d> spaced_sample(const std::vector<Eigen::Vector3d>& p
 
 }  // namespace
 
+std::vector<int> concave_flags(const curvature::Curvature& c) {
+  std::vector<int> f;
+  f.reserve(c.classes.size());
+  for (auto cls : c.classes) f.push_back(curvature::is_concave(cls) ? 1 : 0);
+  return f;
+}
+
+ClassedPoints classed_points(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
+  return {m.vertices, c.normals, concave_flags(c)};
+}
+
 DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoints& fixed,
                                  const Similarity& pre,
                                  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& landmarks,
@@ -193,6 +205,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     std::vector<double> w;
     graph.influence(yi, &idx, &w);
     std::vector<Eigen::Vector3d> g;
+    g.reserve(idx.size());
     for (int k : idx) g.push_back(graph.nodes()[k]);
     auto* cost = new ceres::DynamicAutoDiffCostFunction<Carried, 8>(new Carried(yi, g, w, q, n, plane));
     std::vector<double*> blocks;

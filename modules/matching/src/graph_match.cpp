@@ -9,6 +9,7 @@
 #include <set>
 
 #include "brainmatch/core/error.h"
+#include "similarity_parameters.h"
 
 namespace brainmatch::matching {
 
@@ -75,11 +76,7 @@ struct CentroidCost {
   CentroidCost(const Eigen::Vector3d& p, const Eigen::Vector3d& q) : p_(p), q_(q) {}
   template <typename T>
   bool operator()(const T* const aa, const T* const log_scale, const T* const t, T* residual) const {
-    const T p[3] = {T(p_[0]), T(p_[1]), T(p_[2])};
-    T rp[3];
-    ceres::AngleAxisRotatePoint(aa, p, rp);
-    const T s = exp(log_scale[0]);
-    for (int k = 0; k < 3; ++k) residual[k] = s * rp[k] + t[k] - T(q_[k]);
+    similarity_difference(aa, log_scale, t, p_, q_, residual);
     return true;
   }
   Eigen::Vector3d p_, q_;
@@ -88,15 +85,12 @@ struct CentroidCost {
 // Robust similarity fit of matched centroids, starting from `start`.
 Similarity refit(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to,
                  const Similarity& start, double scale_mm) {
-  const Eigen::AngleAxisd a0(start.rotation);
-  double aa[3] = {a0.angle() * a0.axis()[0], a0.angle() * a0.axis()[1], a0.angle() * a0.axis()[2]};
-  double log_scale = std::log(start.scale);
-  double t[3] = {start.translation[0], start.translation[1], start.translation[2]};
+  SimilarityParameters params(start);
   ceres::Problem problem;
   for (std::size_t i = 0; i < from.size(); ++i) {
     problem.AddResidualBlock(
         new ceres::AutoDiffCostFunction<CentroidCost, 3, 3, 1, 3>(new CentroidCost(from[i], to[i])),
-        new ceres::CauchyLoss(scale_mm), aa, &log_scale, t);
+        new ceres::CauchyLoss(scale_mm), params.aa, &params.log_scale, params.t);
   }
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_QR;
@@ -106,11 +100,7 @@ Similarity refit(const std::vector<Eigen::Vector3d>& from, const std::vector<Eig
   ceres::Solve(so, &problem, &summary);
   if (!summary.IsSolutionUsable())
     throw SolverError("matching: centroid re-fit failed: " + summary.BriefReport());
-  Similarity s;
-  ceres::AngleAxisToRotationMatrix(aa, ceres::ColumnMajorAdapter3x3(s.rotation.data()));
-  s.scale = std::exp(log_scale);
-  s.translation = Eigen::Vector3d(t[0], t[1], t[2]);
-  return s;
+  return params.similarity();
 }
 
 }  // namespace

@@ -18,6 +18,7 @@
 #include "brainmatch/phantom/phantom.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
 #include "brainmatch/segmentation/segmentation.h"
+#include "brainmatch/testing/phantom_subject.h"
 #include "brainmatch/testing/shapes.h"
 
 using namespace brainmatch;
@@ -60,23 +61,10 @@ TEST(Similarity, InverseUndoesApply) {
 
 namespace {
 
-struct Subject {
-  phantom::Phantom ph;
-  pipeline::SurfaceResult surface;
-  segmentation::HierarchicalSegmentation seg;
-};
+using Subject = brainmatch::testing::PhantomSubject;
 
 Subject make_subject(const phantom::PhantomOptions& po, const std::string& tag) {
-  Subject s;
-  s.ph = phantom::make_phantom(po);
-  const fs::path dir = fs::temp_directory_path() / ("bm_matching_" + tag);
-  phantom::write_phantom(dir, s.ph, po);
-  pipeline::SurfaceOptions so;
-  so.quiet = true;
-  s.surface = pipeline::run_surface(dir / "t1.nii.gz", so);
-  fs::remove_all(dir);
-  s.seg = segmentation::segment_hierarchy(s.surface.hierarchy);
-  return s;
+  return brainmatch::testing::make_phantom_subject(po, "bm_matching_" + tag);
 }
 
 matching::OrientedPoints oriented(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
@@ -213,16 +201,6 @@ TEST(Matching, CoarseNodesOfADeformedPhantomFindTheirPlantedCounterparts) {
   EXPECT_GE(correct, 0.95 * planted);
 }
 
-namespace {
-
-matching::ClassedPoints classed(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
-  matching::ClassedPoints p{m.vertices, c.normals, {}};
-  for (auto cls : c.classes) p.cls.push_back(curvature::is_concave(cls) ? 1 : 0);
-  return p;
-}
-
-}  // namespace
-
 // The deformation graph against the known map: atlas = the template frame (no deformation),
 // so the true patient-to-atlas map is the inverse of the patient's phantom deformation.
 TEST(Deformation, CarriesADeformedPhantomOntoItsTemplate) {
@@ -249,8 +227,8 @@ TEST(Deformation, CarriesADeformedPhantomOntoItsTemplate) {
                            atlas.seg.levels[0].nodes[m.atlas - 1].centroid);
   const int mid = 2;  // dense terms on the 20 % level
   const auto graph = matching::fit_deformation(
-      classed(patient.surface.hierarchy.levels[mid].mesh, patient.seg.levels[mid].curvature),
-      classed(atlas.surface.hierarchy.levels[mid].mesh, atlas.seg.levels[mid].curvature),
+      matching::classed_points(patient.surface.hierarchy.levels[mid].mesh, patient.seg.levels[mid].curvature),
+      matching::classed_points(atlas.surface.hierarchy.levels[mid].mesh, atlas.seg.levels[mid].curvature),
       levels.back().transform, landmarks);
   std::vector<double> before, after;
   const auto& verts = patient.ph.white_surface.vertices;

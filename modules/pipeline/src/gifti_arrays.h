@@ -8,7 +8,7 @@
 namespace brainmatch::pipeline {
 
 inline mesh::GiftiArray int_array(const std::vector<int>& values, const std::string& intent,
-                           const std::string& name) {
+                                  const std::string& name) {
   mesh::GiftiArray a;
   a.intent = intent;
   a.is_float = false;

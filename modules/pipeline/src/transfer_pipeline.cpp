@@ -3,8 +3,8 @@
 #include <zlib.h>
 
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -30,7 +30,9 @@ namespace {
 
 std::string read_text(const fs::path& p, const std::string& what) {
   std::ifstream in(p, std::ios::binary);
-  if (!in) throw InvalidInputError(p.string() + ": " + what + " is missing; rebuild it with `brainmatch atlas build`");
+  if (!in)
+    throw InvalidInputError(p.string() + ": " + what +
+                            " is missing; rebuild it with `brainmatch atlas build`");
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
@@ -64,7 +66,8 @@ bool same_grid(const volume::VolumeGeometry& a, const volume::VolumeGeometry& b)
   return a.size == b.size && (a.voxel_to_ras - b.voxel_to_ras).cwiseAbs().maxCoeff() < 1e-3;
 }
 
-mesh::GiftiFile label_gifti(const std::vector<int>& labels, const std::vector<LutEntry>& lut, const std::string& name) {
+mesh::GiftiFile label_gifti(const std::vector<int>& labels, const std::vector<LutEntry>& lut,
+                            const std::string& name) {
   mesh::GiftiFile f;
   f.metadata["generated_by"] = "brainmatch " + version();
   f.labels.push_back({0, "unknown", {0, 0, 0, 0}});
@@ -125,16 +128,17 @@ std::vector<LutEntry> read_lut(const fs::path& path) {
       e.index = std::stoi(cols[index_col], &used);
       if (used != cols[index_col].size()) throw std::invalid_argument("trailing");
     } catch (const std::exception&) {
-      throw InvalidInputError(path.string() + ": line " + std::to_string(row) + ": index '" + cols[index_col] +
-                              "' is not an integer");
+      throw InvalidInputError(path.string() + ": line " + std::to_string(row) + ": index '" +
+                              cols[index_col] + "' is not an integer");
     }
     e.name = cols[name_col];
     const auto c = render::label_colour(e.index);
     e.rgb = {c.r, c.g, c.b};
-    if (tsv && colour_col >= 0 && colour_col < static_cast<int>(cols.size()) && cols[colour_col].size() == 7 &&
-        cols[colour_col][0] == '#') {
+    if (tsv && colour_col >= 0 && colour_col < static_cast<int>(cols.size()) &&
+        cols[colour_col].size() == 7 && cols[colour_col][0] == '#') {
       const unsigned long v = std::stoul(cols[colour_col].substr(1), nullptr, 16);
-      e.rgb = {static_cast<std::uint8_t>(v >> 16), static_cast<std::uint8_t>(v >> 8), static_cast<std::uint8_t>(v)};
+      e.rgb = {static_cast<std::uint8_t>(v >> 16), static_cast<std::uint8_t>(v >> 8),
+               static_cast<std::uint8_t>(v)};
     }
     if (!seen.insert(e.index).second)
       throw InvalidInputError(path.string() + ": index " + std::to_string(e.index) + " appears twice");
@@ -151,17 +155,18 @@ std::string lut_to_tsv(const std::vector<LutEntry>& lut) {
   return s.str();
 }
 
-void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path& lut_path, const fs::path& out,
-                 const AtlasBuildOptions& o, const std::string& command_line) {
+void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path& lut_path,
+                 const fs::path& out, const AtlasBuildOptions& o, const std::string& command_line) {
   o.segment.validate();
   check_output_folder(out);
   const auto lut = read_lut(lut_path);
   const volume::Volume labels = volume::read_volume(labels_path);
   const volume::Volume image = volume::read_volume(t1, o.segment.surface.read);
   if (!same_grid(labels.geometry, image.geometry)) {
-    throw InvalidInputError(labels_path.string() +
-                            ": the label map's grid (size or voxel-to-world matrix) differs from the atlas T1's; "
-                            "resample it onto the T1 grid first");
+    throw InvalidInputError(
+        labels_path.string() +
+        ": the label map's grid (size or voxel-to-world matrix) differs from the atlas T1's; "
+        "resample it onto the T1 grid first");
   }
   std::set<int> known;
   for (const auto& e : lut) known.insert(e.index);
@@ -180,20 +185,22 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
                     label_gifti(vertex_labels, lut, "atlas label (sampled across the ribbon)"));
   int unknown = 0;
   for (float v : labels.voxels) unknown += v != 0 && !known.count(static_cast<int>(std::lround(v))) ? 1 : 0;
-  json manifest = {{"format", "brainmatch-atlas"},
-                   {"format_version", kAtlasFormatVersion},
-                   {"brainmatch_version", version()},
-                   {"command_line", command_line},
-                   {"levels", seg.surface.hierarchy.levels.size()},
-                   {"inputs", {{"t1", file_digest(t1)}, {"labels", file_digest(labels_path)}, {"lut", file_digest(lut_path)}}},
-                   {"options",
-                    {{"level_fractions", o.segment.surface.hierarchy.fractions},
-                     {"ribbon_sampling_mm", {o.sampling.inner_mm, o.sampling.outer_mm, o.sampling.step_mm}},
-                     {"min_sulcus_area_mm2", o.segment.segment.min_sulcus_area_mm2},
-                     {"graph_steps", o.segment.segment.graph_steps},
-                     {"graph_gap_mm", o.segment.segment.graph_gap_mm}}},
-                   {"label_voxels_without_lut_entry", unknown},
-                   {"ribbon_coverage", coverage}};
+  json manifest = {
+      {"format", "brainmatch-atlas"},
+      {"format_version", kAtlasFormatVersion},
+      {"brainmatch_version", version()},
+      {"command_line", command_line},
+      {"levels", seg.surface.hierarchy.levels.size()},
+      {"inputs",
+       {{"t1", file_digest(t1)}, {"labels", file_digest(labels_path)}, {"lut", file_digest(lut_path)}}},
+      {"options",
+       {{"level_fractions", o.segment.surface.hierarchy.fractions},
+        {"ribbon_sampling_mm", {o.sampling.inner_mm, o.sampling.outer_mm, o.sampling.step_mm}},
+        {"min_sulcus_area_mm2", o.segment.segment.min_sulcus_area_mm2},
+        {"graph_steps", o.segment.segment.graph_steps},
+        {"graph_gap_mm", o.segment.segment.graph_gap_mm}}},
+      {"label_voxels_without_lut_entry", unknown},
+      {"ribbon_coverage", coverage}};
   // The manifest is written last: an atlas folder without one is incomplete.
   write_file_atomically(out / "manifest.json", manifest.dump(2) + "\n");
 }
@@ -206,12 +213,15 @@ Atlas load_atlas(const fs::path& dir) {
   try {
     manifest = json::parse(read_text(mpath, "the atlas manifest"));
   } catch (const json::exception&) {
-    throw InvalidInputError(mpath.string() + ": not valid JSON; rebuild the atlas with `brainmatch atlas build`");
+    throw InvalidInputError(mpath.string() +
+                            ": not valid JSON; rebuild the atlas with `brainmatch atlas build`");
   }
-  if (manifest.value("format", "") != "brainmatch-atlas" || manifest.value("format_version", -1) != kAtlasFormatVersion) {
+  if (manifest.value("format", "") != "brainmatch-atlas" ||
+      manifest.value("format_version", -1) != kAtlasFormatVersion) {
     throw InvalidInputError(mpath.string() + ": atlas format version " +
-                            std::to_string(manifest.value("format_version", -1)) + ", this brainmatch reads version " +
-                            std::to_string(kAtlasFormatVersion) + "; rebuild the atlas with `brainmatch atlas build`");
+                            std::to_string(manifest.value("format_version", -1)) +
+                            ", this brainmatch reads version " + std::to_string(kAtlasFormatVersion) +
+                            "; rebuild the atlas with `brainmatch atlas build`");
   }
   const int levels = manifest.value("levels", 0);
   a.ribbon_coverage = manifest.value("ribbon_coverage", 1.0);
@@ -230,7 +240,9 @@ Atlas load_atlas(const fs::path& dir) {
     } catch (const json::exception&) {
       throw InvalidInputError(gpath.string() + ": not valid JSON; rebuild the atlas");
     }
-    const auto vec = [](const json& v) { return Eigen::Vector3d(v[0].get<double>(), v[1].get<double>(), v[2].get<double>()); };
+    const auto vec = [](const json& v) {
+      return Eigen::Vector3d(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+    };
     for (const auto& n : g.at("nodes")) {
       segmentation::SulcusNode node;
       node.id = n.at("id");
@@ -258,7 +270,8 @@ Atlas load_atlas(const fs::path& dir) {
   if (!fs::exists(vl)) throw InvalidInputError(vl.string() + ": missing from the atlas; rebuild it");
   const auto vf = mesh::read_gifti(vl);
   if (vf.arrays.empty() || vf.arrays[0].is_float || vf.arrays[0].ints.size() != a.meshes[0].vertices.size())
-    throw InvalidInputError(vl.string() + ": does not hold one integer label per level-0 vertex; rebuild the atlas");
+    throw InvalidInputError(vl.string() +
+                            ": does not hold one integer label per level-0 vertex; rebuild the atlas");
   a.vertex_labels.assign(vf.arrays[0].ints.begin(), vf.arrays[0].ints.end());
   const fs::path lv = dir / "labels.nii.gz";
   if (!fs::exists(lv)) throw InvalidInputError(lv.string() + ": missing from the atlas; rebuild it");
@@ -273,24 +286,25 @@ TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const T
   const auto& ps = r.patient.segmentation;
   const int levels = static_cast<int>(ps.levels.size());
   if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
-    throw InvalidInputError(atlas.dir.string() + ": the atlas has " + std::to_string(atlas.segmentation.levels.size()) +
-                            " levels, the patient " + std::to_string(levels) +
-                            "; use the same --levels as the atlas build");
+    throw InvalidInputError(atlas.dir.string() + ": the atlas has " +
+                            std::to_string(atlas.segmentation.levels.size()) + " levels, the patient " +
+                            std::to_string(levels) + "; use the same --levels as the atlas build");
   }
   // A patient that is not a brain (a sphere, noise) has almost no folds to match.
   const std::size_t coarse_sulci = ps.levels.back().nodes.size();
   const std::size_t atlas_sulci = atlas.segmentation.levels.back().nodes.size();
   if (coarse_sulci < std::max<std::size_t>(3, atlas_sulci / 5)) {
     throw InvalidInputError(patient.string() + ": only " + std::to_string(coarse_sulci) +
-                            " sulci at the coarsest level against the atlas's " + std::to_string(atlas_sulci) +
+                            " sulci at the coarsest level against the atlas's " +
+                            std::to_string(atlas_sulci) +
                             "; this does not look like a brain T1 (check the image, or --iso)");
   }
   StageTimer timer(o.segment.surface.quiet);
   timer.begin("align");
   const auto& pm = r.patient.surface.hierarchy.levels;
-  r.alignment = matching::align_surfaces({pm.back().mesh.vertices, ps.levels.back().curvature.normals},
-                                         {atlas.meshes.back().vertices, atlas.segmentation.levels.back().curvature.normals},
-                                         o.alignment);
+  r.alignment = matching::align_surfaces(
+      {pm.back().mesh.vertices, ps.levels.back().curvature.normals},
+      {atlas.meshes.back().vertices, atlas.segmentation.levels.back().curvature.normals}, o.alignment);
   timer.end();
   timer.begin("match");
   r.levels = matching::match_hierarchy(ps, atlas.segmentation, r.alignment.transform, o.match);
@@ -298,29 +312,22 @@ TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const T
   timer.begin("deform");
   std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> landmarks;
   for (const auto& m : r.levels[0].matches)
-    landmarks.emplace_back(ps.levels[0].nodes[m.patient - 1].centroid, atlas.segmentation.levels[0].nodes[m.atlas - 1].centroid);
+    landmarks.emplace_back(ps.levels[0].nodes[m.patient - 1].centroid,
+                           atlas.segmentation.levels[0].nodes[m.atlas - 1].centroid);
   const int dense = std::min(2, levels - 1);
-  const auto classed = [](const mesh::TriangleMesh& m, const curvature::Curvature& c) {
-    matching::ClassedPoints p{m.vertices, c.normals, {}};
-    for (auto cls : c.classes) p.cls.push_back(curvature::is_concave(cls) ? 1 : 0);
-    return p;
-  };
-  r.map = matching::fit_deformation(classed(pm[dense].mesh, ps.levels[dense].curvature),
-                                    classed(atlas.meshes[dense], atlas.segmentation.levels[dense].curvature),
-                                    r.levels.back().transform, landmarks, o.deformation);
+  r.map = matching::fit_deformation(
+      matching::classed_points(pm[dense].mesh, ps.levels[dense].curvature),
+      matching::classed_points(atlas.meshes[dense], atlas.segmentation.levels[dense].curvature),
+      r.levels.back().transform, landmarks, o.deformation);
   timer.end();
   timer.begin("transfer");
-  const auto concave = [](const curvature::Curvature& c) {
-    std::vector<int> f;
-    for (auto cls : c.classes) f.push_back(curvature::is_concave(cls) ? 1 : 0);
-    return f;
-  };
-  r.vertex_labels = transfer::transfer_surface_labels(pm[0].mesh, concave(ps.levels[0].curvature), r.map, atlas.meshes[0],
-                                                      concave(atlas.segmentation.levels[0].curvature), atlas.vertex_labels,
-                                                      o.surface);
+  r.vertex_labels = transfer::transfer_surface_labels(
+      pm[0].mesh, matching::concave_flags(ps.levels[0].curvature), r.map, atlas.meshes[0],
+      matching::concave_flags(atlas.segmentation.levels[0].curvature), atlas.vertex_labels, o.surface);
   const volume::Volume t1 = volume::read_volume(patient, o.segment.surface.read);
   transfer::PaintOptions paint = o.paint;
-  paint.ribbon_low = 0.5 * r.patient.surface.isovalue.pial;  // inside the brain; the atlas gate decides about CSF
+  paint.ribbon_low =
+      0.5 * r.patient.surface.isovalue.pial;  // inside the brain; the atlas gate decides about CSF
   paint.ribbon_high = r.patient.surface.isovalue.white;
   const auto carry = [&r](const Eigen::Vector3d& x) { return r.map.apply(x); };
   // A parcellation of the whole cortex paints the whole ribbon; an atlas that labels only
@@ -333,8 +340,8 @@ TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const T
   return r;
 }
 
-void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const Atlas& atlas, const TransferOptions& o,
-                            const std::string& command_line) {
+void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const Atlas& atlas,
+                            const TransferOptions& o, const std::string& command_line) {
   write_segment_outputs(dir, r.patient, o.segment, command_line);
   fs::create_directories(dir / "labels");
   fs::create_directories(dir / "match");
@@ -345,7 +352,8 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   for (std::size_t k = 0; k < r.levels.size(); ++k) {
     std::ostringstream m;
     m << "patient_node\tatlas_node\tcost\tresidual_mm\n";
-    for (const auto& x : r.levels[k].matches) m << x.patient << '\t' << x.atlas << '\t' << x.cost << '\t' << x.residual_mm << '\n';
+    for (const auto& x : r.levels[k].matches)
+      m << x.patient << '\t' << x.atlas << '\t' << x.cost << '\t' << x.residual_mm << '\n';
     write_file_atomically(dir / "match" / ("level-" + std::to_string(k) + ".tsv"), m.str());
   }
   // Per label: voxel volume, surface area and area-weighted mean curvature on level 0.
@@ -367,15 +375,17 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
     const auto it = area.find(e.index);
     const double a = it == area.end() ? 0.0 : it->second.first;
     const double h = a > 0 ? it->second.second / a : std::nan("");
-    stats << e.index << '\t' << e.name << '\t' << static_cast<double>(voxels.count(e.index) ? voxels[e.index] : 0) * voxel_mm3 << '\t' << a
-          << '\t' << (std::isnan(h) ? std::string("n/a") : std::to_string(h)) << '\n';
+    stats << e.index << '\t' << e.name << '\t'
+          << static_cast<double>(voxels.count(e.index) ? voxels[e.index] : 0) * voxel_mm3 << '\t' << a << '\t'
+          << (std::isnan(h) ? std::string("n/a") : std::to_string(h)) << '\n';
   }
   write_file_atomically(dir / "stats.tsv", stats.str());
   if (o.segment.pictures) {
     std::map<int, render::Rgb> colour;
     for (const auto& e : atlas.lut) colour[e.index] = {e.rgb[0], e.rgb[1], e.rgb[2]};
     std::vector<render::Rgb> colours;
-    for (int l : r.vertex_labels) colours.push_back(l == 0 || !colour.count(l) ? render::Rgb{200, 200, 200} : colour[l]);
+    for (int l : r.vertex_labels)
+      colours.push_back(l == 0 || !colour.count(l) ? render::Rgb{200, 200, 200} : colour[l]);
     render::RenderOptions ro;
     ro.width = 640;
     ro.height = 520;
@@ -394,23 +404,28 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
     const auto& l = r.levels[k];
     double res = 0;
     for (const auto& m : l.matches) res += m.residual_mm;
-    levels.push_back({{"level", k},
-                      {"matched", l.matches.size()},
-                      {"unmatched_patient", l.unmatched_patient},
-                      {"unmatched_atlas", l.unmatched_atlas},
-                      {"mean_residual_mm", l.matches.empty() ? 0.0 : res / static_cast<double>(l.matches.size())}});
+    levels.push_back(
+        {{"level", k},
+         {"matched", l.matches.size()},
+         {"unmatched_patient", l.unmatched_patient},
+         {"unmatched_atlas", l.unmatched_atlas},
+         {"mean_residual_mm", l.matches.empty() ? 0.0 : res / static_cast<double>(l.matches.size())}});
   }
   json times = json::object();
   for (const auto& [name, s] : r.stage_seconds) times[name] = s;
-  json j = {{"brainmatch_version", version()},
-            {"command_line", command_line},
-            {"atlas", fs::absolute(atlas.dir).string()},
-            {"alignment", {{"patient_to_atlas_matrix", matrix(r.alignment.transform.matrix())}, {"chosen_start", r.alignment.chosen}}},
-            {"levels", levels},
-            {"ribbon_painting", r.gated ? "gated by the atlas label extent (atlas ribbon coverage < 0.5)"
-                                        : "whole ribbon (atlas ribbon coverage >= 0.5)"},
-            {"deformation", {{"nodes", r.map.nodes().size()}, {"largest_node_translation_mm", r.map.largest_displacement()}}},
-            {"timings_seconds", times}};
+  json j = {
+      {"brainmatch_version", version()},
+      {"command_line", command_line},
+      {"atlas", fs::absolute(atlas.dir).string()},
+      {"alignment",
+       {{"patient_to_atlas_matrix", matrix(r.alignment.transform.matrix())},
+        {"chosen_start", r.alignment.chosen}}},
+      {"levels", levels},
+      {"ribbon_painting", r.gated ? "gated by the atlas label extent (atlas ribbon coverage < 0.5)"
+                                  : "whole ribbon (atlas ribbon coverage >= 0.5)"},
+      {"deformation",
+       {{"nodes", r.map.nodes().size()}, {"largest_node_translation_mm", r.map.largest_displacement()}}},
+      {"timings_seconds", times}};
   write_file_atomically(dir / "transfer.json", j.dump(2) + "\n");
 }
 

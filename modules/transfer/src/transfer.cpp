@@ -149,9 +149,10 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
   return out;
 }
 
-double ribbon_coverage(const volume::Volume& t1, const mesh::TriangleMesh& surface, const volume::Volume& labels,
-                       const PaintOptions& o) {
-  if (labels.voxels.size() != t1.voxels.size()) throw InvalidInputError("ribbon coverage: labels and T1 grids differ");
+double ribbon_coverage(const volume::Volume& t1, const mesh::TriangleMesh& surface,
+                       const volume::Volume& labels, const PaintOptions& o) {
+  if (labels.voxels.size() != t1.voxels.size())
+    throw InvalidInputError("ribbon coverage: labels and T1 grids differ");
   long long ribbon = 0, labelled = 0;
   for_each_ribbon_voxel(t1, surface, o, [&](std::size_t q, const Eigen::Vector3d&, int) {
     ++ribbon;

@@ -17,39 +17,17 @@
 #include "brainmatch/phantom/phantom.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
 #include "brainmatch/segmentation/segmentation.h"
+#include "brainmatch/testing/phantom_subject.h"
 
 using namespace brainmatch;
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Subject {
-  phantom::Phantom ph;
-  pipeline::SurfaceResult surface;
-  segmentation::HierarchicalSegmentation seg;
-};
+using Subject = brainmatch::testing::PhantomSubject;
 
 Subject make_subject(const phantom::PhantomOptions& po, const std::string& tag) {
-  Subject s;
-  s.ph = phantom::make_phantom(po);
-  const fs::path dir = fs::temp_directory_path() / ("bm_transfer_" + tag);
-  phantom::write_phantom(dir, s.ph, po);
-  pipeline::SurfaceOptions so;
-  so.quiet = true;
-  s.surface = pipeline::run_surface(dir / "t1.nii.gz", so);
-  fs::remove_all(dir);
-  s.seg = segmentation::segment_hierarchy(s.surface.hierarchy);
-  return s;
-}
-
-std::vector<int> concave_flags(const curvature::Curvature& c) {
-  std::vector<int> out;
-  for (auto cls : c.classes) out.push_back(curvature::is_concave(cls) ? 1 : 0);
-  return out;
-}
-
-matching::ClassedPoints classed(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
-  return {m.vertices, c.normals, concave_flags(c)};
+  return brainmatch::testing::make_phantom_subject(po, "bm_transfer_" + tag);
 }
 
 }  // namespace
@@ -92,16 +70,16 @@ TEST(Transfer, PlantedSulcusLabelsReachTheDeformedPhantom) {
       landmarks.emplace_back(patient.seg.levels[0].nodes[m.patient - 1].centroid,
                              atlas.seg.levels[0].nodes[m.atlas - 1].centroid);
     const auto map = matching::fit_deformation(
-        classed(patient.surface.hierarchy.levels[2].mesh, patient.seg.levels[2].curvature),
-        classed(atlas.surface.hierarchy.levels[2].mesh, atlas.seg.levels[2].curvature),
+        matching::classed_points(patient.surface.hierarchy.levels[2].mesh, patient.seg.levels[2].curvature),
+        matching::classed_points(atlas.surface.hierarchy.levels[2].mesh, atlas.seg.levels[2].curvature),
         levels.back().transform, landmarks);
     const auto& am = atlas.surface.hierarchy.levels[0].mesh;
     const auto atlas_labels =
         transfer::sample_vertex_labels(am, atlas.seg.levels[0].curvature.normals, atlas.ph.labels);
     const auto& pm = patient.surface.hierarchy.levels[0].mesh;
-    const auto patient_labels =
-        transfer::transfer_surface_labels(pm, concave_flags(patient.seg.levels[0].curvature), map, am,
-                                          concave_flags(atlas.seg.levels[0].curvature), atlas_labels);
+    const auto patient_labels = transfer::transfer_surface_labels(
+        pm, matching::concave_flags(patient.seg.levels[0].curvature), map, am,
+        matching::concave_flags(atlas.seg.levels[0].curvature), atlas_labels);
     // The truth on the patient surface, sampled the same way as the atlas's.
     const auto truth_labels =
         transfer::sample_vertex_labels(pm, patient.seg.levels[0].curvature.normals, patient.ph.labels);

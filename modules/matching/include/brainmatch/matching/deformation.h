@@ -5,8 +5,10 @@
 #include <memory>
 #include <vector>
 
+#include "brainmatch/curvature/curvature.h"
 #include "brainmatch/matching/alignment.h"
 #include "brainmatch/matching/nearest.h"
+#include "brainmatch/mesh/triangle_mesh.h"
 
 namespace brainmatch::matching {
 
@@ -26,7 +28,7 @@ class DeformationGraph {
   const std::vector<Eigen::Matrix3d>& affine() const { return affine_; }
   const std::vector<Eigen::Vector3d>& translation() const { return translation_; }
   //! Nearest nodes of y (pre-aligned point) and their weights, as apply() uses them.
-  void influence(const Eigen::Vector3d& y, std::vector<int>* nodes, std::vector<double>* weights) const;
+  void influence(const Eigen::Vector3d& y, std::vector<int>* idx, std::vector<double>* w) const;
   int neighbours() const { return neighbours_; }
   //! Largest |apply(x) - pre(x)| over the nodes: the non-rigid part's size.
   double largest_displacement() const;
@@ -34,7 +36,8 @@ class DeformationGraph {
  private:
   Similarity pre_;
   // Node positions and their k-d tree, shared by copies (the tree points into the vector).
-  std::shared_ptr<const std::vector<Eigen::Vector3d>> nodes_ = std::make_shared<const std::vector<Eigen::Vector3d>>();
+  std::shared_ptr<const std::vector<Eigen::Vector3d>> nodes_ =
+      std::make_shared<const std::vector<Eigen::Vector3d>>();
   std::shared_ptr<const NearestPoints> tree_;
   std::vector<Eigen::Matrix3d> affine_;
   std::vector<Eigen::Vector3d> translation_;
@@ -62,6 +65,11 @@ struct ClassedPoints {
   std::vector<Eigen::Vector3d> normals;
   std::vector<int> cls;
 };
+
+//! 1 for concave vertices (Kdir . n > 0), 0 for convex ones.
+std::vector<int> concave_flags(const curvature::Curvature& c);
+//! A mesh's vertices with their curvature normals and concave/convex classes.
+ClassedPoints classed_points(const mesh::TriangleMesh& m, const curvature::Curvature& c);
 
 //! Fits the graph that carries `moving` onto `fixed`: landmark pairs (moving point -> fixed
 //! point, e.g. matched sulcus centroids) plus dense point-to-plane pairs from each moving

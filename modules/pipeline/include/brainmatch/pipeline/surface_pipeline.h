@@ -21,7 +21,8 @@ struct SurfaceOptions {
   volume::IsovalueOptions isovalue;
   hierarchy::HierarchyOptions hierarchy;
   bool quiet = false;  //!< no progress on stderr
-  int threads = 0;     //!< worker threads (marching cubes, pictures); 0: one per core. Outputs never depend on it.
+  int threads =
+      0;  //!< worker threads (marching cubes, pictures); 0: one per core. Outputs never depend on it.
   void validate() const;
 };
 

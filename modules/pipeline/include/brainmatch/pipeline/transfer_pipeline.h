@@ -39,15 +39,15 @@ struct AtlasBuildOptions {
 //! the ribbon) and manifest.json (format version, options, input CRC-32s, brainmatch
 //! version). The label volume must share the T1's grid (InvalidInputError otherwise).
 void build_atlas(const std::filesystem::path& t1, const std::filesystem::path& labels,
-                 const std::filesystem::path& lut, const std::filesystem::path& out, const AtlasBuildOptions& o,
-                 const std::string& command_line);
+                 const std::filesystem::path& lut, const std::filesystem::path& out,
+                 const AtlasBuildOptions& o, const std::string& command_line);
 
 //! A loaded atlas. Curvature is recomputed from the stored surfaces (deterministic).
 struct Atlas {
   std::filesystem::path dir;
-  std::vector<mesh::TriangleMesh> meshes;  //!< per level
+  std::vector<mesh::TriangleMesh> meshes;               //!< per level
   segmentation::HierarchicalSegmentation segmentation;  //!< curvature and nodes per level
-  std::vector<int> vertex_labels;                        //!< level 0
+  std::vector<int> vertex_labels;                       //!< level 0
   volume::Volume labels;
   std::vector<LutEntry> lut;
   double ribbon_coverage = 1.0;  //!< manifest: share of the atlas ribbon its labels cover
@@ -77,7 +77,8 @@ struct TransferResult {
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
 
-TransferResult run_transfer(const std::filesystem::path& patient, const Atlas& atlas, const TransferOptions& o);
+TransferResult run_transfer(const std::filesystem::path& patient, const Atlas& atlas,
+                            const TransferOptions& o);
 
 //! Writes everything write_segment_outputs() writes, plus labels/dseg.nii.gz, labels/dseg.tsv,
 //! label/level-0.atlas.label.gii, match/level-K.tsv, stats.tsv, qc/level-0-atlas-labels.png

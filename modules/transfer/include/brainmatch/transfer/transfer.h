@@ -64,8 +64,8 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
 //! T1's grid, labels: near 1 for a parcellation of the whole cortex (DKT, AAL), small for
 //! an atlas that labels only some structures (the phantom's planted sulci). transfer gates
 //! the painting by the atlas extent only for the latter.
-double ribbon_coverage(const volume::Volume& t1, const mesh::TriangleMesh& surface, const volume::Volume& labels,
-                       const PaintOptions& options);
+double ribbon_coverage(const volume::Volume& t1, const mesh::TriangleMesh& surface,
+                       const volume::Volume& labels, const PaintOptions& options);
 
 //! Dice per label value (1..max_label) between two label volumes of one grid; labels absent
 //! from both give NaN.

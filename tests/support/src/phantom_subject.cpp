@@ -1,0 +1,21 @@
+#include "brainmatch/testing/phantom_subject.h"
+
+#include <filesystem>
+
+namespace brainmatch::testing {
+
+PhantomSubject make_phantom_subject(const phantom::PhantomOptions& options, const std::string& tag) {
+  namespace fs = std::filesystem;
+  PhantomSubject s;
+  s.ph = phantom::make_phantom(options);
+  const fs::path dir = fs::temp_directory_path() / ("bm_subject_" + tag);
+  phantom::write_phantom(dir, s.ph, options);
+  pipeline::SurfaceOptions so;
+  so.quiet = true;
+  s.surface = pipeline::run_surface(dir / "t1.nii.gz", so);
+  fs::remove_all(dir);
+  s.seg = segmentation::segment_hierarchy(s.surface.hierarchy);
+  return s;
+}
+
+}  // namespace brainmatch::testing
