@@ -78,7 +78,7 @@ struct IcpOutcome {
 
 IcpOutcome run_icp(const std::vector<Eigen::Vector3d>& sample,
                    const std::vector<Eigen::Vector3d>& sample_normals, const OrientedPoints& fixed,
-                   const NearestPoints& tree, Similarity start, const AlignmentOptions& o) {
+                   const NearestPoints& tree, const Similarity& start, const AlignmentOptions& o) {
   IcpOutcome out;
   SimilarityParameters params(start);
   std::vector<std::pair<double, int>> order(sample.size());
