@@ -8,7 +8,6 @@
 #include <map>
 #include <queue>
 #include <tuple>
-#include <unordered_map>
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/mesh/adjacency.h"
@@ -29,49 +28,6 @@ void SegmentOptions::validate() const {
 }
 
 namespace {
-
-// Nearest-point queries on a fixed point set through a uniform grid.
-class PointGrid {
- public:
-  PointGrid(const std::vector<Eigen::Vector3d>& points, double cell) : points_(points), cell_(cell) {
-    for (std::size_t i = 0; i < points.size(); ++i)
-      cells_[key(cell_of(points[i]))].push_back(static_cast<int>(i));
-  }
-  // Distance to the nearest point (infinity when the set is empty).
-  double nearest(const Eigen::Vector3d& p) const {
-    if (points_.empty()) return std::numeric_limits<double>::infinity();
-    const Eigen::Vector3i c = cell_of(p);
-    double best = std::numeric_limits<double>::infinity();
-    for (int r = 0;; ++r) {
-      // Points in rings beyond r are at least (r - 1) * cell away... stop when that exceeds best.
-      if (r > 0 && (r - 1) * cell_ > best) break;
-      for (int dx = -r; dx <= r; ++dx)
-        for (int dy = -r; dy <= r; ++dy)
-          for (int dz = -r; dz <= r; ++dz) {
-            if (std::max({std::abs(dx), std::abs(dy), std::abs(dz)}) != r) continue;
-            const auto it = cells_.find(key(c + Eigen::Vector3i(dx, dy, dz)));
-            if (it == cells_.end()) continue;
-            for (int i : it->second) best = std::min(best, (points_[i] - p).norm());
-          }
-      if (r > 2000) break;
-    }
-    return best;
-  }
-
- private:
-  Eigen::Vector3i cell_of(const Eigen::Vector3d& p) const {
-    return Eigen::Vector3i(static_cast<int>(std::floor(p[0] / cell_)),
-                           static_cast<int>(std::floor(p[1] / cell_)),
-                           static_cast<int>(std::floor(p[2] / cell_)));
-  }
-  static long long key(const Eigen::Vector3i& c) {
-    return ((static_cast<long long>(c[0]) + (1 << 20)) << 42) |
-           ((static_cast<long long>(c[1]) + (1 << 20)) << 21) | (static_cast<long long>(c[2]) + (1 << 20));
-  }
-  const std::vector<Eigen::Vector3d>& points_;
-  double cell_;
-  std::unordered_map<long long, std::vector<int>> cells_;
-};
 
 // Area-weighted 1-ring averaging of a per-vertex field.
 std::vector<double> smooth_field(std::vector<double> f, const std::vector<double>& area,
@@ -191,8 +147,9 @@ std::vector<int> grow_regions(const std::vector<char>& member, const std::vector
 }
 
 // Node attributes. Position, area, normal and shape are measured on the finest surface (the
-// level-0 vertices whose representative lies in the sulcus), which the coarse mesh only
-// approximates; the depth is the largest distance of those vertices below the convex hull.
+// level-0 vertices `fine_sulcus` assigns to the sulcus, see segment_hierarchy), which the
+// coarse mesh only approximates; the depth is the largest distance of those vertices below
+// the convex hull.
 std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const std::vector<int>& sulcus,
                                        const std::vector<int>& parent_of, int count,
                                        const mesh::TriangleMesh& fine, const curvature::Curvature& fine_c,
