@@ -178,13 +178,12 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
   for (auto& m : a) m = {1, 0, 0, 0, 1, 0, 0, 0, 1};
   // Node neighbourhoods for the smoothness term: each node's `neighbours` nearest nodes.
   std::vector<std::vector<int>> near(static_cast<std::size_t>(nn));
-  for (int j = 0; j < nn; ++j) {
-    std::vector<std::pair<double, int>> d;
-    for (int k = 0; k < nn; ++k)
-      if (k != j) d.emplace_back((graph.nodes()[k] - graph.nodes()[j]).squaredNorm(), k);
-    const int take = std::min<int>(o.neighbours, static_cast<int>(d.size()));
-    std::partial_sort(d.begin(), d.begin() + take, d.end());
-    for (int i = 0; i < take; ++i) near[j].push_back(d[i].second);
+  if (nn > 1) {
+    const NearestPoints node_tree(graph.nodes());
+    for (int j = 0; j < nn; ++j) {
+      for (const auto& [k, d2] : node_tree.nearest(graph.nodes()[j], std::min(o.neighbours + 1, nn)))
+        if (k != j) near[j].push_back(k);
+    }
   }
   // Same-class trees of the fixed surface.
   std::vector<Eigen::Vector3d> fixed_pts[2];
@@ -219,11 +218,14 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     problem.AddResidualBlock(
         cost, new ceres::ScaledLoss(new ceres::HuberLoss(o.huber_mm), weight, ceres::TAKE_OWNERSHIP), blocks);
   };
-  for (int outer = 0; outer < o.outer_iterations; ++outer) {
+  const auto sync = [&] {  // the parameter blocks into the graph
     for (int k = 0; k < nn; ++k) {
       graph.affine()[k] = Eigen::Map<const Eigen::Matrix3d>(a[k].data());
       graph.translation()[k] = Eigen::Vector3d(t[k][0], t[k][1], t[k][2]);
     }
+  };
+  for (int outer = 0; outer < o.outer_iterations; ++outer) {
+    sync();
     ceres::Problem problem;
     for (int j = 0; j < nn; ++j) {
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Rigidity, 6, 9>(new Rigidity),
@@ -263,10 +265,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     ceres::Solve(so, &problem, &summary);
     if (!summary.IsSolutionUsable()) throw SolverError("deformation: Ceres failed: " + summary.BriefReport());
   }
-  for (int k = 0; k < nn; ++k) {
-    graph.affine()[k] = Eigen::Map<const Eigen::Matrix3d>(a[k].data());
-    graph.translation()[k] = Eigen::Vector3d(t[k][0], t[k][1], t[k][2]);
-  }
+  sync();
   return graph;
 }
 
