@@ -25,10 +25,10 @@ void SegmentJobOptions::validate() const {
   segment.validate();
 }
 
-SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& options) {
+SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& options, volume::Volume* original) {
   options.validate();
   SegmentResult r;
-  r.surface = run_surface(image, options.surface);
+  r.surface = run_surface(image, options.surface, nullptr, original);
   StageTimer timer(options.surface.quiet);
   timer.begin("segment");
   r.segmentation = segmentation::segment_hierarchy(r.surface.hierarchy, options.segment);

@@ -79,8 +79,8 @@ void check_output_folder(const fs::path& dir) {
   }
 }
 
-SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options,
-                          volume::Volume* smoothed_out) {
+SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, volume::Volume* smoothed_out,
+                          volume::Volume* original_out) {
   options.validate();
   StageTimer timer(options.quiet);
   SurfaceResult r;
@@ -100,6 +100,7 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options,
   timer.begin("isovalue");
   r.isovalue = volume::choose_isovalue(original, smoothed, options.isovalue);
   timer.end("iso " + std::to_string(r.isovalue.iso) + " (" + r.isovalue.method + ")");
+  if (original_out) *original_out = std::move(original);
   original = volume::Volume{};  // release memory early
 
   timer.begin("marching_cubes");

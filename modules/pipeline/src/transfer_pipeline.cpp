@@ -161,6 +161,7 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
   check_output_folder(out);
   const auto lut = read_lut(lut_path);
   const volume::Volume labels = volume::read_volume(labels_path);
+  // Both read before any work, so that a label map on another grid fails at once.
   const volume::Volume image = volume::read_volume(t1, o.segment.surface.read);
   if (!same_grid(labels.geometry, image.geometry)) {
     throw InvalidInputError(
@@ -282,7 +283,8 @@ Atlas load_atlas(const fs::path& dir) {
 
 TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const TransferOptions& o) {
   TransferResult r;
-  r.patient = run_segment(patient, o.segment);
+  volume::Volume t1;  // the patient image as read, for the ribbon painting
+  r.patient = run_segment(patient, o.segment, &t1);
   const auto& ps = r.patient.segmentation;
   const int levels = static_cast<int>(ps.levels.size());
   if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
@@ -324,7 +326,6 @@ TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const T
   r.vertex_labels = transfer::transfer_surface_labels(
       pm[0].mesh, matching::concave_flags(ps.levels[0].curvature), r.map, atlas.meshes[0],
       matching::concave_flags(atlas.segmentation.levels[0].curvature), atlas.vertex_labels, o.surface);
-  const volume::Volume t1 = volume::read_volume(patient, o.segment.surface.read);
   transfer::PaintOptions paint = o.paint;
   paint.ribbon_low =
       0.5 * r.patient.surface.isovalue.pial;  // inside the brain; the atlas gate decides about CSF

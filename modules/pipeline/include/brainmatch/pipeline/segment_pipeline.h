@@ -25,7 +25,9 @@ struct SegmentResult {
 };
 
 //! Runs the surface job, then segments every level (stage timings on stderr).
-SegmentResult run_segment(const std::filesystem::path& image, const SegmentJobOptions& options);
+//! `original`, when not null, receives the image as read (for jobs that need its intensities).
+SegmentResult run_segment(const std::filesystem::path& image, const SegmentJobOptions& options,
+                          volume::Volume* original = nullptr);
 
 //! Writes everything write_surface_outputs() writes, plus per level K
 //! label/level-K.{classes,sulci,gyri}.label.gii, shape/level-K.curv.shape.gii,

@@ -41,9 +41,10 @@ struct SurfaceResult {
 };
 
 //! Reads and checks the image (InvalidInputError before anything else happens), then runs the
-//! stages. The smoothed volume is returned through `smoothed` when not null.
+//! stages. The smoothed volume is returned through `smoothed` and the image as read through
+//! `original` when not null (otherwise the image is released after the isovalue).
 SurfaceResult run_surface(const std::filesystem::path& image, const SurfaceOptions& options,
-                          volume::Volume* smoothed = nullptr);
+                          volume::Volume* smoothed = nullptr, volume::Volume* original = nullptr);
 
 //! Writes DIR/surf/level-K.surf.gii and DIR/run.json (each file atomically).
 void write_surface_outputs(const std::filesystem::path& dir, const SurfaceResult& result,
