@@ -41,6 +41,13 @@ std::vector<double> parse_list(const std::string& text, const std::string& optio
   return out;
 }
 
+// --levels "100,50,20,8" (percentages) into the hierarchy's vertex fractions; empty: keep.
+void apply_levels(const std::string& levels, hierarchy::HierarchyOptions* h) {
+  if (levels.empty()) return;
+  h->fractions.clear();
+  for (double p : parse_list(levels, "--levels")) h->fractions.push_back(p / 100.0);
+}
+
 std::string joined(const std::vector<std::string>& args) {
   std::string s = "brainmatch";
   for (const auto& a : args) s += " " + a;
@@ -94,10 +101,7 @@ int surface_command(const ImageArgs& a, const std::string& iso, const std::strin
     if (v.size() != 1) throw InvalidInputError("--iso takes one value for the surface command");
     o.isovalue.iso = v[0];
   }
-  if (!levels.empty()) {
-    o.hierarchy.fractions.clear();
-    for (double p : parse_list(levels, "--levels")) o.hierarchy.fractions.push_back(p / 100.0);
-  }
+  apply_levels(levels, &o.hierarchy);
   o.validate();
   pipeline::check_output_folder(a.out);
   const auto result = pipeline::run_surface(a.image, o);
@@ -112,11 +116,7 @@ int compare_command(const std::string& a, const std::string& b, const std::strin
   pipeline::CompareOptions o;
   o.segment.pictures = false;
   o.segment.surface.quiet = true;
-  if (!levels.empty()) {
-    o.segment.surface.hierarchy.fractions.clear();
-    for (double p : parse_list(levels, "--levels"))
-      o.segment.surface.hierarchy.fractions.push_back(p / 100.0);
-  }
+  apply_levels(levels, &o.segment.surface.hierarchy);
   pipeline::check_output_folder(out);
   const auto r = pipeline::run_compare(a, b, o);
   pipeline::write_compare_outputs(out, r, command_line);
@@ -143,11 +143,7 @@ int atlas_build_command(const std::string& t1, const std::string& labels, const 
                         const std::string& out, const std::string& levels, const std::string& command_line) {
   pipeline::AtlasBuildOptions o;
   o.segment.surface.quiet = false;
-  if (!levels.empty()) {
-    o.segment.surface.hierarchy.fractions.clear();
-    for (double p : parse_list(levels, "--levels"))
-      o.segment.surface.hierarchy.fractions.push_back(p / 100.0);
-  }
+  apply_levels(levels, &o.segment.surface.hierarchy);
   pipeline::build_atlas(t1, labels, lut, out, o, command_line);
   std::fprintf(
       stderr, "[brainmatch] atlas written to %s/ (manifest.json, labels.nii.gz, lut.tsv, surfaces, graphs)\n",
@@ -183,10 +179,7 @@ int segment_command(const ImageArgs& a, const std::string& iso, const std::strin
     if (v.size() != 1) throw InvalidInputError("--iso takes one value for the segment command");
     o.surface.isovalue.iso = v[0];
   }
-  if (!levels.empty()) {
-    o.surface.hierarchy.fractions.clear();
-    for (double p : parse_list(levels, "--levels")) o.surface.hierarchy.fractions.push_back(p / 100.0);
-  }
+  apply_levels(levels, &o.surface.hierarchy);
   o.validate();
   pipeline::check_output_folder(a.out);
   const auto result = pipeline::run_segment(a.image, o);
