@@ -122,14 +122,8 @@ TEST(Alignment, RecoversAKnownSimilarityOfAPhantomSurface) {
 TEST(Matching, CoarseNodesOfADeformedPhantomFindTheirPlantedCounterparts) {
   int planted = 0, correct = 0;
   for (const std::uint64_t seed : {3u, 8u, 21u}) {
-    phantom::PhantomOptions a;
-    a.seed = seed;
-    a.sulci = 16;
-    phantom::PhantomOptions p = a;
-    p.deform_mm = 8;
-    p.spacing = {1.3, 1.5, 1.8};
-    p.oblique_deg = 20;
-    p.noise = 0.03;
+    const phantom::PhantomOptions a = brainmatch::testing::atlas_phantom_options(seed);
+    phantom::PhantomOptions p = brainmatch::testing::deformed_patient_options(a);
     p.bias = 0.05;
     const Subject atlas = make_subject(a, "atlas" + std::to_string(seed));
     const Subject patient = make_subject(p, "patient" + std::to_string(seed));
@@ -204,14 +198,8 @@ TEST(Matching, CoarseNodesOfADeformedPhantomFindTheirPlantedCounterparts) {
 // The deformation graph against the known map: atlas = the template frame (no deformation),
 // so the true patient-to-atlas map is the inverse of the patient's phantom deformation.
 TEST(Deformation, CarriesADeformedPhantomOntoItsTemplate) {
-  phantom::PhantomOptions a;
-  a.seed = 8;
-  a.sulci = 16;
-  phantom::PhantomOptions p = a;
-  p.deform_mm = 8;
-  p.spacing = {1.3, 1.5, 1.8};
-  p.oblique_deg = 20;
-  p.noise = 0.03;
+  const phantom::PhantomOptions a = brainmatch::testing::atlas_phantom_options(8);
+  const phantom::PhantomOptions p = brainmatch::testing::deformed_patient_options(a);
   const Subject atlas = make_subject(a, "datlas");
   const Subject patient = make_subject(p, "dpatient");
   const int coarse = static_cast<int>(atlas.seg.levels.size()) - 1;

@@ -49,14 +49,8 @@ TEST(Transfer, DiceIsOneForIdenticalMapsAndZeroForDisjoint) {
 TEST(Transfer, PlantedSulcusLabelsReachTheDeformedPhantom) {
   std::vector<double> all;
   for (const std::uint64_t seed : {3u, 40u}) {
-    phantom::PhantomOptions a;
-    a.seed = seed;
-    a.sulci = 16;
-    phantom::PhantomOptions p = a;
-    p.deform_mm = 8;
-    p.spacing = {1.3, 1.5, 1.8};
-    p.oblique_deg = 20;
-    p.noise = 0.03;
+    const phantom::PhantomOptions a = brainmatch::testing::atlas_phantom_options(seed);
+    const phantom::PhantomOptions p = brainmatch::testing::deformed_patient_options(a);
     const Subject atlas = make_subject(a, "atlas" + std::to_string(seed));
     const Subject patient = make_subject(p, "patient" + std::to_string(seed));
     const int coarse = static_cast<int>(atlas.seg.levels.size()) - 1;

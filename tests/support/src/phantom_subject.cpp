@@ -4,6 +4,22 @@
 
 namespace brainmatch::testing {
 
+phantom::PhantomOptions atlas_phantom_options(std::uint64_t seed, int sulci) {
+  phantom::PhantomOptions a;
+  a.seed = seed;
+  a.sulci = sulci;
+  return a;
+}
+
+phantom::PhantomOptions deformed_patient_options(const phantom::PhantomOptions& atlas) {
+  phantom::PhantomOptions p = atlas;
+  p.deform_mm = 8;
+  p.spacing = {1.3, 1.5, 1.8};
+  p.oblique_deg = 20;
+  p.noise = 0.03;
+  return p;
+}
+
 PhantomSubject make_phantom_subject(const phantom::PhantomOptions& options, const std::string& tag) {
   namespace fs = std::filesystem;
   PhantomSubject s;
