@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "brainmatch/cohort/cohort.h"
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/png.h"
@@ -236,6 +237,50 @@ int isovalue_check_command(const ImageArgs& a, const std::string& iso) {
   return 0;
 }
 
+struct CohortArgs {
+  std::string input, out, collect, atlas, engine = "local", surface = "white", levels;
+  std::vector<std::string> participants;
+  int jobs = 0, threads = 0;
+  double smooth_sigma = 0;
+  bool no_smooth = false, no_pictures = false, force = false;
+  cohort::SlurmOptions slurm;
+};
+
+int cohort_command(const CohortArgs& a, const std::string& command_line) {
+  if (!a.collect.empty()) {
+    const auto plan = cohort::read_plan(a.collect);
+    const auto c = cohort::collect(plan, a.jobs > 0 ? a.jobs : 0);
+    std::fprintf(stderr,
+                 "[brainmatch] cohort: %d complete, %d failed, %d stale, %d missing; %d graph pairs compared in "
+                 "%.1f s; group tables in %s/group/\n",
+                 c.complete, c.failed, c.stale, c.missing, c.pairs, c.similarity_seconds, plan.out.c_str());
+    return c.complete == static_cast<int>(plan.subjects.size()) ? 0 : 1;
+  }
+  if (a.input.empty() || a.out.empty())
+    throw InvalidInputError("cohort needs INPUT (a BIDS folder or a TSV list) and -o OUT, or --collect OUT");
+  cohort::CohortOptions o;
+  o.atlas = a.atlas.empty() ? default_atlas_dir() : fs::path(a.atlas);
+  o.surface = a.surface;
+  o.smooth = !a.no_smooth;
+  o.smooth_sigma_mm = a.smooth_sigma;
+  o.pictures = !a.no_pictures;
+  if (!a.levels.empty()) o.levels = parse_list(a.levels, "--levels");
+  if (a.jobs < 0) throw InvalidInputError("--jobs must be positive (0: one per core)");
+  if (a.engine == "slurm" && !a.slurm.dry_run) cohort::check_slurm_available();
+  const auto plan = cohort::make_plan(a.input, a.out, a.participants, o, command_line);
+  cohort::write_plan(plan);
+  if (a.engine == "slurm") {
+    cohort::SlurmOptions s = a.slurm;
+    s.force = a.force;
+    return cohort::run_slurm(plan, s);
+  }
+  cohort::LocalOptions l;
+  l.jobs = a.jobs;
+  l.threads = a.threads;
+  l.force = a.force;
+  return cohort::run_local(plan, l);
+}
+
 }  // namespace
 
 int run(const std::vector<std::string>& args) {
@@ -331,6 +376,50 @@ int run(const std::vector<std::string>& args) {
                            "atlas folder (default: the Colin27/AAL atlas scripts/setup builds)");
   transfer_cmd->add_flag("--no-pictures", transfer_no_pictures, "do not render qc/ pictures");
 
+  CohortArgs cohort_args;
+  auto* cohort_cmd = app.add_subcommand(
+      "cohort", "transfer over a BIDS dataset or a TSV list, locally or on Slurm, with group tables");
+  cohort_cmd->add_option("INPUT", cohort_args.input, "BIDS dataset folder, or TSV with columns subject_id and path");
+  cohort_cmd->add_option("-o,--output", cohort_args.out, "output folder (BIDS derivatives)");
+  cohort_cmd->add_option("--collect", cohort_args.collect,
+                         "only build OUT/group/ from the subjects done so far (after a Slurm run)");
+  cohort_cmd->add_option("--participant-label", cohort_args.participants, "subjects to run (01 or sub-01), default all")
+      ->delimiter(',');
+  cohort_cmd->add_option("--atlas", cohort_args.atlas, "atlas folder (default: the Colin27/AAL atlas)");
+  cohort_cmd->add_option("--engine", cohort_args.engine, "local (default) or slurm")
+      ->check(CLI::IsMember({"local", "slurm"}));
+  cohort_cmd->add_option("--jobs", cohort_args.jobs, "local worker processes (default: one per core)");
+  cohort_cmd->add_option("--threads", cohort_args.threads, "threads per worker (default: cores / jobs)");
+  cohort_cmd->add_flag("--force", cohort_args.force, "redo subjects that are already complete");
+  cohort_cmd->add_flag("--no-pictures", cohort_args.no_pictures, "do not render qc/ pictures");
+  cohort_cmd->add_option("--surface", cohort_args.surface, "white (default) or pial")
+      ->check(CLI::IsMember({"white", "pial"}));
+  cohort_cmd->add_option("--smooth-sigma", cohort_args.smooth_sigma, "Gaussian sigma in mm (default 3x3x3 discrete)");
+  cohort_cmd->add_flag("--no-smooth", cohort_args.no_smooth, "do not smooth the volumes");
+  cohort_cmd->add_option("--levels", cohort_args.levels, "vertex percentages of the levels (default 100,50,20,8)");
+  cohort_cmd->add_option("--slurm-partition", cohort_args.slurm.partition, "partition (default: the cluster's)");
+  cohort_cmd->add_option("--slurm-time", cohort_args.slurm.time, "time limit per subject (default 01:00:00)");
+  cohort_cmd->add_option("--slurm-mem", cohort_args.slurm.mem, "memory per subject (default 4G)");
+  cohort_cmd->add_option("--slurm-cpus", cohort_args.slurm.cpus, "CPUs (and threads) per subject (default 1)");
+  cohort_cmd->add_option("--slurm-throttle", cohort_args.slurm.throttle,
+                         "at most this many subjects at once (sbatch --array=...%K; default no limit)");
+  cohort_cmd->add_option("--sbatch-arg", cohort_args.slurm.sbatch_args,
+                         "extra sbatch option, repeatable, e.g. --sbatch-arg=--qos=long")
+      ->allow_extra_args(false);
+  cohort_cmd->add_flag("--wait", cohort_args.slurm.wait, "wait for the Slurm array, then build the group tables");
+  cohort_cmd->add_flag("--dry-run", cohort_args.slurm.dry_run, "only write OUT/code/cohort.sbatch");
+
+  std::string task_out;
+  std::size_t task_index = 0;
+  int task_threads = 1;
+  bool task_force = false;
+  auto* task_cmd = app.add_subcommand("cohort-task", "one subject of a cohort (run by the cohort engines)");
+  task_cmd->group("");  // internal: not listed in --help
+  task_cmd->add_option("OUT", task_out, "cohort output folder")->required();
+  task_cmd->add_option("INDEX", task_index, "subject index in OUT/code/cohort.json")->required();
+  task_cmd->add_option("--threads", task_threads, "threads");
+  task_cmd->add_flag("--force", task_force, "redo a complete subject");
+
   std::vector<std::string> reversed(args.rbegin(), args.rend());
   try {
     app.parse(reversed);
@@ -345,6 +434,8 @@ int run(const std::vector<std::string>& args) {
       return atlas_build_command(atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels, joined(args));
     if (*transfer_cmd)
       return transfer_command(transfer_args, transfer_atlas, transfer_no_pictures, joined(args));
+    if (*cohort_cmd) return cohort_command(cohort_args, joined(args));
+    if (*task_cmd) return cohort::run_task(task_out, task_index, task_threads, task_force);
     if (*compare) return compare_command(compare_a, compare_b, compare_out, compare_levels, joined(args));
     if (*segment) {
       segment_options.pictures = !no_pictures;

@@ -28,6 +28,20 @@ Eigen::Matrix4d Similarity::matrix() const {
   return m;
 }
 
+Similarity Similarity::from_matrix(const Eigen::Matrix4d& m) {
+  const Eigen::Matrix3d a = m.topLeftCorner<3, 3>();
+  const double det = a.determinant();
+  Similarity s;
+  s.scale = std::cbrt(det);
+  if (!(det > 0) || !std::isfinite(det) || m.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
+    throw InvalidInputError("similarity: the 4x4 matrix is not a similarity (positive scale times a rotation)");
+  s.rotation = a / s.scale;
+  if (!(s.rotation.transpose() * s.rotation).isApprox(Eigen::Matrix3d::Identity(), 1e-6))
+    throw InvalidInputError("similarity: the 4x4 matrix has shear or anisotropic scale, not a similarity");
+  s.translation = m.topRightCorner<3, 1>();
+  return s;
+}
+
 void AlignmentOptions::validate() const {
   if (samples < 10) throw InvalidInputError("alignment: samples must be at least 10");
   if (max_iterations < 1) throw InvalidInputError("alignment: max_iterations must be at least 1");
@@ -168,6 +182,7 @@ AlignmentResult align_surfaces(const OrientedPoints& moving, const OrientedPoint
   };
   AlignmentResult result;
   double best = -std::numeric_limits<double>::infinity();
+  if (o.initial) starts.resize(1);
   for (const auto& deg : starts) {
     const double angle = deg.norm() * M_PI / 180.0;
     Similarity start;
@@ -175,6 +190,7 @@ AlignmentResult align_surfaces(const OrientedPoints& moving, const OrientedPoint
                                : Eigen::Matrix3d::Identity();
     start.scale = scale0;
     start.translation = cf - scale0 * (start.rotation * cm);
+    if (o.initial) start = *o.initial;
     const IcpOutcome icp = run_icp(sample, sample_normals, fixed, tree, start, o);
     if (!icp.usable) continue;
     AlignmentStart s;

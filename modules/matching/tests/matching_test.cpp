@@ -11,6 +11,7 @@
 #include <numeric>
 #include <random>
 
+#include "brainmatch/core/error.h"
 #include "brainmatch/curvature/curvature.h"
 #include "brainmatch/matching/alignment.h"
 #include "brainmatch/matching/deformation.h"
@@ -57,6 +58,15 @@ TEST(Similarity, InverseUndoesApply) {
   const Eigen::Vector3d x(10, 20, -5);
   EXPECT_LT((s.inverse().apply(s.apply(x)) - x).norm(), 1e-12);
   EXPECT_LT((s.matrix() * x.homogeneous()).head<3>().isApprox(s.apply(x)) ? 0 : 1, 1);
+  const matching::Similarity back = matching::Similarity::from_matrix(s.matrix());
+  EXPECT_NEAR(back.scale, 1.13, 1e-12);
+  EXPECT_LT((back.apply(x) - s.apply(x)).norm(), 1e-9);
+  Eigen::Matrix4d sheared = s.matrix();
+  sheared(0, 1) += 0.2;
+  EXPECT_THROW(matching::Similarity::from_matrix(sheared), InvalidInputError);
+  Eigen::Matrix4d mirrored = s.matrix();
+  mirrored.col(0) *= -1;
+  EXPECT_THROW(matching::Similarity::from_matrix(mirrored), InvalidInputError);
 }
 
 namespace {
@@ -113,6 +123,20 @@ TEST(Alignment, RecoversAKnownSimilarityOfAPhantomSurface) {
               r.starts.size(), r.chosen, r.starts[r.chosen].score, worst, r.transform.scale);
   EXPECT_LT(worst, 0.5);
   EXPECT_NEAR(r.transform.scale, 1 / 1.08, 2e-3);
+
+  // From a known good guess (the truth off by 4 degrees and 3 mm) a single start suffices.
+  matching::AlignmentOptions o;
+  matching::Similarity guess = want;
+  guess.rotation = shapes::rotation(4, {0, 1, 1}) * guess.rotation;
+  guess.translation += Eigen::Vector3d(3, 0, -1);
+  o.initial = guess;
+  const auto g = matching::align_surfaces(moving, fixed, o);
+  ASSERT_EQ(g.starts.size(), 1u);
+  double worst_guess = 0;
+  for (std::size_t i = 0; i < moving.points.size(); i += 50)
+    worst_guess = std::max(worst_guess, (g.transform.apply(moving.points[i]) - want.apply(moving.points[i])).norm());
+  std::printf("alignment from a guess: worst point error %.3f mm\n", worst_guess);
+  EXPECT_LT(worst_guess, 0.5);
 }
 
 // Atlas: a phantom without deformation on a 1.5 mm grid. Patient: the same anatomy (seed)

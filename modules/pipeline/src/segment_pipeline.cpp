@@ -1,6 +1,7 @@
 #include "brainmatch/pipeline/segment_pipeline.h"
 
 #include <atomic>
+#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -9,6 +10,7 @@
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
+#include "brainmatch/curvature/curvature.h"
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/render/render.h"
 #include "brainmatch/segmentation/graph.h"
@@ -204,6 +206,57 @@ void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const Se
   }
   j["timings_seconds"]["write_outputs"] = write_seconds;
   write_file_atomically(dir / "run.json", j.dump(2) + "\n");
+}
+
+int stored_levels(const fs::path& dir) {
+  int k = 0;
+  while (fs::exists(dir / "surf" / ("level-" + std::to_string(k) + ".surf.gii"))) ++k;
+  return k;
+}
+
+StoredLevel load_stored_level(const fs::path& dir, int k, const std::string& remedy) {
+  const std::string K = std::to_string(k);
+  StoredLevel out;
+  const fs::path surf = dir / "surf" / ("level-" + K + ".surf.gii");
+  if (!fs::exists(surf)) throw InvalidInputError(surf.string() + ": missing; " + remedy);
+  out.mesh = mesh::gifti_to_surface(mesh::read_gifti(surf), surf);
+  auto& level = out.level;
+  level.curvature = curvature::compute_curvature(out.mesh);
+  const fs::path gpath = dir / "graph" / ("level-" + K + ".json");
+  std::ifstream in(gpath, std::ios::binary);
+  if (!in) throw InvalidInputError(gpath.string() + ": the sulcus graph is missing; " + remedy);
+  json g;
+  try {
+    g = json::parse(in);
+    const auto vec = [](const json& v) {
+      return Eigen::Vector3d(v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>());
+    };
+    for (const auto& n : g.at("nodes")) {
+      segmentation::SulcusNode node;
+      node.id = n.at("id");
+      node.centroid = vec(n.at("centroid"));
+      node.area_mm2 = n.at("area_mm2");
+      node.vertex_count = n.at("vertex_count");
+      node.mean_normal = vec(n.at("mean_normal"));
+      node.principal_direction = vec(n.at("principal_direction"));
+      node.extent_mm = n.at("extent_mm");
+      node.depth_mm = n.at("depth_mm");
+      node.parent = n.at("parent");
+      if (node.id != static_cast<int>(level.nodes.size()) + 1)
+        throw InvalidInputError(gpath.string() + ": sulcus ids are not 1..N in order; " + remedy);
+      level.nodes.push_back(node);
+    }
+    for (const auto& e : g.at("edges")) {
+      segmentation::SulcusEdge edge;
+      edge.a = e.at("source");
+      edge.b = e.at("target");
+      edge.steps = e.at("steps");
+      level.edges.push_back(edge);
+    }
+  } catch (const json::exception& e) {
+    throw InvalidInputError(gpath.string() + ": not a brainmatch sulcus graph (" + e.what() + "); " + remedy);
+  }
+  return out;
 }
 
 }  // namespace brainmatch::pipeline

@@ -1,7 +1,5 @@
 #include "brainmatch/pipeline/transfer_pipeline.h"
 
-#include <zlib.h>
-
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -12,6 +10,7 @@
 #include <sstream>
 
 #include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/checksum.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
@@ -39,21 +38,8 @@ std::string read_text(const fs::path& p, const std::string& what) {
 }
 
 json file_digest(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) throw InvalidInputError(p.string() + ": cannot be read; check the path");
-  std::vector<char> buf(1 << 20);
-  uLong crc = crc32(0L, Z_NULL, 0);
-  long long bytes = 0;
-  while (in) {
-    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-    const auto n = in.gcount();
-    if (n <= 0) break;
-    crc = crc32(crc, reinterpret_cast<const Bytef*>(buf.data()), static_cast<uInt>(n));
-    bytes += n;
-  }
-  char hex[16];
-  std::snprintf(hex, sizeof hex, "%08lx", static_cast<unsigned long>(crc));
-  return {{"path", fs::absolute(p).string()}, {"bytes", bytes}, {"crc32", hex}};
+  const FileDigest d = digest_path(p);
+  return {{"path", fs::absolute(p).string()}, {"bytes", d.bytes}, {"crc32", d.hex()}};
 }
 
 std::string hex_colour(const std::array<std::uint8_t, 3>& c) {
@@ -228,44 +214,9 @@ Atlas load_atlas(const fs::path& dir) {
   a.ribbon_coverage = manifest.value("ribbon_coverage", 1.0);
   a.segmentation.levels.resize(static_cast<std::size_t>(levels));
   for (int k = 0; k < levels; ++k) {
-    const std::string K = std::to_string(k);
-    const fs::path surf = dir / "surf" / ("level-" + K + ".surf.gii");
-    if (!fs::exists(surf)) throw InvalidInputError(surf.string() + ": missing from the atlas; rebuild it");
-    a.meshes.push_back(mesh::gifti_to_surface(mesh::read_gifti(surf), surf));
-    auto& level = a.segmentation.levels[k];
-    level.curvature = curvature::compute_curvature(a.meshes.back());
-    const fs::path gpath = dir / "graph" / ("level-" + K + ".json");
-    json g;
-    try {
-      g = json::parse(read_text(gpath, "a sulcus graph"));
-    } catch (const json::exception&) {
-      throw InvalidInputError(gpath.string() + ": not valid JSON; rebuild the atlas");
-    }
-    const auto vec = [](const json& v) {
-      return Eigen::Vector3d(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
-    };
-    for (const auto& n : g.at("nodes")) {
-      segmentation::SulcusNode node;
-      node.id = n.at("id");
-      node.centroid = vec(n.at("centroid"));
-      node.area_mm2 = n.at("area_mm2");
-      node.vertex_count = n.at("vertex_count");
-      node.mean_normal = vec(n.at("mean_normal"));
-      node.principal_direction = vec(n.at("principal_direction"));
-      node.extent_mm = n.at("extent_mm");
-      node.depth_mm = n.at("depth_mm");
-      node.parent = n.at("parent");
-      if (node.id != static_cast<int>(level.nodes.size()) + 1)
-        throw InvalidInputError(gpath.string() + ": sulcus ids are not 1..N in order; rebuild the atlas");
-      level.nodes.push_back(node);
-    }
-    for (const auto& e : g.at("edges")) {
-      segmentation::SulcusEdge edge;
-      edge.a = e.at("source");
-      edge.b = e.at("target");
-      edge.steps = e.at("steps");
-      level.edges.push_back(edge);
-    }
+    StoredLevel stored = load_stored_level(dir, k, "rebuild the atlas with `brainmatch atlas build`");
+    a.meshes.push_back(std::move(stored.mesh));
+    a.segmentation.levels[k] = std::move(stored.level);
   }
   const fs::path vl = dir / "label" / "level-0.atlas.label.gii";
   if (!fs::exists(vl)) throw InvalidInputError(vl.string() + ": missing from the atlas; rebuild it");

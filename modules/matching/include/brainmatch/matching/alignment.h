@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <functional>
+#include <optional>
 #include <vector>
 
 namespace brainmatch::matching {
@@ -20,6 +21,9 @@ struct Similarity {
   Eigen::Vector3d apply_direction(const Eigen::Vector3d& n) const { return rotation * n; }
   Similarity inverse() const;
   Eigen::Matrix4d matrix() const;  //!< homogeneous 4x4
+  //! The similarity of a homogeneous 4x4 (as matrix() writes it); InvalidInputError when its
+  //! top-left 3x3 is not a positive scale times a rotation (within 1e-6 relative).
+  static Similarity from_matrix(const Eigen::Matrix4d& m);
 };
 
 //! Options of align_surfaces().
@@ -33,6 +37,9 @@ struct AlignmentOptions {
   //! Chooses among the converged starts: larger is better. Empty: the fraction of moving
   //! samples lying within 2 mm of the fixed surface with normals agreeing (dot > 0.8).
   std::function<double(const Similarity&)> score;
+  //! When set, a single ICP start from this transform instead of the mean-matching starts
+  //! (a known good guess, e.g. two subjects' alignments to one atlas composed).
+  std::optional<Similarity> initial;
   void validate() const;
 };
 

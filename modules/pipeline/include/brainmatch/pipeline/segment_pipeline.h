@@ -36,4 +36,19 @@ SegmentResult run_segment(const std::filesystem::path& image, const SegmentJobOp
 void write_segment_outputs(const std::filesystem::path& dir, const SegmentResult& result,
                            const SegmentJobOptions& options, const std::string& command_line);
 
+//! One level as write_segment_outputs() stored it: the surface, its curvature (recomputed
+//! from the surface, deterministic) and the sulcus graph's nodes and edges (no per-vertex
+//! sulcus labels).
+struct StoredLevel {
+  mesh::TriangleMesh mesh;
+  segmentation::LevelSegmentation level;
+};
+
+//! Number of levels stored in DIR (surf/level-K.surf.gii for K = 0, 1, ... present).
+int stored_levels(const std::filesystem::path& dir);
+
+//! Reads DIR/surf/level-K.surf.gii and DIR/graph/level-K.json. A missing or malformed file
+//! is an InvalidInputError naming it and ending with `remedy` (what the user should do).
+StoredLevel load_stored_level(const std::filesystem::path& dir, int k, const std::string& remedy);
+
 }  // namespace brainmatch::pipeline

@@ -1,0 +1,8 @@
+brainmatch_module(cohort
+  SOURCES src/dataset.cpp src/plan.cpp src/status_file.cpp src/task.cpp src/local_engine.cpp src/slurm_engine.cpp
+          src/collect.cpp
+  PUBLIC_DEPS brainmatch::core
+  PRIVATE_DEPS brainmatch::pipeline brainmatch::matching brainmatch::segmentation nlohmann_json::nlohmann_json
+               Threads::Threads)
+
+brainmatch_test(cohort_tests SOURCES tests/dataset_test.cpp DEPS brainmatch::cohort brainmatch::core)

@@ -1,0 +1,255 @@
+// Group tables of a cohort: summary, label statistics and pairwise graph similarity.
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "brainmatch/cohort/cohort.h"
+#include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/error.h"
+#include "brainmatch/core/png.h"
+#include "brainmatch/core/progress.h"
+#include "brainmatch/matching/alignment.h"
+#include "brainmatch/matching/graph_match.h"
+#include "brainmatch/pipeline/segment_pipeline.h"
+#include "brainmatch/pipeline/transfer_pipeline.h"
+#include "status_file.h"
+
+namespace brainmatch::cohort {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+std::string num(double v, int digits) {
+  if (!std::isfinite(v)) return "n/a";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", digits, v);
+  return b;
+}
+
+// Runs f(i) for i in [0, n) on `threads` threads (each i independent: results do not
+// depend on the thread count); the first exception is rethrown.
+template <typename F>
+void parallel_for(std::size_t n, int threads, F f) {
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr error;
+  std::mutex m;
+  const auto work = [&] {
+    for (std::size_t i; (i = next++) < n;) {
+      try {
+        f(i);
+      } catch (...) {
+        const std::lock_guard<std::mutex> g(m);
+        if (!error) error = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
+// A label -> (volume mm3, area mm2) from a subject's stats.tsv.
+std::map<int, std::pair<std::string, std::string>> read_stats(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw InvalidInputError(path.string() + ": missing; the subject's folder is damaged, rerun with --force");
+  std::string line;
+  std::getline(in, line);
+  std::map<int, std::pair<std::string, std::string>> out;
+  while (std::getline(in, line)) {
+    std::vector<std::string> c;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, '\t')) c.push_back(cell);
+    if (c.size() < 4) continue;
+    out[std::stoi(c[0])] = {c[2], c[3]};
+  }
+  return out;
+}
+
+std::string column_name(const std::string& label) {
+  std::string out;
+  for (char c : label) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') ? c : '_';
+  return out;
+}
+
+// A subject's coarsest level and its alignment to the atlas, for the pairwise comparison.
+struct Coarse {
+  matching::OrientedPoints surface;
+  segmentation::LevelSegmentation level;
+  matching::Similarity to_atlas;
+};
+
+Coarse load_coarse(const fs::path& dir) {
+  const std::string remedy = "rerun the subject with --force";
+  const int levels = pipeline::stored_levels(dir);
+  if (levels == 0) throw InvalidInputError(dir.string() + ": no surf/level-K.surf.gii; " + remedy);
+  pipeline::StoredLevel s = pipeline::load_stored_level(dir, levels - 1, remedy);
+  Coarse c;
+  c.surface = {s.mesh.vertices, s.level.curvature.normals};
+  c.level = std::move(s.level);
+  std::ifstream in(dir / "transfer.json");
+  try {
+    const json j = json::parse(in);
+    const json& m = j.at("alignment").at("patient_to_atlas_matrix");
+    Eigen::Matrix4d t;
+    for (int r = 0; r < 4; ++r)
+      for (int k = 0; k < 4; ++k) t(r, k) = m.at(r).at(k).get<double>();
+    c.to_atlas = matching::Similarity::from_matrix(t);
+  } catch (const json::exception& e) {
+    throw InvalidInputError((dir / "transfer.json").string() + ": no usable alignment (" + e.what() + "); " + remedy);
+  }
+  return c;
+}
+
+// Viridis, from its published control points, t in [0, 1].
+void viridis(double t, std::uint8_t rgb[3]) {
+  static const double k[9][3] = {{68, 1, 84},    {71, 44, 122},  {59, 81, 139},  {44, 113, 142}, {33, 144, 141},
+                                 {39, 173, 129}, {92, 200, 99},  {170, 220, 50}, {253, 231, 37}};
+  t = std::clamp(t, 0.0, 1.0) * 8;
+  const int i = std::min(7, static_cast<int>(t));
+  const double f = t - i;
+  for (int c = 0; c < 3; ++c) rgb[c] = static_cast<std::uint8_t>(std::lround(k[i][c] * (1 - f) + k[i + 1][c] * f));
+}
+
+// Heat map: cell (i, j) coloured by similarity (viridis, 0 dark to 1 yellow), subjects in
+// the tables' order top to bottom and left to right; a colour bar on the right.
+RgbImage heat_map(const std::vector<double>& m, int n) {
+  const int cell = std::clamp(640 / std::max(1, n), 2, 48);
+  const int margin = 8, bar = 24;
+  RgbImage img(margin * 3 + n * cell + bar, margin * 2 + n * cell);
+  std::fill(img.pixels.begin(), img.pixels.end(), std::uint8_t{255});
+  std::uint8_t rgb[3];
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      viridis(m[static_cast<std::size_t>(i) * n + j], rgb);
+      for (int y = 0; y < cell; ++y)
+        for (int x = 0; x < cell; ++x)
+          img.set(margin + j * cell + x, margin + i * cell + y, rgb[0], rgb[1], rgb[2]);
+    }
+  const int h = n * cell;
+  for (int y = 0; y < h; ++y) {
+    viridis(1.0 - static_cast<double>(y) / std::max(1, h - 1), rgb);
+    for (int x = 0; x < bar; ++x) img.set(margin * 2 + h + x, margin + y, rgb[0], rgb[1], rgb[2]);
+  }
+  return img;
+}
+
+}  // namespace
+
+CollectSummary collect(const Plan& plan, int threads) {
+  CollectSummary sum;
+  const fs::path group = plan.out / "group";
+  std::vector<SubjectStatus> status(plan.subjects.size());
+  parallel_for(plan.subjects.size(), threads, [&](std::size_t i) { status[i] = subject_status(plan, i); });
+
+  std::ostringstream summary;
+  summary << "subject\tstatus\tseconds\tpeak_memory_mb\terror\n";
+  std::vector<std::size_t> done;
+  for (std::size_t i = 0; i < plan.subjects.size(); ++i) {
+    const auto& st = status[i];
+    switch (st.state) {
+      case State::kComplete:
+        ++sum.complete;
+        done.push_back(i);
+        break;
+      case State::kFailed:
+        ++sum.failed;
+        break;
+      case State::kStale:
+        ++sum.stale;
+        break;
+      case State::kMissing:
+        ++sum.missing;
+        break;
+    }
+    const bool ran = st.state == State::kComplete || st.state == State::kFailed;
+    summary << plan.subjects[i].id << '\t' << state_name(st.state) << '\t' << (ran ? num(st.seconds, 1) : "n/a") << '\t'
+            << (ran ? num(static_cast<double>(st.peak_rss_bytes) / 1e6, 0) : "n/a") << '\t'
+            << (st.error.empty() ? "n/a" : one_line(st.error)) << '\n';
+  }
+  write_file_atomically(group / "summary.tsv", summary.str());
+
+  // Label statistics, in the look-up table's order, from each complete subject's stats.tsv.
+  std::vector<pipeline::LutEntry> lut;
+  if (!done.empty()) lut = pipeline::read_lut(plan.out / plan.subjects[done[0]].folder / "labels" / "dseg.tsv");
+  std::ostringstream stats;
+  stats << "subject";
+  for (const auto& e : lut)
+    if (e.index != 0) stats << '\t' << column_name(e.name) << "_volume_mm3\t" << column_name(e.name) << "_area_mm2";
+  stats << '\n';
+  for (std::size_t i = 0; i < plan.subjects.size(); ++i) {
+    stats << plan.subjects[i].id;
+    std::map<int, std::pair<std::string, std::string>> s;
+    if (status[i].state == State::kComplete) s = read_stats(plan.out / plan.subjects[i].folder / "stats.tsv");
+    for (const auto& e : lut) {
+      if (e.index == 0) continue;
+      const auto it = s.find(e.index);
+      stats << '\t' << (it == s.end() ? "n/a" : it->second.first) << '\t' << (it == s.end() ? "n/a" : it->second.second);
+    }
+    stats << '\n';
+  }
+  write_file_atomically(group / "label_stats.tsv", stats.str());
+
+  // Pairwise similarity of the coarse sulcus graphs, as `compare` measures it: A's surface
+  // aligned onto B's (one ICP start from the two atlas alignments composed), the graphs
+  // matched, then 1 - edit distance. n subjects: n loads, n (n - 1) / 2 comparisons.
+  const Stopwatch clock;
+  const std::size_t n = done.size();
+  std::vector<Coarse> coarse(n);
+  parallel_for(n, threads, [&](std::size_t i) { coarse[i] = load_coarse(plan.out / plan.subjects[done[i]].folder); });
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j) pairs.emplace_back(i, j);
+  std::vector<matching::GraphSimilarity> result(pairs.size());
+  parallel_for(pairs.size(), threads, [&](std::size_t p) {
+    const Coarse& a = coarse[pairs[p].first];
+    const Coarse& b = coarse[pairs[p].second];
+    matching::AlignmentOptions ao;
+    ao.initial = matching::Similarity::from_matrix(b.to_atlas.inverse().matrix() * a.to_atlas.matrix());
+    const auto aligned = matching::align_surfaces(a.surface, b.surface, ao);
+    const auto match = matching::match_nodes(a.level.nodes, b.level.nodes, aligned.transform);
+    result[p] = matching::graph_similarity(a.level, b.level, match);
+  });
+  sum.pairs = static_cast<int>(pairs.size());
+  sum.similarity_seconds = clock.seconds();
+
+  std::vector<double> m(n * n, 1.0);
+  std::ostringstream long_table;
+  long_table << "subject_a\tsubject_b\tnodes_a\tnodes_b\tmatched\tfraction_matched\tedges_a\tedges_b\tedges_kept\t"
+                "mean_residual_mm\tedit_distance\tsimilarity\n";
+  for (std::size_t p = 0; p < pairs.size(); ++p) {
+    const auto [i, j] = pairs[p];
+    const auto& s = result[p];
+    m[i * n + j] = m[j * n + i] = 1.0 - s.edit_distance;
+    long_table << plan.subjects[done[i]].id << '\t' << plan.subjects[done[j]].id << '\t' << s.nodes_a << '\t'
+               << s.nodes_b << '\t' << s.matched << '\t' << num(s.fraction_matched, 4) << '\t' << s.edges_a << '\t'
+               << s.edges_b << '\t' << s.edges_kept << '\t' << num(s.mean_residual_mm, 3) << '\t'
+               << num(s.edit_distance, 4) << '\t' << num(1.0 - s.edit_distance, 4) << '\n';
+  }
+  std::ostringstream square;
+  square << "subject";
+  for (std::size_t i : done) square << '\t' << plan.subjects[i].id;
+  square << '\n';
+  for (std::size_t i = 0; i < n; ++i) {
+    square << plan.subjects[done[i]].id;
+    for (std::size_t j = 0; j < n; ++j) square << '\t' << num(m[i * n + j], 4);
+    square << '\n';
+  }
+  write_file_atomically(group / "graph_similarity.tsv", square.str());
+  write_file_atomically(group / "graph_similarity_pairs.tsv", long_table.str());
+  write_png(group / "graph_similarity.png", heat_map(m, static_cast<int>(n)));
+  return sum;
+}
+
+}  // namespace brainmatch::cohort

@@ -1,0 +1,179 @@
+// The Slurm engine: an sbatch --array script, one task per pending subject.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <sstream>
+#include <thread>
+
+#include "brainmatch/cohort/cohort.h"
+#include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/error.h"
+#include "engine_support.h"
+
+namespace brainmatch::cohort {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path find_on_path(const std::string& name) {
+  const char* path = std::getenv("PATH");
+  std::stringstream ss(path ? path : "");
+  std::string dir;
+  while (std::getline(ss, dir, ':')) {
+    if (dir.empty()) continue;
+    const fs::path p = fs::path(dir) / name;
+    if (::access(p.c_str(), X_OK) == 0) return p;
+  }
+  return {};
+}
+
+// "0-3,5,7-8" from sorted indices.
+std::string array_ranges(const std::vector<std::size_t>& idx) {
+  std::string out;
+  for (std::size_t i = 0; i < idx.size();) {
+    std::size_t j = i;
+    while (j + 1 < idx.size() && idx[j + 1] == idx[j] + 1) ++j;
+    if (!out.empty()) out += ',';
+    out += std::to_string(idx[i]);
+    if (j > i) out += "-" + std::to_string(idx[j]);
+    i = j + 1;
+  }
+  return out;
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+void check_no_space(const std::string& what, const std::string& value) {
+  if (value.find_first_of(" \t\n") != std::string::npos)
+    throw InvalidInputError(what + " '" + value + "' contains white space, which #SBATCH lines cannot carry");
+}
+
+// Runs argv, returns its exit code and its stdout.
+int run_capture(const std::vector<std::string>& args, std::string* out) {
+  int fds[2];
+  if (::pipe(fds) != 0) throw IoError(std::string("pipe: ") + std::strerror(errno));
+  const pid_t pid = ::fork();
+  if (pid < 0) throw IoError(std::string("cannot start sbatch: ") + std::strerror(errno));
+  if (pid == 0) {
+    ::dup2(fds[1], STDOUT_FILENO);
+    ::close(fds[0]);
+    ::close(fds[1]);
+    std::vector<char*> argv;
+    for (auto a : args) argv.push_back(::strdup(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  ::close(fds[1]);
+  char buf[4096];
+  ssize_t n;
+  bool announced = false;
+  while ((n = ::read(fds[0], buf, sizeof buf)) != 0) {
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      break;
+    }
+    out->append(buf, static_cast<std::size_t>(n));
+    // sbatch --parsable prints the job id at submission, long before --wait returns.
+    if (!announced && out->find('\n') != std::string::npos) {
+      announced = true;
+      std::fprintf(stderr, "[cohort] submitted Slurm job %s", out->substr(0, out->find('\n') + 1).c_str());
+    }
+  }
+  ::close(fds[0]);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+}  // namespace
+
+void check_slurm_available() {
+  if (find_on_path("sbatch").empty())
+    throw InvalidInputError(
+        "sbatch: not found on PATH; run the cohort on a Slurm login node, use --dry-run to only write the script, "
+        "or --engine local");
+}
+
+int run_slurm(const Plan& plan, const SlurmOptions& o) {
+  if (o.cpus < 1) throw InvalidInputError("--slurm-cpus must be at least 1");
+  if (o.throttle < 0) throw InvalidInputError("--slurm-throttle must be 0 (no limit) or positive");
+  for (const auto& [what, v] : {std::pair<std::string, std::string>{"--slurm-partition", o.partition},
+                                {"--slurm-time", o.time},
+                                {"--slurm-mem", o.mem}})
+    check_no_space(what, v);
+  for (const auto& a : o.sbatch_args) {
+    check_no_space("--sbatch-arg", a);
+    if (a.rfind("-", 0) != 0) throw InvalidInputError("--sbatch-arg '" + a + "' is not an sbatch option (e.g. --qos=long)");
+  }
+  check_no_space("the output folder", plan.out.string());
+  const auto pending = pending_subjects(plan, o.force);
+  std::fprintf(stderr, "[cohort] %zu subjects: %zu already complete (skipped), %zu to submit\n", plan.subjects.size(),
+               plan.subjects.size() - pending.size(), pending.size());
+  if (pending.empty()) {
+    const CollectSummary c = collect(plan, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+    std::fprintf(stderr, "[cohort] nothing to submit; group tables in %s/group/\n", plan.out.c_str());
+    return c.complete == static_cast<int>(plan.subjects.size()) ? 0 : 1;
+  }
+  std::ostringstream s;
+  s << "#!/bin/bash\n"
+    << "# Written by brainmatch " << version() << " (brainmatch cohort --engine slurm): one array task per\n"
+    << "# subject still to do; the task index is the subject's place in code/cohort.json.\n"
+    << "# Resubmitting is safe: a task skips a subject that is already complete.\n"
+    << "#SBATCH --job-name=brainmatch-cohort\n"
+    << "#SBATCH --array=" << array_ranges(pending) << (o.throttle > 0 ? "%" + std::to_string(o.throttle) : "") << "\n"
+    << "#SBATCH --output=" << (plan.out / "logs" / "slurm-%A_%a.out").string() << "\n"
+    << "#SBATCH --cpus-per-task=" << o.cpus << "\n"
+    << "#SBATCH --mem=" << o.mem << "\n"
+    << "#SBATCH --time=" << o.time << "\n";
+  if (!o.partition.empty()) s << "#SBATCH --partition=" << o.partition << "\n";
+  for (const auto& a : o.sbatch_args) s << "#SBATCH " << a << "\n";
+  s << "set -eu\n"
+    << "exec " << shell_quote(self_executable().string()) << " cohort-task " << shell_quote(plan.out.string())
+    << " \"$SLURM_ARRAY_TASK_ID\" --threads \"${SLURM_CPUS_PER_TASK:-1}\"" << (o.force ? " --force" : "") << "\n";
+  const fs::path script = plan.out / "code" / "cohort.sbatch";
+  {
+    const OutputLock lock(plan.out);
+    remove_stale_work(plan.out);
+    write_file_atomically(script, s.str());
+  }
+  fs::permissions(script, fs::perms::owner_exec | fs::perms::group_exec, fs::perm_options::add);
+  if (o.dry_run) {
+    std::fprintf(stderr, "[cohort] dry run: wrote %s; submit it with: sbatch %s\n", script.c_str(), script.c_str());
+    return 0;
+  }
+  check_slurm_available();
+  std::vector<std::string> args = {find_on_path("sbatch").string(), "--parsable"};
+  if (o.wait) args.emplace_back("--wait");
+  args.push_back(script.string());
+  std::string stdout_text;
+  const int code = run_capture(args, &stdout_text);
+  const std::string job = stdout_text.substr(0, stdout_text.find_first_of(";\n"));
+  if (job.empty())
+    throw InvalidInputError("sbatch refused " + script.string() + " (exit " + std::to_string(code) +
+                            "); see its message above and fix the --slurm-* options");
+  if (!o.wait) {
+    std::fprintf(stderr,
+                 "[cohort] Slurm job %s: %zu tasks; follow with `squeue -j %s`; when they end run `brainmatch cohort "
+                 "--collect %s`\n",
+                 job.c_str(), pending.size(), job.c_str(), plan.out.c_str());
+    std::printf("%s\n", job.c_str());
+    return 0;
+  }
+  std::fprintf(stderr, "[cohort] Slurm job %s ended (highest task exit code %d); collecting\n", job.c_str(), code);
+  const CollectSummary c = collect(plan, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
+  std::fprintf(stderr, "[cohort] %d complete, %d failed, %d stale, %d missing; group tables in %s/group/\n", c.complete,
+               c.failed, c.stale, c.missing, plan.out.c_str());
+  return c.complete == static_cast<int>(plan.subjects.size()) ? 0 : 1;
+}
+
+}  // namespace brainmatch::cohort

@@ -1,0 +1,36 @@
+#include "status_file.h"
+
+#include <fstream>
+
+namespace brainmatch::cohort {
+
+namespace fs = std::filesystem;
+
+bool read_status(const fs::path& path, nlohmann::json* out) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  try {
+    *out = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception&) {
+    return false;
+  }
+  return out->is_object();
+}
+
+std::string one_line(const std::string& s) {
+  std::string out;
+  for (char c : s) out += (c == '\t' || c == '\n' || c == '\r') ? ' ' : c;
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  return out;
+}
+
+std::string last_log_line(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line, last;
+  while (std::getline(in, line))
+    if (!one_line(line).empty()) last = line;
+  last = one_line(last);
+  return last.size() > 300 ? last.substr(0, 300) : last;
+}
+
+}  // namespace brainmatch::cohort

@@ -1,0 +1,20 @@
+#pragma once
+// Helpers shared by the cohort sources: the per-subject status file and logs.
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace brainmatch::cohort {
+
+inline constexpr const char* kStatusFile = "brainmatch-status.json";
+
+//! Parses a status file; false when it is absent or unreadable.
+bool read_status(const std::filesystem::path& path, nlohmann::json* out);
+
+//! The last non-empty line of a text file (at most 300 characters, tabs as spaces), or "".
+std::string last_log_line(const std::filesystem::path& path);
+
+//! One line, no tabs or newlines, for TSV cells and progress lines.
+std::string one_line(const std::string& s);
+
+}  // namespace brainmatch::cohort

@@ -1,0 +1,103 @@
+// Subject discovery: BIDS layouts with and without sessions, TSV lists, participant labels
+// and every bad-input case, each an InvalidInputError naming the problem.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "brainmatch/cohort/dataset.h"
+#include "brainmatch/core/error.h"
+
+using namespace brainmatch;
+namespace fs = std::filesystem;
+
+namespace {
+
+class Dataset : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = fs::temp_directory_path() / ("bm_cohort_dataset_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+                                         "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(root_);
+    fs::create_directories(root_);
+  }
+  void TearDown() override { fs::remove_all(root_); }
+  fs::path touch(const fs::path& rel) {
+    const fs::path p = root_ / rel;
+    fs::create_directories(p.parent_path());
+    std::ofstream(p) << "x";
+    return p;
+  }
+  void write(const fs::path& rel, const std::string& text) { std::ofstream(root_ / rel) << text; }
+  // The message of the InvalidInputError find_subjects throws, "" if none.
+  std::string error_of(const fs::path& input, const std::vector<std::string>& labels = {}) {
+    try {
+      cohort::find_subjects(input, labels);
+    } catch (const InvalidInputError& e) {
+      return e.what();
+    }
+    return "";
+  }
+  fs::path root_;
+};
+
+}  // namespace
+
+TEST_F(Dataset, FindsBidsSubjectsAndSessionsInOrder) {
+  touch("bids/sub-02/anat/sub-02_T1w.nii.gz");
+  touch("bids/sub-01/anat/sub-01_T1w.nii");
+  touch("bids/sub-01/anat/sub-01_T2w.nii.gz");
+  touch("bids/sub-03/ses-b/anat/sub-03_ses-b_T1w.nii.gz");
+  touch("bids/sub-03/ses-a/anat/sub-03_ses-a_T1w.nii.gz");
+  touch("bids/derivatives/x.txt");
+  const auto s = cohort::find_subjects(root_ / "bids");
+  ASSERT_EQ(s.size(), 4u);
+  EXPECT_EQ(s[0].id, "sub-01");
+  EXPECT_EQ(s[0].input.filename(), "sub-01_T1w.nii");
+  EXPECT_EQ(s[1].id, "sub-02");
+  EXPECT_EQ(s[2].id, "sub-03_ses-a");
+  EXPECT_EQ(s[2].folder, fs::path("sub-03") / "ses-a");
+  EXPECT_EQ(s[3].id, "sub-03_ses-b");
+  EXPECT_TRUE(s[0].input.is_absolute());
+
+  const auto picked = cohort::find_subjects(root_ / "bids", {"03", "sub-01"});
+  ASSERT_EQ(picked.size(), 3u);
+  EXPECT_EQ(picked[0].id, "sub-01");
+  EXPECT_NE(error_of(root_ / "bids", {"07"}).find("--participant-label 07"), std::string::npos);
+}
+
+TEST_F(Dataset, RefusesBidsWithoutT1wOrWithTwo) {
+  touch("empty/README");
+  EXPECT_NE(error_of(root_ / "empty").find("no sub-*/anat/*_T1w"), std::string::npos);
+  touch("b/sub-01/anat/sub-01_T1w.nii.gz");
+  touch("b/sub-02/anat/sub-02_T2w.nii.gz");
+  const std::string e = error_of(root_ / "b");
+  EXPECT_NE(e.find("no *_T1w.nii[.gz] for sub-02"), std::string::npos) << e;
+  // The subject without a T1w can be left out.
+  EXPECT_EQ(cohort::find_subjects(root_ / "b", {"01"}).size(), 1u);
+  touch("c/sub-01/anat/sub-01_run-1_T1w.nii.gz");
+  touch("c/sub-01/anat/sub-01_run-2_T1w.nii.gz");
+  EXPECT_NE(error_of(root_ / "c").find("2 T1w images for sub-01"), std::string::npos);
+}
+
+TEST_F(Dataset, ReadsATsvListAndRefusesBadRows) {
+  touch("img/a.nii.gz");
+  touch("img/b.nii.gz");
+  write("list.tsv", "path\tsubject_id\tage\nimg/b.nii.gz\t02\t40\nimg/a.nii.gz\tsub-01\t33\n");
+  const auto s = cohort::find_subjects(root_ / "list.tsv");
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_EQ(s[0].id, "sub-01");
+  EXPECT_EQ(s[0].input, fs::absolute(root_ / "img/a.nii.gz").lexically_normal());
+  EXPECT_EQ(s[1].folder, fs::path("sub-02"));
+
+  write("nocol.tsv", "subject\tpath\n01\timg/a.nii.gz\n");
+  EXPECT_NE(error_of(root_ / "nocol.tsv").find("no 'subject_id' column"), std::string::npos);
+  write("dup.tsv", "subject_id\tpath\n01\timg/a.nii.gz\nsub-01\timg/b.nii.gz\n");
+  EXPECT_NE(error_of(root_ / "dup.tsv").find("duplicate subject_id sub-01 (also on line 2)"), std::string::npos);
+  write("missing.tsv", "subject_id\tpath\n01\timg/nope.nii.gz\n");
+  EXPECT_NE(error_of(root_ / "missing.tsv").find("does not exist"), std::string::npos);
+  write("badid.tsv", "subject_id\tpath\n0_1\timg/a.nii.gz\n");
+  EXPECT_NE(error_of(root_ / "badid.tsv").find("not a BIDS label"), std::string::npos);
+  write("short.tsv", "subject_id\tpath\n01\n");
+  EXPECT_NE(error_of(root_ / "short.tsv").find("fewer columns"), std::string::npos);
+  EXPECT_NE(error_of(root_ / "nothing.tsv").find("does not exist"), std::string::npos);
+}
