@@ -26,17 +26,20 @@ json options_json(const CohortOptions& o) {
           {"levels_percent", o.levels}};
 }
 
-// The deepest existing ancestor of `p` must be a writable folder.
+// Creates OUT and writes a probe file in it (the last check before work: a folder that
+// cannot be created or written, even by root on a read-only mount, is refused here).
 void check_writable(const fs::path& out) {
   std::error_code ec;
   if (fs::exists(out, ec) && !fs::is_directory(out, ec))
     throw InvalidInputError(out.string() + ": the output path exists and is not a folder; choose another -o");
-  fs::path probe = out;
-  while (!probe.empty() && !fs::exists(probe, ec)) probe = probe.parent_path();
-  if (probe.empty()) probe = ".";
-  if (::access(probe.c_str(), W_OK | X_OK) != 0)
-    throw InvalidInputError(out.string() + ": the output folder is not writable (" + probe.string() +
+  fs::create_directories(out, ec);
+  if (ec)
+    throw InvalidInputError(out.string() + ": cannot create the output folder (" + ec.message() +
                             "); choose another -o");
+  const fs::path probe = out / (".brainmatch-write-test-" + std::to_string(::getpid()));
+  const bool ok = static_cast<bool>(std::ofstream(probe) << "x");
+  fs::remove(probe, ec);
+  if (!ok) throw InvalidInputError(out.string() + ": the output folder is not writable; choose another -o");
 }
 
 }  // namespace
@@ -57,7 +60,6 @@ const char* state_name(State s) {
 
 Plan make_plan(const fs::path& input, const fs::path& out, const std::vector<std::string>& participant_labels,
                const CohortOptions& options, const std::string& command_line) {
-  check_writable(out);
   Plan p;
   p.out = fs::absolute(out).lexically_normal();
   p.input = fs::absolute(input).lexically_normal();
@@ -74,6 +76,7 @@ Plan make_plan(const fs::path& input, const fs::path& out, const std::vector<std
       crc32_hex(json({{"options", options_json(p.options)}, {"atlas_crc32", p.atlas_crc32}, {"version", version()}})
                     .dump());
   p.command_line = command_line;
+  check_writable(p.out);
   return p;
 }
 

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <sstream>
@@ -11,6 +12,7 @@
 #include "brainmatch/cohort/cohort.h"
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/progress.h"
 #include "engine_support.h"
 
 namespace brainmatch::cohort {
@@ -75,24 +77,50 @@ int run_capture(const std::vector<std::string>& args, std::string* out) {
   ::close(fds[1]);
   char buf[4096];
   ssize_t n;
-  bool announced = false;
   while ((n = ::read(fds[0], buf, sizeof buf)) != 0) {
     if (n < 0) {
       if (errno == EINTR) continue;
       break;
     }
     out->append(buf, static_cast<std::size_t>(n));
-    // sbatch --parsable prints the job id at submission, long before --wait returns.
-    if (!announced && out->find('\n') != std::string::npos) {
-      announced = true;
-      std::fprintf(stderr, "[cohort] submitted Slurm job %s", out->substr(0, out->find('\n') + 1).c_str());
-    }
   }
   ::close(fds[0]);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
   }
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+// Polls squeue until job `job` has no pending or running task: every 2 s for the first
+// minute, then every 10 s, then every 30 s after ten minutes.
+void wait_for_job(const std::string& job) {
+  const fs::path squeue = find_on_path("squeue");
+  if (squeue.empty()) throw InvalidInputError("squeue: not found on PATH; cannot wait for Slurm job " + job);
+  const Stopwatch clock;
+  std::string last;
+  int failures = 0;
+  for (;;) {
+    const double t = clock.seconds();
+    std::this_thread::sleep_for(std::chrono::seconds(t < 60 ? 2 : t < 600 ? 10 : 30));
+    std::string text;
+    const int code = run_capture({squeue.string(), "-h", "-r", "-j", job, "-o", "%T"}, &text);
+    if (code != 0) {
+      // The controller may be briefly unreachable, or have forgotten a job that ended.
+      if (++failures >= 10) {
+        std::fprintf(stderr, "[cohort] squeue failed %d times for job %s; assuming it ended\n", failures, job.c_str());
+        return;
+      }
+      continue;
+    }
+    failures = 0;
+    int pending = 0, running = 0;
+    std::istringstream in(text);
+    for (std::string state; in >> state;) (state == "PENDING" ? pending : running)++;
+    if (pending + running == 0) return;
+    const std::string now = std::to_string(pending) + " pending, " + std::to_string(running) + " running";
+    if (now != last) std::fprintf(stderr, "[cohort] Slurm job %s: %s (%s)\n", job.c_str(), now.c_str(), clock_text(t).c_str());
+    last = now;
+  }
 }
 
 }  // namespace
@@ -152,15 +180,15 @@ int run_slurm(const Plan& plan, const SlurmOptions& o) {
     return 0;
   }
   check_slurm_available();
-  std::vector<std::string> args = {find_on_path("sbatch").string(), "--parsable"};
-  if (o.wait) args.emplace_back("--wait");
-  args.push_back(script.string());
+  // Not `sbatch --wait`: its polling backs off to tens of seconds; squeue is asked instead.
+  const std::vector<std::string> args = {find_on_path("sbatch").string(), "--parsable", script.string()};
   std::string stdout_text;
   const int code = run_capture(args, &stdout_text);
   const std::string job = stdout_text.substr(0, stdout_text.find_first_of(";\n"));
   if (job.empty())
     throw InvalidInputError("sbatch refused " + script.string() + " (exit " + std::to_string(code) +
-                            "); see its message above and fix the --slurm-* options");
+                            "); see its message above (cluster configuration, or the --slurm-* options)");
+  std::fprintf(stderr, "[cohort] submitted Slurm job %s (%s)\n", job.c_str(), script.c_str());
   if (!o.wait) {
     std::fprintf(stderr,
                  "[cohort] Slurm job %s: %zu tasks; follow with `squeue -j %s`; when they end run `brainmatch cohort "
@@ -169,7 +197,8 @@ int run_slurm(const Plan& plan, const SlurmOptions& o) {
     std::printf("%s\n", job.c_str());
     return 0;
   }
-  std::fprintf(stderr, "[cohort] Slurm job %s ended (highest task exit code %d); collecting\n", job.c_str(), code);
+  wait_for_job(job);
+  std::fprintf(stderr, "[cohort] Slurm job %s ended; collecting\n", job.c_str());
   const CollectSummary c = collect(plan, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
   std::fprintf(stderr, "[cohort] %d complete, %d failed, %d stale, %d missing; group tables in %s/group/\n", c.complete,
                c.failed, c.stale, c.missing, plan.out.c_str());
