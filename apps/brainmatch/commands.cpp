@@ -249,12 +249,7 @@ struct CohortArgs {
 int cohort_command(const CohortArgs& a, const std::string& command_line) {
   if (!a.collect.empty()) {
     const auto plan = cohort::read_plan(a.collect);
-    const auto c = cohort::collect(plan, a.jobs > 0 ? a.jobs : 0);
-    std::fprintf(stderr,
-                 "[brainmatch] cohort: %d complete, %d failed, %d stale, %d missing; %d graph pairs compared in "
-                 "%.1f s; group tables in %s/group/\n",
-                 c.complete, c.failed, c.stale, c.missing, c.pairs, c.similarity_seconds, plan.out.c_str());
-    return c.complete == static_cast<int>(plan.subjects.size()) ? 0 : 1;
+    return cohort::report(plan, cohort::collect(plan, a.jobs));
   }
   if (a.input.empty() || a.out.empty())
     throw InvalidInputError("cohort needs INPUT (a BIDS folder or a TSV list) and -o OUT, or --collect OUT");

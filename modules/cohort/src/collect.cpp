@@ -148,6 +148,7 @@ RgbImage heat_map(const std::vector<double>& m, int n) {
 }  // namespace
 
 CollectSummary collect(const Plan& plan, int threads) {
+  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   CollectSummary sum;
   const fs::path group = plan.out / "group";
   std::vector<SubjectStatus> status(plan.subjects.size());
@@ -250,6 +251,14 @@ CollectSummary collect(const Plan& plan, int threads) {
   write_file_atomically(group / "graph_similarity_pairs.tsv", long_table.str());
   write_png(group / "graph_similarity.png", heat_map(m, static_cast<int>(n)));
   return sum;
+}
+
+int report(const Plan& plan, const CollectSummary& c) {
+  std::fprintf(stderr,
+               "[cohort] %d complete, %d failed, %d stale, %d missing; %d graph pairs compared in %.1f s; group tables "
+               "in %s/group/\n",
+               c.complete, c.failed, c.stale, c.missing, c.pairs, c.similarity_seconds, plan.out.c_str());
+  return c.complete == static_cast<int>(plan.subjects.size()) ? 0 : 1;
 }
 
 }  // namespace brainmatch::cohort

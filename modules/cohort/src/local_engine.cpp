@@ -171,10 +171,7 @@ int run_local(const Plan& plan, const LocalOptions& o) {
     progress.finished(s.id, subject_status(plan, index), static_cast<int>(running.size()));
   }
   progress.end();
-  const CollectSummary c = collect(plan, jobs * threads);
-  std::fprintf(stderr, "[cohort] %d complete, %d failed, %d stale, %d missing; group tables in %s/group/\n", c.complete,
-               c.failed, c.stale, c.missing, plan.out.c_str());
-  return c.complete == static_cast<int>(plan.subjects.size()) ? 0 : 1;
+  return report(plan, collect(plan, jobs * threads));
 }
 
 }  // namespace brainmatch::cohort

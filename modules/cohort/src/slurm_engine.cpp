@@ -148,9 +148,8 @@ int run_slurm(const Plan& plan, const SlurmOptions& o) {
   std::fprintf(stderr, "[cohort] %zu subjects: %zu already complete (skipped), %zu to submit\n", plan.subjects.size(),
                plan.subjects.size() - pending.size(), pending.size());
   if (pending.empty()) {
-    const CollectSummary c = collect(plan, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
-    std::fprintf(stderr, "[cohort] nothing to submit; group tables in %s/group/\n", plan.out.c_str());
-    return c.complete == static_cast<int>(plan.subjects.size()) ? 0 : 1;
+    std::fprintf(stderr, "[cohort] nothing to submit\n");
+    return report(plan, collect(plan, 0));
   }
   std::ostringstream s;
   s << "#!/bin/bash\n"
@@ -199,10 +198,7 @@ int run_slurm(const Plan& plan, const SlurmOptions& o) {
   }
   wait_for_job(job);
   std::fprintf(stderr, "[cohort] Slurm job %s ended; collecting\n", job.c_str());
-  const CollectSummary c = collect(plan, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())));
-  std::fprintf(stderr, "[cohort] %d complete, %d failed, %d stale, %d missing; group tables in %s/group/\n", c.complete,
-               c.failed, c.stale, c.missing, plan.out.c_str());
-  return c.complete == static_cast<int>(plan.subjects.size()) ? 0 : 1;
+  return report(plan, collect(plan, 0));
 }
 
 }  // namespace brainmatch::cohort

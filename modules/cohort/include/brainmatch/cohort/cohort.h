@@ -125,4 +125,7 @@ struct CollectSummary {
 //! depend on it.
 CollectSummary collect(const Plan& plan, int threads);
 
+//! Prints collect()'s summary on one line; returns 0 when every subject is complete, else 1.
+int report(const Plan& plan, const CollectSummary& c);
+
 }  // namespace brainmatch::cohort
