@@ -374,11 +374,14 @@ int run(const std::vector<std::string>& args) {
   CohortArgs cohort_args;
   auto* cohort_cmd = app.add_subcommand(
       "cohort", "transfer over a BIDS dataset or a TSV list, locally or on Slurm, with group tables");
-  cohort_cmd->add_option("INPUT", cohort_args.input, "BIDS dataset folder, or TSV with columns subject_id and path");
+  cohort_cmd->add_option("INPUT", cohort_args.input,
+                         "BIDS dataset folder, or TSV with columns subject_id and path");
   cohort_cmd->add_option("-o,--output", cohort_args.out, "output folder (BIDS derivatives)");
   cohort_cmd->add_option("--collect", cohort_args.collect,
                          "only build OUT/group/ from the subjects done so far (after a Slurm run)");
-  cohort_cmd->add_option("--participant-label", cohort_args.participants, "subjects to run (01 or sub-01), default all")
+  cohort_cmd
+      ->add_option("--participant-label", cohort_args.participants,
+                   "subjects to run (01 or sub-01), default all")
       ->delimiter(',');
   cohort_cmd->add_option("--atlas", cohort_args.atlas, "atlas folder (default: the Colin27/AAL atlas)");
   cohort_cmd->add_option("--engine", cohort_args.engine, "local (default) or slurm")
@@ -389,19 +392,25 @@ int run(const std::vector<std::string>& args) {
   cohort_cmd->add_flag("--no-pictures", cohort_args.no_pictures, "do not render qc/ pictures");
   cohort_cmd->add_option("--surface", cohort_args.surface, "white (default) or pial")
       ->check(CLI::IsMember({"white", "pial"}));
-  cohort_cmd->add_option("--smooth-sigma", cohort_args.smooth_sigma, "Gaussian sigma in mm (default 3x3x3 discrete)");
+  cohort_cmd->add_option("--smooth-sigma", cohort_args.smooth_sigma,
+                         "Gaussian sigma in mm (default 3x3x3 discrete)");
   cohort_cmd->add_flag("--no-smooth", cohort_args.no_smooth, "do not smooth the volumes");
-  cohort_cmd->add_option("--levels", cohort_args.levels, "vertex percentages of the levels (default 100,50,20,8)");
-  cohort_cmd->add_option("--slurm-partition", cohort_args.slurm.partition, "partition (default: the cluster's)");
+  cohort_cmd->add_option("--levels", cohort_args.levels,
+                         "vertex percentages of the levels (default 100,50,20,8)");
+  cohort_cmd->add_option("--slurm-partition", cohort_args.slurm.partition,
+                         "partition (default: the cluster's)");
   cohort_cmd->add_option("--slurm-time", cohort_args.slurm.time, "time limit per subject (default 01:00:00)");
   cohort_cmd->add_option("--slurm-mem", cohort_args.slurm.mem, "memory per subject (default 4G)");
-  cohort_cmd->add_option("--slurm-cpus", cohort_args.slurm.cpus, "CPUs (and threads) per subject (default 1)");
+  cohort_cmd->add_option("--slurm-cpus", cohort_args.slurm.cpus,
+                         "CPUs (and threads) per subject (default 1)");
   cohort_cmd->add_option("--slurm-throttle", cohort_args.slurm.throttle,
                          "at most this many subjects at once (sbatch --array=...%K; default no limit)");
-  cohort_cmd->add_option("--sbatch-arg", cohort_args.slurm.sbatch_args,
-                         "extra sbatch option, repeatable, e.g. --sbatch-arg=--qos=long")
+  cohort_cmd
+      ->add_option("--sbatch-arg", cohort_args.slurm.sbatch_args,
+                   "extra sbatch option, repeatable, e.g. --sbatch-arg=--qos=long")
       ->allow_extra_args(false);
-  cohort_cmd->add_flag("--wait", cohort_args.slurm.wait, "wait for the Slurm array, then build the group tables");
+  cohort_cmd->add_flag("--wait", cohort_args.slurm.wait,
+                       "wait for the Slurm array, then build the group tables");
   cohort_cmd->add_flag("--dry-run", cohort_args.slurm.dry_run, "only write OUT/code/cohort.sbatch");
 
   std::string task_out;

@@ -62,7 +62,8 @@ void parallel_for(std::size_t n, int threads, F f) {
 // A label -> (volume mm3, area mm2) from a subject's stats.tsv.
 std::map<int, std::pair<std::string, std::string>> read_stats(const fs::path& path) {
   std::ifstream in(path);
-  if (!in) throw InvalidInputError(path.string() + ": missing; the subject's folder is damaged, rerun with --force");
+  if (!in)
+    throw InvalidInputError(path.string() + ": missing; the subject's folder is damaged, rerun with --force");
   std::string line;
   std::getline(in, line);
   std::map<int, std::pair<std::string, std::string>> out;
@@ -79,7 +80,8 @@ std::map<int, std::pair<std::string, std::string>> read_stats(const fs::path& pa
 
 std::string column_name(const std::string& label) {
   std::string out;
-  for (char c : label) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') ? c : '_';
+  for (char c : label)
+    out += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.') ? c : '_';
   return out;
 }
 
@@ -107,19 +109,22 @@ Coarse load_coarse(const fs::path& dir) {
       for (int k = 0; k < 4; ++k) t(r, k) = m.at(r).at(k).get<double>();
     c.to_atlas = matching::Similarity::from_matrix(t);
   } catch (const json::exception& e) {
-    throw InvalidInputError((dir / "transfer.json").string() + ": no usable alignment (" + e.what() + "); " + remedy);
+    throw InvalidInputError((dir / "transfer.json").string() + ": no usable alignment (" + e.what() + "); " +
+                            remedy);
   }
   return c;
 }
 
 // Viridis, from its published control points, t in [0, 1].
 void viridis(double t, std::uint8_t rgb[3]) {
-  static const double k[9][3] = {{68, 1, 84},    {71, 44, 122},  {59, 81, 139},  {44, 113, 142}, {33, 144, 141},
-                                 {39, 173, 129}, {92, 200, 99},  {170, 220, 50}, {253, 231, 37}};
+  static const double k[9][3] = {{68, 1, 84},    {71, 44, 122},  {59, 81, 139},
+                                 {44, 113, 142}, {33, 144, 141}, {39, 173, 129},
+                                 {92, 200, 99},  {170, 220, 50}, {253, 231, 37}};
   t = std::clamp(t, 0.0, 1.0) * 8;
   const int i = std::min(7, static_cast<int>(t));
   const double f = t - i;
-  for (int c = 0; c < 3; ++c) rgb[c] = static_cast<std::uint8_t>(std::lround(k[i][c] * (1 - f) + k[i + 1][c] * f));
+  for (int c = 0; c < 3; ++c)
+    rgb[c] = static_cast<std::uint8_t>(std::lround(k[i][c] * (1 - f) + k[i + 1][c] * f));
 }
 
 // Heat map: cell (i, j) coloured by similarity (viridis, 0 dark to 1 yellow), subjects in
@@ -175,7 +180,8 @@ CollectSummary collect(const Plan& plan, int threads) {
         break;
     }
     const bool ran = st.state == State::kComplete || st.state == State::kFailed;
-    summary << plan.subjects[i].id << '\t' << state_name(st.state) << '\t' << (ran ? num(st.seconds, 1) : "n/a") << '\t'
+    summary << plan.subjects[i].id << '\t' << state_name(st.state) << '\t'
+            << (ran ? num(st.seconds, 1) : "n/a") << '\t'
             << (ran ? num(static_cast<double>(st.peak_rss_bytes) / 1e6, 0) : "n/a") << '\t'
             << (st.error.empty() ? "n/a" : one_line(st.error)) << '\n';
   }
@@ -183,11 +189,13 @@ CollectSummary collect(const Plan& plan, int threads) {
 
   // Label statistics, in the look-up table's order, from each complete subject's stats.tsv.
   std::vector<pipeline::LutEntry> lut;
-  if (!done.empty()) lut = pipeline::read_lut(plan.out / plan.subjects[done[0]].folder / "labels" / "dseg.tsv");
+  if (!done.empty())
+    lut = pipeline::read_lut(plan.out / plan.subjects[done[0]].folder / "labels" / "dseg.tsv");
   std::ostringstream stats;
   stats << "subject";
   for (const auto& e : lut)
-    if (e.index != 0) stats << '\t' << column_name(e.name) << "_volume_mm3\t" << column_name(e.name) << "_area_mm2";
+    if (e.index != 0)
+      stats << '\t' << column_name(e.name) << "_volume_mm3\t" << column_name(e.name) << "_area_mm2";
   stats << '\n';
   for (std::size_t i = 0; i < plan.subjects.size(); ++i) {
     stats << plan.subjects[i].id;
@@ -196,7 +204,8 @@ CollectSummary collect(const Plan& plan, int threads) {
     for (const auto& e : lut) {
       if (e.index == 0) continue;
       const auto it = s.find(e.index);
-      stats << '\t' << (it == s.end() ? "n/a" : it->second.first) << '\t' << (it == s.end() ? "n/a" : it->second.second);
+      stats << '\t' << (it == s.end() ? "n/a" : it->second.first) << '\t'
+            << (it == s.end() ? "n/a" : it->second.second);
     }
     stats << '\n';
   }
@@ -208,7 +217,8 @@ CollectSummary collect(const Plan& plan, int threads) {
   const Stopwatch clock;
   const std::size_t n = done.size();
   std::vector<Coarse> coarse(n);
-  parallel_for(n, threads, [&](std::size_t i) { coarse[i] = load_coarse(plan.out / plan.subjects[done[i]].folder); });
+  parallel_for(n, threads,
+               [&](std::size_t i) { coarse[i] = load_coarse(plan.out / plan.subjects[done[i]].folder); });
   std::vector<std::pair<std::size_t, std::size_t>> pairs;
   for (std::size_t i = 0; i < n; ++i)
     for (std::size_t j = i + 1; j < n; ++j) pairs.emplace_back(i, j);
@@ -227,15 +237,16 @@ CollectSummary collect(const Plan& plan, int threads) {
 
   std::vector<double> m(n * n, 1.0);
   std::ostringstream long_table;
-  long_table << "subject_a\tsubject_b\tnodes_a\tnodes_b\tmatched\tfraction_matched\tedges_a\tedges_b\tedges_kept\t"
-                "mean_residual_mm\tedit_distance\tsimilarity\n";
+  long_table
+      << "subject_a\tsubject_b\tnodes_a\tnodes_b\tmatched\tfraction_matched\tedges_a\tedges_b\tedges_kept\t"
+         "mean_residual_mm\tedit_distance\tsimilarity\n";
   for (std::size_t p = 0; p < pairs.size(); ++p) {
     const auto [i, j] = pairs[p];
     const auto& s = result[p];
     m[i * n + j] = m[j * n + i] = 1.0 - s.edit_distance;
     long_table << plan.subjects[done[i]].id << '\t' << plan.subjects[done[j]].id << '\t' << s.nodes_a << '\t'
-               << s.nodes_b << '\t' << s.matched << '\t' << num(s.fraction_matched, 4) << '\t' << s.edges_a << '\t'
-               << s.edges_b << '\t' << s.edges_kept << '\t' << num(s.mean_residual_mm, 3) << '\t'
+               << s.nodes_b << '\t' << s.matched << '\t' << num(s.fraction_matched, 4) << '\t' << s.edges_a
+               << '\t' << s.edges_b << '\t' << s.edges_kept << '\t' << num(s.mean_residual_mm, 3) << '\t'
                << num(s.edit_distance, 4) << '\t' << num(1.0 - s.edit_distance, 4) << '\n';
   }
   std::ostringstream square;
@@ -255,7 +266,8 @@ CollectSummary collect(const Plan& plan, int threads) {
 
 int report(const Plan& plan, const CollectSummary& c) {
   std::fprintf(stderr,
-               "[cohort] %d complete, %d failed, %d stale, %d missing; %d graph pairs compared in %.1f s; group tables "
+               "[cohort] %d complete, %d failed, %d stale, %d missing; %d graph pairs compared in %.1f s; "
+               "group tables "
                "in %s/group/\n",
                c.complete, c.failed, c.stale, c.missing, c.pairs, c.similarity_seconds, plan.out.c_str());
   return c.complete == static_cast<int>(plan.subjects.size()) ? 0 : 1;

@@ -55,8 +55,8 @@ fs::path t1w_of(const fs::path& unit, const std::string& id) {
     throw InvalidInputError(anat.string() + ": no *_T1w.nii[.gz] for " + id +
                             "; add it, or leave the subject out with --participant-label");
   if (found.size() > 1)
-    throw InvalidInputError(anat.string() + ": " + std::to_string(found.size()) + " T1w images for " + id + " (" +
-                            found[0].filename().string() + ", " + found[1].filename().string() +
+    throw InvalidInputError(anat.string() + ": " + std::to_string(found.size()) + " T1w images for " + id +
+                            " (" + found[0].filename().string() + ", " + found[1].filename().string() +
                             "); keep one, or list the images in a TSV (subject_id, path)");
   return fs::absolute(found[0]);
 }
@@ -68,7 +68,8 @@ std::vector<Subject> from_bids(const fs::path& root, const std::set<std::string>
     const std::string sid = sub.filename().string();
     if (!wanted.empty() && !wanted.count(sid)) continue;
     if (!is_label(strip_prefix(sid, "sub-")))
-      throw InvalidInputError(sub.string() + ": '" + sid + "' is not a BIDS subject folder name (sub-<letters/digits>)");
+      throw InvalidInputError(sub.string() + ": '" + sid +
+                              "' is not a BIDS subject folder name (sub-<letters/digits>)");
     const auto sessions = sorted_children(sub, "ses-", true);
     if (sessions.empty()) {
       out.push_back({sid, t1w_of(sub, sid), fs::path(sid)});
@@ -80,8 +81,9 @@ std::vector<Subject> from_bids(const fs::path& root, const std::set<std::string>
     }
   }
   if (out.empty())
-    throw InvalidInputError(root.string() +
-                            ": no sub-*/anat/*_T1w.nii[.gz] here; give a BIDS dataset or a TSV list (subject_id, path)");
+    throw InvalidInputError(
+        root.string() +
+        ": no sub-*/anat/*_T1w.nii[.gz] here; give a BIDS dataset or a TSV list (subject_id, path)");
   return out;
 }
 
@@ -105,8 +107,9 @@ std::vector<Subject> from_tsv(const fs::path& tsv) {
   const auto col = [&](const std::string& name) {
     const auto it = std::find(header.begin(), header.end(), name);
     if (it == header.end())
-      throw InvalidInputError(tsv.string() + ": no '" + name +
-                              "' column in the header; a subject list needs tab-separated columns subject_id and path");
+      throw InvalidInputError(
+          tsv.string() + ": no '" + name +
+          "' column in the header; a subject list needs tab-separated columns subject_id and path");
     return static_cast<std::size_t>(it - header.begin());
   };
   const std::size_t id_col = col("subject_id"), path_col = col("path");
@@ -127,8 +130,8 @@ std::vector<Subject> from_tsv(const fs::path& tsv) {
                               "' is not a BIDS label (letters and digits only, optional sub- prefix)");
     const std::string id = "sub-" + label;
     if (seen.count(id))
-      throw InvalidInputError(where + ": duplicate subject_id " + id + " (also on line " + std::to_string(seen[id]) +
-                              "); give each subject one row");
+      throw InvalidInputError(where + ": duplicate subject_id " + id + " (also on line " +
+                              std::to_string(seen[id]) + "); give each subject one row");
     seen[id] = lineno;
     if (cells[path_col].empty()) throw InvalidInputError(where + ": empty path for " + id);
     fs::path p = cells[path_col];
@@ -145,7 +148,8 @@ std::vector<Subject> from_tsv(const fs::path& tsv) {
 
 }  // namespace
 
-std::vector<Subject> find_subjects(const fs::path& input, const std::vector<std::string>& participant_labels) {
+std::vector<Subject> find_subjects(const fs::path& input,
+                                   const std::vector<std::string>& participant_labels) {
   std::error_code ec;
   if (!fs::exists(input, ec))
     throw InvalidInputError(input.string() + ": does not exist; give a BIDS dataset folder or a TSV list");

@@ -27,11 +27,13 @@ OutputLock::OutputLock(const fs::path& out) {
   fs::create_directories(out / "code");
   const fs::path path = out / "code" / ".lock";
   fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd_ < 0) throw InvalidInputError(path.string() + ": cannot create the lock file; check the output folder");
+  if (fd_ < 0)
+    throw InvalidInputError(path.string() + ": cannot create the lock file; check the output folder");
   if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
     ::close(fd_);
-    throw InvalidInputError(out.string() +
-                            ": another brainmatch cohort is running on this folder; wait for it or choose another -o");
+    throw InvalidInputError(
+        out.string() +
+        ": another brainmatch cohort is running on this folder; wait for it or choose another -o");
   }
 }
 
@@ -41,7 +43,7 @@ OutputLock::~OutputLock() {
 
 fs::path self_executable() {
   std::error_code ec;
-  const fs::path p = fs::read_symlink("/proc/self/exe", ec);
+  fs::path p = fs::read_symlink("/proc/self/exe", ec);
   if (ec) throw IoError("cannot find the brainmatch executable (/proc/self/exe): " + ec.message());
   return p;
 }
@@ -64,8 +66,8 @@ void remove_stale_work(const fs::path& out) {
 namespace {
 
 pid_t spawn_task(const fs::path& exe, const Plan& plan, std::size_t index, int threads, bool force) {
-  std::vector<std::string> args = {exe.string(), "cohort-task", plan.out.string(), std::to_string(index),
-                                   "--threads", std::to_string(threads)};
+  std::vector<std::string> args = {exe.string(),          "cohort-task", plan.out.string(),
+                                   std::to_string(index), "--threads",   std::to_string(threads)};
   if (force) args.emplace_back("--force");
   const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
@@ -75,6 +77,7 @@ pid_t spawn_task(const fs::path& exe, const Plan& plan, std::size_t index, int t
     ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (::getppid() != parent) ::_exit(127);
     std::vector<char*> argv;
+    argv.reserve(args.size() + 1);
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
     ::execv(argv[0], argv.data());
@@ -85,7 +88,7 @@ pid_t spawn_task(const fs::path& exe, const Plan& plan, std::size_t index, int t
 
 class Progress {
  public:
-  Progress(std::size_t total, int jobs) : total_(total), jobs_(jobs), tty_(::isatty(STDERR_FILENO) != 0) {}
+  explicit Progress(std::size_t total) : total_(total), tty_(::isatty(STDERR_FILENO) != 0) {}
 
   void finished(const std::string& id, const SubjectStatus& st, int running) {
     ++done_;
@@ -109,7 +112,8 @@ class Progress {
     std::string bar(static_cast<std::size_t>(filled), '#');
     bar.append(static_cast<std::size_t>(width - filled), '-');
     std::fprintf(stderr, "\r\033[K[cohort] [%s] %zu/%zu done, %zu failed, %d running, elapsed %s, ETA %s",
-                 bar.c_str(), done_, total_, failed_, running, clock_text(clock_.seconds()).c_str(), eta().c_str());
+                 bar.c_str(), done_, total_, failed_, running, clock_text(clock_.seconds()).c_str(),
+                 eta().c_str());
     std::fflush(stderr);
   }
 
@@ -123,7 +127,6 @@ class Progress {
     return clock_text(clock_.seconds() / static_cast<double>(done_) * static_cast<double>(total_ - done_));
   }
   std::size_t total_, done_ = 0, failed_ = 0;
-  int jobs_;
   bool tty_;
   Stopwatch clock_;
 };
@@ -137,10 +140,12 @@ int run_local(const Plan& plan, const LocalOptions& o) {
   const OutputLock lock(plan.out);
   remove_stale_work(plan.out);
   const auto pending = pending_subjects(plan, o.force);
-  std::fprintf(stderr, "[cohort] %zu subjects: %zu already complete (skipped), %zu to run on %d workers x %d threads\n",
-               plan.subjects.size(), plan.subjects.size() - pending.size(), pending.size(), jobs, threads);
+  std::fprintf(
+      stderr,
+      "[cohort] %zu subjects: %zu already complete (skipped), %zu to run on %d workers x %d threads\n",
+      plan.subjects.size(), plan.subjects.size() - pending.size(), pending.size(), jobs, threads);
   const fs::path exe = self_executable();
-  Progress progress(pending.size(), jobs);
+  Progress progress(pending.size());
   std::map<pid_t, std::size_t> running;
   std::size_t next = 0;
   while (next < pending.size() || !running.empty()) {

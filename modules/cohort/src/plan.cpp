@@ -69,12 +69,13 @@ Plan make_plan(const fs::path& input, const fs::path& out, const std::vector<std
   transfer_options(p.options, 1);  // validates the options before any work
   const fs::path manifest = p.options.atlas / "manifest.json";
   if (!fs::exists(manifest))
-    throw InvalidInputError(manifest.string() +
-                            ": the atlas manifest is missing; give --atlas a folder from `brainmatch atlas build`");
+    throw InvalidInputError(
+        manifest.string() +
+        ": the atlas manifest is missing; give --atlas a folder from `brainmatch atlas build`");
   p.atlas_crc32 = digest_path(manifest).hex();
-  p.options_hash =
-      crc32_hex(json({{"options", options_json(p.options)}, {"atlas_crc32", p.atlas_crc32}, {"version", version()}})
-                    .dump());
+  p.options_hash = crc32_hex(
+      json({{"options", options_json(p.options)}, {"atlas_crc32", p.atlas_crc32}, {"version", version()}})
+          .dump());
   p.command_line = command_line;
   check_writable(p.out);
   return p;
@@ -114,13 +115,14 @@ Plan read_plan(const fs::path& out) {
   const fs::path path = fs::absolute(out) / "code" / "cohort.json";
   std::ifstream in(path, std::ios::binary);
   if (!in)
-    throw InvalidInputError(path.string() + ": no cohort plan here; run `brainmatch cohort INPUT -o " + out.string() +
-                            "` first");
+    throw InvalidInputError(path.string() + ": no cohort plan here; run `brainmatch cohort INPUT -o " +
+                            out.string() + "` first");
   Plan p;
   try {
     const json j = json::parse(in);
     if (j.at("format") != "brainmatch-cohort" || j.at("format_version") != 1)
-      throw InvalidInputError(path.string() + ": not a brainmatch cohort plan of format version 1; rerun the cohort");
+      throw InvalidInputError(path.string() +
+                              ": not a brainmatch cohort plan of format version 1; rerun the cohort");
     p.out = fs::absolute(out).lexically_normal();
     p.input = j.at("input").get<std::string>();
     p.command_line = j.at("command_line");
@@ -134,8 +136,8 @@ Plan read_plan(const fs::path& out) {
     p.options.pictures = o.at("pictures");
     p.options.levels = o.at("levels_percent").get<std::vector<double>>();
     for (const auto& s : j.at("subjects"))
-      p.subjects.push_back(
-          {s.at("id"), fs::path(s.at("input").get<std::string>()), fs::path(s.at("folder").get<std::string>())});
+      p.subjects.push_back({s.at("id"), fs::path(s.at("input").get<std::string>()),
+                            fs::path(s.at("folder").get<std::string>())});
   } catch (const json::exception& e) {
     throw InvalidInputError(path.string() + ": unreadable cohort plan (" + e.what() + "); rerun the cohort");
   }
@@ -178,7 +180,8 @@ SubjectStatus subject_status(const Plan& plan, std::size_t index) {
   for (const auto& f : j.value("files", json::array())) {
     std::error_code ec;
     const fs::path p = dir / f.at("path").get<std::string>();
-    if (!fs::is_regular_file(p, ec) || static_cast<long long>(fs::file_size(p, ec)) != f.at("bytes").get<long long>()) {
+    if (!fs::is_regular_file(p, ec) ||
+        static_cast<long long>(fs::file_size(p, ec)) != f.at("bytes").get<long long>()) {
       st.error = p.string() + " is missing or changed";
       return st;
     }

@@ -27,7 +27,7 @@ fs::path find_on_path(const std::string& name) {
   std::string dir;
   while (std::getline(ss, dir, ':')) {
     if (dir.empty()) continue;
-    const fs::path p = fs::path(dir) / name;
+    fs::path p = fs::path(dir) / name;
     if (::access(p.c_str(), X_OK) == 0) return p;
   }
   return {};
@@ -69,7 +69,8 @@ int run_capture(const std::vector<std::string>& args, std::string* out) {
     ::close(fds[0]);
     ::close(fds[1]);
     std::vector<char*> argv;
-    for (auto a : args) argv.push_back(::strdup(a.c_str()));
+    argv.reserve(args.size() + 1);
+    for (const auto& a : args) argv.push_back(::strdup(a.c_str()));
     argv.push_back(nullptr);
     ::execv(argv[0], argv.data());
     ::_exit(127);
@@ -107,7 +108,8 @@ void wait_for_job(const std::string& job) {
     if (code != 0) {
       // The controller may be briefly unreachable, or have forgotten a job that ended.
       if (++failures >= 10) {
-        std::fprintf(stderr, "[cohort] squeue failed %d times for job %s; assuming it ended\n", failures, job.c_str());
+        std::fprintf(stderr, "[cohort] squeue failed %d times for job %s; assuming it ended\n", failures,
+                     job.c_str());
         return;
       }
       continue;
@@ -118,7 +120,9 @@ void wait_for_job(const std::string& job) {
     for (std::string state; in >> state;) (state == "PENDING" ? pending : running)++;
     if (pending + running == 0) return;
     const std::string now = std::to_string(pending) + " pending, " + std::to_string(running) + " running";
-    if (now != last) std::fprintf(stderr, "[cohort] Slurm job %s: %s (%s)\n", job.c_str(), now.c_str(), clock_text(t).c_str());
+    if (now != last)
+      std::fprintf(stderr, "[cohort] Slurm job %s: %s (%s)\n", job.c_str(), now.c_str(),
+                   clock_text(t).c_str());
     last = now;
   }
 }
@@ -128,7 +132,8 @@ void wait_for_job(const std::string& job) {
 void check_slurm_available() {
   if (find_on_path("sbatch").empty())
     throw InvalidInputError(
-        "sbatch: not found on PATH; run the cohort on a Slurm login node, use --dry-run to only write the script, "
+        "sbatch: not found on PATH; run the cohort on a Slurm login node, use --dry-run to only write the "
+        "script, "
         "or --engine local");
 }
 
@@ -141,12 +146,13 @@ int run_slurm(const Plan& plan, const SlurmOptions& o) {
     check_no_space(what, v);
   for (const auto& a : o.sbatch_args) {
     check_no_space("--sbatch-arg", a);
-    if (a.rfind("-", 0) != 0) throw InvalidInputError("--sbatch-arg '" + a + "' is not an sbatch option (e.g. --qos=long)");
+    if (a.rfind("-", 0) != 0)
+      throw InvalidInputError("--sbatch-arg '" + a + "' is not an sbatch option (e.g. --qos=long)");
   }
   check_no_space("the output folder", plan.out.string());
   const auto pending = pending_subjects(plan, o.force);
-  std::fprintf(stderr, "[cohort] %zu subjects: %zu already complete (skipped), %zu to submit\n", plan.subjects.size(),
-               plan.subjects.size() - pending.size(), pending.size());
+  std::fprintf(stderr, "[cohort] %zu subjects: %zu already complete (skipped), %zu to submit\n",
+               plan.subjects.size(), plan.subjects.size() - pending.size(), pending.size());
   if (pending.empty()) {
     std::fprintf(stderr, "[cohort] nothing to submit\n");
     return report(plan, collect(plan, 0));
@@ -157,7 +163,8 @@ int run_slurm(const Plan& plan, const SlurmOptions& o) {
     << "# subject still to do; the task index is the subject's place in code/cohort.json.\n"
     << "# Resubmitting is safe: a task skips a subject that is already complete.\n"
     << "#SBATCH --job-name=brainmatch-cohort\n"
-    << "#SBATCH --array=" << array_ranges(pending) << (o.throttle > 0 ? "%" + std::to_string(o.throttle) : "") << "\n"
+    << "#SBATCH --array=" << array_ranges(pending) << (o.throttle > 0 ? "%" + std::to_string(o.throttle) : "")
+    << "\n"
     << "#SBATCH --output=" << (plan.out / "logs" / "slurm-%A_%a.out").string() << "\n"
     << "#SBATCH --cpus-per-task=" << o.cpus << "\n"
     << "#SBATCH --mem=" << o.mem << "\n"
@@ -166,7 +173,8 @@ int run_slurm(const Plan& plan, const SlurmOptions& o) {
   for (const auto& a : o.sbatch_args) s << "#SBATCH " << a << "\n";
   s << "set -eu\n"
     << "exec " << shell_quote(self_executable().string()) << " cohort-task " << shell_quote(plan.out.string())
-    << " \"$SLURM_ARRAY_TASK_ID\" --threads \"${SLURM_CPUS_PER_TASK:-1}\"" << (o.force ? " --force" : "") << "\n";
+    << " \"$SLURM_ARRAY_TASK_ID\" --threads \"${SLURM_CPUS_PER_TASK:-1}\"" << (o.force ? " --force" : "")
+    << "\n";
   const fs::path script = plan.out / "code" / "cohort.sbatch";
   {
     const OutputLock lock(plan.out);
@@ -175,7 +183,8 @@ int run_slurm(const Plan& plan, const SlurmOptions& o) {
   }
   fs::permissions(script, fs::perms::owner_exec | fs::perms::group_exec, fs::perm_options::add);
   if (o.dry_run) {
-    std::fprintf(stderr, "[cohort] dry run: wrote %s; submit it with: sbatch %s\n", script.c_str(), script.c_str());
+    std::fprintf(stderr, "[cohort] dry run: wrote %s; submit it with: sbatch %s\n", script.c_str(),
+                 script.c_str());
     return 0;
   }
   check_slurm_available();
@@ -189,10 +198,11 @@ int run_slurm(const Plan& plan, const SlurmOptions& o) {
                             "); see its message above (cluster configuration, or the --slurm-* options)");
   std::fprintf(stderr, "[cohort] submitted Slurm job %s (%s)\n", job.c_str(), script.c_str());
   if (!o.wait) {
-    std::fprintf(stderr,
-                 "[cohort] Slurm job %s: %zu tasks; follow with `squeue -j %s`; when they end run `brainmatch cohort "
-                 "--collect %s`\n",
-                 job.c_str(), pending.size(), job.c_str(), plan.out.c_str());
+    std::fprintf(
+        stderr,
+        "[cohort] Slurm job %s: %zu tasks; follow with `squeue -j %s`; when they end run `brainmatch cohort "
+        "--collect %s`\n",
+        job.c_str(), pending.size(), job.c_str(), plan.out.c_str());
     std::printf("%s\n", job.c_str());
     return 0;
   }

@@ -112,8 +112,8 @@ int run_task(const fs::path& out, std::size_t index, int threads, bool force) {
     const auto o = transfer_options(plan.options, threads);
     const auto atlas = pipeline::load_atlas(plan.options.atlas);
     const auto r = pipeline::run_transfer(s.input, atlas, o);
-    pipeline::write_transfer_outputs(tmp, r, atlas, o,
-                                     "brainmatch cohort-task " + plan.out.string() + " " + std::to_string(index));
+    pipeline::write_transfer_outputs(
+        tmp, r, atlas, o, "brainmatch cohort-task " + plan.out.string() + " " + std::to_string(index));
     ok = true;
   } catch (const std::exception& e) {
     status["error"] = one_line(e.what());

@@ -1,10 +1,11 @@
 // Subject discovery: BIDS layouts with and without sessions, TSV lists, participant labels
 // and every bad-input case, each an InvalidInputError naming the problem.
+#include "brainmatch/cohort/dataset.h"
+
 #include <gtest/gtest.h>
 
 #include <fstream>
 
-#include "brainmatch/cohort/dataset.h"
 #include "brainmatch/core/error.h"
 
 using namespace brainmatch;
@@ -15,14 +16,15 @@ namespace {
 class Dataset : public ::testing::Test {
  protected:
   void SetUp() override {
-    root_ = fs::temp_directory_path() / ("bm_cohort_dataset_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                                         "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    root_ = fs::temp_directory_path() /
+            ("bm_cohort_dataset_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
+             ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(root_);
     fs::create_directories(root_);
   }
   void TearDown() override { fs::remove_all(root_); }
   fs::path touch(const fs::path& rel) {
-    const fs::path p = root_ / rel;
+    fs::path p = root_ / rel;
     fs::create_directories(p.parent_path());
     std::ofstream(p) << "x";
     return p;
@@ -92,7 +94,8 @@ TEST_F(Dataset, ReadsATsvListAndRefusesBadRows) {
   write("nocol.tsv", "subject\tpath\n01\timg/a.nii.gz\n");
   EXPECT_NE(error_of(root_ / "nocol.tsv").find("no 'subject_id' column"), std::string::npos);
   write("dup.tsv", "subject_id\tpath\n01\timg/a.nii.gz\nsub-01\timg/b.nii.gz\n");
-  EXPECT_NE(error_of(root_ / "dup.tsv").find("duplicate subject_id sub-01 (also on line 2)"), std::string::npos);
+  EXPECT_NE(error_of(root_ / "dup.tsv").find("duplicate subject_id sub-01 (also on line 2)"),
+            std::string::npos);
   write("missing.tsv", "subject_id\tpath\n01\timg/nope.nii.gz\n");
   EXPECT_NE(error_of(root_ / "missing.tsv").find("does not exist"), std::string::npos);
   write("badid.tsv", "subject_id\tpath\n0_1\timg/a.nii.gz\n");

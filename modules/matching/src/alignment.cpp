@@ -34,7 +34,8 @@ Similarity Similarity::from_matrix(const Eigen::Matrix4d& m) {
   Similarity s;
   s.scale = std::cbrt(det);
   if (!(det > 0) || !std::isfinite(det) || m.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
-    throw InvalidInputError("similarity: the 4x4 matrix is not a similarity (positive scale times a rotation)");
+    throw InvalidInputError(
+        "similarity: the 4x4 matrix is not a similarity (positive scale times a rotation)");
   s.rotation = a / s.scale;
   if (!(s.rotation.transpose() * s.rotation).isApprox(Eigen::Matrix3d::Identity(), 1e-6))
     throw InvalidInputError("similarity: the 4x4 matrix has shear or anisotropic scale, not a similarity");

@@ -134,7 +134,8 @@ TEST(Alignment, RecoversAKnownSimilarityOfAPhantomSurface) {
   ASSERT_EQ(g.starts.size(), 1u);
   double worst_guess = 0;
   for (std::size_t i = 0; i < moving.points.size(); i += 50)
-    worst_guess = std::max(worst_guess, (g.transform.apply(moving.points[i]) - want.apply(moving.points[i])).norm());
+    worst_guess =
+        std::max(worst_guess, (g.transform.apply(moving.points[i]) - want.apply(moving.points[i])).norm());
   std::printf("alignment from a guess: worst point error %.3f mm\n", worst_guess);
   EXPECT_LT(worst_guess, 0.5);
 }

@@ -25,10 +25,10 @@ namespace brainmatch::cohort {
 struct CohortOptions {
   std::filesystem::path atlas;  //!< atlas folder (absolute)
   std::string surface = "white";
-  double smooth_sigma_mm = 0;    //!< 0: the 3x3x3 discrete Gaussian
+  double smooth_sigma_mm = 0;  //!< 0: the 3x3x3 discrete Gaussian
   bool smooth = true;
   bool pictures = true;
-  std::vector<double> levels;    //!< vertex percentages; empty: the default hierarchy
+  std::vector<double> levels;  //!< vertex percentages; empty: the default hierarchy
 };
 
 struct Plan {
@@ -36,8 +36,8 @@ struct Plan {
   std::filesystem::path input;  //!< the BIDS folder or TSV list
   std::vector<Subject> subjects;
   CohortOptions options;
-  std::string atlas_crc32;      //!< of the atlas manifest
-  std::string options_hash;     //!< CRC-32 of the canonical options, atlas CRC and version
+  std::string atlas_crc32;   //!< of the atlas manifest
+  std::string options_hash;  //!< CRC-32 of the canonical options, atlas CRC and version
   std::string command_line;
 };
 
@@ -96,7 +96,7 @@ struct SlurmOptions {
   std::string time = "01:00:00";
   std::string mem = "4G";
   int cpus = 1;
-  int throttle = 0;  //!< at most this many tasks at once (%K); 0: no limit
+  int throttle = 0;                      //!< at most this many tasks at once (%K); 0: no limit
   std::vector<std::string> sbatch_args;  //!< passed through as #SBATCH lines
   bool wait = false;
   bool dry_run = false;

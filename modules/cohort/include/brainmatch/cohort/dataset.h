@@ -8,9 +8,9 @@ namespace brainmatch::cohort {
 
 //! One unit of work: one T1w image and where its outputs go.
 struct Subject {
-  std::string id;                 //!< unique key: "sub-01", or "sub-01_ses-1" with sessions
-  std::filesystem::path input;    //!< absolute path of the T1 (file, or a DICOM folder from a TSV)
-  std::filesystem::path folder;   //!< output folder relative to OUT: sub-01 or sub-01/ses-1
+  std::string id;                //!< unique key: "sub-01", or "sub-01_ses-1" with sessions
+  std::filesystem::path input;   //!< absolute path of the T1 (file, or a DICOM folder from a TSV)
+  std::filesystem::path folder;  //!< output folder relative to OUT: sub-01 or sub-01/ses-1
 };
 
 //! The subjects of INPUT, sorted by id: a folder is read as a BIDS dataset
