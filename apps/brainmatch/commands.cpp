@@ -345,8 +345,9 @@ int run(const std::vector<std::string>& args) {
   std::string compare_a, compare_b, compare_out, compare_levels;
   auto* compare =
       app.add_subcommand("compare", "segment two images and match their sulcus graphs coarse to fine");
-  compare->add_option("A", compare_a, "first T1 image (its surface is aligned onto B's)")->required();
-  compare->add_option("B", compare_b, "second T1 image")->required();
+  compare->add_option("A", compare_a, "first T1 image or segment/transfer output folder (aligned onto B)")
+      ->required();
+  compare->add_option("B", compare_b, "second T1 image or segment/transfer output folder")->required();
   compare->add_option("-o,--output", compare_out, "output folder")->required();
   compare->add_option("--levels", compare_levels, "vertex percentages of the levels (default 100,50,20,8)");
 

@@ -38,6 +38,30 @@ for r in m:  # A is the deformed phantom (b/), B the undeformed one (a/)
 print(f"compare: coarse {coarse['nodes_a']}/{coarse['nodes_b']} nodes, {coarse['matched']} matched, "
       f"edit distance {float(coarse['edit_distance']):.3f}")
 PYEOF
+# The same comparison from the two segment output folders (read back, not segmented again):
+# the same matches and edit distances at every level.
+"$BM" segment "$work/b/t1.nii.gz" -o "$work/seg-b" --no-pictures 2>/dev/null
+"$BM" segment "$work/a/t1.nii.gz" -o "$work/seg-a" --no-pictures 2>/dev/null
+"$BM" compare "$work/seg-b" "$work/seg-a" -o "$work/cmp-folders" 2>/dev/null
+"$PY" - "$work" <<'PYEOF'
+import csv, sys
+work = sys.argv[1]
+img = list(csv.DictReader(open(f"{work}/cmp/similarity.tsv"), delimiter="\t"))
+fol = list(csv.DictReader(open(f"{work}/cmp-folders/similarity.tsv"), delimiter="\t"))
+for x, y in zip(img, fol):
+    assert x["matched"] == y["matched"] and x["edges_kept"] == y["edges_kept"], (x, y)
+    assert abs(float(x["mean_residual_mm"]) - float(y["mean_residual_mm"])) < 0.05, (x, y)
+for k in range(4):
+    a = [r[:2] for r in csv.reader(open(f"{work}/cmp/match/level-{k}.tsv"), delimiter="\t")]
+    b = [r[:2] for r in csv.reader(open(f"{work}/cmp-folders/match/level-{k}.tsv"), delimiter="\t")]
+    assert a == b, k
+print("compare on segment folders: same matches as on the images")
+PYEOF
+"$BM" segment "$work/a/t1.nii.gz" -o "$work/seg-a3" --no-pictures --levels 100,40,10 2>/dev/null
+if "$BM" compare "$work/seg-b" "$work/seg-a3" -o "$work/bad-levels" 2>"$work/err"; then
+  echo "compare accepted folders with different levels"; exit 1
+fi
+grep -q "3 levels, but .*seg-b has 4; segment both with the same --levels" "$work/err" || { cat "$work/err"; exit 1; }
 # Bad input: a missing second image.
 if "$BM" compare "$work/b/t1.nii.gz" "$work/missing.nii.gz" -o "$work/bad" 2>"$work/err"; then
   echo "compare accepted a missing image"; exit 1

@@ -14,14 +14,44 @@ namespace brainmatch::pipeline {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+bool is_segment_folder(const fs::path& p) {
+  return fs::is_directory(p) && fs::exists(p / "surf" / "level-0.surf.gii") && fs::exists(p / "graph" / "level-0.json");
+}
+
+namespace {
+
+// A segment (or transfer) output folder read back: surfaces, curvature and graphs per level.
+SegmentResult load_segment_folder(const fs::path& dir) {
+  SegmentResult r;
+  r.surface.input = dir;
+  const int levels = stored_levels(dir);
+  for (int k = 0; k < levels; ++k) {
+    StoredLevel s = load_stored_level(dir, k, "give a folder written by `brainmatch segment` or `transfer`");
+    hierarchy::HierarchyLevel h;
+    h.mesh = std::move(s.mesh);
+    r.surface.hierarchy.levels.push_back(std::move(h));
+    r.segmentation.levels.push_back(std::move(s.level));
+  }
+  return r;
+}
+
+}  // namespace
+
 CompareResult run_compare(const fs::path& a, const fs::path& b, const CompareOptions& o) {
   o.segment.validate();
   o.alignment.validate();
   o.match.validate();
   const auto start = std::chrono::steady_clock::now();
   CompareResult r;
-  r.a = run_segment(a, o.segment);
-  r.b = run_segment(b, o.segment);
+  // Folders first: their errors come before the minutes an image's segmentation takes.
+  if (is_segment_folder(a)) r.a = load_segment_folder(a);
+  if (is_segment_folder(b)) r.b = load_segment_folder(b);
+  if (!is_segment_folder(a)) r.a = run_segment(a, o.segment);
+  if (!is_segment_folder(b)) r.b = run_segment(b, o.segment);
+  if (r.a.segmentation.levels.size() != r.b.segmentation.levels.size())
+    throw InvalidInputError(b.string() + ": " + std::to_string(r.b.segmentation.levels.size()) + " levels, but " +
+                            a.string() + " has " + std::to_string(r.a.segmentation.levels.size()) +
+                            "; segment both with the same --levels");
   const auto& la = r.a.segmentation.levels.back();
   const auto& lb = r.b.segmentation.levels.back();
   r.alignment = matching::align_surfaces(

@@ -1,6 +1,7 @@
 #pragma once
-//! \file The compare job (`brainmatch compare A B -o DIR`): segment two images, align A's
-//! surface onto B's and match their sulcus graphs coarse to fine.
+//! \file The compare job (`brainmatch compare A B -o DIR`): segment two images (or read two
+//! segment output folders), align A's surface onto B's and match their sulcus graphs coarse
+//! to fine.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -25,8 +26,14 @@ struct CompareResult {
   double seconds = 0;
 };
 
-//! Segments both images (each checked before any work), aligns A's coarsest surface onto
-//! B's, matches the graphs of every level coarse to fine.
+//! True when `p` is a folder written by `brainmatch segment` or `transfer` (it holds
+//! surf/level-0.surf.gii and graph/level-0.json), which compare reads instead of segmenting.
+bool is_segment_folder(const std::filesystem::path& p);
+
+//! Segments both inputs (images; segment or transfer output folders are read back instead,
+//! curvature recomputed from their surfaces), aligns A's coarsest surface onto B's and
+//! matches the graphs of every level coarse to fine. Both must have as many levels
+//! (InvalidInputError otherwise).
 CompareResult run_compare(const std::filesystem::path& a, const std::filesystem::path& b,
                           const CompareOptions& o);
 
