@@ -32,3 +32,4 @@ add_test(NAME cli.cohort_end_to_end
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/cohort_end_to_end.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
           ${CMAKE_CURRENT_SOURCE_DIR}/support/slurm-localhost
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(cli.cohort_end_to_end PROPERTIES COST 1000)

@@ -152,9 +152,11 @@ int atlas_build_command(const std::string& t1, const std::string& labels, const 
   return 0;
 }
 
-int transfer_command(const ImageArgs& a, const std::string& atlas_dir, bool no_pictures,
+int transfer_command(const ImageArgs& a, const std::string& atlas_dir, bool no_pictures, double ribbon_mm,
                      const std::string& command_line) {
   pipeline::TransferOptions o;
+  if (!(ribbon_mm > 0)) throw InvalidInputError("--ribbon-mm must be positive (millimetres)");
+  o.paint.ribbon_mm = ribbon_mm;
   o.segment.surface = a.options();
   o.segment.pictures = !no_pictures;
   o.segment.validate();
@@ -371,6 +373,10 @@ int run(const std::vector<std::string>& args) {
   transfer_cmd->add_option("--atlas", transfer_atlas,
                            "atlas folder (default: the Colin27/AAL atlas scripts/setup builds)");
   transfer_cmd->add_flag("--no-pictures", transfer_no_pictures, "do not render qc/ pictures");
+  double transfer_ribbon_mm = transfer::PaintOptions{}.ribbon_mm;
+  transfer_cmd->add_option("--ribbon-mm", transfer_ribbon_mm,
+                           "paint cortical labels up to this far from the white surface, mm (default " +
+                               std::to_string(transfer_ribbon_mm).substr(0, 3) + ")");
 
   CohortArgs cohort_args;
   auto* cohort_cmd = app.add_subcommand(
@@ -438,7 +444,7 @@ int run(const std::vector<std::string>& args) {
     if (*atlas_build)
       return atlas_build_command(atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels, joined(args));
     if (*transfer_cmd)
-      return transfer_command(transfer_args, transfer_atlas, transfer_no_pictures, joined(args));
+      return transfer_command(transfer_args, transfer_atlas, transfer_no_pictures, transfer_ribbon_mm, joined(args));
     if (*cohort_cmd) return cohort_command(cohort_args, joined(args));
     if (*task_cmd) return cohort::run_task(task_out, task_index, task_threads, task_force);
     if (*compare) return compare_command(compare_a, compare_b, compare_out, compare_levels, joined(args));

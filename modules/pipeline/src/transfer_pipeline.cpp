@@ -163,6 +163,9 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
   const auto vertex_labels =
       transfer::sample_vertex_labels(m0, seg.segmentation.levels[0].curvature.normals, labels, o.sampling);
   transfer::PaintOptions ribbon;
+  // Coverage is measured on the core of the ribbon (4 mm of the white surface), whatever
+  // width transfer paints: it only tells a whole-cortex parcellation from a partial atlas.
+  ribbon.ribbon_mm = 4.0;
   ribbon.ribbon_low = 0.5 * seg.surface.isovalue.pial;
   ribbon.ribbon_high = seg.surface.isovalue.white;
   const double coverage = transfer::ribbon_coverage(image, m0, labels, ribbon);
@@ -373,6 +376,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
        {{"patient_to_atlas_matrix", matrix(r.alignment.transform.matrix())},
         {"chosen_start", r.alignment.chosen}}},
       {"levels", levels},
+      {"ribbon_mm", o.paint.ribbon_mm},
       {"ribbon_painting", r.gated ? "gated by the atlas label extent (atlas ribbon coverage < 0.5)"
                                   : "whole ribbon (atlas ribbon coverage >= 0.5)"},
       {"deformation",

@@ -50,7 +50,10 @@ std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
 struct PaintOptions {
   double ribbon_low = 0;   //!< e.g. the pial isovalue (background and CSF below it)
   double ribbon_high = 0;  //!< e.g. the white isovalue
-  double ribbon_mm = 4.0;
+  //! Real T1s (OASIS-TRT-20, manual DKT31): 27 % of the cortex voxels lie 4-6 mm and more
+  //! from the white surface's vertices; restricted agreement rose 0.628 / 0.690 / 0.702 /
+  //! 0.704 at 4 / 6 / 8 / 10 mm (the intensity bound keeps CSF out).
+  double ribbon_mm = 8.0;
   //! With an atlas gate: paint where the trilinearly interpolated indicator of labelled
   //! atlas voxels at map(x) reaches this.
   double gate_threshold = 0.3;
