@@ -49,11 +49,15 @@ struct DeformationOptions {
   double node_spacing_mm = 12.0;  //!< graph nodes: a greedy spacing-sampling of the moving points
   int neighbours = 4;
   int outer_iterations = 5;        //!< correspondence updates
-  int samples = 3000;              //!< dense moving points per iteration (strided)
+  //! Dense moving points per iteration (strided). OASIS-TRT-20 (DKT31), restricted
+  //! agreement: 3000 samples of weight 1: 0.702; 15000 of weight 0.2 (the same total, so the
+  //! same balance against the regularisers, less noise): 0.718; 15000 of weight 1: 0.720
+  //! but twice the phantom's map error.
+  int samples = 15000;
   double rigidity_weight = 1.0;    //!< A_k near a rotation
   double smoothness_weight = 3.0;  //!< neighbouring nodes agree
   double landmark_weight = 3.0;    //!< per landmark pair
-  double dense_weight = 1.0;       //!< per dense pair (point-to-plane to the same-class nearest point)
+  double dense_weight = 0.2;       //!< per dense pair (point-to-plane to the same-class nearest point)
   double huber_mm = 1.5;
   double max_pair_mm = 10.0;  //!< dense pairs farther than this are dropped
   void validate() const;
