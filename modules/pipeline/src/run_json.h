@@ -11,6 +11,10 @@ namespace brainmatch::pipeline {
 
 //! surf/level-K.surf.gii and surf/level-K.ancestor.gii.
 void write_surface_levels(const std::filesystem::path& dir, const SurfaceResult& result);
+//! surf/level-K.surf.gii of level k.
+void write_surface_level(const std::filesystem::path& dir, const SurfaceResult& result, std::size_t k);
+//! surf/level-K.ancestor.gii of level k.
+void write_ancestor_map(const std::filesystem::path& dir, const SurfaceResult& result, std::size_t k);
 //! The run.json content of the surface job.
 nlohmann::json surface_run_json(const SurfaceResult& result, const SurfaceOptions& options,
                                 const std::string& command_line);

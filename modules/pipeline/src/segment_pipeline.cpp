@@ -1,12 +1,12 @@
 #include "brainmatch/pipeline/segment_pipeline.h"
 
-#include <atomic>
+#include <functional>
 #include <limits>
 #include <nlohmann/json.hpp>
-#include <thread>
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/parallel.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
 #include "brainmatch/mesh/gifti.h"
@@ -72,6 +72,7 @@ std::vector<render::Rgb> class_colours(const curvature::Curvature& c) {
   return out;
 }
 
+// The classes and sulci pictures of level k: one rasterisation per view, shaded twice.
 void write_pictures(const fs::path& dir, int k, const mesh::TriangleMesh& m,
                     const segmentation::LevelSegmentation& seg) {
   render::RenderOptions o;
@@ -80,8 +81,6 @@ void write_pictures(const fs::path& dir, int k, const mesh::TriangleMesh& m,
   // Dense levels have sub-pixel triangles already; supersampling them only costs time.
   o.supersample = m.vertex_count() > 100000 ? 1 : 2;
   const std::vector<render::View> views{render::View::kLeft, render::View::kRight, render::View::kTop};
-  write_png(dir / "qc" / ("level-" + std::to_string(k) + "-classes.png"),
-            render::render_views(m, class_colours(seg.curvature), views, o));
   // Sulci coloured by id on grey, gyri in a light tone; the graph on top.
   std::vector<render::Rgb> colours(static_cast<std::size_t>(m.vertex_count()));
   for (int v = 0; v < m.vertex_count(); ++v) {
@@ -102,11 +101,56 @@ void write_pictures(const fs::path& dir, int k, const mesh::TriangleMesh& m,
     }
   }
   for (const auto& e : seg.edges) g.edges.emplace_back(e.a - 1, e.b - 1);
-  o.graph_through_surface = false;
-  o.occlusion_tolerance_mm = 3.0;
-  o.occluded_graph_opacity = 0.35;
-  write_png(dir / "qc" / ("level-" + std::to_string(k) + "-sulci.png"),
-            render::render_views(m, colours, views, o, &g));
+  render::RenderOptions with_graph = o;
+  with_graph.graph_through_surface = false;
+  with_graph.occlusion_tolerance_mm = 3.0;
+  with_graph.occluded_graph_opacity = 0.35;
+  const auto pictures = render::render_pictures(
+      m, views,
+      {render::Picture{class_colours(seg.curvature), o, nullptr}, render::Picture{colours, with_graph, &g}});
+  write_png(dir / "qc" / ("level-" + std::to_string(k) + "-classes.png"), pictures[0]);
+  write_png(dir / "qc" / ("level-" + std::to_string(k) + "-sulci.png"), pictures[1]);
+}
+
+// The label, shape and graph files of level k.
+void write_level_files(const fs::path& dir, std::size_t k, const segmentation::LevelSegmentation& seg) {
+  const std::string K = std::to_string(k);
+  // Classes with the Table 1 names and colours.
+  mesh::GiftiFile classes;
+  classes.metadata["generated_by"] = "brainmatch " + version();
+  classes.labels.push_back({0, "unknown", {0, 0, 0, 0}});
+  for (int c = 1; c <= 4; ++c) {
+    const auto cls = static_cast<curvature::SurfaceClass>(c);
+    const auto col = curvature::class_colour(cls);
+    classes.labels.push_back({c, curvature::class_name(cls), rgba(col[0], col[1], col[2])});
+  }
+  std::vector<int> class_ids;
+  class_ids.reserve(seg.curvature.classes.size());
+  for (auto c : seg.curvature.classes) class_ids.push_back(static_cast<int>(c));
+  classes.arrays.push_back(int_array(class_ids, "NIFTI_INTENT_LABEL", "curvature class (Table 1)"));
+  mesh::write_gifti(dir / "label" / ("level-" + K + ".classes.label.gii"), classes);
+  write_region_labels(dir / "label" / ("level-" + K + ".sulci.label.gii"), seg.sulcus,
+                      static_cast<int>(seg.nodes.size()), "sulcus", "sulcus id");
+  write_region_labels(dir / "label" / ("level-" + K + ".gyri.label.gii"), seg.gyrus,
+                      static_cast<int>(seg.gyrus_parent.size()) - 1, "gyrus", "gyrus id");
+}
+
+void write_shape_file(const fs::path& dir, std::size_t k, const segmentation::LevelSegmentation& seg) {
+  mesh::GiftiFile shape;
+  shape.metadata["generated_by"] = "brainmatch " + version();
+  shape.arrays.push_back(float_array(seg.curvature.mean, "mean curvature (1/mm), Meyer et al."));
+  shape.arrays.push_back(float_array(seg.curvature.gaussian, "Gaussian curvature (1/mm^2), Meyer et al."));
+  shape.arrays.push_back(float_array(seg.curvature.kdir_dot_normal, "Kdir . n (section 6.1)"));
+  shape.arrays.push_back(float_array(seg.curvature.angle_deficit, "angle deficit (rad, section 6.2)"));
+  mesh::write_gifti(dir / "shape" / ("level-" + std::to_string(k) + ".curv.shape.gii"), shape);
+}
+
+void write_graph_files(const fs::path& dir, std::size_t k, const segmentation::LevelSegmentation& seg) {
+  const std::string K = std::to_string(k);
+  const auto graph = segmentation::make_graph(seg);
+  write_file_atomically(dir / "graph" / ("level-" + K + ".graphml"), segmentation::to_graphml(graph));
+  write_file_atomically(dir / "graph" / ("level-" + K + ".json"),
+                        segmentation::to_json(graph, static_cast<int>(k)));
 }
 
 }  // namespace
@@ -115,70 +159,36 @@ void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const Se
                            const std::string& command_line) {
   Stopwatch watch;
   const auto& levels = r.segmentation.levels;
-  // Pictures are independent of each other and of the files: two threads render them while
-  // this thread writes the files. Each picture depends only on its level, so the bytes do
-  // not depend on the scheduling.
-  std::atomic<int> next_picture{0};
-  std::vector<std::string> picture_errors(2);
-  auto render_worker = [&](int worker) {
-    try {
-      for (int k = next_picture++; k < static_cast<int>(levels.size()); k = next_picture++) {
-        write_pictures(dir, k, r.surface.hierarchy.levels[k].mesh, levels[k]);
+  // Every file of a level is a job of its own, on up to `threads` threads, the longest
+  // (pictures, then the finest levels) first. Each job writes only its own file from its
+  // level's data, so the bytes do not depend on the thread count or the scheduling.
+  std::vector<std::function<void()>> jobs;
+  const auto& surface = r.surface;
+  for (std::size_t k = 0; k < levels.size() && o.pictures; ++k) {
+    jobs.emplace_back([&, k] {
+      try {
+        write_pictures(dir, static_cast<int>(k), surface.hierarchy.levels[k].mesh, levels[k]);
+      } catch (const std::exception& e) {
+        throw IoError(std::string("qc pictures: ") + e.what());
       }
-    } catch (const std::exception& e) {
-      picture_errors[worker] = e.what();
-      next_picture = static_cast<int>(levels.size());
-    }
-  };
-  std::vector<std::thread> workers;
-  if (o.pictures) {
-    const int n = o.surface.threads == 1 ? 1 : 2;
-    for (int w = 0; w < n; ++w) workers.emplace_back(render_worker, w);
+    });
   }
-  write_surface_levels(dir, r.surface);
+  for (std::size_t k = 0; k < levels.size(); ++k) {
+    jobs.emplace_back([&, k] { write_surface_level(dir, surface, k); });
+    jobs.emplace_back([&, k] { write_shape_file(dir, k, levels[k]); });
+    jobs.emplace_back([&, k] { write_level_files(dir, k, levels[k]); });
+    jobs.emplace_back([&, k] { write_ancestor_map(dir, surface, k); });
+    jobs.emplace_back([&, k] { write_graph_files(dir, k, levels[k]); });
+  }
+  run_jobs(jobs, o.surface.threads);
   json hierarchy_json = {{"levels", json::array()}};
   for (std::size_t k = 0; k < levels.size(); ++k) {
-    const auto& seg = levels[k];
-    const std::string K = std::to_string(k);
-    // Classes with the Table 1 names and colours.
-    mesh::GiftiFile classes;
-    classes.metadata["generated_by"] = "brainmatch " + version();
-    classes.labels.push_back({0, "unknown", {0, 0, 0, 0}});
-    for (int c = 1; c <= 4; ++c) {
-      const auto cls = static_cast<curvature::SurfaceClass>(c);
-      const auto col = curvature::class_colour(cls);
-      classes.labels.push_back({c, curvature::class_name(cls), rgba(col[0], col[1], col[2])});
-    }
-    std::vector<int> class_ids;
-    class_ids.reserve(seg.curvature.classes.size());
-    for (auto c : seg.curvature.classes) class_ids.push_back(static_cast<int>(c));
-    classes.arrays.push_back(int_array(class_ids, "NIFTI_INTENT_LABEL", "curvature class (Table 1)"));
-    mesh::write_gifti(dir / "label" / ("level-" + K + ".classes.label.gii"), classes);
-    write_region_labels(dir / "label" / ("level-" + K + ".sulci.label.gii"), seg.sulcus,
-                        static_cast<int>(seg.nodes.size()), "sulcus", "sulcus id");
-    write_region_labels(dir / "label" / ("level-" + K + ".gyri.label.gii"), seg.gyrus,
-                        static_cast<int>(seg.gyrus_parent.size()) - 1, "gyrus", "gyrus id");
-    mesh::GiftiFile shape;
-    shape.metadata["generated_by"] = "brainmatch " + version();
-    shape.arrays.push_back(float_array(seg.curvature.mean, "mean curvature (1/mm), Meyer et al."));
-    shape.arrays.push_back(float_array(seg.curvature.gaussian, "Gaussian curvature (1/mm^2), Meyer et al."));
-    shape.arrays.push_back(float_array(seg.curvature.kdir_dot_normal, "Kdir . n (section 6.1)"));
-    shape.arrays.push_back(float_array(seg.curvature.angle_deficit, "angle deficit (rad, section 6.2)"));
-    mesh::write_gifti(dir / "shape" / ("level-" + K + ".curv.shape.gii"), shape);
-    const auto graph = segmentation::make_graph(seg);
-    write_file_atomically(dir / "graph" / ("level-" + K + ".graphml"), segmentation::to_graphml(graph));
-    write_file_atomically(dir / "graph" / ("level-" + K + ".json"),
-                          segmentation::to_json(graph, static_cast<int>(k)));
     json sulci = json::array();
-    for (const auto& n : seg.nodes)
+    for (const auto& n : levels[k].nodes)
       sulci.push_back({{"id", n.id}, {"parent", n.parent}, {"area_mm2", n.area_mm2}});
     hierarchy_json["levels"].push_back({{"level", k},
                                         {"parent_level", k + 1 < levels.size() ? json(k + 1) : json(nullptr)},
                                         {"sulci", sulci}});
-  }
-  for (auto& t : workers) t.join();
-  for (const auto& e : picture_errors) {
-    if (!e.empty()) throw IoError("qc pictures: " + e);
   }
   write_file_atomically(dir / "graph" / "hierarchy.json", hierarchy_json.dump(1) + "\n");
   const double write_seconds = watch.seconds();

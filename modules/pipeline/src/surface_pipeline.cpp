@@ -135,26 +135,35 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
   return r;
 }
 
+void write_surface_level(const fs::path& dir, const SurfaceResult& r, std::size_t k) {
+  const auto& level = r.hierarchy.levels[k];
+  mesh::GiftiFile g = mesh::surface_to_gifti(level.mesh);
+  g.metadata["generated_by"] = "brainmatch " + version();
+  g.metadata["source_image"] = fs::absolute(r.input).string();
+  g.metadata["level"] = std::to_string(k);
+  g.metadata["vertex_fraction"] = std::to_string(level.fraction);
+  mesh::write_gifti(dir / "surf" / ("level-" + std::to_string(k) + ".surf.gii"), g);
+}
+
+void write_ancestor_map(const fs::path& dir, const SurfaceResult& r, std::size_t k) {
+  // Ancestry map: for each level-0 vertex, its representative at this level.
+  const auto& level = r.hierarchy.levels[k];
+  mesh::GiftiFile a;
+  mesh::GiftiArray arr;
+  arr.intent = "NIFTI_INTENT_NONE";
+  arr.is_float = false;
+  arr.rows = static_cast<int>(level.ancestor.size());
+  arr.ints.assign(level.ancestor.begin(), level.ancestor.end());
+  arr.metadata["Name"] = "representative vertex at level " + std::to_string(k) + " of each level-0 vertex";
+  a.arrays.push_back(std::move(arr));
+  a.metadata["generated_by"] = "brainmatch " + version();
+  mesh::write_gifti(dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii"), a);
+}
+
 void write_surface_levels(const fs::path& dir, const SurfaceResult& r) {
   for (std::size_t k = 0; k < r.hierarchy.levels.size(); ++k) {
-    const auto& level = r.hierarchy.levels[k];
-    mesh::GiftiFile g = mesh::surface_to_gifti(level.mesh);
-    g.metadata["generated_by"] = "brainmatch " + version();
-    g.metadata["source_image"] = fs::absolute(r.input).string();
-    g.metadata["level"] = std::to_string(k);
-    g.metadata["vertex_fraction"] = std::to_string(level.fraction);
-    mesh::write_gifti(dir / "surf" / ("level-" + std::to_string(k) + ".surf.gii"), g);
-    // Ancestry map: for each level-0 vertex, its representative at this level.
-    mesh::GiftiFile a;
-    mesh::GiftiArray arr;
-    arr.intent = "NIFTI_INTENT_NONE";
-    arr.is_float = false;
-    arr.rows = static_cast<int>(level.ancestor.size());
-    arr.ints.assign(level.ancestor.begin(), level.ancestor.end());
-    arr.metadata["Name"] = "representative vertex at level " + std::to_string(k) + " of each level-0 vertex";
-    a.arrays.push_back(std::move(arr));
-    a.metadata["generated_by"] = "brainmatch " + version();
-    mesh::write_gifti(dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii"), a);
+    write_surface_level(dir, r, k);
+    write_ancestor_map(dir, r, k);
   }
 }
 

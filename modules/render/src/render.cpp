@@ -22,7 +22,15 @@ constexpr Rgb kUnlabelled{210, 210, 210};
 
 bool finite(double v) { return std::isfinite(v); }
 
-std::uint8_t to_byte(double v) { return static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L)); }
+// clamp(lround(v), 0, 255) without the library call (it showed in profiles of the QC pictures):
+// rounds halves away from zero like lround; v - floor(v) is exact in this range.
+std::uint8_t to_byte(double v) {
+  if (!(v > 0)) return 0;  // also NaN
+  if (v >= 255) return 255;
+  auto i = static_cast<int>(v);
+  if (v - i >= 0.5) ++i;
+  return static_cast<std::uint8_t>(i);
+}
 
 std::int64_t floor_div(std::int64_t a, std::int64_t b) {
   std::int64_t q = a / b;
@@ -128,12 +136,10 @@ void check_inputs(const mesh::TriangleMesh& mesh, const std::vector<Rgb>& colour
   }
 }
 
-// Per-call data shared by all views.
+// Per-call data shared by all views and pictures.
 struct Scene {
   const mesh::TriangleMesh& mesh;
-  std::vector<Rgb> colours;              // one per vertex
   std::vector<Eigen::Vector3d> normals;  // unit vertex normals (Gouraud only)
-  Box box;
 };
 
 std::vector<Eigen::Vector3d> vertex_normals(const mesh::TriangleMesh& mesh) {
@@ -156,18 +162,32 @@ Rgb majority(Rgb a, Rgb b, Rgb c) {
   return a;
 }
 
-// Supersampled frame: colour bytes and a depth (mm along the view direction) per sample.
+struct ScreenVertex {
+  std::int64_t x = 0;  // fixed point, sample units * kSubpixel
+  std::int64_t y = 0;
+  double z = 0;  // mm along forward
+};
+
+// The surface rasterised in one view at supersampled resolution: the nearest depth (mm along
+// the view direction) and the face seen at every sample (-1: background). Shading reads the
+// colours from it afterwards, so pictures that differ only in colours and graph share it.
+struct Coverage {
+  int w = 0;
+  int h = 0;
+  std::vector<float> depth;
+  std::vector<int> face;
+  std::vector<ScreenVertex> sv;  // the mesh's vertices in this view
+};
+
+// A picture being drawn: colour bytes per sample over the surface's depth buffer.
 struct Frame {
   int w = 0;
   int h = 0;
   std::vector<std::uint8_t> rgb;
-  std::vector<float> depth;
+  const std::vector<float>& depth;
 
-  Frame(int width, int height, Rgb bg)
-      : w(width),
-        h(height),
-        rgb(static_cast<std::size_t>(width) * height * 3),
-        depth(static_cast<std::size_t>(width) * height, std::numeric_limits<float>::infinity()) {
+  Frame(const Coverage& coverage, Rgb bg)
+      : w(coverage.w), h(coverage.h), rgb(static_cast<std::size_t>(w) * h * 3), depth(coverage.depth) {
     for (std::size_t i = 0; i < rgb.size(); i += 3) {
       rgb[i] = bg.r;
       rgb[i + 1] = bg.g;
@@ -189,64 +209,67 @@ struct Frame {
   }
 };
 
-struct ScreenVertex {
-  std::int64_t x = 0;  // fixed point, sample units * kSubpixel
-  std::int64_t y = 0;
-  double z = 0;  // mm along forward
-};
-
 // Edge a->b owns its pixels exactly on the line when this holds; P(d) xor P(-d) for every d != 0,
 // so two triangles sharing an edge never both draw (or both skip) a sample on it.
 bool owns_boundary(std::int64_t dx, std::int64_t dy) { return dy > 0 || (dy == 0 && dx < 0); }
 
-void rasterise_surface(const Scene& scene, const Projection& proj, const RenderOptions& o, Frame& frame) {
-  const mesh::TriangleMesh& mesh = scene.mesh;
-  const double k = o.supersample;
-  const double s = proj.pixels_per_mm * k;
-  const double cx = 0.5 * frame.w;
-  const double cy = 0.5 * frame.h;
-  const Eigen::Vector3d towards_camera = -proj.forward;
+// A face in screen space, its vertices ordered so that the edge functions are >= 0 inside.
+struct ScreenFace {
+  std::array<int, 3> idx;
+  const ScreenVertex* v[3];
+  std::int64_t area;  // twice the signed area in fixed point; 0: degenerate
+  bool back_facing;
+};
 
-  std::vector<ScreenVertex> sv(mesh.vertices.size());
+ScreenFace screen_face(const Coverage& c, const std::array<int, 3>& face) {
+  ScreenFace s{face, {&c.sv[face[0]], &c.sv[face[1]], &c.sv[face[2]]}, 0, false};
+  const ScreenVertex *v0 = s.v[0], *v1 = s.v[1], *v2 = s.v[2];
+  s.area = (v1->x - v0->x) * (v2->y - v0->y) - (v1->y - v0->y) * (v2->x - v0->x);
+  // With y down, faces that are counter-clockwise seen from the camera have negative area.
+  s.back_facing = s.area > 0;
+  if (s.area < 0) {
+    std::swap(s.v[1], s.v[2]);
+    std::swap(s.idx[1], s.idx[2]);
+    s.area = -s.area;
+  }
+  return s;
+}
+
+// Edge function E_ab(p) = (b-a) x (p-a) of edge e (opposite vertex e) at the centre of sample (i, j).
+std::int64_t edge_at(const ScreenFace& s, int e, std::int64_t i, std::int64_t j) {
+  const ScreenVertex* a = s.v[(e + 1) % 3];
+  const ScreenVertex* b = s.v[(e + 2) % 3];
+  const std::int64_t px = i * kSubpixel + kHalfSample;
+  const std::int64_t py = j * kSubpixel + kHalfSample;
+  return (b->x - a->x) * (py - a->y) - (b->y - a->y) * (px - a->x);
+}
+
+Coverage rasterise_surface(const mesh::TriangleMesh& mesh, const Projection& proj, const RenderOptions& o) {
+  Coverage cov;
+  cov.w = o.width * o.supersample;
+  cov.h = o.height * o.supersample;
+  cov.depth.assign(static_cast<std::size_t>(cov.w) * cov.h, std::numeric_limits<float>::infinity());
+  cov.face.assign(cov.depth.size(), -1);
+  const double s = proj.pixels_per_mm * o.supersample;
+  const double cx = 0.5 * cov.w;
+  const double cy = 0.5 * cov.h;
+  cov.sv.resize(mesh.vertices.size());
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
     const Eigen::Vector3d d = mesh.vertices[i] - proj.centre;
     const double x = cx + s * d.dot(proj.right);
     const double y = cy - s * d.dot(proj.up);
-    sv[i].x = std::llround(x * kSubpixel);
-    sv[i].y = std::llround(y * kSubpixel);
-    sv[i].z = d.dot(proj.forward);
-  }
-  // Gouraud: lit colour per vertex (headlight: the light comes from the camera).
-  std::vector<std::array<float, 3>> lit;
-  if (!o.flat_shading) {
-    lit.resize(mesh.vertices.size());
-    for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
-      double lambert = scene.normals[i].dot(towards_camera);
-      lambert = o.cull_back_faces ? std::max(0.0, lambert) : std::abs(lambert);
-      const double intensity = o.ambient + (1 - o.ambient) * lambert;
-      const Rgb c = scene.colours[i];
-      lit[i] = {static_cast<float>(c.r * intensity), static_cast<float>(c.g * intensity),
-                static_cast<float>(c.b * intensity)};
-    }
+    cov.sv[i].x = std::llround(x * kSubpixel);
+    cov.sv[i].y = std::llround(y * kSubpixel);
+    cov.sv[i].z = d.dot(proj.forward);
   }
 
-  const std::int64_t max_x = frame.w - 1;
-  const std::int64_t max_y = frame.h - 1;
+  const std::int64_t max_x = cov.w - 1;
+  const std::int64_t max_y = cov.h - 1;
   for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
-    std::array<int, 3> idx = mesh.faces[f];
-    const ScreenVertex* v0 = &sv[idx[0]];
-    const ScreenVertex* v1 = &sv[idx[1]];
-    const ScreenVertex* v2 = &sv[idx[2]];
-    std::int64_t area = (v1->x - v0->x) * (v2->y - v0->y) - (v1->y - v0->y) * (v2->x - v0->x);
-    if (area == 0) continue;
-    // With y down, faces that are counter-clockwise seen from the camera have negative area.
-    const bool back_facing = area > 0;
-    if (back_facing && o.cull_back_faces) continue;
-    if (area < 0) {
-      std::swap(v1, v2);
-      std::swap(idx[1], idx[2]);
-      area = -area;
-    }
+    const ScreenFace sf = screen_face(cov, mesh.faces[f]);
+    if (sf.area == 0) continue;
+    if (sf.back_facing && o.cull_back_faces) continue;
+    const ScreenVertex *v0 = sf.v[0], *v1 = sf.v[1], *v2 = sf.v[2];
     const std::int64_t lo_x = std::min({v0->x, v1->x, v2->x});
     const std::int64_t hi_x = std::max({v0->x, v1->x, v2->x});
     const std::int64_t lo_y = std::min({v0->y, v1->y, v2->y});
@@ -260,36 +283,21 @@ void rasterise_surface(const Scene& scene, const Projection& proj, const RenderO
     const std::int64_t j1 = std::min<std::int64_t>(max_y, floor_div(hi_y - kHalfSample, kSubpixel));
     if (i0 > i1 || j0 > j1) continue;
 
-    float face_rgb[3] = {0, 0, 0};
-    if (o.flat_shading) {
-      const Eigen::Vector3d n = mesh::face_normal(mesh, static_cast<int>(f)).normalized();
-      const double lambert = std::abs(n.dot(towards_camera));  // sign known: front, or two-sided
-      const double intensity = o.ambient + (1 - o.ambient) * lambert;
-      const Rgb c = majority(scene.colours[idx[0]], scene.colours[idx[1]], scene.colours[idx[2]]);
-      face_rgb[0] = static_cast<float>(c.r * intensity);
-      face_rgb[1] = static_cast<float>(c.g * intensity);
-      face_rgb[2] = static_cast<float>(c.b * intensity);
-    }
-
-    // Edge functions E_ab(p) = (b-a) x (p-a); w0 opposite v0 etc., all >= 0 inside.
-    const ScreenVertex* a[3] = {v1, v2, v0};
-    const ScreenVertex* b[3] = {v2, v0, v1};
+    // Edge functions, w0 opposite v0 etc., all >= 0 inside, stepped across the bounding box.
     std::int64_t row[3], step_x[3], step_y[3], bias[3];
-    const std::int64_t px0 = i0 * kSubpixel + kHalfSample;
-    const std::int64_t py0 = j0 * kSubpixel + kHalfSample;
     for (int e = 0; e < 3; ++e) {
-      const std::int64_t dx = b[e]->x - a[e]->x;
-      const std::int64_t dy = b[e]->y - a[e]->y;
-      row[e] = dx * (py0 - a[e]->y) - dy * (px0 - a[e]->x);
+      const std::int64_t dx = sf.v[(e + 2) % 3]->x - sf.v[(e + 1) % 3]->x;
+      const std::int64_t dy = sf.v[(e + 2) % 3]->y - sf.v[(e + 1) % 3]->y;
+      row[e] = edge_at(sf, e, i0, j0);
       step_x[e] = -dy * kSubpixel;
       step_y[e] = dx * kSubpixel;
       bias[e] = owns_boundary(dx, dy) ? 0 : -1;
     }
-    const double inv_area = 1.0 / static_cast<double>(area);
+    const double inv_area = 1.0 / static_cast<double>(sf.area);
     const double z0 = v0->z, z1 = v1->z, z2 = v2->z;
     for (std::int64_t j = j0; j <= j1; ++j) {
       std::int64_t w0 = row[0], w1 = row[1], w2 = row[2];
-      const std::size_t line = static_cast<std::size_t>(j) * frame.w;
+      const std::size_t line = static_cast<std::size_t>(j) * cov.w;
       for (std::int64_t i = i0; i <= i1; ++i) {
         if ((w0 + bias[0]) >= 0 && (w1 + bias[1]) >= 0 && (w2 + bias[2]) >= 0) {
           const double b0 = static_cast<double>(w0) * inv_area;
@@ -297,17 +305,9 @@ void rasterise_surface(const Scene& scene, const Projection& proj, const RenderO
           const double b2 = static_cast<double>(w2) * inv_area;
           const float z = static_cast<float>(b0 * z0 + b1 * z1 + b2 * z2);
           const std::size_t at = line + static_cast<std::size_t>(i);
-          if (z < frame.depth[at]) {
-            frame.depth[at] = z;
-            std::uint8_t* p = &frame.rgb[at * 3];
-            if (o.flat_shading) {
-              for (int c = 0; c < 3; ++c) p[c] = to_byte(face_rgb[c]);
-            } else {
-              const auto& c0 = lit[idx[0]];
-              const auto& c1 = lit[idx[1]];
-              const auto& c2 = lit[idx[2]];
-              for (int c = 0; c < 3; ++c) p[c] = to_byte(b0 * c0[c] + b1 * c1[c] + b2 * c2[c]);
-            }
+          if (z < cov.depth[at]) {
+            cov.depth[at] = z;
+            cov.face[at] = static_cast<int>(f);
           }
         }
         w0 += step_x[0];
@@ -317,6 +317,55 @@ void rasterise_surface(const Scene& scene, const Projection& proj, const RenderO
       row[0] += step_y[0];
       row[1] += step_y[1];
       row[2] += step_y[2];
+    }
+  }
+  return cov;
+}
+
+// Colours every covered sample from the face seen there: Gouraud (lit vertex colours,
+// barycentric weights from the same edge functions as the rasteriser) or flat.
+void shade_surface(const Scene& scene, const std::vector<Rgb>& colours, const Coverage& cov,
+                   const Projection& proj, const RenderOptions& o, Frame& frame) {
+  const mesh::TriangleMesh& mesh = scene.mesh;
+  const Eigen::Vector3d towards_camera = -proj.forward;
+  // Gouraud: lit colour per vertex (headlight: the light comes from the camera).
+  std::vector<std::array<float, 3>> lit;
+  if (!o.flat_shading) {
+    lit.resize(mesh.vertices.size());
+    for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+      double lambert = scene.normals[i].dot(towards_camera);
+      lambert = o.cull_back_faces ? std::max(0.0, lambert) : std::abs(lambert);
+      const double intensity = o.ambient + (1 - o.ambient) * lambert;
+      const Rgb c = colours[i];
+      lit[i] = {static_cast<float>(c.r * intensity), static_cast<float>(c.g * intensity),
+                static_cast<float>(c.b * intensity)};
+    }
+  }
+  for (int j = 0; j < cov.h; ++j) {
+    for (int i = 0; i < cov.w; ++i) {
+      const std::size_t at = static_cast<std::size_t>(j) * cov.w + i;
+      const int f = cov.face[at];
+      if (f < 0) continue;
+      const ScreenFace sf = screen_face(cov, mesh.faces[f]);
+      std::uint8_t* p = &frame.rgb[at * 3];
+      if (o.flat_shading) {
+        const Eigen::Vector3d n = mesh::face_normal(mesh, f).normalized();
+        const double lambert = std::abs(n.dot(towards_camera));  // sign known: front, or two-sided
+        const double intensity = o.ambient + (1 - o.ambient) * lambert;
+        const Rgb c = majority(colours[sf.idx[0]], colours[sf.idx[1]], colours[sf.idx[2]]);
+        const float face_rgb[3] = {static_cast<float>(c.r * intensity), static_cast<float>(c.g * intensity),
+                                   static_cast<float>(c.b * intensity)};
+        for (int k = 0; k < 3; ++k) p[k] = to_byte(face_rgb[k]);
+      } else {
+        const double inv_area = 1.0 / static_cast<double>(sf.area);
+        const double b0 = static_cast<double>(edge_at(sf, 0, i, j)) * inv_area;
+        const double b1 = static_cast<double>(edge_at(sf, 1, i, j)) * inv_area;
+        const double b2 = static_cast<double>(edge_at(sf, 2, i, j)) * inv_area;
+        const auto& c0 = lit[sf.idx[0]];
+        const auto& c1 = lit[sf.idx[1]];
+        const auto& c2 = lit[sf.idx[2]];
+        for (int k = 0; k < 3; ++k) p[k] = to_byte(b0 * c0[k] + b1 * c1[k] + b2 * c2[k]);
+      }
     }
   }
 }
@@ -576,28 +625,64 @@ Projection fit_projection(const mesh::TriangleMesh& mesh, const std::vector<View
   return fit(bounding_box(mesh.vertices), views.empty() ? std::vector<View>{view} : views, view, options);
 }
 
+std::vector<RgbImage> render_pictures(const mesh::TriangleMesh& mesh, const std::vector<View>& views,
+                                      const std::vector<Picture>& pictures) {
+  if (views.empty()) throw InvalidInputError("render_views: give at least one view");
+  if (pictures.empty()) throw InvalidInputError("render_pictures: give at least one picture");
+  for (const Picture& p : pictures) check_inputs(mesh, p.colours, p.options, p.graph);
+  const RenderOptions& first = pictures.front().options;
+  for (const Picture& p : pictures) {
+    const RenderOptions& o = p.options;
+    if (o.width != first.width || o.height != first.height || o.background != first.background ||
+        o.margin_fraction != first.margin_fraction || o.flat_shading != first.flat_shading ||
+        o.ambient != first.ambient || o.supersample != first.supersample ||
+        o.cull_back_faces != first.cull_back_faces) {
+      throw InvalidInputError(
+          "render_pictures: the pictures must share the surface options (size, background, margin, shading, "
+          "ambient, supersample, back-face culling); only colours and graph settings may differ");
+    }
+  }
+  if (views.size() > static_cast<std::size_t>(kMaxSide / first.width)) {
+    throw InvalidInputError("render_views: views.size() * width must not exceed 16384");
+  }
+  Scene scene{mesh, {}};
+  if (!first.flat_shading) scene.normals = vertex_normals(mesh);
+  std::vector<std::vector<Rgb>> colours;
+  colours.reserve(pictures.size());
+  for (const Picture& p : pictures) {
+    colours.push_back(p.colours.empty() ? std::vector<Rgb>(mesh.vertices.size(), kUnlabelled) : p.colours);
+  }
+
+  const int k = first.supersample;
+  std::vector<RgbImage> out;
+  for (std::size_t p = 0; p < pictures.size(); ++p) {
+    out.emplace_back(first.width * static_cast<int>(views.size()), first.height);
+  }
+  // The camera fits the mesh (the same for every picture), or each picture's graph when the
+  // mesh is empty (then there is no surface to share).
+  const Box mesh_box = bounding_box(mesh.vertices);
+  std::vector<Box> boxes;
+  boxes.reserve(pictures.size());
+  for (const Picture& p : pictures)
+    boxes.push_back(mesh.vertices.empty() ? scene_box(mesh, p.graph) : mesh_box);
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    const Coverage cov = rasterise_surface(mesh, fit(boxes.front(), views, views[v], first), first);
+    for (std::size_t p = 0; p < pictures.size(); ++p) {
+      const Picture& pic = pictures[p];
+      const Projection proj = fit(boxes[p], views, views[v], pic.options);
+      Frame frame(cov, first.background);
+      shade_surface(scene, colours[p], cov, proj, pic.options, frame);
+      if (pic.graph != nullptr) draw_graph(*pic.graph, proj, pic.options, frame);
+      downsample(frame, k, out[p], static_cast<int>(v) * first.width);
+    }
+  }
+  return out;
+}
+
 RgbImage render_views(const mesh::TriangleMesh& mesh, const std::vector<Rgb>& vertex_colours,
                       const std::vector<View>& views, const RenderOptions& options,
                       const GraphOverlay* graph) {
-  check_inputs(mesh, vertex_colours, options, graph);
-  if (views.empty()) throw InvalidInputError("render_views: give at least one view");
-  if (views.size() > static_cast<std::size_t>(kMaxSide / options.width)) {
-    throw InvalidInputError("render_views: views.size() * width must not exceed 16384");
-  }
-  Scene scene{mesh, vertex_colours, {}, scene_box(mesh, graph)};
-  if (scene.colours.empty()) scene.colours.assign(mesh.vertices.size(), kUnlabelled);
-  if (!options.flat_shading) scene.normals = vertex_normals(mesh);
-
-  const int k = options.supersample;
-  RgbImage out(options.width * static_cast<int>(views.size()), options.height);
-  for (std::size_t v = 0; v < views.size(); ++v) {
-    const Projection proj = fit(scene.box, views, views[v], options);
-    Frame frame(options.width * k, options.height * k, options.background);
-    rasterise_surface(scene, proj, options, frame);
-    if (graph != nullptr) draw_graph(*graph, proj, options, frame);
-    downsample(frame, k, out, static_cast<int>(v) * options.width);
-  }
-  return out;
+  return std::move(render_pictures(mesh, views, {Picture{vertex_colours, options, graph}}).front());
 }
 
 RgbImage render_view(const mesh::TriangleMesh& mesh, const std::vector<Rgb>& vertex_colours, View view,

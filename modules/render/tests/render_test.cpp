@@ -276,6 +276,43 @@ TEST(RenderDeterminism, SameInputsGiveIdenticalPixels) {
   }
 }
 
+TEST(RenderPictures, EachPictureEqualsItsOwnRender) {
+  const auto sphere = icosphere(4, 30.0);
+  GraphOverlay g;
+  g.nodes = {{-30, 0, 0}, {0, 30, 0}, {0, 0, 30}};
+  g.edges = {{0, 1}, {1, 2}, {2, 0}};
+  const std::vector<View> views{View::kLeft, View::kTop, View::kFront};
+  for (const bool flat : {false, true}) {
+    RenderOptions o;
+    o.width = 200;
+    o.height = 160;
+    o.flat_shading = flat;
+    RenderOptions with_graph = o;
+    with_graph.occluded_graph_opacity = 0.4;
+    with_graph.node_radius_px = 7;
+    const std::vector<Picture> pictures{{colour_by(sphere, red_left_blue_right), o, nullptr},
+                                        {{}, with_graph, &g},
+                                        {colour_by(sphere, anatomical_caps), o, &g}};
+    const auto images = render_pictures(sphere, views, pictures);
+    ASSERT_EQ(images.size(), pictures.size());
+    for (std::size_t p = 0; p < pictures.size(); ++p) {
+      EXPECT_EQ(
+          images[p].pixels,
+          render_views(sphere, pictures[p].colours, views, pictures[p].options, pictures[p].graph).pixels)
+          << "picture " << p << (flat ? " flat" : " Gouraud");
+    }
+  }
+}
+
+TEST(RenderPictures, RejectsPicturesWithDifferentSurfaceOptions) {
+  const auto sphere = icosphere(2, 1.0);
+  RenderOptions a, b;
+  b.supersample = 1;
+  EXPECT_THROW(render_pictures(sphere, {View::kLeft}, {{{}, a, nullptr}, {{}, b, nullptr}}),
+               InvalidInputError);
+  EXPECT_THROW(render_pictures(sphere, {View::kLeft}, {}), InvalidInputError);
+}
+
 TEST(RenderViews, WidthIsTheSumOfTheViewsAndEachSliceIsThatView) {
   const auto sphere = icosphere(3, 1.0);
   RenderOptions o;

@@ -111,6 +111,22 @@ RgbImage render_views(const mesh::TriangleMesh& mesh, const std::vector<Rgb>& ve
                       const std::vector<View>& views, const RenderOptions& options = {},
                       const GraphOverlay* graph = nullptr);
 
+//! One of several pictures render_pictures() draws of the same mesh and views.
+struct Picture {
+  std::vector<Rgb> colours;             //!< empty (all label_colour(0)) or one per vertex
+  RenderOptions options;                //!< the surface fields must be the same for every picture
+  const GraphOverlay* graph = nullptr;  //!< drawn over this picture only
+};
+
+//! Several pictures of one mesh from the same views that differ only in the vertex colours, the
+//! graph and the graph settings: each view is rasterised once (depth and visible face per
+//! sample) and shaded per picture. Picture p is byte-identical to render_views(mesh,
+//! pictures[p].colours, views, pictures[p].options, pictures[p].graph). Throws
+//! InvalidInputError when the pictures' surface options (size, background, margin, shading,
+//! ambient, supersample, back-face culling) differ.
+std::vector<RgbImage> render_pictures(const mesh::TriangleMesh& mesh, const std::vector<View>& views,
+                                      const std::vector<Picture>& pictures);
+
 //! Pictures side by side, top-aligned; shorter ones padded with white.
 RgbImage hstack(const std::vector<RgbImage>& images);
 
