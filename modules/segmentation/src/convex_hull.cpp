@@ -1,6 +1,9 @@
 #include "brainmatch/segmentation/convex_hull.h"
 
+#include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 
@@ -19,27 +22,56 @@ double ConvexHull::depth(const Eigen::Vector3d& p) const {
 }
 
 std::vector<double> ConvexHull::depths(const std::vector<Eigen::Vector3d>& points) const {
-  const Eigen::Index f = static_cast<Eigen::Index>(normals.size());
   std::vector<double> out(points.size(), 0.0);
-  if (f == 0) return out;
-  // d = N P + offsets, facets down the rows and points across the columns, so that the
-  // reduction over facets runs down contiguous columns.
-  Eigen::Matrix<double, Eigen::Dynamic, 3> n(f, 3);
-  Eigen::VectorXd off(f);
-  for (Eigen::Index i = 0; i < f; ++i) {
-    n.row(i) = normals[static_cast<std::size_t>(i)].transpose();
-    off[i] = offsets[static_cast<std::size_t>(i)];
+  if (normals.empty() || points.empty()) return out;
+  // Points are binned into cubes of kCell mm. For a point p within r (half the cube's
+  // diagonal) of its cube's centre c, each plane's depth differs from its depth at c by at
+  // most r (unit normals), so only the planes within 2r of the nearest one at c can be the
+  // nearest at p: the others are skipped, and the minimum is the same value.
+  constexpr double kCell = 4.0;
+  const double r = 0.5 * std::sqrt(3.0) * kCell;
+  constexpr double kRounding = 1e-6;  // mm, far above the rounding of the plane distances
+  Eigen::Vector3d lo = points.front(), hi = points.front();
+  for (const auto& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
   }
-  constexpr Eigen::Index kBlock = 512;
-  Eigen::Matrix<double, 3, Eigen::Dynamic> p(3, kBlock);
-  Eigen::MatrixXd d(f, kBlock);
-  const Eigen::Index count = static_cast<Eigen::Index>(points.size());
-  for (Eigen::Index b = 0; b < count; b += kBlock) {
-    const Eigen::Index m = std::min(kBlock, count - b);
-    for (Eigen::Index i = 0; i < m; ++i) p.col(i) = points[static_cast<std::size_t>(b + i)];
-    d.leftCols(m).noalias() = n * p.leftCols(m);
-    for (Eigen::Index i = 0; i < m; ++i)
-      out[static_cast<std::size_t>(b + i)] = std::max(-(d.col(i) + off).maxCoeff(), 0.0);
+  const Eigen::Array3i cells = ((hi - lo) / kCell).array().floor().cast<int>() + 1;
+  std::vector<std::pair<std::int64_t, std::size_t>> order(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Array3i c = ((points[i] - lo) / kCell).array().floor().cast<int>().min(cells - 1);
+    order[i] = {(static_cast<std::int64_t>(c[2]) * cells[1] + c[1]) * cells[0] + c[0], i};
+  }
+  std::sort(order.begin(), order.end());
+  const std::size_t nf = normals.size();
+  std::vector<double> at_centre(nf);
+  std::vector<std::size_t> near;
+  for (std::size_t b = 0; b < order.size();) {
+    std::size_t e = b;
+    while (e < order.size() && order[e].first == order[b].first) ++e;
+    const std::int64_t key = order[b].first;
+    const std::int64_t plane = static_cast<std::int64_t>(cells[0]) * cells[1];
+    const std::int64_t cz = key / plane, cy = (key % plane) / cells[0], cx = key % cells[0];
+    const Eigen::Vector3d centre =
+        lo + kCell * Eigen::Vector3d(static_cast<double>(cx) + 0.5, static_cast<double>(cy) + 0.5,
+                                     static_cast<double>(cz) + 0.5);
+    double nearest = std::numeric_limits<double>::infinity();
+    for (std::size_t f = 0; f < nf; ++f) {
+      at_centre[f] = -(normals[f].dot(centre) + offsets[f]);
+      nearest = std::min(nearest, at_centre[f]);
+    }
+    near.clear();
+    for (std::size_t f = 0; f < nf; ++f) {
+      if (at_centre[f] <= nearest + 2 * r + kRounding) near.push_back(f);
+    }
+    for (std::size_t i = b; i < e; ++i) {
+      const Eigen::Vector3d& p = points[order[i].second];
+      // The same arithmetic as depth(), over the planes that can hold the minimum.
+      double d = std::numeric_limits<double>::infinity();
+      for (const std::size_t f : near) d = std::min(d, -(normals[f].dot(p) + offsets[f]));
+      out[order[i].second] = std::max(d, 0.0);
+    }
+    b = e;
   }
   return out;
 }

@@ -6,7 +6,6 @@
 #include <deque>
 #include <limits>
 #include <map>
-#include <queue>
 #include <tuple>
 
 #include "brainmatch/core/error.h"
@@ -257,49 +256,71 @@ int merge_deep_passes(const std::vector<SulcusEdge>& edges, double min_pass_dept
 std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::VertexAdjacency& adj,
                                       const std::vector<int>& sulcus, const ConvexHull& hull, int max_steps,
                                       double max_gap_mm) {
-  std::vector<double> depth_cache(static_cast<std::size_t>(m.vertex_count()), -1.0);
-  const auto depth = [&](int v) {
-    if (depth_cache[v] < 0) depth_cache[v] = hull.depth(m.vertices[v]);
-    return depth_cache[v];
-  };
   const int n = m.vertex_count();
   std::vector<int> owner(sulcus), steps(static_cast<std::size_t>(n), std::numeric_limits<int>::max());
   std::vector<double> dist(static_cast<std::size_t>(n), std::numeric_limits<double>::infinity());
-  // Dijkstra by (steps, geodesic distance): each ring the contour advances is one step.
-  using Item = std::tuple<int, double, int>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+  // Dijkstra by (steps, geodesic distance), ring by ring: every vertex of ring s + 1 is
+  // reached from ring s, so each ring is complete once the previous one has been expanded.
+  // A vertex keeps the lexicographically smallest (steps, distance) and, among equal ones,
+  // the owner of the predecessor first in (distance, index) order, which is the predecessor a
+  // priority queue ordered by (steps, distance, index) pops first; the rings are expanded in
+  // vertex order for locality.
+  std::vector<int> ring, next;
+  std::vector<std::pair<double, int>> via(static_cast<std::size_t>(n));  // predecessor (distance, index)
   for (int v = 0; v < n; ++v) {
     if (owner[v] > 0) {
       dist[v] = 0;
       steps[v] = 0;
-      queue.emplace(0, 0.0, v);
+      ring.push_back(v);
     }
   }
-  std::vector<char> done(static_cast<std::size_t>(n), 0);
-  while (!queue.empty()) {
-    const auto [st, d, v] = queue.top();
-    queue.pop();
-    if (done[v]) continue;
-    done[v] = 1;
-    for (int i = adj.begin(v); i < adj.end(v); ++i) {
-      const int w = adj.indices[i];
-      if (done[w] || sulcus[w] > 0) continue;
-      const int ns = st + 1;
-      const double nd = d + (m.vertices[w] - m.vertices[v]).norm();
-      if (ns > max_steps || nd > max_gap_mm) continue;
-      if (ns < steps[w] || (ns == steps[w] && nd < dist[w])) {
+  for (int st = 0; st < max_steps && !ring.empty(); ++st) {
+    next.clear();
+    const int ns = st + 1;
+    for (const int v : ring) {
+      const double d = dist[v];
+      for (int i = adj.begin(v); i < adj.end(v); ++i) {
+        const int w = adj.indices[i];
+        if (sulcus[w] > 0 || steps[w] < ns) continue;
+        const double nd = d + (m.vertices[w] - m.vertices[v]).norm();
+        if (nd > max_gap_mm) continue;
+        const std::pair<double, int> from{d, v};
+        if (steps[w] > ns) {
+          next.push_back(w);
+        } else if (!(nd < dist[w] || (nd == dist[w] && from < via[w]))) {
+          continue;
+        }
         steps[w] = ns;
         dist[w] = nd;
         owner[w] = owner[v];
-        queue.emplace(ns, nd, w);
+        via[w] = from;
       }
     }
+    std::sort(next.begin(), next.end());
+    std::swap(ring, next);
   }
   std::map<std::pair<int, int>, SulcusEdge> edges;
   auto meets = [&](int a, int b) {
     return owner[a] > 0 && owner[b] > 0 && owner[a] != owner[b] && steps[a] + steps[b] <= max_steps &&
            dist[a] + dist[b] + (m.vertices[a] - m.vertices[b]).norm() <= max_gap_mm;
   };
+  // Depth below the hull of the vertices where two regions meet, in one batch.
+  std::vector<int> front;
+  for (int v = 0; v < n; ++v) {
+    for (int i = adj.begin(v); i < adj.end(v); ++i) {
+      if (meets(v, adj.indices[i])) {
+        front.push_back(v);
+        break;
+      }
+    }
+  }
+  std::vector<Eigen::Vector3d> front_points;
+  front_points.reserve(front.size());
+  for (const int v : front) front_points.push_back(m.vertices[v]);
+  const std::vector<double> front_depth = hull.depths(front_points);
+  std::vector<double> depth_of(static_cast<std::size_t>(n), 0.0);
+  for (std::size_t i = 0; i < front.size(); ++i) depth_of[front[i]] = front_depth[i];
+  const auto depth = [&](int v) { return depth_of[v]; };
   for (int v = 0; v < n; ++v) {
     for (int i = adj.begin(v); i < adj.end(v); ++i) {
       const int w = adj.indices[i];

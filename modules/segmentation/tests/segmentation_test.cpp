@@ -150,6 +150,28 @@ TEST(ConvexHull, DepthInsideACubeIsTheDistanceToTheNearestFace) {
   for (std::size_t i = 0; i < queries.size(); ++i) ASSERT_NEAR(batch[i], hull.depth(queries[i]), 1e-9);
 }
 
+// The batch form skips the planes that cannot be the nearest within a cube of points; on a
+// hull of many facets (a bumpy ellipsoid) it must still give exactly the single form's value,
+// for points deep inside, near the boundary and outside.
+TEST(ConvexHull, BatchDepthsEqualSingleDepthsExactlyOnAHullOfManyFacets) {
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 4000; ++i) {
+    const double z = 1.0 - (2.0 * i + 1.0) / 4000.0, phi = 2.399963 * i;  // Fibonacci sphere
+    const double r = std::sqrt(1.0 - z * z), bump = 1.0 + 0.03 * std::sin(7 * phi) * std::cos(5 * z);
+    points.emplace_back(70 * bump * r * std::cos(phi), 85 * bump * r * std::sin(phi), 60 * bump * z);
+  }
+  const auto hull = brainmatch::segmentation::convex_hull(points);
+  ASSERT_GT(hull.normals.size(), 1000u);
+  std::vector<Eigen::Vector3d> queries;
+  for (int i = 0; i < 20000; ++i) {
+    const double s = (i % 101) / 90.0;  // 0 (centre) .. 1.12 (outside)
+    queries.push_back(s * points[static_cast<std::size_t>(i * 7) % points.size()] +
+                      Eigen::Vector3d(0.37 * (i % 13), -0.21 * (i % 17), 0.11 * (i % 7)));
+  }
+  const auto batch = hull.depths(queries);
+  for (std::size_t i = 0; i < queries.size(); ++i) ASSERT_EQ(batch[i], hull.depth(queries[i])) << i;
+}
+
 TEST(ConvexHull, TooFewOrFlatPointsAreAnError) {
   EXPECT_THROW(brainmatch::segmentation::convex_hull({{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}),
                brainmatch::InvalidInputError);

@@ -15,7 +15,8 @@ struct ConvexHull {
   //! of -(n . p + offset)); 0 on or outside the hull.
   double depth(const Eigen::Vector3d& p) const;
 
-  //! depth() of many points at once (blocked matrix products; same values).
+  //! depth() of many points at once, the same values: points are taken cube by cube (4 mm) and
+  //! only the planes that can be the nearest one within the cube are measured.
   std::vector<double> depths(const std::vector<Eigen::Vector3d>& points) const;
 };
 
