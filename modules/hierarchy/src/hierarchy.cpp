@@ -45,6 +45,12 @@ class LengthQueue {
     --size_;
     return c;
   }
+  //! The entry `ahead` pops after the next one in the current bucket, if there is one (for
+  //! prefetching what its validity check will read).
+  const Candidate* upcoming(std::size_t ahead) const {
+    const auto& b = buckets_[cursor_];
+    return b.size() > ahead ? &b[b.size() - 1 - ahead] : nullptr;
+  }
 
  private:
   std::vector<std::vector<Candidate>> buckets_;
@@ -67,15 +73,21 @@ class Collapser {
         alive_(input.vertices.size(), 1),
         stamp_(input.vertices.size(), 0),
         into_(input.vertices.size(), -1),
-        blocked_(input.vertices.size()) {
+        blocked_(input.vertices.size()),
+        maybe_blocked_(input.vertices.size(), 0) {
     const int nv = input.vertex_count();
+    std::vector<int> valence(static_cast<std::size_t>(nv), 0);  // to size the face lists once
     for (int f = 0; f < input.face_count(); ++f) {
       for (int k = 0; k < 3; ++k) {
         const int v = faces_[f][k];
         if (v < 0 || v >= nv)
           throw TopologyError("hierarchy: face " + std::to_string(f) + " has an invalid vertex index");
-        vertex_faces_[v].push_back(f);
+        ++valence[v];
       }
+    }
+    for (int v = 0; v < nv; ++v) vertex_faces_[v].reserve(static_cast<std::size_t>(valence[v]));
+    for (int f = 0; f < input.face_count(); ++f) {
+      for (int k = 0; k < 3; ++k) vertex_faces_[faces_[f][k]].push_back(f);
     }
     check_closed_manifold();
     live_ = nv;
@@ -93,7 +105,25 @@ class Collapser {
   void run_to(int target) {
     while (live_ > target && !queue_.empty()) {
       const Candidate c = queue_.pop();
-      if (!alive_[c.u] || !alive_[c.w] || stamp_[c.u] != c.su || stamp_[c.w] != c.sw) continue;
+      // Nine in ten entries are stale (an endpoint moved or died since; Colin27: 3.4 M pops,
+      // 0.38 M current): their check is a pair of random reads, fetched a few entries ahead
+      // so that the cache misses overlap; so are the face lists and positions of an entry
+      // about to be checked for a collapse. Prefetches only: the order is unchanged.
+      if (const Candidate* next = queue_.upcoming(kPrefetchAhead)) {
+        __builtin_prefetch(&stamp_[next->u]);
+        __builtin_prefetch(&stamp_[next->w]);
+        __builtin_prefetch(&vertex_faces_[next->u]);
+        __builtin_prefetch(&vertex_faces_[next->w]);
+      }
+      if (const Candidate* next = queue_.upcoming(kCheckAhead)) {
+        if (stamp_[next->u] == next->su && stamp_[next->w] == next->sw) {
+          __builtin_prefetch(vertex_faces_[next->u].data());
+          __builtin_prefetch(vertex_faces_[next->w].data());
+          __builtin_prefetch(&pos_[next->u]);
+          __builtin_prefetch(&pos_[next->w]);
+        }
+      }
+      if (stamp_[c.u] != c.su || stamp_[c.w] != c.sw) continue;
       const Eigen::Vector3d mid = 0.5 * (pos_[c.u] + pos_[c.w]);
       const Verdict v = check(c.u, c.w, mid);
       if (v != Verdict::kOk) {
@@ -121,6 +151,8 @@ class Collapser {
       level.source_vertex.push_back(v);
       level.mesh.vertices.push_back(pos_[v]);
     }
+    level.mesh.faces.reserve(static_cast<std::size_t>(
+        std::count(face_alive_.begin(), face_alive_.end(), static_cast<unsigned char>(1))));
     for (std::size_t f = 0; f < faces_.size(); ++f) {
       if (!face_alive_[f]) continue;
       const auto& t = faces_[f];
@@ -160,7 +192,7 @@ class Collapser {
   }
 
   void check_closed_manifold() {
-    std::vector<int> out, back;
+    std::vector<int> out, back, a, b;
     for (int v = 0; v < static_cast<int>(pos_.size()); ++v) {
       const auto& fs = vertex_faces_[v];
       if (fs.empty())
@@ -175,7 +207,8 @@ class Collapser {
         out.push_back(n);
         back.push_back(next_in_face(f, n));
       }
-      std::vector<int> a = out, b = back;
+      a.assign(out.begin(), out.end());
+      b.assign(back.begin(), back.end());
       std::sort(a.begin(), a.end());
       std::sort(b.begin(), b.end());
       if (std::adjacent_find(a.begin(), a.end()) != a.end() || a != b) {
@@ -248,6 +281,7 @@ class Collapser {
   void block(int u, int w) {
     auto& b = blocked_[u];
     if (std::find(b.begin(), b.end(), w) == b.end()) b.push_back(w);
+    maybe_blocked_[u] = 1;
   }
 
   void unblock(int u, int w) {
@@ -285,6 +319,7 @@ class Collapser {
     vertex_faces_[a].clear();
     vertex_faces_[a].shrink_to_fit();
     alive_[a] = 0;
+    stamp_[a] = kDead;
     into_[a] = b;
     pos_[b] = p;
     ++stamp_[b];
@@ -294,18 +329,25 @@ class Collapser {
     neighbours(b, na_);
     for (int x : na_) push(b, x);
     for (const int v : {a, b}) {
+      if (!maybe_blocked_[v]) continue;
       for (int y : blocked_[v]) unblock(y, v);
       blocked_[v].clear();
+      maybe_blocked_[v] = 0;
     }
     for (int x : na_) {
+      if (!maybe_blocked_[x]) continue;
       for (int y : blocked_[x]) {
         unblock(y, x);
         if (alive_[y]) push(x, y);
       }
       blocked_[x].clear();
+      maybe_blocked_[x] = 0;
     }
   }
 
+  static constexpr unsigned kDead = ~0u;  // stamp of a collapsed vertex: matches no queue entry
+  static constexpr std::size_t kPrefetchAhead = 8;
+  static constexpr std::size_t kCheckAhead = 2;
   double cos_max_;
   std::vector<Eigen::Vector3d> pos_;
   std::vector<std::array<int, 3>> faces_;
@@ -315,6 +357,7 @@ class Collapser {
   std::vector<unsigned> stamp_;
   std::vector<int> into_;
   std::vector<std::vector<int>> blocked_;
+  std::vector<unsigned char> maybe_blocked_;  // 0: blocked_ of the vertex is empty (saves reading it)
   std::vector<int> na_, nb_;
   LengthQueue queue_;
   int live_ = 0;
