@@ -186,8 +186,12 @@ struct Frame {
   std::vector<std::uint8_t> rgb;
   const std::vector<float>& depth;
 
-  Frame(const Coverage& coverage, Rgb bg)
-      : w(coverage.w), h(coverage.h), rgb(static_cast<std::size_t>(w) * h * 3), depth(coverage.depth) {
+  explicit Frame(const Coverage& coverage) : depth(coverage.depth) {}
+  // Sized like the coverage and filled with the background (the buffer is reused).
+  void clear(const Coverage& coverage, Rgb bg) {
+    w = coverage.w;
+    h = coverage.h;
+    rgb.resize(static_cast<std::size_t>(w) * h * 3);
     for (std::size_t i = 0; i < rgb.size(); i += 3) {
       rgb[i] = bg.r;
       rgb[i + 1] = bg.g;
@@ -244,8 +248,9 @@ std::int64_t edge_at(const ScreenFace& s, int e, std::int64_t i, std::int64_t j)
   return (b->x - a->x) * (py - a->y) - (b->y - a->y) * (px - a->x);
 }
 
-Coverage rasterise_surface(const mesh::TriangleMesh& mesh, const Projection& proj, const RenderOptions& o) {
-  Coverage cov;
+// Fills `cov` (its buffers are reused from view to view: fresh pages cost more than refilling).
+void rasterise_surface(const mesh::TriangleMesh& mesh, const Projection& proj, const RenderOptions& o,
+                       Coverage& cov) {
   cov.w = o.width * o.supersample;
   cov.h = o.height * o.supersample;
   cov.depth.assign(static_cast<std::size_t>(cov.w) * cov.h, std::numeric_limits<float>::infinity());
@@ -319,7 +324,6 @@ Coverage rasterise_surface(const mesh::TriangleMesh& mesh, const Projection& pro
       row[2] += step_y[2];
     }
   }
-  return cov;
 }
 
 // Colours every covered sample from the face seen there: Gouraud (lit vertex colours,
@@ -341,12 +345,19 @@ void shade_surface(const Scene& scene, const std::vector<Rgb>& colours, const Co
                 static_cast<float>(c.b * intensity)};
     }
   }
+  int last = -1;  // neighbouring samples mostly see the same face: its set-up is kept
+  ScreenFace sf{};
+  double inv_area = 0;
   for (int j = 0; j < cov.h; ++j) {
     for (int i = 0; i < cov.w; ++i) {
       const std::size_t at = static_cast<std::size_t>(j) * cov.w + i;
       const int f = cov.face[at];
       if (f < 0) continue;
-      const ScreenFace sf = screen_face(cov, mesh.faces[f]);
+      if (f != last) {
+        sf = screen_face(cov, mesh.faces[f]);
+        inv_area = 1.0 / static_cast<double>(sf.area);
+        last = f;
+      }
       std::uint8_t* p = &frame.rgb[at * 3];
       if (o.flat_shading) {
         const Eigen::Vector3d n = mesh::face_normal(mesh, f).normalized();
@@ -357,7 +368,6 @@ void shade_surface(const Scene& scene, const std::vector<Rgb>& colours, const Co
                                    static_cast<float>(c.b * intensity)};
         for (int k = 0; k < 3; ++k) p[k] = to_byte(face_rgb[k]);
       } else {
-        const double inv_area = 1.0 / static_cast<double>(sf.area);
         const double b0 = static_cast<double>(edge_at(sf, 0, i, j)) * inv_area;
         const double b1 = static_cast<double>(edge_at(sf, 1, i, j)) * inv_area;
         const double b2 = static_cast<double>(edge_at(sf, 2, i, j)) * inv_area;
@@ -665,12 +675,14 @@ std::vector<RgbImage> render_pictures(const mesh::TriangleMesh& mesh, const std:
   boxes.reserve(pictures.size());
   for (const Picture& p : pictures)
     boxes.push_back(mesh.vertices.empty() ? scene_box(mesh, p.graph) : mesh_box);
+  Coverage cov;
+  Frame frame(cov);
   for (std::size_t v = 0; v < views.size(); ++v) {
-    const Coverage cov = rasterise_surface(mesh, fit(boxes.front(), views, views[v], first), first);
+    rasterise_surface(mesh, fit(boxes.front(), views, views[v], first), first, cov);
     for (std::size_t p = 0; p < pictures.size(); ++p) {
       const Picture& pic = pictures[p];
       const Projection proj = fit(boxes[p], views, views[v], pic.options);
-      Frame frame(cov, first.background);
+      frame.clear(cov, first.background);
       shade_surface(scene, colours[p], cov, proj, pic.options, frame);
       if (pic.graph != nullptr) draw_graph(*pic.graph, proj, pic.options, frame);
       downsample(frame, k, out[p], static_cast<int>(v) * first.width);
