@@ -182,8 +182,7 @@ int segment_command(const ImageArgs& a, const std::string& iso, const std::strin
   apply_levels(levels, &o.surface.hierarchy);
   o.validate();
   pipeline::check_output_folder(a.out);
-  const auto result = pipeline::run_segment(a.image, o);
-  pipeline::write_segment_outputs(a.out, result, o, command_line);
+  pipeline::run_and_write_segment(a.image, a.out, o, command_line);
   std::fprintf(stderr,
                "[brainmatch] wrote surfaces, labels, curvature, graphs and pictures to %s/ (see run.json)\n",
                a.out.c_str());

@@ -5,12 +5,18 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "brainmatch/mesh/gifti.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
 
 namespace brainmatch::pipeline {
 
 //! surf/level-K.surf.gii and surf/level-K.ancestor.gii.
 void write_surface_levels(const std::filesystem::path& dir, const SurfaceResult& result);
+//! The GIFTI of surf/level-K.surf.gii and of surf/level-K.ancestor.gii, and their paths.
+mesh::GiftiFile surface_level_gifti(const SurfaceResult& result, std::size_t k);
+mesh::GiftiFile ancestor_map_gifti(const SurfaceResult& result, std::size_t k);
+std::filesystem::path surface_level_path(const std::filesystem::path& dir, std::size_t k);
+std::filesystem::path ancestor_map_path(const std::filesystem::path& dir, std::size_t k);
 //! surf/level-K.surf.gii of level k.
 void write_surface_level(const std::filesystem::path& dir, const SurfaceResult& result, std::size_t k);
 //! surf/level-K.ancestor.gii of level k.

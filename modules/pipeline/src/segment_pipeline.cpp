@@ -1,8 +1,10 @@
 #include "brainmatch/pipeline/segment_pipeline.h"
 
+#include <exception>
 #include <functional>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
@@ -25,10 +27,10 @@ void SegmentJobOptions::validate() const {
   segment.validate();
 }
 
-SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& options, volume::Volume* original) {
-  options.validate();
-  SegmentResult r;
-  r.surface = run_surface(image, options.surface, nullptr, original);
+namespace {
+
+// The segment stage of a job whose surface stage has run.
+void segment_surfaces(SegmentResult& r, const SegmentJobOptions& options) {
   StageTimer timer(options.surface.quiet);
   timer.begin("segment");
   r.segmentation = segmentation::segment_hierarchy(r.surface.hierarchy, options.segment);
@@ -40,6 +42,15 @@ SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& option
   timer.end("sulci/edges per level " + counts);
   r.stage_seconds = timer.stages();
   r.surface.peak_rss_bytes = peak_rss_bytes();
+}
+
+}  // namespace
+
+SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& options, volume::Volume* original) {
+  options.validate();
+  SegmentResult r;
+  r.surface = run_surface(image, options.surface, nullptr, original);
+  segment_surfaces(r, options);
   return r;
 }
 
@@ -155,8 +166,13 @@ void write_graph_files(const fs::path& dir, std::size_t k, const segmentation::L
 
 }  // namespace
 
-void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
-                           const std::string& command_line) {
+namespace {
+
+// write_segment_outputs(); `encoded_surfaces`, when not null, holds the bytes of
+// surf/level-K.surf.gii and surf/level-K.ancestor.gii for every level K (in that order),
+// encoded already, so those files are only written.
+void write_segment_files(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
+                         const std::string& command_line, const std::vector<std::string>* encoded_surfaces) {
   Stopwatch watch;
   const auto& levels = r.segmentation.levels;
   // Every file of a level is a job of its own, on up to `threads` threads, the longest
@@ -174,10 +190,20 @@ void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const Se
     });
   }
   for (std::size_t k = 0; k < levels.size(); ++k) {
-    jobs.emplace_back([&, k] { write_surface_level(dir, surface, k); });
+    if (encoded_surfaces == nullptr) {
+      jobs.emplace_back([&, k] { write_surface_level(dir, surface, k); });
+    } else {
+      jobs.emplace_back(
+          [&, k] { write_file_atomically(surface_level_path(dir, k), (*encoded_surfaces)[2 * k]); });
+    }
     jobs.emplace_back([&, k] { write_shape_file(dir, k, levels[k]); });
     jobs.emplace_back([&, k] { write_level_files(dir, k, levels[k]); });
-    jobs.emplace_back([&, k] { write_ancestor_map(dir, surface, k); });
+    if (encoded_surfaces == nullptr) {
+      jobs.emplace_back([&, k] { write_ancestor_map(dir, surface, k); });
+    } else {
+      jobs.emplace_back(
+          [&, k] { write_file_atomically(ancestor_map_path(dir, k), (*encoded_surfaces)[2 * k + 1]); });
+    }
     jobs.emplace_back([&, k] { write_graph_files(dir, k, levels[k]); });
   }
   run_jobs(jobs, o.surface.threads);
@@ -214,6 +240,50 @@ void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const Se
   }
   j["timings_seconds"]["write_outputs"] = write_seconds;
   write_file_atomically(dir / "run.json", j.dump(2) + "\n");
+}
+
+}  // namespace
+
+void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
+                           const std::string& command_line) {
+  write_segment_files(dir, r, o, command_line, nullptr);
+}
+
+SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
+                                    const SegmentJobOptions& options, const std::string& command_line) {
+  options.validate();
+  SegmentResult r;
+  r.surface = run_surface(image, options.surface);
+  if (worker_count(options.surface.threads) < 2) {
+    segment_surfaces(r, options);
+    write_segment_outputs(dir, r, options, command_line);
+    return r;
+  }
+  // The surf/ files depend on the surface hierarchy only: a second thread encodes them while
+  // the segmentation runs (into memory: nothing is written before the segmentation is done).
+  const std::size_t levels = r.surface.hierarchy.levels.size();
+  std::vector<std::string> encoded(2 * levels);
+  std::exception_ptr encode_error;
+  std::thread encoder([&] {
+    try {
+      for (std::size_t k = 0; k < levels; ++k) {
+        encoded[2 * k] = mesh::encode_gifti(surface_level_gifti(r.surface, k));
+        encoded[2 * k + 1] = mesh::encode_gifti(ancestor_map_gifti(r.surface, k));
+      }
+    } catch (...) {
+      encode_error = std::current_exception();
+    }
+  });
+  try {
+    segment_surfaces(r, options);
+  } catch (...) {
+    encoder.join();
+    throw;
+  }
+  encoder.join();
+  if (encode_error) std::rethrow_exception(encode_error);
+  write_segment_files(dir, r, options, command_line, &encoded);
+  return r;
 }
 
 }  // namespace brainmatch::pipeline

@@ -135,17 +135,17 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
   return r;
 }
 
-void write_surface_level(const fs::path& dir, const SurfaceResult& r, std::size_t k) {
+mesh::GiftiFile surface_level_gifti(const SurfaceResult& r, std::size_t k) {
   const auto& level = r.hierarchy.levels[k];
   mesh::GiftiFile g = mesh::surface_to_gifti(level.mesh);
   g.metadata["generated_by"] = "brainmatch " + version();
   g.metadata["source_image"] = fs::absolute(r.input).string();
   g.metadata["level"] = std::to_string(k);
   g.metadata["vertex_fraction"] = std::to_string(level.fraction);
-  mesh::write_gifti(dir / "surf" / ("level-" + std::to_string(k) + ".surf.gii"), g);
+  return g;
 }
 
-void write_ancestor_map(const fs::path& dir, const SurfaceResult& r, std::size_t k) {
+mesh::GiftiFile ancestor_map_gifti(const SurfaceResult& r, std::size_t k) {
   // Ancestry map: for each level-0 vertex, its representative at this level.
   const auto& level = r.hierarchy.levels[k];
   mesh::GiftiFile a;
@@ -157,7 +157,23 @@ void write_ancestor_map(const fs::path& dir, const SurfaceResult& r, std::size_t
   arr.metadata["Name"] = "representative vertex at level " + std::to_string(k) + " of each level-0 vertex";
   a.arrays.push_back(std::move(arr));
   a.metadata["generated_by"] = "brainmatch " + version();
-  mesh::write_gifti(dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii"), a);
+  return a;
+}
+
+fs::path surface_level_path(const fs::path& dir, std::size_t k) {
+  return dir / "surf" / ("level-" + std::to_string(k) + ".surf.gii");
+}
+
+fs::path ancestor_map_path(const fs::path& dir, std::size_t k) {
+  return dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii");
+}
+
+void write_surface_level(const fs::path& dir, const SurfaceResult& r, std::size_t k) {
+  mesh::write_gifti(surface_level_path(dir, k), surface_level_gifti(r, k));
+}
+
+void write_ancestor_map(const fs::path& dir, const SurfaceResult& r, std::size_t k) {
+  mesh::write_gifti(ancestor_map_path(dir, k), ancestor_map_gifti(r, k));
 }
 
 void write_surface_levels(const fs::path& dir, const SurfaceResult& r) {

@@ -36,4 +36,11 @@ SegmentResult run_segment(const std::filesystem::path& image, const SegmentJobOp
 void write_segment_outputs(const std::filesystem::path& dir, const SegmentResult& result,
                            const SegmentJobOptions& options, const std::string& command_line);
 
+//! The segment command: run_segment() then write_segment_outputs(), overlapped. With two or
+//! more threads the surf/ files (which depend on the surface hierarchy only) are encoded on a
+//! second thread while the segmentation runs; every file is written after the segmentation,
+//! the same bytes as the two calls give. Returns what run_segment() returns.
+SegmentResult run_and_write_segment(const std::filesystem::path& image, const std::filesystem::path& dir,
+                                    const SegmentJobOptions& options, const std::string& command_line);
+
 }  // namespace brainmatch::pipeline
