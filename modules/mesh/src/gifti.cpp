@@ -15,27 +15,29 @@ namespace {
 
 constexpr char kB64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 
-std::string base64_encode(const std::string& in) {
-  std::string out;
-  out.reserve((in.size() + 2) / 3 * 4);
+// Appends the base64 of in[0, size) to out.
+void append_base64(std::string& out, const std::string& in) {
+  const std::size_t size = in.size();
+  const auto byte = [&](std::size_t i) { return static_cast<unsigned>(static_cast<std::uint8_t>(in[i])); };
+  std::size_t at = out.size();
+  out.resize(at + (size + 2) / 3 * 4);
+  char* o = out.data();
   std::size_t i = 0;
-  for (; i + 2 < in.size(); i += 3) {
-    const unsigned v = (unsigned(std::uint8_t(in[i])) << 16) | (unsigned(std::uint8_t(in[i + 1])) << 8) |
-                       unsigned(std::uint8_t(in[i + 2]));
-    out += kB64[(v >> 18) & 63];
-    out += kB64[(v >> 12) & 63];
-    out += kB64[(v >> 6) & 63];
-    out += kB64[v & 63];
+  for (; i + 2 < size; i += 3) {
+    const unsigned v = (byte(i) << 16) | (byte(i + 1) << 8) | byte(i + 2);
+    o[at++] = kB64[(v >> 18) & 63];
+    o[at++] = kB64[(v >> 12) & 63];
+    o[at++] = kB64[(v >> 6) & 63];
+    o[at++] = kB64[v & 63];
   }
-  if (i < in.size()) {
-    unsigned v = unsigned(std::uint8_t(in[i])) << 16;
-    if (i + 1 < in.size()) v |= unsigned(std::uint8_t(in[i + 1])) << 8;
-    out += kB64[(v >> 18) & 63];
-    out += kB64[(v >> 12) & 63];
-    out += i + 1 < in.size() ? kB64[(v >> 6) & 63] : '=';
-    out += '=';
+  if (i < size) {
+    unsigned v = byte(i) << 16;
+    if (i + 1 < size) v |= byte(i + 1) << 8;
+    o[at++] = kB64[(v >> 18) & 63];
+    o[at++] = kB64[(v >> 12) & 63];
+    o[at++] = i + 1 < size ? kB64[(v >> 6) & 63] : '=';
+    o[at++] = '=';
   }
-  return out;
 }
 
 std::string base64_decode(const std::string& in) {
@@ -59,11 +61,11 @@ std::string base64_decode(const std::string& in) {
   return out;
 }
 
-std::string zlib_compress(const std::string& in) {
-  uLongf size = ::compressBound(static_cast<uLong>(in.size()));
+std::string zlib_compress(const void* in, std::size_t in_size) {
+  uLongf size = ::compressBound(static_cast<uLong>(in_size));
   std::string out(size, '\0');
-  if (::compress2(reinterpret_cast<Bytef*>(out.data()), &size, reinterpret_cast<const Bytef*>(in.data()),
-                  static_cast<uLong>(in.size()), 1) != Z_OK) {
+  if (::compress2(reinterpret_cast<Bytef*>(out.data()), &size, static_cast<const Bytef*>(in),
+                  static_cast<uLong>(in_size), 1) != Z_OK) {
     throw IoError("GIFTI: zlib compression failed");
   }
   out.resize(size);
@@ -142,6 +144,7 @@ std::map<std::string, std::string> parse_metadata(const std::string& block) {
 }  // namespace
 
 std::string encode_gifti(const GiftiFile& file) {
+  std::string doc;
   std::ostringstream x;
   x << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
     << "<!DOCTYPE GIFTI SYSTEM \"http://www.nitrc.org/frs/download.php/115/gifti.dtd\">\n"
@@ -164,12 +167,6 @@ std::string encode_gifti(const GiftiFile& file) {
     if ((a.is_float ? a.floats.size() : a.ints.size()) != n) {
       throw InvalidInputError("GIFTI array " + a.intent + ": size does not match rows x columns");
     }
-    std::string raw(n * 4, '\0');
-    if (a.is_float) {
-      std::memcpy(raw.data(), a.floats.data(), raw.size());
-    } else {
-      std::memcpy(raw.data(), a.ints.data(), raw.size());
-    }
     x << "  <DataArray Intent=\"" << a.intent << "\" DataType=\""
       << (a.is_float ? "NIFTI_TYPE_FLOAT32" : "NIFTI_TYPE_INT32")
       << "\" ArrayIndexingOrder=\"RowMajorOrder\" Dimensionality=\"" << (a.columns > 1 ? 2 : 1)
@@ -185,10 +182,18 @@ std::string encode_gifti(const GiftiFile& file) {
         << "      <MatrixData>1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1</MatrixData>\n"
         << "    </CoordinateSystemTransformMatrix>\n";
     }
-    x << "    <Data>" << base64_encode(zlib_compress(raw)) << "</Data>\n  </DataArray>\n";
+    x << "    <Data>";
+    // The markup so far, then the data compressed straight from the array (float and int32
+    // are 4 bytes, little-endian here) and encoded in place: no copies of the large parts.
+    doc += x.str();
+    x.str({});
+    const void* raw = a.is_float ? static_cast<const void*>(a.floats.data()) : a.ints.data();
+    append_base64(doc, zlib_compress(raw, n * 4));
+    x << "</Data>\n  </DataArray>\n";
   }
   x << "</GIFTI>\n";
-  return x.str();
+  doc += x.str();
+  return doc;
 }
 
 void write_gifti(const std::filesystem::path& path, const GiftiFile& file) {
