@@ -14,6 +14,8 @@ namespace brainmatch::pipeline {
 void write_surface_levels(const std::filesystem::path& dir, const SurfaceResult& result);
 //! The GIFTI of surf/level-K.surf.gii and of surf/level-K.ancestor.gii, and their paths.
 mesh::GiftiFile surface_level_gifti(const SurfaceResult& result, std::size_t k);
+mesh::GiftiFile surface_level_gifti(const mesh::TriangleMesh& mesh, double fraction, std::size_t k,
+                                    const std::filesystem::path& input);
 mesh::GiftiFile ancestor_map_gifti(const SurfaceResult& result, std::size_t k);
 std::filesystem::path surface_level_path(const std::filesystem::path& dir, std::size_t k);
 std::filesystem::path ancestor_map_path(const std::filesystem::path& dir, std::size_t k);

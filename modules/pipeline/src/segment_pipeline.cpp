@@ -3,6 +3,7 @@
 #include <exception>
 #include <functional>
 #include <limits>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -11,6 +12,7 @@
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
+#include "brainmatch/curvature/curvature.h"
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/render/render.h"
 #include "brainmatch/segmentation/graph.h"
@@ -123,10 +125,30 @@ void write_pictures(const fs::path& dir, int k, const mesh::TriangleMesh& m,
   write_png(dir / "qc" / ("level-" + std::to_string(k) + "-sulci.png"), pictures[1]);
 }
 
-// The label, shape and graph files of level k.
-void write_level_files(const fs::path& dir, std::size_t k, const segmentation::LevelSegmentation& seg) {
-  const std::string K = std::to_string(k);
-  // Classes with the Table 1 names and colours.
+// Already encoded output files (path -> bytes), written as they are.
+using EncodedFiles = std::map<fs::path, std::string>;
+
+// Writes `path` from `encoded` when it holds it, else the GIFTI `make()` returns.
+template <typename Make>
+void write_gifti_file(const fs::path& path, const EncodedFiles* encoded, Make make) {
+  const auto it = encoded != nullptr ? encoded->find(path) : EncodedFiles::const_iterator{};
+  if (encoded != nullptr && it != encoded->end()) {
+    write_file_atomically(path, it->second);
+  } else {
+    mesh::write_gifti(path, make());
+  }
+}
+
+fs::path classes_path(const fs::path& dir, std::size_t k) {
+  return dir / "label" / ("level-" + std::to_string(k) + ".classes.label.gii");
+}
+
+fs::path shape_path(const fs::path& dir, std::size_t k) {
+  return dir / "shape" / ("level-" + std::to_string(k) + ".curv.shape.gii");
+}
+
+// Classes with the Table 1 names and colours.
+mesh::GiftiFile classes_gifti(const curvature::Curvature& curvature) {
   mesh::GiftiFile classes;
   classes.metadata["generated_by"] = "brainmatch " + version();
   classes.labels.push_back({0, "unknown", {0, 0, 0, 0}});
@@ -136,24 +158,29 @@ void write_level_files(const fs::path& dir, std::size_t k, const segmentation::L
     classes.labels.push_back({c, curvature::class_name(cls), rgba(col[0], col[1], col[2])});
   }
   std::vector<int> class_ids;
-  class_ids.reserve(seg.curvature.classes.size());
-  for (auto c : seg.curvature.classes) class_ids.push_back(static_cast<int>(c));
+  class_ids.reserve(curvature.classes.size());
+  for (auto c : curvature.classes) class_ids.push_back(static_cast<int>(c));
   classes.arrays.push_back(int_array(class_ids, "NIFTI_INTENT_LABEL", "curvature class (Table 1)"));
-  mesh::write_gifti(dir / "label" / ("level-" + K + ".classes.label.gii"), classes);
+  return classes;
+}
+
+mesh::GiftiFile shape_gifti(const curvature::Curvature& curvature) {
+  mesh::GiftiFile shape;
+  shape.metadata["generated_by"] = "brainmatch " + version();
+  shape.arrays.push_back(float_array(curvature.mean, "mean curvature (1/mm), Meyer et al."));
+  shape.arrays.push_back(float_array(curvature.gaussian, "Gaussian curvature (1/mm^2), Meyer et al."));
+  shape.arrays.push_back(float_array(curvature.kdir_dot_normal, "Kdir . n (section 6.1)"));
+  shape.arrays.push_back(float_array(curvature.angle_deficit, "angle deficit (rad, section 6.2)"));
+  return shape;
+}
+
+// The sulcus and gyrus label files of level k.
+void write_region_files(const fs::path& dir, std::size_t k, const segmentation::LevelSegmentation& seg) {
+  const std::string K = std::to_string(k);
   write_region_labels(dir / "label" / ("level-" + K + ".sulci.label.gii"), seg.sulcus,
                       static_cast<int>(seg.nodes.size()), "sulcus", "sulcus id");
   write_region_labels(dir / "label" / ("level-" + K + ".gyri.label.gii"), seg.gyrus,
                       static_cast<int>(seg.gyrus_parent.size()) - 1, "gyrus", "gyrus id");
-}
-
-void write_shape_file(const fs::path& dir, std::size_t k, const segmentation::LevelSegmentation& seg) {
-  mesh::GiftiFile shape;
-  shape.metadata["generated_by"] = "brainmatch " + version();
-  shape.arrays.push_back(float_array(seg.curvature.mean, "mean curvature (1/mm), Meyer et al."));
-  shape.arrays.push_back(float_array(seg.curvature.gaussian, "Gaussian curvature (1/mm^2), Meyer et al."));
-  shape.arrays.push_back(float_array(seg.curvature.kdir_dot_normal, "Kdir . n (section 6.1)"));
-  shape.arrays.push_back(float_array(seg.curvature.angle_deficit, "angle deficit (rad, section 6.2)"));
-  mesh::write_gifti(dir / "shape" / ("level-" + std::to_string(k) + ".curv.shape.gii"), shape);
 }
 
 void write_graph_files(const fs::path& dir, std::size_t k, const segmentation::LevelSegmentation& seg) {
@@ -168,11 +195,9 @@ void write_graph_files(const fs::path& dir, std::size_t k, const segmentation::L
 
 namespace {
 
-// write_segment_outputs(); `encoded_surfaces`, when not null, holds the bytes of
-// surf/level-K.surf.gii and surf/level-K.ancestor.gii for every level K (in that order),
-// encoded already, so those files are only written.
+// write_segment_outputs(); the files `encoded` (when not null) holds are written as they are.
 void write_segment_files(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
-                         const std::string& command_line, const std::vector<std::string>* encoded_surfaces) {
+                         const std::string& command_line, const EncodedFiles* encoded) {
   Stopwatch watch;
   const auto& levels = r.segmentation.levels;
   // Every file of a level is a job of its own, on up to `threads` threads, the longest
@@ -190,20 +215,18 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
     });
   }
   for (std::size_t k = 0; k < levels.size(); ++k) {
-    if (encoded_surfaces == nullptr) {
-      jobs.emplace_back([&, k] { write_surface_level(dir, surface, k); });
-    } else {
-      jobs.emplace_back(
-          [&, k] { write_file_atomically(surface_level_path(dir, k), (*encoded_surfaces)[2 * k]); });
-    }
-    jobs.emplace_back([&, k] { write_shape_file(dir, k, levels[k]); });
-    jobs.emplace_back([&, k] { write_level_files(dir, k, levels[k]); });
-    if (encoded_surfaces == nullptr) {
-      jobs.emplace_back([&, k] { write_ancestor_map(dir, surface, k); });
-    } else {
-      jobs.emplace_back(
-          [&, k] { write_file_atomically(ancestor_map_path(dir, k), (*encoded_surfaces)[2 * k + 1]); });
-    }
+    const auto& c = levels[k].curvature;
+    jobs.emplace_back([&, k] {
+      write_gifti_file(surface_level_path(dir, k), encoded, [&] { return surface_level_gifti(surface, k); });
+    });
+    jobs.emplace_back(
+        [&, k] { write_gifti_file(shape_path(dir, k), encoded, [&] { return shape_gifti(c); }); });
+    jobs.emplace_back(
+        [&, k] { write_gifti_file(classes_path(dir, k), encoded, [&] { return classes_gifti(c); }); });
+    jobs.emplace_back([&, k] { write_region_files(dir, k, levels[k]); });
+    jobs.emplace_back([&, k] {
+      write_gifti_file(ancestor_map_path(dir, k), encoded, [&] { return ancestor_map_gifti(surface, k); });
+    });
     jobs.emplace_back([&, k] { write_graph_files(dir, k, levels[k]); });
   }
   run_jobs(jobs, o.surface.threads);
@@ -253,35 +276,67 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
                                     const SegmentJobOptions& options, const std::string& command_line) {
   options.validate();
   SegmentResult r;
-  r.surface = run_surface(image, options.surface);
   if (worker_count(options.surface.threads) < 2) {
-    segment_surfaces(r, options);
+    r = run_segment(image, options);
     write_segment_outputs(dir, r, options, command_line);
     return r;
   }
-  // The surf/ files depend on the surface hierarchy only: a second thread encodes them while
-  // the segmentation runs (into memory: nothing is written before the segmentation is done).
-  const std::size_t levels = r.surface.hierarchy.levels.size();
-  std::vector<std::string> encoded(2 * levels);
-  std::exception_ptr encode_error;
-  std::thread encoder([&] {
-    try {
-      for (std::size_t k = 0; k < levels; ++k) {
-        encoded[2 * k] = mesh::encode_gifti(surface_level_gifti(r.surface, k));
-        encoded[2 * k + 1] = mesh::encode_gifti(ancestor_map_gifti(r.surface, k));
+  // A second thread encodes (into memory: nothing is written before the segmentation is
+  // done) what needs less than the whole job: while the hierarchy is built, the level-0
+  // surface, classes and shape files (level 0 keeps every vertex at fraction 1, so its mesh
+  // is the hierarchy's input, checked below); while the segmentation runs, the other surf/
+  // files.
+  EncodedFiles encoded;
+  std::exception_ptr error;
+  std::thread encoder;
+  const auto encode = [&](auto work) {
+    encoder = std::thread([&, work] {
+      try {
+        work();
+      } catch (...) {
+        error = std::current_exception();
       }
-    } catch (...) {
-      encode_error = std::current_exception();
+    });
+  };
+  const auto finish = [&] {
+    if (encoder.joinable()) encoder.join();
+    if (error) std::rethrow_exception(error);
+  };
+  mesh::TriangleMesh finest;
+  const double first_fraction = options.surface.hierarchy.fractions.front();
+  const auto before_hierarchy = [&](const mesh::TriangleMesh& surface) {
+    if (first_fraction != 1.0) return;
+    finest = surface;
+    encode([&] {
+      encoded[surface_level_path(dir, 0)] = mesh::encode_gifti(surface_level_gifti(finest, 1.0, 0, image));
+      const curvature::Curvature c = curvature::compute_curvature(finest);
+      encoded[classes_path(dir, 0)] = mesh::encode_gifti(classes_gifti(c));
+      encoded[shape_path(dir, 0)] = mesh::encode_gifti(shape_gifti(c));
+    });
+  };
+  try {
+    r.surface = run_surface(image, options.surface, nullptr, nullptr, before_hierarchy);
+  } catch (...) {
+    if (encoder.joinable()) encoder.join();
+    throw;
+  }
+  finish();
+  const auto& level0 = r.surface.hierarchy.levels.front().mesh;
+  if (!(level0.vertices == finest.vertices && level0.faces == finest.faces)) encoded.clear();
+  encode([&] {
+    for (std::size_t k = 0; k < r.surface.hierarchy.levels.size(); ++k) {
+      if (encoded.count(surface_level_path(dir, k)) == 0)
+        encoded[surface_level_path(dir, k)] = mesh::encode_gifti(surface_level_gifti(r.surface, k));
+      encoded[ancestor_map_path(dir, k)] = mesh::encode_gifti(ancestor_map_gifti(r.surface, k));
     }
   });
   try {
     segment_surfaces(r, options);
   } catch (...) {
-    encoder.join();
+    if (encoder.joinable()) encoder.join();
     throw;
   }
-  encoder.join();
-  if (encode_error) std::rethrow_exception(encode_error);
+  finish();
   write_segment_files(dir, r, options, command_line, &encoded);
   return r;
 }

@@ -80,7 +80,8 @@ void check_output_folder(const fs::path& dir) {
 }
 
 SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, volume::Volume* smoothed_out,
-                          volume::Volume* original_out) {
+                          volume::Volume* original_out,
+                          const std::function<void(const mesh::TriangleMesh&)>& before_hierarchy) {
   options.validate();
   StageTimer timer(options.quiet);
   SurfaceResult r;
@@ -123,6 +124,7 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
             std::to_string(r.components.dropped_components) + " components, " +
             std::to_string(r.components.dropped_faces) + " faces");
 
+  if (before_hierarchy) before_hierarchy(surface);
   timer.begin("hierarchy");
   r.hierarchy = hierarchy::build_hierarchy(surface, options.hierarchy);
   std::string counts;
@@ -135,14 +137,19 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
   return r;
 }
 
+mesh::GiftiFile surface_level_gifti(const mesh::TriangleMesh& mesh, double fraction, std::size_t k,
+                                    const fs::path& input) {
+  mesh::GiftiFile g = mesh::surface_to_gifti(mesh);
+  g.metadata["generated_by"] = "brainmatch " + version();
+  g.metadata["source_image"] = fs::absolute(input).string();
+  g.metadata["level"] = std::to_string(k);
+  g.metadata["vertex_fraction"] = std::to_string(fraction);
+  return g;
+}
+
 mesh::GiftiFile surface_level_gifti(const SurfaceResult& r, std::size_t k) {
   const auto& level = r.hierarchy.levels[k];
-  mesh::GiftiFile g = mesh::surface_to_gifti(level.mesh);
-  g.metadata["generated_by"] = "brainmatch " + version();
-  g.metadata["source_image"] = fs::absolute(r.input).string();
-  g.metadata["level"] = std::to_string(k);
-  g.metadata["vertex_fraction"] = std::to_string(level.fraction);
-  return g;
+  return surface_level_gifti(level.mesh, level.fraction, k, r.input);
 }
 
 mesh::GiftiFile ancestor_map_gifti(const SurfaceResult& r, std::size_t k) {

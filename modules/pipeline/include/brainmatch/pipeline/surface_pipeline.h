@@ -2,6 +2,7 @@
 //! \file The `surface` job: volume -> smoothed volume -> isosurface -> largest component ->
 //! multiresolution hierarchy, and its outputs.
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -43,8 +44,11 @@ struct SurfaceResult {
 //! Reads and checks the image (InvalidInputError before anything else happens), then runs the
 //! stages. The smoothed volume is returned through `smoothed` and the image as read through
 //! `original` when not null (otherwise the image is released after the isovalue).
+//! `before_hierarchy`, when set, is called with the closed surface (the hierarchy's input)
+//! just before the hierarchy is built, for jobs that start work needing only that surface.
 SurfaceResult run_surface(const std::filesystem::path& image, const SurfaceOptions& options,
-                          volume::Volume* smoothed = nullptr, volume::Volume* original = nullptr);
+                          volume::Volume* smoothed = nullptr, volume::Volume* original = nullptr,
+                          const std::function<void(const mesh::TriangleMesh&)>& before_hierarchy = {});
 
 //! Writes DIR/surf/level-K.surf.gii and DIR/run.json (each file atomically).
 void write_surface_outputs(const std::filesystem::path& dir, const SurfaceResult& result,
