@@ -1,18 +1,17 @@
 // Group tables of a cohort: summary, label statistics and pairwise graph similarity.
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <map>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
-#include <thread>
 
 #include "brainmatch/cohort/cohort.h"
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/parallel.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
 #include "brainmatch/matching/alignment.h"
@@ -35,28 +34,14 @@ std::string num(double v, int digits) {
   return b;
 }
 
-// Runs f(i) for i in [0, n) on `threads` threads (each i independent: results do not
-// depend on the thread count); the first exception is rethrown.
+// Runs f(i) for i in [0, n) on `threads` threads (core's run_jobs: each i independent, so the
+// results do not depend on the thread count).
 template <typename F>
 void parallel_for(std::size_t n, int threads, F f) {
-  std::atomic<std::size_t> next{0};
-  std::exception_ptr error;
-  std::mutex m;
-  const auto work = [&] {
-    for (std::size_t i; (i = next++) < n;) {
-      try {
-        f(i);
-      } catch (...) {
-        const std::lock_guard<std::mutex> g(m);
-        if (!error) error = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
+  std::vector<std::function<void()>> jobs;
+  jobs.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) jobs.emplace_back([&f, i] { f(i); });
+  run_jobs(jobs, threads);
 }
 
 // A label -> (volume mm3, area mm2) from a subject's stats.tsv.
@@ -153,7 +138,7 @@ RgbImage heat_map(const std::vector<double>& m, int n) {
 }  // namespace
 
 CollectSummary collect(const Plan& plan, int threads) {
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  threads = worker_count(threads);
   CollectSummary sum;
   const fs::path group = plan.out / "group";
   std::vector<SubjectStatus> status(plan.subjects.size());

@@ -80,7 +80,8 @@ void check_output_folder(const fs::path& dir) {
 }
 
 SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, volume::Volume* smoothed_out,
-                          volume::Volume* original_out) {
+                          volume::Volume* original_out,
+                          const std::function<void(const mesh::TriangleMesh&)>& before_hierarchy) {
   options.validate();
   StageTimer timer(options.quiet);
   SurfaceResult r;
@@ -123,6 +124,7 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
             std::to_string(r.components.dropped_components) + " components, " +
             std::to_string(r.components.dropped_faces) + " faces");
 
+  if (before_hierarchy) before_hierarchy(surface);
   timer.begin("hierarchy");
   r.hierarchy = hierarchy::build_hierarchy(surface, options.hierarchy);
   std::string counts;
@@ -135,26 +137,56 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
   return r;
 }
 
+mesh::GiftiFile surface_level_gifti(const mesh::TriangleMesh& mesh, double fraction, std::size_t k,
+                                    const fs::path& input) {
+  mesh::GiftiFile g = mesh::surface_to_gifti(mesh);
+  g.metadata["generated_by"] = "brainmatch " + version();
+  g.metadata["source_image"] = fs::absolute(input).string();
+  g.metadata["level"] = std::to_string(k);
+  g.metadata["vertex_fraction"] = std::to_string(fraction);
+  return g;
+}
+
+mesh::GiftiFile surface_level_gifti(const SurfaceResult& r, std::size_t k) {
+  const auto& level = r.hierarchy.levels[k];
+  return surface_level_gifti(level.mesh, level.fraction, k, r.input);
+}
+
+mesh::GiftiFile ancestor_map_gifti(const SurfaceResult& r, std::size_t k) {
+  // Ancestry map: for each level-0 vertex, its representative at this level.
+  const auto& level = r.hierarchy.levels[k];
+  mesh::GiftiFile a;
+  mesh::GiftiArray arr;
+  arr.intent = "NIFTI_INTENT_NONE";
+  arr.is_float = false;
+  arr.rows = static_cast<int>(level.ancestor.size());
+  arr.ints.assign(level.ancestor.begin(), level.ancestor.end());
+  arr.metadata["Name"] = "representative vertex at level " + std::to_string(k) + " of each level-0 vertex";
+  a.arrays.push_back(std::move(arr));
+  a.metadata["generated_by"] = "brainmatch " + version();
+  return a;
+}
+
+fs::path surface_level_path(const fs::path& dir, std::size_t k) {
+  return dir / "surf" / ("level-" + std::to_string(k) + ".surf.gii");
+}
+
+fs::path ancestor_map_path(const fs::path& dir, std::size_t k) {
+  return dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii");
+}
+
+void write_surface_level(const fs::path& dir, const SurfaceResult& r, std::size_t k) {
+  mesh::write_gifti(surface_level_path(dir, k), surface_level_gifti(r, k));
+}
+
+void write_ancestor_map(const fs::path& dir, const SurfaceResult& r, std::size_t k) {
+  mesh::write_gifti(ancestor_map_path(dir, k), ancestor_map_gifti(r, k));
+}
+
 void write_surface_levels(const fs::path& dir, const SurfaceResult& r) {
   for (std::size_t k = 0; k < r.hierarchy.levels.size(); ++k) {
-    const auto& level = r.hierarchy.levels[k];
-    mesh::GiftiFile g = mesh::surface_to_gifti(level.mesh);
-    g.metadata["generated_by"] = "brainmatch " + version();
-    g.metadata["source_image"] = fs::absolute(r.input).string();
-    g.metadata["level"] = std::to_string(k);
-    g.metadata["vertex_fraction"] = std::to_string(level.fraction);
-    mesh::write_gifti(dir / "surf" / ("level-" + std::to_string(k) + ".surf.gii"), g);
-    // Ancestry map: for each level-0 vertex, its representative at this level.
-    mesh::GiftiFile a;
-    mesh::GiftiArray arr;
-    arr.intent = "NIFTI_INTENT_NONE";
-    arr.is_float = false;
-    arr.rows = static_cast<int>(level.ancestor.size());
-    arr.ints.assign(level.ancestor.begin(), level.ancestor.end());
-    arr.metadata["Name"] = "representative vertex at level " + std::to_string(k) + " of each level-0 vertex";
-    a.arrays.push_back(std::move(arr));
-    a.metadata["generated_by"] = "brainmatch " + version();
-    mesh::write_gifti(dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii"), a);
+    write_surface_level(dir, r, k);
+    write_ancestor_map(dir, r, k);
   }
 }
 

@@ -1,8 +1,12 @@
 #include "brainmatch/segmentation/convex_hull.h"
 
+#include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
+#include <tuple>
 
 #include "brainmatch/core/error.h"
 
@@ -18,28 +22,83 @@ double ConvexHull::depth(const Eigen::Vector3d& p) const {
   return std::isfinite(d) ? std::max(d, 0.0) : 0.0;
 }
 
-std::vector<double> ConvexHull::depths(const std::vector<Eigen::Vector3d>& points) const {
-  const Eigen::Index f = static_cast<Eigen::Index>(normals.size());
-  std::vector<double> out(points.size(), 0.0);
-  if (f == 0) return out;
-  // d = N P + offsets, facets down the rows and points across the columns, so that the
-  // reduction over facets runs down contiguous columns.
-  Eigen::Matrix<double, Eigen::Dynamic, 3> n(f, 3);
-  Eigen::VectorXd off(f);
-  for (Eigen::Index i = 0; i < f; ++i) {
-    n.row(i) = normals[static_cast<std::size_t>(i)].transpose();
-    off[i] = offsets[static_cast<std::size_t>(i)];
+namespace {
+
+// Of the planes `from`, those that can be the nearest plane (smallest n . x + offset
+// distance below it) for some point within `radius` of `centre`: each plane's depth at such
+// a point differs from its depth at the centre by at most `radius` (unit normals), so a plane
+// more than 2 radius deeper at the centre than the nearest one never holds the minimum.
+void near_planes(const ConvexHull& hull, const std::vector<std::size_t>& from, const Eigen::Vector3d& centre,
+                 double radius, std::vector<double>& at_centre, std::vector<std::size_t>& out) {
+  constexpr double kRounding = 1e-6;  // mm, far above the rounding of the plane distances
+  at_centre.resize(from.size());
+  double nearest = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    at_centre[i] = -(hull.normals[from[i]].dot(centre) + hull.offsets[from[i]]);
+    nearest = std::min(nearest, at_centre[i]);
   }
-  constexpr Eigen::Index kBlock = 512;
-  Eigen::Matrix<double, 3, Eigen::Dynamic> p(3, kBlock);
-  Eigen::MatrixXd d(f, kBlock);
-  const Eigen::Index count = static_cast<Eigen::Index>(points.size());
-  for (Eigen::Index b = 0; b < count; b += kBlock) {
-    const Eigen::Index m = std::min(kBlock, count - b);
-    for (Eigen::Index i = 0; i < m; ++i) p.col(i) = points[static_cast<std::size_t>(b + i)];
-    d.leftCols(m).noalias() = n * p.leftCols(m);
-    for (Eigen::Index i = 0; i < m; ++i)
-      out[static_cast<std::size_t>(b + i)] = std::max(-(d.col(i) + off).maxCoeff(), 0.0);
+  out.clear();
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    if (at_centre[i] <= nearest + 2 * radius + kRounding) out.push_back(from[i]);
+  }
+}
+
+}  // namespace
+
+std::vector<double> ConvexHull::depths(const std::vector<Eigen::Vector3d>& points) const {
+  std::vector<double> out(points.size(), 0.0);
+  if (normals.empty() || points.empty()) return out;
+  // Points are binned into cubes of kCell mm, grouped in blocks of kBlock^3 cubes. The planes
+  // that can be the nearest within a block (near_planes() of all planes) are narrowed to
+  // those that can be within each cube of it, and only those are measured for the cube's
+  // points, with depth()'s arithmetic: the minimum is the same value as over every plane.
+  constexpr double kCell = 4.0;
+  constexpr int kBlock = 4;
+  const double cell_radius = 0.5 * std::sqrt(3.0) * kCell;
+  const double block_radius = kBlock * cell_radius;
+  Eigen::Vector3d lo = points.front(), hi = points.front();
+  for (const auto& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Eigen::Array3i cells = ((hi - lo) / kCell).array().floor().cast<int>() + 1;
+  const Eigen::Array3i blocks = (cells + kBlock - 1) / kBlock;
+  const auto linear = [](const Eigen::Array3i& c, const Eigen::Array3i& size) {
+    return (static_cast<std::int64_t>(c[2]) * size[1] + c[1]) * size[0] + c[0];
+  };
+  struct Entry {
+    std::int64_t block, cell;
+    std::size_t point;
+    Eigen::Array3i c;
+    bool operator<(const Entry& o) const {
+      return std::tie(block, cell, point) < std::tie(o.block, o.cell, o.point);
+    }
+  };
+  std::vector<Entry> order(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Array3i c = ((points[i] - lo) / kCell).array().floor().cast<int>().min(cells - 1);
+    order[i] = {linear(c / kBlock, blocks), linear(c, cells), i, c};
+  }
+  std::sort(order.begin(), order.end());
+  std::vector<std::size_t> all(normals.size()), block_planes, cell_planes;
+  for (std::size_t f = 0; f < all.size(); ++f) all[f] = f;
+  std::vector<double> scratch;
+  const auto centre_of = [&](const Eigen::Array3i& corner, double side) {
+    return Eigen::Vector3d(lo + side * (corner.cast<double>() + 0.5).matrix());
+  };
+  for (std::size_t b = 0; b < order.size();) {
+    const Eigen::Array3i block = order[b].c / kBlock;
+    near_planes(*this, all, centre_of(block, kBlock * kCell), block_radius, scratch, block_planes);
+    for (; b < order.size() && order[b].block == linear(block, blocks);) {
+      near_planes(*this, block_planes, centre_of(order[b].c, kCell), cell_radius, scratch, cell_planes);
+      const std::int64_t cell = order[b].cell;
+      for (; b < order.size() && order[b].cell == cell; ++b) {
+        const Eigen::Vector3d& p = points[order[b].point];
+        double d = std::numeric_limits<double>::infinity();
+        for (const std::size_t f : cell_planes) d = std::min(d, -(normals[f].dot(p) + offsets[f]));
+        out[order[b].point] = std::max(d, 0.0);
+      }
+    }
   }
   return out;
 }
