@@ -48,7 +48,9 @@ class DeformationGraph {
 struct DeformationOptions {
   double node_spacing_mm = 12.0;  //!< graph nodes: a greedy spacing-sampling of the moving points
   int neighbours = 4;
-  int outer_iterations = 5;        //!< correspondence updates
+  //! Correspondence updates. OASIS-TRT-20 restricted agreement 0.718 with 5, 0.716 with 3
+  //! (the deformation stage takes ~40 % less time).
+  int outer_iterations = 3;
   //! Dense moving points per iteration (strided). OASIS-TRT-20 (DKT31), restricted
   //! agreement: 3000 samples of weight 1: 0.702; 15000 of weight 0.2 (the same total, so the
   //! same balance against the regularisers, less noise): 0.718; 15000 of weight 1: 0.720
