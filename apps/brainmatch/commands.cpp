@@ -443,7 +443,8 @@ int run(const std::vector<std::string>& args) {
     if (*atlas_build)
       return atlas_build_command(atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels, joined(args));
     if (*transfer_cmd)
-      return transfer_command(transfer_args, transfer_atlas, transfer_no_pictures, transfer_ribbon_mm, joined(args));
+      return transfer_command(transfer_args, transfer_atlas, transfer_no_pictures, transfer_ribbon_mm,
+                              joined(args));
     if (*cohort_cmd) return cohort_command(cohort_args, joined(args));
     if (*task_cmd) return cohort::run_task(task_out, task_index, task_threads, task_force);
     if (*compare) return compare_command(compare_a, compare_b, compare_out, compare_levels, joined(args));

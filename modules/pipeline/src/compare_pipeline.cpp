@@ -15,7 +15,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 bool is_segment_folder(const fs::path& p) {
-  return fs::is_directory(p) && fs::exists(p / "surf" / "level-0.surf.gii") && fs::exists(p / "graph" / "level-0.json");
+  return fs::is_directory(p) && fs::exists(p / "surf" / "level-0.surf.gii") &&
+         fs::exists(p / "graph" / "level-0.json");
 }
 
 namespace {
@@ -49,9 +50,9 @@ CompareResult run_compare(const fs::path& a, const fs::path& b, const CompareOpt
   if (!is_segment_folder(a)) r.a = run_segment(a, o.segment);
   if (!is_segment_folder(b)) r.b = run_segment(b, o.segment);
   if (r.a.segmentation.levels.size() != r.b.segmentation.levels.size())
-    throw InvalidInputError(b.string() + ": " + std::to_string(r.b.segmentation.levels.size()) + " levels, but " +
-                            a.string() + " has " + std::to_string(r.a.segmentation.levels.size()) +
-                            "; segment both with the same --levels");
+    throw InvalidInputError(
+        b.string() + ": " + std::to_string(r.b.segmentation.levels.size()) + " levels, but " + a.string() +
+        " has " + std::to_string(r.a.segmentation.levels.size()) + "; segment both with the same --levels");
   const auto& la = r.a.segmentation.levels.back();
   const auto& lb = r.b.segmentation.levels.back();
   r.alignment = matching::align_surfaces(
