@@ -5,9 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numeric>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/parallel.h"
 #include "brainmatch/matching/nearest.h"
 #include "similarity_parameters.h"
 
@@ -184,22 +186,34 @@ AlignmentResult align_surfaces(const OrientedPoints& moving, const OrientedPoint
   AlignmentResult result;
   double best = -std::numeric_limits<double>::infinity();
   if (o.initial) starts.resize(1);
-  for (const auto& deg : starts) {
-    const double angle = deg.norm() * M_PI / 180.0;
-    Similarity start;
-    start.rotation = angle > 0 ? Eigen::AngleAxisd(angle, deg.normalized()).toRotationMatrix()
-                               : Eigen::Matrix3d::Identity();
-    start.scale = scale0;
-    start.translation = cf - scale0 * (start.rotation * cm);
-    if (o.initial) start = *o.initial;
-    const IcpOutcome icp = run_icp(sample, sample_normals, fixed, tree, start, o);
-    if (!icp.usable) continue;
+  // The starts are independent: each runs on its own thread (up to o.threads), then they are
+  // taken in start order, so the choice does not depend on the thread count.
+  std::vector<IcpOutcome> icp(starts.size());
+  std::vector<double> score(starts.size(), 0.0);
+  std::vector<std::function<void()>> jobs;
+  for (std::size_t k = 0; k < starts.size(); ++k) {
+    jobs.emplace_back([&, k] {
+      const Eigen::Vector3d& deg = starts[k];
+      const double angle = deg.norm() * M_PI / 180.0;
+      Similarity start;
+      start.rotation = angle > 0 ? Eigen::AngleAxisd(angle, deg.normalized()).toRotationMatrix()
+                                 : Eigen::Matrix3d::Identity();
+      start.scale = scale0;
+      start.translation = cf - scale0 * (start.rotation * cm);
+      if (o.initial) start = *o.initial;
+      icp[k] = run_icp(sample, sample_normals, fixed, tree, start, o);
+      if (icp[k].usable && !o.score) score[k] = default_score(icp[k].transform);
+    });
+  }
+  run_jobs(jobs, o.score ? 1 : o.threads);  // a caller's score need not be thread-safe
+  for (std::size_t k = 0; k < starts.size(); ++k) {
+    if (!icp[k].usable) continue;
     AlignmentStart s;
-    s.start_axis_angle_deg = deg;
-    s.transform = icp.transform;
-    s.trimmed_rms_mm = icp.trimmed_rms;
-    s.iterations = icp.iterations;
-    s.score = o.score ? o.score(icp.transform) : default_score(icp.transform);
+    s.start_axis_angle_deg = starts[k];
+    s.transform = icp[k].transform;
+    s.trimmed_rms_mm = icp[k].trimmed_rms;
+    s.iterations = icp[k].iterations;
+    s.score = o.score ? o.score(icp[k].transform) : score[k];
     result.starts.push_back(s);
     if (s.score > best) {  // strict: ties keep the earlier start, so the choice is deterministic
       best = s.score;

@@ -258,9 +258,11 @@ TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const T
   StageTimer timer(o.segment.surface.quiet);
   timer.begin("align");
   const auto& pm = r.patient.surface.hierarchy.levels;
+  matching::AlignmentOptions alignment = o.alignment;
+  alignment.threads = o.segment.surface.threads;
   r.alignment = matching::align_surfaces(
       {pm.back().mesh.vertices, ps.levels.back().curvature.normals},
-      {atlas.meshes.back().vertices, atlas.segmentation.levels.back().curvature.normals}, o.alignment);
+      {atlas.meshes.back().vertices, atlas.segmentation.levels.back().curvature.normals}, alignment);
   timer.end();
   timer.begin("match");
   r.levels = matching::match_hierarchy(ps, atlas.segmentation, r.alignment.transform, o.match);
@@ -281,6 +283,7 @@ TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const T
       pm[0].mesh, matching::concave_flags(ps.levels[0].curvature), r.map, atlas.meshes[0],
       matching::concave_flags(atlas.segmentation.levels[0].curvature), atlas.vertex_labels, o.surface);
   transfer::PaintOptions paint = o.paint;
+  paint.threads = o.segment.surface.threads;
   paint.ribbon_low =
       0.5 * r.patient.surface.isovalue.pial;  // inside the brain; the atlas gate decides about CSF
   paint.ribbon_high = r.patient.surface.isovalue.white;

@@ -6,6 +6,7 @@
 #include <map>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/parallel.h"
 #include "brainmatch/matching/nearest.h"
 
 namespace brainmatch::transfer {
@@ -105,29 +106,41 @@ std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
 namespace {
 
 // Visits the ribbon voxels of `t1` (see paint_ribbon) with their flat index, world position
-// and nearest surface vertex.
+// and nearest surface vertex, slab by slab on up to `threads` threads: `visit` is called
+// concurrently for distinct voxels.
 void for_each_ribbon_voxel(const volume::Volume& t1, const mesh::TriangleMesh& surface, const PaintOptions& o,
+                           int threads,
                            const std::function<void(std::size_t, const Eigen::Vector3d&, int)>& visit) {
   const matching::NearestPoints tree(surface.vertices);
   const auto& s = t1.geometry.size;
   const double r2 = o.ribbon_mm * o.ribbon_mm;
   const Eigen::Vector3d sp = t1.geometry.spacing();
   const double pv = 0.5 * (sp[0] + sp[1] + sp[2]) / 3.0, pv2 = pv * pv;
-  for (int k = 0; k < s[2]; ++k) {
-    for (int j = 0; j < s[1]; ++j) {
-      for (int i = 0; i < s[0]; ++i) {
-        const std::size_t q = t1.index(i, j, k);
-        const double value = t1.voxels[q];
-        if (!(value >= o.ribbon_low)) continue;
-        const Eigen::Vector3d x = t1.geometry.to_world(Eigen::Vector3d(i, j, k));
-        const auto [v, d2] = tree.nearest(x);
-        if (d2 > r2) continue;
-        // Above the white isovalue only the voxels the white surface passes through.
-        if (value >= o.ribbon_high && d2 > pv2) continue;
-        visit(q, x, v);
+  const auto slab = [&](int k0, int k1) {
+    for (int k = k0; k < k1; ++k) {
+      for (int j = 0; j < s[1]; ++j) {
+        for (int i = 0; i < s[0]; ++i) {
+          const std::size_t q = t1.index(i, j, k);
+          const double value = t1.voxels[q];
+          if (!(value >= o.ribbon_low)) continue;
+          const Eigen::Vector3d x = t1.geometry.to_world(Eigen::Vector3d(i, j, k));
+          const auto [v, d2] = tree.nearest(x);
+          if (d2 > r2) continue;
+          // Above the white isovalue only the voxels the white surface passes through.
+          if (value >= o.ribbon_high && d2 > pv2) continue;
+          visit(q, x, v);
+        }
       }
     }
+  };
+  const int slabs = 16;
+  std::vector<std::function<void()>> jobs;
+  for (int b = 0; b < slabs; ++b) {
+    const int k0 = static_cast<int>(static_cast<long long>(s[2]) * b / slabs);
+    const int k1 = static_cast<int>(static_cast<long long>(s[2]) * (b + 1) / slabs);
+    if (k1 > k0) jobs.emplace_back([&slab, k0, k1] { slab(k0, k1); });
   }
+  run_jobs(jobs, threads);
 }
 
 }  // namespace
@@ -141,7 +154,7 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
   volume::Volume out;
   out.geometry = t1.geometry;
   out.voxels.assign(t1.voxels.size(), 0.0f);
-  for_each_ribbon_voxel(t1, patient, o, [&](std::size_t q, const Eigen::Vector3d& x, int v) {
+  for_each_ribbon_voxel(t1, patient, o, o.threads, [&](std::size_t q, const Eigen::Vector3d& x, int v) {
     if (vertex_labels[v] == 0) return;
     if (map && atlas_labels && labelled_fraction(*atlas_labels, map(x)) < o.gate_threshold) return;
     out.voxels[q] = static_cast<float>(vertex_labels[v]);
@@ -154,7 +167,7 @@ double ribbon_coverage(const volume::Volume& t1, const mesh::TriangleMesh& surfa
   if (labels.voxels.size() != t1.voxels.size())
     throw InvalidInputError("ribbon coverage: labels and T1 grids differ");
   long long ribbon = 0, labelled = 0;
-  for_each_ribbon_voxel(t1, surface, o, [&](std::size_t q, const Eigen::Vector3d&, int) {
+  for_each_ribbon_voxel(t1, surface, o, 1, [&](std::size_t q, const Eigen::Vector3d&, int) {
     ++ribbon;
     labelled += labels.voxels[q] != 0.0f ? 1 : 0;
   });

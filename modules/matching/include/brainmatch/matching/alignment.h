@@ -40,6 +40,8 @@ struct AlignmentOptions {
   //! When set, a single ICP start from this transform instead of the mean-matching starts
   //! (a known good guess, e.g. two subjects' alignments to one atlas composed).
   std::optional<Similarity> initial;
+  //! Threads for the starts (0: one per core); the result does not depend on it.
+  int threads = 1;
   void validate() const;
 };
 

@@ -57,6 +57,7 @@ struct PaintOptions {
   //! With an atlas gate: paint where the trilinearly interpolated indicator of labelled
   //! atlas voxels at map(x) reaches this.
   double gate_threshold = 0.3;
+  int threads = 1;  //!< slabs of the grid in parallel (0: one per core); the map does not depend on it
 };
 volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
                             const std::vector<int>& vertex_labels, const PaintOptions& options,
