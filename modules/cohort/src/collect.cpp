@@ -53,10 +53,7 @@ std::map<int, std::pair<std::string, std::string>> read_stats(const fs::path& pa
   std::getline(in, line);
   std::map<int, std::pair<std::string, std::string>> out;
   while (std::getline(in, line)) {
-    std::vector<std::string> c;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, '\t')) c.push_back(cell);
+    const auto c = split_tabs(line);
     if (c.size() < 4) continue;
     out[std::stoi(c[0])] = {c[2], c[3]};
   }

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "brainmatch/core/error.h"
+#include "status_file.h"
 
 namespace brainmatch::cohort {
 
@@ -84,15 +85,6 @@ std::vector<Subject> from_bids(const fs::path& root, const std::set<std::string>
     throw InvalidInputError(
         root.string() +
         ": no sub-*/anat/*_T1w.nii[.gz] here; give a BIDS dataset or a TSV list (subject_id, path)");
-  return out;
-}
-
-std::vector<std::string> split_tabs(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cell;
-  std::istringstream in(line);
-  while (std::getline(in, cell, '\t')) out.push_back(cell);
-  if (!line.empty() && line.back() == '\t') out.emplace_back();
   return out;
 }
 

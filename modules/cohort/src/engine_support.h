@@ -2,6 +2,7 @@
 // Shared by the engines.
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace brainmatch::cohort {
 
@@ -19,6 +20,8 @@ class OutputLock {
 };
 
 std::filesystem::path self_executable();
+//! In a forked child: execv(args[0], args); exits with 127 if that fails.
+[[noreturn]] void exec_or_exit(const std::vector<std::string>& args);
 std::string clock_text(double seconds);  //!< m:ss or h:mm:ss
 //! Removes OUT/.work (folders of tasks that were killed); only under the lock.
 void remove_stale_work(const std::filesystem::path& out);

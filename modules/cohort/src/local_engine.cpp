@@ -48,6 +48,16 @@ fs::path self_executable() {
   return p;
 }
 
+void exec_or_exit(const std::vector<std::string>& args) {
+  std::vector<std::string> copy(args);
+  std::vector<char*> argv;
+  argv.reserve(copy.size() + 1);
+  for (auto& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ::execv(argv[0], argv.data());
+  ::_exit(127);
+}
+
 std::string clock_text(double seconds) {
   const long s = std::lround(std::max(0.0, seconds));
   char b[32];
@@ -76,12 +86,7 @@ pid_t spawn_task(const fs::path& exe, const Plan& plan, std::size_t index, int t
     // A worker dies with the cohort process: a killed run leaves no orphan writing into OUT.
     ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (::getppid() != parent) ::_exit(127);
-    std::vector<char*> argv;
-    argv.reserve(args.size() + 1);
-    for (auto& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
+    exec_or_exit(args);
   }
   return pid;
 }
@@ -173,7 +178,7 @@ int run_local(const Plan& plan, const LocalOptions& o) {
       else
         log << "brainmatch cohort: the task exited with code " << WEXITSTATUS(wstatus) << "\n";
     }
-    progress.finished(s.id, subject_status(plan, index), static_cast<int>(running.size()));
+    progress.finished(s.id, subject_status(plan, index, false), static_cast<int>(running.size()));
   }
   progress.end();
   return report(plan, collect(plan, jobs * threads));

@@ -144,7 +144,7 @@ Plan read_plan(const fs::path& out) {
   return p;
 }
 
-SubjectStatus subject_status(const Plan& plan, std::size_t index) {
+SubjectStatus subject_status(const Plan& plan, std::size_t index, bool verify_input) {
   const Subject& s = plan.subjects.at(index);
   SubjectStatus st;
   const fs::path dir = plan.out / s.folder;
@@ -167,15 +167,17 @@ SubjectStatus subject_status(const Plan& plan, std::size_t index) {
     st.error = "made with other options, atlas or brainmatch version";
     return st;
   }
-  try {
-    const FileDigest d = digest_path(s.input);
-    if (j.value("input_crc32", "") != d.hex() || j.value("input_bytes", -1LL) != d.bytes) {
-      st.error = "the input image changed since";
+  if (verify_input) {
+    try {
+      const FileDigest d = digest_path(s.input);
+      if (j.value("input_crc32", "") != d.hex() || j.value("input_bytes", -1LL) != d.bytes) {
+        st.error = "the input image changed since";
+        return st;
+      }
+    } catch (const InvalidInputError& e) {
+      st.error = e.what();
       return st;
     }
-  } catch (const InvalidInputError& e) {
-    st.error = e.what();
-    return st;
   }
   for (const auto& f : j.value("files", json::array())) {
     std::error_code ec;

@@ -1,6 +1,7 @@
 #include "status_file.h"
 
 #include <fstream>
+#include <sstream>
 
 namespace brainmatch::cohort {
 
@@ -31,6 +32,15 @@ std::string last_log_line(const fs::path& path) {
     if (!one_line(line).empty()) last = line;
   last = one_line(last);
   return last.size() > 300 ? last.substr(0, 300) : last;
+}
+
+std::vector<std::string> split_tabs(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, '\t')) out.push_back(cell);
+  if (!line.empty() && line.back() == '\t') out.emplace_back();
+  return out;
 }
 
 }  // namespace brainmatch::cohort

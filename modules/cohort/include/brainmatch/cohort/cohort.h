@@ -67,8 +67,9 @@ struct SubjectStatus {
 //! Reads OUT/<folder>/brainmatch-status.json. Complete only when it says so and its input
 //! CRC-32, options hash and brainmatch version are the plan's and every file it lists is
 //! present with its size; a subject without one is missing (the last line of its log, if
-//! any, is the error).
-SubjectStatus subject_status(const Plan& plan, std::size_t index);
+//! any, is the error). `verify_input` false skips re-reading the input for its CRC-32 (for a
+//! status its task has just written).
+SubjectStatus subject_status(const Plan& plan, std::size_t index, bool verify_input = true);
 
 //! One subject (`brainmatch cohort-task OUT INDEX`): skips it when complete (unless
 //! `force`), else runs transfer into OUT/.work/ and renames the folder into place with its
