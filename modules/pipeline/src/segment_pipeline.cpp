@@ -251,6 +251,8 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
   j["options"]["smoothing_passes"] = o.segment.smoothing_passes;
   j["options"]["extension_mm"] = o.segment.extension_mm;
   j["options"]["merge_pass_depth_mm"] = o.segment.merge_pass_depth_mm;
+  j["options"]["merge_touching_mm"] = o.segment.merge_touching_mm;
+  j["options"]["min_sulcus_depth_mm"] = o.segment.min_sulcus_depth_mm;
   j["options"]["pictures"] = o.pictures;
   for (std::size_t k = 0; k < levels.size(); ++k) {
     j["levels"][k]["sulci"] = levels[k].nodes.size();

@@ -100,17 +100,18 @@ Outcome run_case(const Case& c, const segmentation::SegmentOptions& options = {}
 }  // namespace
 
 // The target: exact on every phantom (K nodes, every centroid within 2 mm, edges
-// exactly the planted neighbours). With the default options the graph edges are exact on
-// all eight and the node counts on seven: on seed 11 (K = 30) a saddle at a branch
-// junction splits one planted sulcus in two (the merge of deep passes that joins it is off
-// by default: on real brains most sulci meet deep below the hull; see the test below). The
-// centroids reach 2 mm for all but one of the 141 planted sulci (measured: median 1.08 mm,
-// worst 2.02 mm, a 13.7 mm deep groove whose concave floor is about half of the planted
-// groove patch, banks included), so the centroid bound is the measured one with margin.
+// exactly the planted neighbours). Seed 11 (K = 30) carries a narrow branch that the
+// coarsest level splits from its groove near the junction (merged again because the
+// finest level's regions touch, `merge_touching_mm`); seed 19 (K = 28) carries a shallow
+// dimple at a groove's tip and a split narrow groove (dropped by `min_sulcus_depth_mm`,
+// merged by the touching rule). The centroids reach 2 mm for all but one of the planted
+// sulci (measured: median 1.08 mm, worst 2.02 mm, a 13.7 mm deep groove whose concave
+// floor is about half of the planted groove patch, banks included), so the centroid
+// bound is the measured one with margin.
 TEST(SegmentPhantom, CoarseGraphRecoversPlantedSulciAndNeighbours) {
   const std::vector<Case> cases = {{1, 6, 0.0, 1.5},   {2, 12, 0.03, 1.5}, {3, 20, 0.05, 1.2},
                                    {7, 20, 0.02, 1.5}, {9, 25, 0.03, 1.5}, {11, 30, 0.0, 1.5},
-                                   {6, 12, 0.05, 2.0}, {12, 16, 0.02, 1.8}};
+                                   {6, 12, 0.05, 2.0}, {12, 16, 0.02, 1.8}, {19, 28, 0.0, 1.5}};
   int exact = 0, edges_exact = 0, planted = 0, found = 0, edge_true = 0, edge_false = 0, edge_missed = 0;
   std::vector<double> errors;
   for (const auto& c : cases) {
@@ -138,7 +139,7 @@ TEST(SegmentPhantom, CoarseGraphRecoversPlantedSulciAndNeighbours) {
       exact, cases.size(), edges_exact, cases.size(), found, planted, median, p90, 100 * within2, edge_true,
       edge_false, edge_missed);
   EXPECT_GE(static_cast<double>(found) / planted, 0.95);
-  EXPECT_GE(exact, static_cast<int>(cases.size()) - 1);  // measured 7 of 8
+  EXPECT_EQ(exact, static_cast<int>(cases.size()));
   EXPECT_EQ(edges_exact, static_cast<int>(cases.size()));
   EXPECT_LT(median, 1.5);
   EXPECT_GE(within2, 0.98);       // measured 99.3 %
@@ -147,11 +148,28 @@ TEST(SegmentPhantom, CoarseGraphRecoversPlantedSulciAndNeighbours) {
   EXPECT_LE(edge_false, 2);
 }
 
-// The split branch of seed 11: its two halves meet at a pass 3.4 mm below the convex hull,
-// distinct planted sulci at most 0.96 mm below it (all eight phantoms above), so merging
-// the coarsest level's sulci across passes deeper than 2 mm makes the graph exact.
+// Without the two corrections by the finest level, seed 11's narrow branch stays split
+// from its groove (31 nodes for 30) and seed 19 keeps a dimple and a split groove (30
+// for 28): the corrections are what makes the graphs exact.
+TEST(SegmentPhantom, WithoutTheFinestLevelCorrectionsCoarseSplitsRemain) {
+  segmentation::SegmentOptions options;
+  options.merge_touching_mm = 0;
+  options.min_sulcus_depth_mm = 0;
+  const Outcome a = run_case({11, 30, 0.0, 1.5}, options);
+  EXPECT_EQ(a.nodes, 31);
+  EXPECT_FALSE(a.exact);
+  const Outcome b = run_case({19, 28, 0.0, 1.5}, options);
+  EXPECT_EQ(b.nodes, 30);
+  EXPECT_FALSE(b.exact);
+}
+
+// The split branch of seed 11 also shows as a deep pass at the coarsest level: its two
+// halves meet 3.0 mm below the convex hull, distinct planted sulci at most 0.96 mm below it
+// (the phantoms above), so merging the coarsest level's sulci across passes deeper than
+// 2 mm (off by default: it does not transfer to real brains) joins it as well.
 TEST(SegmentPhantom, MergingDeepPassesJoinsASplitBranch) {
   segmentation::SegmentOptions options;
+  options.merge_touching_mm = 0;
   options.merge_pass_depth_mm = 2.0;
   const Outcome o = run_case({11, 30, 0.0, 1.5}, options);
   EXPECT_TRUE(o.exact);

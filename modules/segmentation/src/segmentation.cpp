@@ -3,6 +3,8 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <deque>
 #include <limits>
 #include <map>
@@ -23,6 +25,12 @@ void SegmentOptions::validate() const {
   if (graph_steps < 1 || graph_steps > 1000) throw InvalidInputError("--graph-steps must lie in 1..1000");
   if (!(merge_pass_depth_mm >= 0) || !std::isfinite(merge_pass_depth_mm)) {
     throw InvalidInputError("--merge-pass-depth must be a non-negative depth in mm (0 disables merging)");
+  }
+  if (!(min_sulcus_depth_mm >= 0) || !std::isfinite(min_sulcus_depth_mm)) {
+    throw InvalidInputError("--min-sulcus-depth must be a non-negative depth in mm (0 keeps every sulcus)");
+  }
+  if (!(merge_touching_mm >= 0) || !std::isfinite(merge_touching_mm)) {
+    throw InvalidInputError("--merge-touching must be a non-negative length in mm (0 disables merging)");
   }
 }
 
@@ -202,13 +210,10 @@ std::vector<SulcusNode> describe_sulci(const mesh::TriangleMesh& m, const std::v
   return nodes;
 }
 
-// Sulcal basins at the coarsest level: sulci whose grown contours meet at a pass at least
-// `min_pass_depth` below the convex hull are one fold (a branch that a saddle at its
-// junction split off); they are merged (union-find over the edges), and ids are
-// renumbered by decreasing area, then lowest vertex index, as grow_regions numbers them.
-// Returns the new sulcus count.
-int merge_deep_passes(const std::vector<SulcusEdge>& edges, double min_pass_depth,
-                      const std::vector<double>& area, std::vector<int>* sulcus, int count) {
+// Merges the sulci of each pair (union-find) and renumbers the ids by decreasing area, then
+// lowest vertex index, as grow_regions numbers them. Returns the new sulcus count.
+int merge_sulci(const std::vector<std::pair<int, int>>& pairs, const std::vector<double>& area,
+                std::vector<int>* sulcus, int count) {
   std::vector<int> root(static_cast<std::size_t>(count) + 1);
   for (int i = 0; i <= count; ++i) root[i] = i;
   const auto find = [&](int x) {
@@ -216,9 +221,8 @@ int merge_deep_passes(const std::vector<SulcusEdge>& edges, double min_pass_dept
     return x;
   };
   bool merged = false;
-  for (const auto& e : edges) {
-    if (e.pass_depth_mm < min_pass_depth) continue;
-    const int a = find(e.a), b = find(e.b);
+  for (const auto& [pa, pb] : pairs) {
+    const int a = find(pa), b = find(pb);
     if (a == b) continue;
     root[std::max(a, b)] = std::min(a, b);
     merged = true;
@@ -246,6 +250,37 @@ int merge_deep_passes(const std::vector<SulcusEdge>& edges, double min_pass_dept
     if ((*sulcus)[v] > 0) (*sulcus)[v] = id_of[find((*sulcus)[v])];
   }
   return static_cast<int>(groups.size());
+}
+
+// Sulcal basins at the coarsest level: sulci whose grown contours meet at a pass at least
+// `min_pass_depth` below the convex hull are one fold (a branch that a saddle at its
+// junction split off).
+std::vector<std::pair<int, int>> deep_passes(const std::vector<SulcusEdge>& edges, double min_pass_depth) {
+  std::vector<std::pair<int, int>> pairs;
+  for (const auto& e : edges) {
+    if (e.pass_depth_mm >= min_pass_depth) pairs.emplace_back(e.a, e.b);
+  }
+  return pairs;
+}
+
+// Lengths of the fronts along which regions touch directly: through the faces whose three
+// vertices lie in regions of exactly two different ids, midpoint to midpoint of the two
+// edges that cross from one region to the other. Keyed by (smaller id, larger id).
+std::map<std::pair<int, int>, double> touching_fronts(const mesh::TriangleMesh& m, const std::vector<int>& region) {
+  std::map<std::pair<int, int>, double> fronts;
+  for (const auto& f : m.faces) {
+    const int a = region[f[0]], b = region[f[1]], c = region[f[2]];
+    if (a == 0 || b == 0 || c == 0 || (a == b && b == c)) continue;
+    if (a != b && b != c && a != c) continue;
+    int cross[2] = {0, 0}, count = 0;
+    for (int k = 0; k < 3 && count < 2; ++k) {
+      if (region[f[k]] != region[f[(k + 1) % 3]]) cross[count++] = k;
+    }
+    const auto mid = [&](int k) { return 0.5 * (m.vertices[f[k]] + m.vertices[f[(k + 1) % 3]]); };
+    const std::pair<int, int> key = std::minmax(region[f[cross[0]]], region[f[(cross[0] + 1) % 3]]);
+    fronts[key] += (mid(cross[0]) - mid(cross[1])).norm();
+  }
+  return fronts;
 }
 
 // Contour growing (section 7): the contours of all sulci advance at once over the vertices
@@ -369,11 +404,17 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
   // Depth reference: the convex hull of the coarsest level's vertices (fewer facets than the
   // finest level's hull and within the vertex displacement of the collapses of it).
   const ConvexHull hull = convex_hull(h.levels.back().mesh.vertices);
-  for (int k = levels - 1; k >= 0; --k) {
+  std::vector<long long> orphans(static_cast<std::size_t>(levels), 0);
+  std::vector<mesh::VertexAdjacency> adjacency(static_cast<std::size_t>(levels));
+  for (int k = 0; k < levels; ++k) adjacency[k] = mesh::build_adjacency(h.levels[k].mesh);
+  // Segments level k under the coarser level's regions; `gyri` false keeps the gyri (a
+  // re-run after the sulcus corrections below, which do not touch them).
+  const auto segment_level = [&](int k, bool gyri) {
+    orphans[k] = 0;
     const auto& m = h.levels[k].mesh;
     const int n = m.vertex_count();
     LevelSegmentation& seg = out.levels[k];
-    const auto adj = mesh::build_adjacency(m);
+    const auto& adj = adjacency[k];
     std::vector<char> concave(static_cast<std::size_t>(n));
     const std::vector<double> mean =
         smooth_field(seg.curvature.mean, seg.curvature.area, adj, options.smoothing_passes);
@@ -400,7 +441,7 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
       // a sulcus reaches the shallow ends the coarse level smoothed away); those reached
       // from no parent are orphans.
       extend_groups(concave, m, adj, options.extension_mm, sulcus_group);
-      extend_groups(convex, m, adj, options.extension_mm, gyrus_group);
+      if (gyri) extend_groups(convex, m, adj, options.extension_mm, gyrus_group);
       for (int v = 0; v < n; ++v) {
         if (concave[v] && sulcus_group[v] == 0) {
           concave[v] = 0;  // orphan: no coarse sulcus above it
@@ -418,8 +459,10 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
     std::vector<int> sulcus_parent, gyrus_parent;
     seg.sulcus = grow_regions(concave, sulcal_seed, sulcus_group, seg.curvature.area, adj,
                               options.min_sulcus_area_mm2, &sulcus_parent);
-    seg.gyrus = grow_regions(convex, gyral_seed, gyrus_group, seg.curvature.area, adj,
-                             options.min_sulcus_area_mm2, &gyrus_parent);
+    if (gyri) {
+      seg.gyrus = grow_regions(convex, gyral_seed, gyrus_group, seg.curvature.area, adj,
+                               options.min_sulcus_area_mm2, &gyrus_parent);
+    }
     if (k + 1 == levels) {
       std::fill(sulcus_parent.begin(), sulcus_parent.end(), 0);
       std::fill(gyrus_parent.begin(), gyrus_parent.end(), 0);
@@ -427,32 +470,100 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
     // Orphans: concave fine regions that were not allowed a parent.
     if (k + 1 < levels) {
       for (int v = 0; v < n; ++v) {
-        if (curvature::is_concave(seg.curvature.classes[v]) && sulcus_group[v] == 0) ++out.orphan_vertices;
+        if (curvature::is_concave(seg.curvature.classes[v]) && sulcus_group[v] == 0) ++orphans[k];
       }
     }
-    seg.gyrus_parent = gyrus_parent;
-    seg.nodes.resize(sulcus_parent.size() - 1);
+    if (gyri) seg.gyrus_parent = gyrus_parent;
+    seg.nodes.assign(sulcus_parent.size() - 1, SulcusNode{});
     for (std::size_t i = 1; i < sulcus_parent.size(); ++i) seg.nodes[i - 1].parent = sulcus_parent[i];
+    if (k + 1 < levels) return;  // finer levels' edges: once the parents are final (below)
     seg.edges = grow_contours(m, adj, seg.sulcus, hull, options.graph_steps, options.graph_gap_mm);
-    if (k + 1 == levels && options.merge_pass_depth_mm > 0) {
+    if (options.merge_pass_depth_mm > 0) {
       const int count = static_cast<int>(sulcus_parent.size()) - 1;
-      const int merged =
-          merge_deep_passes(seg.edges, options.merge_pass_depth_mm, seg.curvature.area, &seg.sulcus, count);
+      const int merged = merge_sulci(deep_passes(seg.edges, options.merge_pass_depth_mm), seg.curvature.area,
+                                     &seg.sulcus, count);
       if (merged != count) {
         seg.nodes.assign(static_cast<std::size_t>(merged), SulcusNode{});
         seg.edges = grow_contours(m, adj, seg.sulcus, hull, options.graph_steps, options.graph_gap_mm);
       }
     }
+  };
+  for (int k = levels - 1; k >= 0; --k) segment_level(k, true);
+  // Two corrections of the coarsest level by what the finest level shows, then the finer
+  // levels are segmented again under the corrected parents (once):
+  // - coarse splits: two coarsest sulci whose level-0 descendants touch directly along a
+  //   front of at least `merge_touching_mm` are one fold the coarse mesh was too sparse to
+  //   keep connected (a narrow branch near its junction); they are merged;
+  // - dimples: a coarsest sulcus (after merging) whose level-0 descendants lie everywhere
+  //   less than `min_sulcus_depth_mm` below the convex hull is not a fold; it is dropped.
+  const int nf = fine.vertex_count();
+  std::vector<double> fine_depth(static_cast<std::size_t>(nf), -1.0);  // below the hull, where needed
+  if (levels > 1 && (options.merge_touching_mm > 0 || options.min_sulcus_depth_mm > 0)) {
+    std::vector<int> root(out.levels[0].sulcus);
+    for (int k = 0; k + 1 < levels; ++k) {
+      std::vector<int> up(out.levels[k].nodes.size() + 1, 0);
+      for (std::size_t i = 0; i < out.levels[k].nodes.size(); ++i) up[i + 1] = out.levels[k].nodes[i].parent;
+      for (int& r : root) r = up[r];
+    }
+    auto& top = out.levels[levels - 1];
+    const int count = static_cast<int>(top.nodes.size());
+    std::vector<std::pair<int, int>> pairs;
+    if (options.merge_touching_mm > 0) {
+      for (const auto& [key, length] : touching_fronts(fine, root)) {
+        if (length >= options.merge_touching_mm) pairs.push_back(key);
+      }
+    }
+    // Measured as the node depths are (describe_sulci): over the level-0 descendants, or
+    // for a sulcus without any, over the level-0 vertices outside sulci it represents.
+    std::vector<char> has_descendants(static_cast<std::size_t>(count) + 1, 0);
+    for (const int r : root) has_descendants[r] = 1;
+    std::vector<int> owner, vertex_of;
+    std::vector<Eigen::Vector3d> points;
+    for (int v = 0; v < fine.vertex_count(); ++v) {
+      const int a = top.sulcus[h.levels[levels - 1].ancestor[v]];
+      const int s = root[v] > 0 ? root[v] : (has_descendants[a] ? 0 : a);
+      if (s > 0) {
+        owner.push_back(s);
+        vertex_of.push_back(v);
+        points.push_back(fine.vertices[v]);
+      }
+    }
+    const std::vector<double> depth = hull.depths(points);
+    std::vector<double> deepest(static_cast<std::size_t>(count) + 1, 0.0);
+    for (std::size_t i = 0; i < owner.size(); ++i) deepest[owner[i]] = std::max(deepest[owner[i]], depth[i]);
+    for (std::size_t i = 0; i < owner.size(); ++i) fine_depth[vertex_of[i]] = depth[i];
+    const std::vector<int> before(top.sulcus);
+    const int merged = pairs.empty() ? count : merge_sulci(pairs, top.curvature.area, &top.sulcus, count);
+    std::vector<double> group_depth(static_cast<std::size_t>(merged) + 1, 0.0);
+    for (std::size_t v = 0; v < before.size(); ++v) {
+      if (before[v] > 0) group_depth[top.sulcus[v]] = std::max(group_depth[top.sulcus[v]], deepest[before[v]]);
+    }
+    std::vector<int> id_of(static_cast<std::size_t>(merged) + 1, 0);
+    int kept = 0;
+    for (int g = 1; g <= merged; ++g) {
+      id_of[g] = group_depth[g] < options.min_sulcus_depth_mm ? 0 : ++kept;
+    }
+    if (kept != count) {
+      for (int& t : top.sulcus) t = id_of[t];
+      top.nodes.assign(static_cast<std::size_t>(kept), SulcusNode{});
+      top.edges = grow_contours(h.levels[levels - 1].mesh, adjacency[levels - 1], top.sulcus, hull,
+                                options.graph_steps, options.graph_gap_mm);
+      for (int k = levels - 2; k >= 0; --k) segment_level(k, false);
+    }
   }
+  for (int k = levels - 2; k >= 0; --k) {
+    const auto& m = h.levels[k].mesh;
+    out.levels[k].edges =
+        grow_contours(m, adjacency[k], out.levels[k].sulcus, hull, options.graph_steps, options.graph_gap_mm);
+  }
+  for (const long long o : orphans) out.orphan_vertices += o;
   // Node attributes, measured on the finest surface: a level-0 vertex belongs to sulcus S of
   // level K when the level-0 sulcus it lies in descends from S. The finest level resolves
   // the fold best: a coarse region also covers the rim its collapsed edges blur over (on
   // 2 mm phantoms that moved coarse centroids by 4-5 mm). Only a sulcus with no level-0
   // descendant is measured through the ancestry map (the level-0 vertices whose
   // representative at level K lies in it).
-  const int nf = fine.vertex_count();
   std::vector<int> descendant(out.levels[0].sulcus);
-  std::vector<double> fine_depth(static_cast<std::size_t>(nf), -1.0);  // below the hull, where needed
   for (int k = 0; k < levels; ++k) {
     auto& seg = out.levels[k];
     if (k > 0) {

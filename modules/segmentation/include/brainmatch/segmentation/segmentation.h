@@ -13,11 +13,14 @@ struct SegmentOptions {
   int smoothing_passes = 0;           //!< area-weighted 1-ring averaging passes of the mean curvature
   int majority_passes = 0;            //!< then 1-ring majority filter passes on concave/convex
   double min_sulcus_area_mm2 = 40.0;  //!< smaller sulci (and gyri) are dropped
+  double min_sulcus_depth_mm = 1.5;   //!< coarsest-level sulci shallower than this below the hull are dropped
   int graph_steps = 12;               //!< contour-growing steps (rings) that may separate related sulci
   double graph_gap_mm = 19.0;         //!< and the longest geodesic gap between related sulci
   double extension_mm = 4.0;          //!< how far a fine sulcus may extend beyond its parent's footprint
   double merge_pass_depth_mm =
       0.0;  //!< coarsest level: merge sulci meeting this deep below the hull (0: off)
+  double merge_touching_mm =
+      2.0;  //!< merge coarsest sulci whose level-0 descendants touch along this long a front (0: off)
   void validate() const;
 };
 
