@@ -381,15 +381,18 @@ void HierarchyOptions::validate() const {
   }
 }
 
-SurfaceHierarchy build_hierarchy(const mesh::TriangleMesh& input, const HierarchyOptions& options) {
+SurfaceHierarchy build_hierarchy(const mesh::TriangleMesh& input, const HierarchyOptions& options,
+                                 const std::function<void(std::size_t, const HierarchyLevel&)>& on_level) {
   options.validate();
   Collapser collapser(input, options);
   SurfaceHierarchy h;
+  h.levels.reserve(options.fractions.size());  // levels handed to on_level never move
   const int n = input.vertex_count();
   for (double fraction : options.fractions) {
     const int target = std::max(4, static_cast<int>(std::lround(fraction * n)));
     collapser.run_to(target);
     h.levels.push_back(collapser.snapshot(fraction));
+    if (on_level) on_level(h.levels.size() - 1, h.levels.back());
   }
   h.stats = collapser.stats();
   return h;

@@ -16,9 +16,9 @@ namespace {
 constexpr char kB64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
 
 // Appends the base64 of in[0, size) to out.
-void append_base64(std::string& out, const std::string& in) {
-  const std::size_t size = in.size();
-  const auto byte = [&](std::size_t i) { return static_cast<unsigned>(static_cast<std::uint8_t>(in[i])); };
+void append_base64(std::string& out, const void* data, std::size_t size) {
+  const auto* in = static_cast<const std::uint8_t*>(data);
+  const auto byte = [&](std::size_t i) { return static_cast<unsigned>(in[i]); };
   std::size_t at = out.size();
   out.resize(at + (size + 2) / 3 * 4);
   char* o = out.data();
@@ -172,7 +172,8 @@ std::string encode_gifti(const GiftiFile& file) {
       << "\" ArrayIndexingOrder=\"RowMajorOrder\" Dimensionality=\"" << (a.columns > 1 ? 2 : 1)
       << "\" Dim0=\"" << a.rows << "\"";
     if (a.columns > 1) x << " Dim1=\"" << a.columns << "\"";
-    x << " Encoding=\"GZipBase64Binary\" Endian=\"LittleEndian\" ExternalFileName=\"\" "
+    x << " Encoding=\"" << (a.compress ? "GZipBase64Binary" : "Base64Binary")
+      << "\" Endian=\"LittleEndian\" ExternalFileName=\"\" "
          "ExternalFileOffset=\"\">\n";
     x << metadata_xml(a.metadata, "    ");
     if (a.intent == "NIFTI_INTENT_POINTSET") {
@@ -183,12 +184,17 @@ std::string encode_gifti(const GiftiFile& file) {
         << "    </CoordinateSystemTransformMatrix>\n";
     }
     x << "    <Data>";
-    // The markup so far, then the data compressed straight from the array (float and int32
+    // The markup so far, then the data (compressed) straight from the array (float and int32
     // are 4 bytes, little-endian here) and encoded in place: no copies of the large parts.
     doc += x.str();
     x.str({});
     const void* raw = a.is_float ? static_cast<const void*>(a.floats.data()) : a.ints.data();
-    append_base64(doc, zlib_compress(raw, n * 4));
+    if (a.compress) {
+      const std::string z = zlib_compress(raw, n * 4);
+      append_base64(doc, z.data(), z.size());
+    } else {
+      append_base64(doc, raw, n * 4);
+    }
     x << "</Data>\n  </DataArray>\n";
   }
   x << "</GIFTI>\n";

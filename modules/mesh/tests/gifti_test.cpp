@@ -51,3 +51,22 @@ TEST(Gifti, RejectsFileThatIsNotGifti) {
   EXPECT_THROW(read_gifti(p), InvalidInputError);
   fs::remove(p);
 }
+
+TEST(Gifti, UncompressedFloatArrayRoundTripsAsBase64Binary) {
+  GiftiFile f;
+  GiftiArray a;
+  a.intent = "NIFTI_INTENT_SHAPE";
+  a.rows = 4;
+  a.floats = {-0.125f, 3.5e-7f, 42.0f, -1e6f};
+  a.compress = false;
+  f.arrays.push_back(a);
+  const std::string xml = encode_gifti(f);
+  EXPECT_NE(xml.find("Encoding=\"Base64Binary\""), std::string::npos);
+  EXPECT_EQ(xml.find("GZipBase64Binary"), std::string::npos);
+  const fs::path p = fs::temp_directory_path() / "bm_gifti_raw.shape.gii";
+  write_gifti(p, f);
+  const GiftiFile back = read_gifti(p);
+  ASSERT_EQ(back.arrays.size(), 1u);
+  EXPECT_EQ(back.arrays[0].floats, a.floats);
+  fs::remove(p);
+}

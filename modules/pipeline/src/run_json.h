@@ -17,6 +17,7 @@ mesh::GiftiFile surface_level_gifti(const SurfaceResult& result, std::size_t k);
 mesh::GiftiFile surface_level_gifti(const mesh::TriangleMesh& mesh, double fraction, std::size_t k,
                                     const std::filesystem::path& input);
 mesh::GiftiFile ancestor_map_gifti(const SurfaceResult& result, std::size_t k);
+mesh::GiftiFile ancestor_map_gifti(const hierarchy::HierarchyLevel& level, std::size_t k);
 std::filesystem::path surface_level_path(const std::filesystem::path& dir, std::size_t k);
 std::filesystem::path ancestor_map_path(const std::filesystem::path& dir, std::size_t k);
 //! surf/level-K.surf.gii of level k.

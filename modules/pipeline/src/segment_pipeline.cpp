@@ -7,6 +7,11 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <thread>
+#include <utility>
+#include <mutex>
+#include <memory>
+#include <future>
+#include <condition_variable>
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
@@ -33,10 +38,12 @@ void SegmentJobOptions::validate() const {
 namespace {
 
 // The segment stage of a job whose surface stage has run.
-void segment_surfaces(SegmentResult& r, const SegmentJobOptions& options) {
+// `curvatures`: empty or every level's curvature already computed (see segment_hierarchy).
+void segment_surfaces(SegmentResult& r, const SegmentJobOptions& options,
+                      std::vector<curvature::Curvature> curvatures = {}) {
   StageTimer timer(options.surface.quiet);
   timer.begin("segment");
-  r.segmentation = segmentation::segment_hierarchy(r.surface.hierarchy, options.segment);
+  r.segmentation = segmentation::segment_hierarchy(r.surface.hierarchy, options.segment, std::move(curvatures));
   std::string counts;
   for (const auto& l : r.segmentation.levels) {
     counts +=
@@ -86,15 +93,34 @@ std::vector<render::Rgb> class_colours(const curvature::Curvature& c) {
   return out;
 }
 
-// The classes and sulci pictures of level k: one rasterisation per view, shaded twice.
-void write_pictures(const fs::path& dir, int k, const mesh::TriangleMesh& m,
-                    const segmentation::LevelSegmentation& seg) {
+const std::vector<render::View>& picture_views() {
+  static const std::vector<render::View> views{render::View::kLeft, render::View::kRight, render::View::kTop};
+  return views;
+}
+
+render::RenderOptions picture_options(const mesh::TriangleMesh& m) {
   render::RenderOptions o;
   o.width = 640;
   o.height = 520;
   // Dense levels have sub-pixel triangles already; supersampling them only costs time.
   o.supersample = m.vertex_count() > 100000 ? 1 : 2;
-  const std::vector<render::View> views{render::View::kLeft, render::View::kRight, render::View::kTop};
+  return o;
+}
+
+fs::path picture_path(const fs::path& dir, std::size_t k, const char* what) {
+  return dir / "qc" / ("level-" + std::to_string(k) + "-" + what + ".png");
+}
+
+// qc/level-K-classes.png, encoded: the Table 1 classes.
+std::string encode_classes_picture(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
+  return encode_png(render::render_views(m, class_colours(c), picture_views(), picture_options(m)));
+}
+
+// The sulci picture of level k (and its classes picture unless `classes_too` is false): one
+// rasterisation per view, shaded per picture (the same bytes as rendering each alone).
+void write_pictures(const fs::path& dir, std::size_t k, const mesh::TriangleMesh& m,
+                    const segmentation::LevelSegmentation& seg, bool classes_too) {
+  const render::RenderOptions o = picture_options(m);
   // Sulci coloured by id on grey, gyri in a light tone; the graph on top.
   std::vector<render::Rgb> colours(static_cast<std::size_t>(m.vertex_count()));
   for (int v = 0; v < m.vertex_count(); ++v) {
@@ -119,11 +145,11 @@ void write_pictures(const fs::path& dir, int k, const mesh::TriangleMesh& m,
   with_graph.graph_through_surface = false;
   with_graph.occlusion_tolerance_mm = 3.0;
   with_graph.occluded_graph_opacity = 0.35;
-  const auto pictures = render::render_pictures(
-      m, views,
-      {render::Picture{class_colours(seg.curvature), o, nullptr}, render::Picture{colours, with_graph, &g}});
-  write_png(dir / "qc" / ("level-" + std::to_string(k) + "-classes.png"), pictures[0]);
-  write_png(dir / "qc" / ("level-" + std::to_string(k) + "-sulci.png"), pictures[1]);
+  std::vector<render::Picture> wanted{render::Picture{colours, with_graph, &g}};
+  if (classes_too) wanted.push_back(render::Picture{class_colours(seg.curvature), o, nullptr});
+  const auto pictures = render::render_pictures(m, picture_views(), wanted);
+  write_png(picture_path(dir, k, "sulci"), pictures[0]);
+  if (classes_too) write_png(picture_path(dir, k, "classes"), pictures[1]);
 }
 
 // Already encoded output files (path -> bytes), written as they are.
@@ -172,6 +198,9 @@ mesh::GiftiFile shape_gifti(const curvature::Curvature& curvature) {
   shape.arrays.push_back(float_array(curvature.gaussian, "Gaussian curvature (1/mm^2), Meyer et al."));
   shape.arrays.push_back(float_array(curvature.kdir_dot_normal, "Kdir . n (section 6.1)"));
   shape.arrays.push_back(float_array(curvature.angle_deficit, "angle deficit (rad, section 6.2)"));
+  // Curvature values are noise-like: deflate saved 5-7 % of them (measured on Colin27) for
+  // about a third of a second of the whole job, so they are stored uncompressed.
+  for (auto& a : shape.arrays) a.compress = false;
   return shape;
 }
 
@@ -209,7 +238,10 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
   for (std::size_t k = 0; k < levels.size() && o.pictures; ++k) {
     jobs.emplace_back([&, k] {
       try {
-        write_pictures(dir, static_cast<int>(k), surface.hierarchy.levels[k].mesh, levels[k]);
+        const auto it = encoded != nullptr ? encoded->find(picture_path(dir, k, "classes")) : EncodedFiles::const_iterator{};
+        const bool classes_done = encoded != nullptr && it != encoded->end();
+        if (classes_done) write_file_atomically(it->first, it->second);
+        write_pictures(dir, k, surface.hierarchy.levels[k].mesh, levels[k], !classes_done);
       } catch (const std::exception& e) {
         throw IoError(std::string("qc pictures: ") + e.what());
       }
@@ -275,6 +307,67 @@ void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const Se
   write_segment_files(dir, r, o, command_line, nullptr);
 }
 
+namespace {
+
+// One background thread that runs submitted jobs, the lowest priority value first, then in
+// submission order. close() waits for every job and rethrows the first error.
+class Background {
+ public:
+  Background() : thread_([this] { loop(); }) {}
+  Background(const Background&) = delete;
+  Background& operator=(const Background&) = delete;
+  ~Background() {
+    try {
+      close();
+    } catch (...) {  // reported by close() when the owner calls it; here only joined
+    }
+  }
+  void submit(int priority, std::function<void()> job) {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      queue_.emplace(std::make_pair(priority, next_++), std::move(job));
+    }
+    wake_.notify_one();
+  }
+  void close() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      closed_ = true;
+    }
+    wake_.notify_one();
+    if (thread_.joinable()) thread_.join();
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+  }
+
+ private:
+  void loop() {
+    for (;;) {
+      std::function<void()> job;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [this] { return closed_ || !queue_.empty(); });
+        if (queue_.empty()) return;
+        job = std::move(queue_.begin()->second);
+        queue_.erase(queue_.begin());
+      }
+      try {
+        job();  // every job runs, also after an error: a job may own a promise
+      } catch (...) {
+        if (!error_) error_ = std::current_exception();
+      }
+    }
+  }
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::map<std::pair<int, long>, std::function<void()>> queue_;
+  long next_ = 0;
+  bool closed_ = false;
+  std::exception_ptr error_;
+  std::thread thread_;  // last: starts once the members above exist
+};
+
+}  // namespace
+
 SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
                                     const SegmentJobOptions& options, const std::string& command_line) {
   options.validate();
@@ -284,62 +377,50 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
     write_segment_outputs(dir, r, options, command_line);
     return r;
   }
-  // A second thread encodes (into memory: nothing is written before the segmentation is
-  // done) what needs less than the whole job: while the hierarchy is built, the level-0
-  // surface, classes and shape files (level 0 keeps every vertex at fraction 1, so its mesh
-  // is the hierarchy's input, checked below); while the segmentation runs, the other surf/
-  // files.
+  // A second thread works on each hierarchy level as soon as it is built, while the coarser
+  // levels are: its curvature first (the segmentation waits for those), then, encoded into
+  // memory (nothing is written before the segmentation is done), its surf/ files, its
+  // classes and shape files and its classes picture. Each job reads a copy of its level, so
+  // nothing it reads can go away under it, and writes only its own slots.
+  const std::size_t levels = options.surface.hierarchy.fractions.size();
   EncodedFiles encoded;
-  std::exception_ptr error;
-  std::thread encoder;
-  const auto encode = [&](auto work) {
-    encoder = std::thread([&, work] {
+  std::mutex encoded_mutex;
+  const auto store = [&](fs::path path, std::string bytes) {
+    const std::lock_guard<std::mutex> lock(encoded_mutex);
+    encoded[std::move(path)] = std::move(bytes);
+  };
+  std::vector<curvature::Curvature> curvatures(levels);
+  std::vector<std::promise<void>> ready(levels);
+  std::vector<std::future<void>> curvature_done;
+  for (auto& p : ready) curvature_done.push_back(p.get_future());
+  const bool pictures = options.pictures;
+  Background background;
+  const auto on_level = [&](std::size_t k, const hierarchy::HierarchyLevel& built) {
+    const auto level = std::make_shared<const hierarchy::HierarchyLevel>(built);
+    const auto c = std::make_shared<curvature::Curvature>();
+    background.submit(0, [&, k, level, c] {
       try {
-        work();
+        *c = curvature::compute_curvature(level->mesh);
+        curvatures[k] = *c;
+        ready[k].set_value();
       } catch (...) {
-        error = std::current_exception();
+        ready[k].set_exception(std::current_exception());
+        throw;
       }
     });
-  };
-  const auto finish = [&] {
-    if (encoder.joinable()) encoder.join();
-    if (error) std::rethrow_exception(error);
-  };
-  mesh::TriangleMesh finest;
-  const double first_fraction = options.surface.hierarchy.fractions.front();
-  const auto before_hierarchy = [&](const mesh::TriangleMesh& surface) {
-    if (first_fraction != 1.0) return;
-    finest = surface;
-    encode([&] {
-      encoded[surface_level_path(dir, 0)] = mesh::encode_gifti(surface_level_gifti(finest, 1.0, 0, image));
-      const curvature::Curvature c = curvature::compute_curvature(finest);
-      encoded[classes_path(dir, 0)] = mesh::encode_gifti(classes_gifti(c));
-      encoded[shape_path(dir, 0)] = mesh::encode_gifti(shape_gifti(c));
+    background.submit(1, [&, k, level, c] {
+      store(surface_level_path(dir, k),
+            mesh::encode_gifti(surface_level_gifti(level->mesh, level->fraction, k, image)));
+      store(ancestor_map_path(dir, k), mesh::encode_gifti(ancestor_map_gifti(*level, k)));
+      store(classes_path(dir, k), mesh::encode_gifti(classes_gifti(*c)));
+      store(shape_path(dir, k), mesh::encode_gifti(shape_gifti(*c)));
+      if (pictures) store(picture_path(dir, k, "classes"), encode_classes_picture(level->mesh, *c));
     });
   };
-  try {
-    r.surface = run_surface(image, options.surface, nullptr, nullptr, before_hierarchy);
-  } catch (...) {
-    if (encoder.joinable()) encoder.join();
-    throw;
-  }
-  finish();
-  const auto& level0 = r.surface.hierarchy.levels.front().mesh;
-  if (!(level0.vertices == finest.vertices && level0.faces == finest.faces)) encoded.clear();
-  encode([&] {
-    for (std::size_t k = 0; k < r.surface.hierarchy.levels.size(); ++k) {
-      if (encoded.count(surface_level_path(dir, k)) == 0)
-        encoded[surface_level_path(dir, k)] = mesh::encode_gifti(surface_level_gifti(r.surface, k));
-      encoded[ancestor_map_path(dir, k)] = mesh::encode_gifti(ancestor_map_gifti(r.surface, k));
-    }
-  });
-  try {
-    segment_surfaces(r, options);
-  } catch (...) {
-    if (encoder.joinable()) encoder.join();
-    throw;
-  }
-  finish();
+  r.surface = run_surface(image, options.surface, nullptr, nullptr, on_level);
+  for (auto& done : curvature_done) done.get();
+  segment_surfaces(r, options, std::move(curvatures));
+  background.close();
   write_segment_files(dir, r, options, command_line, &encoded);
   return r;
 }

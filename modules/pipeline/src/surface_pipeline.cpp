@@ -81,7 +81,7 @@ void check_output_folder(const fs::path& dir) {
 
 SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, volume::Volume* smoothed_out,
                           volume::Volume* original_out,
-                          const std::function<void(const mesh::TriangleMesh&)>& before_hierarchy) {
+                          const std::function<void(std::size_t, const hierarchy::HierarchyLevel&)>& on_level) {
   options.validate();
   StageTimer timer(options.quiet);
   SurfaceResult r;
@@ -124,9 +124,8 @@ SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, 
             std::to_string(r.components.dropped_components) + " components, " +
             std::to_string(r.components.dropped_faces) + " faces");
 
-  if (before_hierarchy) before_hierarchy(surface);
   timer.begin("hierarchy");
-  r.hierarchy = hierarchy::build_hierarchy(surface, options.hierarchy);
+  r.hierarchy = hierarchy::build_hierarchy(surface, options.hierarchy, on_level);
   std::string counts;
   for (const auto& l : r.hierarchy.levels)
     counts += (counts.empty() ? "" : ", ") + std::to_string(l.mesh.vertex_count());
@@ -153,8 +152,11 @@ mesh::GiftiFile surface_level_gifti(const SurfaceResult& r, std::size_t k) {
 }
 
 mesh::GiftiFile ancestor_map_gifti(const SurfaceResult& r, std::size_t k) {
+  return ancestor_map_gifti(r.hierarchy.levels[k], k);
+}
+
+mesh::GiftiFile ancestor_map_gifti(const hierarchy::HierarchyLevel& level, std::size_t k) {
   // Ancestry map: for each level-0 vertex, its representative at this level.
-  const auto& level = r.hierarchy.levels[k];
   mesh::GiftiFile a;
   mesh::GiftiArray arr;
   arr.intent = "NIFTI_INTENT_NONE";

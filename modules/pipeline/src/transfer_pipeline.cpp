@@ -188,7 +188,9 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
         {"ribbon_sampling_mm", {o.sampling.inner_mm, o.sampling.outer_mm, o.sampling.step_mm}},
         {"min_sulcus_area_mm2", o.segment.segment.min_sulcus_area_mm2},
         {"graph_steps", o.segment.segment.graph_steps},
-        {"graph_gap_mm", o.segment.segment.graph_gap_mm}}},
+        {"graph_gap_mm", o.segment.segment.graph_gap_mm},
+        {"merge_touching_mm", o.segment.segment.merge_touching_mm},
+        {"min_sulcus_depth_mm", o.segment.segment.min_sulcus_depth_mm}}},
       {"label_voxels_without_lut_entry", unknown},
       {"ribbon_coverage", coverage}};
   // The manifest is written last: an atlas folder without one is incomplete.

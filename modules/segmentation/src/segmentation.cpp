@@ -3,8 +3,6 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <deque>
 #include <limits>
 #include <map>
@@ -393,13 +391,19 @@ std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::V
 
 }  // namespace
 
-HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
-                                           const SegmentOptions& options) {
+HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h, const SegmentOptions& options,
+                                           std::vector<curvature::Curvature> curvatures) {
   options.validate();
   const int levels = static_cast<int>(h.levels.size());
   HierarchicalSegmentation out;
   out.levels.resize(static_cast<std::size_t>(levels));
-  for (int k = 0; k < levels; ++k) out.levels[k].curvature = curvature::compute_curvature(h.levels[k].mesh);
+  if (!curvatures.empty() && curvatures.size() != h.levels.size()) {
+    throw InvalidInputError("segment_hierarchy: give the curvature of every level or of none");
+  }
+  for (int k = 0; k < levels; ++k) {
+    out.levels[k].curvature =
+        curvatures.empty() ? curvature::compute_curvature(h.levels[k].mesh) : std::move(curvatures[k]);
+  }
   const auto& fine = h.levels[0].mesh;
   // Depth reference: the convex hull of the coarsest level's vertices (fewer facets than the
   // finest level's hull and within the vertex displacement of the collapses of it).

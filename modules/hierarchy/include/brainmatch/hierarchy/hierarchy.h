@@ -1,4 +1,5 @@
 #pragma once
+#include <functional>
 //! \file Multiresolution surface hierarchy by edge collapses (paper, section 5).
 #include <vector>
 
@@ -50,6 +51,10 @@ struct SurfaceHierarchy {
 //! level is a simplification of every finer one. Requires a closed 2-manifold (throws
 //! TopologyError otherwise). Deterministic: the length order is resolved to 0.07 %, ties
 //! last-in first-out.
-SurfaceHierarchy build_hierarchy(const mesh::TriangleMesh& input, const HierarchyOptions& options = {});
+//! `on_level`, when set, is called with each level as soon as it is complete (finest first);
+//! the reference stays valid in the returned hierarchy, so another thread may read the level
+//! while the coarser ones are built.
+SurfaceHierarchy build_hierarchy(const mesh::TriangleMesh& input, const HierarchyOptions& options = {},
+                                 const std::function<void(std::size_t, const HierarchyLevel&)>& on_level = {});
 
 }  // namespace brainmatch::hierarchy

@@ -27,6 +27,9 @@ struct GiftiArray {
   std::vector<float> floats;
   std::vector<std::int32_t> ints;
   std::map<std::string, std::string> metadata;
+  //! GZipBase64Binary when true, else Base64Binary (for noise-like floats, such as curvature
+  //! values, that deflate shrinks by only 5-7 % at a cost of ~30 ms per MB).
+  bool compress = true;
 };
 
 //! A GIFTI file: file metadata, an optional label table and data arrays.
@@ -36,7 +39,8 @@ struct GiftiFile {
   std::vector<GiftiArray> arrays;
 };
 
-//! Serialises to GIFTI XML with GZipBase64Binary little-endian arrays. Point sets carry an
+//! Serialises to GIFTI XML with GZipBase64Binary (or, see GiftiArray::compress, Base64Binary)
+//! little-endian arrays. Point sets carry an
 //! identity CoordinateSystemTransformMatrix in NIFTI_XFORM_SCANNER_ANAT (world RAS mm).
 std::string encode_gifti(const GiftiFile& file);
 

@@ -44,11 +44,12 @@ struct SurfaceResult {
 //! Reads and checks the image (InvalidInputError before anything else happens), then runs the
 //! stages. The smoothed volume is returned through `smoothed` and the image as read through
 //! `original` when not null (otherwise the image is released after the isovalue).
-//! `before_hierarchy`, when set, is called with the closed surface (the hierarchy's input)
-//! just before the hierarchy is built, for jobs that start work needing only that surface.
-SurfaceResult run_surface(const std::filesystem::path& image, const SurfaceOptions& options,
-                          volume::Volume* smoothed = nullptr, volume::Volume* original = nullptr,
-                          const std::function<void(const mesh::TriangleMesh&)>& before_hierarchy = {});
+//! `on_level`, when set, is called with each hierarchy level as soon as it is built (see
+//! hierarchy::build_hierarchy), for jobs that start work needing only that level.
+SurfaceResult run_surface(
+    const std::filesystem::path& image, const SurfaceOptions& options, volume::Volume* smoothed = nullptr,
+    volume::Volume* original = nullptr,
+    const std::function<void(std::size_t, const hierarchy::HierarchyLevel&)>& on_level = {});
 
 //! Writes DIR/surf/level-K.surf.gii and DIR/run.json (each file atomically).
 void write_surface_outputs(const std::filesystem::path& dir, const SurfaceResult& result,

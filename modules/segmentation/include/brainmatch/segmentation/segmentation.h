@@ -78,7 +78,11 @@ struct HierarchicalSegmentation {
 //! Graph edges (section 7, Fig. 14): contours grow from all sulci at once, one 1-ring per
 //! step, over the vertices outside sulci; two sulci are related when their grown regions
 //! meet after at most `graph_steps` steps in total.
+//!
+//! `curvatures` is empty or holds compute_curvature() of every level, finest first, already
+//! computed by the caller (then used instead of computing them again).
 HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& hierarchy,
-                                           const SegmentOptions& options = {});
+                                           const SegmentOptions& options = {},
+                                           std::vector<curvature::Curvature> curvatures = {});
 
 }  // namespace brainmatch::segmentation
