@@ -8,6 +8,7 @@
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/matching/nearest.h"
+#include "brainmatch/mesh/adjacency.h"
 
 namespace brainmatch::transfer {
 
@@ -68,6 +69,40 @@ std::vector<int> sample_vertex_labels(const mesh::TriangleMesh& m,
   return out;
 }
 
+std::vector<int> smooth_vertex_labels(const mesh::TriangleMesh& mesh, std::vector<int> labels, int passes) {
+  if (labels.size() != mesh.vertices.size()) {
+    throw InvalidInputError("label smoothing: one label per vertex is needed");
+  }
+  if (passes <= 0) return labels;
+  const auto adj = mesh::build_adjacency(mesh);
+  std::vector<int> next(labels.size());
+  std::vector<std::pair<int, int>> counts;  // (label, count), small
+  for (int p = 0; p < passes; ++p) {
+    for (int v = 0; v < static_cast<int>(labels.size()); ++v) {
+      counts.assign(1, {labels[v], 1});
+      for (int i = adj.begin(v); i < adj.end(v); ++i) {
+        const int l = labels[adj.indices[i]];
+        auto it = std::find_if(counts.begin(), counts.end(), [l](const auto& c) { return c.first == l; });
+        if (it == counts.end()) {
+          counts.emplace_back(l, 1);
+        } else {
+          ++it->second;
+        }
+      }
+      int best = labels[v], most = counts.front().second;
+      for (const auto& [l, c] : counts) {
+        if (c > most || (c == most && l != labels[v] && best != labels[v] && l < best)) {
+          best = l;
+          most = c;
+        }
+      }
+      next[v] = best;
+    }
+    std::swap(labels, next);
+  }
+  return labels;
+}
+
 std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
                                          const std::vector<int>& patient_concave,
                                          const matching::DeformationGraph& map,
@@ -100,7 +135,7 @@ std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
     }
     out[v] = best;
   }
-  return out;
+  return smooth_vertex_labels(patient, std::move(out), o.smoothing_passes);
 }
 
 namespace {

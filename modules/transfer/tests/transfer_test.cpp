@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "brainmatch/core/error.h"
 #include "brainmatch/curvature/curvature.h"
 #include "brainmatch/matching/alignment.h"
 #include "brainmatch/matching/deformation.h"
@@ -106,4 +107,39 @@ TEST(Transfer, PlantedSulcusLabelsReachTheDeformedPhantom) {
   for (double x : all) mean += x;
   mean /= static_cast<double>(all.size());
   EXPECT_GE(mean, 0.9);
+}
+
+// A 20 x 20 triangulated grid, left half label 1, right half label 2, with two isolated
+// vertices (label 3 and label 2) inside the left half: one pass of the 1-ring vote removes
+// the isolated labels and leaves every vertex two or more columns from the boundary alone.
+TEST(Transfer, LabelSmoothingRemovesIsolatedLabelsAndKeepsRegions) {
+  const int n = 20;
+  mesh::TriangleMesh m;
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) m.vertices.emplace_back(x, y, 0.0);
+  for (int y = 0; y + 1 < n; ++y) {
+    for (int x = 0; x + 1 < n; ++x) {
+      const int a = y * n + x;
+      m.faces.push_back({a, a + 1, a + n + 1});
+      m.faces.push_back({a, a + n + 1, a + n});
+    }
+  }
+  std::vector<int> labels(m.vertices.size());
+  for (int v = 0; v < n * n; ++v) labels[v] = v % n < n / 2 ? 1 : 2;
+  labels[5 * n + 4] = 3;
+  labels[12 * n + 3] = 2;
+  EXPECT_EQ(transfer::smooth_vertex_labels(m, labels, 0), labels);
+  const std::vector<int> out = transfer::smooth_vertex_labels(m, labels, 1);
+  EXPECT_EQ(out[5 * n + 4], 1);
+  EXPECT_EQ(out[12 * n + 3], 1);
+  for (int v = 0; v < n * n; ++v) {
+    const int x = v % n;
+    if (x <= n / 2 - 3) {
+      EXPECT_EQ(out[v], 1) << v;
+    }
+    if (x >= n / 2 + 2) {
+      EXPECT_EQ(out[v], 2) << v;
+    }
+  }
+  EXPECT_THROW(transfer::smooth_vertex_labels(m, std::vector<int>(3, 1), 1), InvalidInputError);
 }

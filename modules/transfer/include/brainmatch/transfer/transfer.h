@@ -23,12 +23,18 @@ std::vector<int> sample_vertex_labels(const mesh::TriangleMesh& m,
                                       const std::vector<Eigen::Vector3d>& normals,
                                       const volume::Volume& labels, const RibbonSampling& sampling = {});
 
+//! `passes` rounds of a 1-ring vote on `mesh`: each vertex takes the label most frequent
+//! among itself and its neighbours (ties keep its own label, then the smaller one); every
+//! round reads the previous round's labels only, so the result is independent of the order.
+std::vector<int> smooth_vertex_labels(const mesh::TriangleMesh& mesh, std::vector<int> labels, int passes);
+
 //! Patient vertex labels: each patient vertex x is carried to map(x) in atlas space; its
 //! `neighbours` nearest atlas vertices vote with weight 1 / (d + 0.5 mm), times
 //! `other_class_weight` when their concave/convex class differs from the patient vertex's.
 struct SurfaceTransferOptions {
   int neighbours = 6;
   double other_class_weight = 0.3;
+  int smoothing_passes = 3;  //!< then smooth_vertex_labels() passes on the patient surface
 };
 std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
                                          const std::vector<int>& patient_concave,
