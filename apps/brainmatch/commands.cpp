@@ -153,10 +153,12 @@ int atlas_build_command(const std::string& t1, const std::string& labels, const 
 }
 
 int transfer_command(const ImageArgs& a, const std::string& atlas_dir, bool no_pictures, double ribbon_mm,
-                     const std::string& command_line) {
+                     double reverse_weight, const std::string& command_line) {
   pipeline::TransferOptions o;
   if (!(ribbon_mm > 0)) throw InvalidInputError("--ribbon-mm must be positive (millimetres)");
   o.paint.ribbon_mm = ribbon_mm;
+  if (!(reverse_weight >= 0)) throw InvalidInputError("--reverse-pairs must be a non-negative weight");
+  o.deformation.reverse_weight = reverse_weight;
   o.segment.surface = a.options();
   o.segment.pictures = !no_pictures;
   o.segment.validate();
@@ -381,6 +383,10 @@ int run(const std::vector<std::string>& args) {
   transfer_cmd->add_option("--ribbon-mm", transfer_ribbon_mm,
                            "paint cortical labels up to this far from the white surface, mm (default " +
                                std::to_string(transfer_ribbon_mm).substr(0, 3) + ")");
+  double transfer_reverse_weight = matching::DeformationOptions{}.reverse_weight;
+  transfer_cmd->add_option("--reverse-pairs", transfer_reverse_weight,
+                           "weight of dense pairs from the atlas to the patient as well (default 0: off; "
+                           "0.2 gave +0.01 mean Dice on OASIS for ~1.5 s)");
 
   CohortArgs cohort_args;
   auto* cohort_cmd = app.add_subcommand(
@@ -449,7 +455,7 @@ int run(const std::vector<std::string>& args) {
       return atlas_build_command(atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels, joined(args));
     if (*transfer_cmd)
       return transfer_command(transfer_args, transfer_atlas, transfer_no_pictures, transfer_ribbon_mm,
-                              joined(args));
+                              transfer_reverse_weight, joined(args));
     if (*cohort_cmd) return cohort_command(cohort_args, joined(args));
     if (*task_cmd) return cohort::run_task(task_out, task_index, task_threads, task_force);
     if (*compare) return compare_command(compare_a, compare_b, compare_out, compare_levels, joined(args));

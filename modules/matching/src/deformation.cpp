@@ -66,6 +66,8 @@ void DeformationOptions::validate() const {
   if (neighbours < 1 || neighbours > 12) throw InvalidInputError("deformation: neighbours must lie in 1..12");
   if (outer_iterations < 1 || samples < 10)
     throw InvalidInputError("deformation: bad iteration or sample count");
+  if (!(reverse_weight >= 0) || !std::isfinite(reverse_weight))
+    throw InvalidInputError("deformation: the reverse pair weight must be a non-negative number");
 }
 
 namespace {
@@ -250,6 +252,29 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
       const int f = fixed_idx[c][j];
       add_carried(problem, y[i], fixed.points[f], fixed.normals[f], true, o.dense_weight);
       ++dense;
+    }
+    if (o.reverse_weight > 0) {
+      // Reverse pairs: from strided fixed points to the moving samples' current images.
+      std::vector<Eigen::Vector3d> carried[2];
+      std::vector<std::size_t> carried_idx[2];
+      for (std::size_t i = 0; i < moving.points.size(); i += stride) {
+        const int c = moving.cls[i] ? 1 : 0;
+        carried[c].push_back(graph.apply(moving.points[i]));
+        carried_idx[c].push_back(i);
+      }
+      std::unique_ptr<NearestPoints> back[2];
+      for (int c = 0; c < 2; ++c)
+        if (!carried[c].empty()) back[c] = std::make_unique<NearestPoints>(carried[c]);
+      const std::size_t fixed_stride =
+          std::max<std::size_t>(1, fixed.points.size() / static_cast<std::size_t>(o.samples));
+      for (std::size_t f = 0; f < fixed.points.size(); f += fixed_stride) {
+        const int c = fixed.cls[f] ? 1 : 0;
+        if (!back[c]) continue;
+        const auto [j, d2] = back[c]->nearest(fixed.points[f]);
+        if (d2 > o.max_pair_mm * o.max_pair_mm) continue;
+        add_carried(problem, y[carried_idx[c][j]], fixed.points[f], fixed.normals[f], true, o.reverse_weight);
+        ++dense;
+      }
     }
     if (dense + static_cast<int>(landmarks.size()) < 10) break;
     ceres::Solver::Options so;

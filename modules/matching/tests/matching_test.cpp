@@ -239,16 +239,21 @@ TEST(Deformation, CarriesADeformedPhantomOntoItsTemplate) {
     landmarks.emplace_back(patient.seg.levels[0].nodes[m.patient - 1].centroid,
                            atlas.seg.levels[0].nodes[m.atlas - 1].centroid);
   const int mid = 2;  // dense terms on the 20 % level
-  const auto graph = matching::fit_deformation(
-      matching::classed_points(patient.surface.hierarchy.levels[mid].mesh, patient.seg.levels[mid].curvature),
-      matching::classed_points(atlas.surface.hierarchy.levels[mid].mesh, atlas.seg.levels[mid].curvature),
-      levels.back().transform, landmarks);
-  std::vector<double> before, after;
+  const auto moving =
+      matching::classed_points(patient.surface.hierarchy.levels[mid].mesh, patient.seg.levels[mid].curvature);
+  const auto fixed =
+      matching::classed_points(atlas.surface.hierarchy.levels[mid].mesh, atlas.seg.levels[mid].curvature);
+  const auto graph = matching::fit_deformation(moving, fixed, levels.back().transform, landmarks);
+  matching::DeformationOptions both_ways;
+  both_ways.reverse_weight = 0.2;
+  const auto graph2 = matching::fit_deformation(moving, fixed, levels.back().transform, landmarks, both_ways);
+  std::vector<double> before, after, after2;
   const auto& verts = patient.ph.white_surface.vertices;
   for (std::size_t i = 0; i < verts.size(); i += 40) {
     const Eigen::Vector3d truth = phantom::invert_deformation(patient.ph.deformation, verts[i]);
     before.push_back((levels.back().transform.apply(verts[i]) - truth).norm());
     after.push_back((graph.apply(verts[i]) - truth).norm());
+    after2.push_back((graph2.apply(verts[i]) - truth).norm());
   }
   const auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
@@ -263,4 +268,9 @@ TEST(Deformation, CarriesADeformedPhantomOntoItsTemplate) {
   // Measured: median 0.50 mm (similarity 0.54), p90 1.12 mm (similarity 1.45).
   EXPECT_LE(a50, b50);
   EXPECT_LT(a90, 0.9 * b90);
+  // With reverse pairs (fixed points to the moved samples) as well.
+  const auto [r50, r90] = median(after2);
+  std::printf("deformation with reverse pairs: map error median/p90 %.2f/%.2f mm\n", r50, r90);
+  EXPECT_LE(r50, b50);
+  EXPECT_LT(r90, 0.9 * b90);
 }

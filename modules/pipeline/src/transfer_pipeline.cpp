@@ -385,7 +385,10 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
       {"ribbon_painting", r.gated ? "gated by the atlas label extent (atlas ribbon coverage < 0.5)"
                                   : "whole ribbon (atlas ribbon coverage >= 0.5)"},
       {"deformation",
-       {{"nodes", r.map.nodes().size()}, {"largest_node_translation_mm", r.map.largest_displacement()}}},
+       {{"nodes", r.map.nodes().size()},
+        {"largest_node_translation_mm", r.map.largest_displacement()},
+        {"reverse_pair_weight", o.deformation.reverse_weight}}},
+      {"surface_label_smoothing_passes", o.surface.smoothing_passes},
       {"timings_seconds", times}};
   write_file_atomically(dir / "transfer.json", j.dump(2) + "\n");
 }

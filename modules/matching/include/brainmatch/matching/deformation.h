@@ -60,6 +60,12 @@ struct DeformationOptions {
   double smoothness_weight = 3.0;  //!< neighbouring nodes agree
   double landmark_weight = 3.0;    //!< per landmark pair
   double dense_weight = 0.2;       //!< per dense pair (point-to-plane to the same-class nearest point)
+  //! Per reverse pair: a fixed point (strided, `samples` of them) and the same-class moving
+  //! point whose current image is nearest it, point-to-plane at the fixed point (0: off).
+  //! OASIS-TRT-20 (DKT31) with 0.2: mean Dice 0.627 -> 0.637, restricted agreement 0.719 ->
+  //! 0.724, but the deformation stage 2.5 -> 4.0 s; with 8000-12000 samples each way (about
+  //! the time of 15000 one way) restricted 0.719-0.721, within the sampling noise: hence off.
+  double reverse_weight = 0.0;
   double huber_mm = 1.5;
   double max_pair_mm = 10.0;  //!< dense pairs farther than this are dropped
   void validate() const;
