@@ -314,8 +314,9 @@ int run(const std::vector<std::string>& args) {
   segment->add_option("--merge-touching", segment_options.segment.merge_touching_mm,
                       "merge coarsest-level sulci whose finest-level sulci touch along a front this long, "
                       "mm (default 2; 0: off)");
-  segment->add_option("--min-sulcus-depth", segment_options.segment.min_sulcus_depth_mm,
-                      "coarsest level: drop sulci shallower than this below the convex hull, mm (default 1.5)");
+  segment->add_option(
+      "--min-sulcus-depth", segment_options.segment.min_sulcus_depth_mm,
+      "coarsest level: drop sulci shallower than this below the convex hull, mm (default 1.5)");
   segment->add_option("--min-sulcus-area", segment_options.segment.min_sulcus_area_mm2,
                       "smallest sulcus kept, mm^2 (default 40)");
   segment->add_option("--smoothing-passes", segment_options.segment.smoothing_passes,

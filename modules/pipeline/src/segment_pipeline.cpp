@@ -1,17 +1,17 @@
 #include "brainmatch/pipeline/segment_pipeline.h"
 
+#include <condition_variable>
 #include <exception>
 #include <fstream>
 #include <functional>
+#include <future>
 #include <limits>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <thread>
 #include <utility>
-#include <mutex>
-#include <memory>
-#include <future>
-#include <condition_variable>
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
@@ -43,7 +43,8 @@ void segment_surfaces(SegmentResult& r, const SegmentJobOptions& options,
                       std::vector<curvature::Curvature> curvatures = {}) {
   StageTimer timer(options.surface.quiet);
   timer.begin("segment");
-  r.segmentation = segmentation::segment_hierarchy(r.surface.hierarchy, options.segment, std::move(curvatures));
+  r.segmentation =
+      segmentation::segment_hierarchy(r.surface.hierarchy, options.segment, std::move(curvatures));
   std::string counts;
   for (const auto& l : r.segmentation.levels) {
     counts +=
@@ -238,7 +239,8 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
   for (std::size_t k = 0; k < levels.size() && o.pictures; ++k) {
     jobs.emplace_back([&, k] {
       try {
-        const auto it = encoded != nullptr ? encoded->find(picture_path(dir, k, "classes")) : EncodedFiles::const_iterator{};
+        const auto it = encoded != nullptr ? encoded->find(picture_path(dir, k, "classes"))
+                                           : EncodedFiles::const_iterator{};
         const bool classes_done = encoded != nullptr && it != encoded->end();
         if (classes_done) write_file_atomically(it->first, it->second);
         write_pictures(dir, k, surface.hierarchy.levels[k].mesh, levels[k], !classes_done);
@@ -392,6 +394,7 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
   std::vector<curvature::Curvature> curvatures(levels);
   std::vector<std::promise<void>> ready(levels);
   std::vector<std::future<void>> curvature_done;
+  curvature_done.reserve(levels);
   for (auto& p : ready) curvature_done.push_back(p.get_future());
   const bool pictures = options.pictures;
   Background background;

@@ -79,9 +79,10 @@ void check_output_folder(const fs::path& dir) {
   }
 }
 
-SurfaceResult run_surface(const fs::path& image, const SurfaceOptions& options, volume::Volume* smoothed_out,
-                          volume::Volume* original_out,
-                          const std::function<void(std::size_t, const hierarchy::HierarchyLevel&)>& on_level) {
+SurfaceResult run_surface(
+    const fs::path& image, const SurfaceOptions& options, volume::Volume* smoothed_out,
+    volume::Volume* original_out,
+    const std::function<void(std::size_t, const hierarchy::HierarchyLevel&)>& on_level) {
   options.validate();
   StageTimer timer(options.quiet);
   SurfaceResult r;

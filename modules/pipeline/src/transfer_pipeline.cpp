@@ -373,23 +373,22 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   }
   json times = json::object();
   for (const auto& [name, s] : r.stage_seconds) times[name] = s;
-  json j = {
-      {"brainmatch_version", version()},
-      {"command_line", command_line},
-      {"atlas", fs::absolute(atlas.dir).string()},
-      {"alignment",
-       {{"patient_to_atlas_matrix", matrix(r.alignment.transform.matrix())},
-        {"chosen_start", r.alignment.chosen}}},
-      {"levels", levels},
-      {"ribbon_mm", o.paint.ribbon_mm},
-      {"ribbon_painting", r.gated ? "gated by the atlas label extent (atlas ribbon coverage < 0.5)"
-                                  : "whole ribbon (atlas ribbon coverage >= 0.5)"},
-      {"deformation",
-       {{"nodes", r.map.nodes().size()},
-        {"largest_node_translation_mm", r.map.largest_displacement()},
-        {"reverse_pair_weight", o.deformation.reverse_weight}}},
-      {"surface_label_smoothing_passes", o.surface.smoothing_passes},
-      {"timings_seconds", times}};
+  json j = {{"brainmatch_version", version()},
+            {"command_line", command_line},
+            {"atlas", fs::absolute(atlas.dir).string()},
+            {"alignment",
+             {{"patient_to_atlas_matrix", matrix(r.alignment.transform.matrix())},
+              {"chosen_start", r.alignment.chosen}}},
+            {"levels", levels},
+            {"ribbon_mm", o.paint.ribbon_mm},
+            {"ribbon_painting", r.gated ? "gated by the atlas label extent (atlas ribbon coverage < 0.5)"
+                                        : "whole ribbon (atlas ribbon coverage >= 0.5)"},
+            {"deformation",
+             {{"nodes", r.map.nodes().size()},
+              {"largest_node_translation_mm", r.map.largest_displacement()},
+              {"reverse_pair_weight", o.deformation.reverse_weight}}},
+            {"surface_label_smoothing_passes", o.surface.smoothing_passes},
+            {"timings_seconds", times}};
   write_file_atomically(dir / "transfer.json", j.dump(2) + "\n");
 }
 

@@ -109,8 +109,8 @@ Outcome run_case(const Case& c, const segmentation::SegmentOptions& options = {}
 // floor is about half of the planted groove patch, banks included), so the centroid
 // bound is the measured one with margin.
 TEST(SegmentPhantom, CoarseGraphRecoversPlantedSulciAndNeighbours) {
-  const std::vector<Case> cases = {{1, 6, 0.0, 1.5},   {2, 12, 0.03, 1.5}, {3, 20, 0.05, 1.2},
-                                   {7, 20, 0.02, 1.5}, {9, 25, 0.03, 1.5}, {11, 30, 0.0, 1.5},
+  const std::vector<Case> cases = {{1, 6, 0.0, 1.5},   {2, 12, 0.03, 1.5},  {3, 20, 0.05, 1.2},
+                                   {7, 20, 0.02, 1.5}, {9, 25, 0.03, 1.5},  {11, 30, 0.0, 1.5},
                                    {6, 12, 0.05, 2.0}, {12, 16, 0.02, 1.8}, {19, 28, 0.0, 1.5}};
   int exact = 0, edges_exact = 0, planted = 0, found = 0, edge_true = 0, edge_false = 0, edge_missed = 0;
   std::vector<double> errors;

@@ -264,7 +264,8 @@ std::vector<std::pair<int, int>> deep_passes(const std::vector<SulcusEdge>& edge
 // Lengths of the fronts along which regions touch directly: through the faces whose three
 // vertices lie in regions of exactly two different ids, midpoint to midpoint of the two
 // edges that cross from one region to the other. Keyed by (smaller id, larger id).
-std::map<std::pair<int, int>, double> touching_fronts(const mesh::TriangleMesh& m, const std::vector<int>& region) {
+std::map<std::pair<int, int>, double> touching_fronts(const mesh::TriangleMesh& m,
+                                                      const std::vector<int>& region) {
   std::map<std::pair<int, int>, double> fronts;
   for (const auto& f : m.faces) {
     const int a = region[f[0]], b = region[f[1]], c = region[f[2]];
@@ -391,7 +392,8 @@ std::vector<SulcusEdge> grow_contours(const mesh::TriangleMesh& m, const mesh::V
 
 }  // namespace
 
-HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h, const SegmentOptions& options,
+HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
+                                           const SegmentOptions& options,
                                            std::vector<curvature::Curvature> curvatures) {
   options.validate();
   const int levels = static_cast<int>(h.levels.size());
@@ -540,7 +542,8 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
     const int merged = pairs.empty() ? count : merge_sulci(pairs, top.curvature.area, &top.sulcus, count);
     std::vector<double> group_depth(static_cast<std::size_t>(merged) + 1, 0.0);
     for (std::size_t v = 0; v < before.size(); ++v) {
-      if (before[v] > 0) group_depth[top.sulcus[v]] = std::max(group_depth[top.sulcus[v]], deepest[before[v]]);
+      if (before[v] > 0)
+        group_depth[top.sulcus[v]] = std::max(group_depth[top.sulcus[v]], deepest[before[v]]);
     }
     std::vector<int> id_of(static_cast<std::size_t>(merged) + 1, 0);
     int kept = 0;

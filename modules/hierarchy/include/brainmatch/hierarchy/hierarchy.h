@@ -54,7 +54,8 @@ struct SurfaceHierarchy {
 //! `on_level`, when set, is called with each level as soon as it is complete (finest first);
 //! the reference stays valid in the returned hierarchy, so another thread may read the level
 //! while the coarser ones are built.
-SurfaceHierarchy build_hierarchy(const mesh::TriangleMesh& input, const HierarchyOptions& options = {},
-                                 const std::function<void(std::size_t, const HierarchyLevel&)>& on_level = {});
+SurfaceHierarchy build_hierarchy(
+    const mesh::TriangleMesh& input, const HierarchyOptions& options = {},
+    const std::function<void(std::size_t, const HierarchyLevel&)>& on_level = {});
 
 }  // namespace brainmatch::hierarchy
