@@ -271,12 +271,19 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     }
     for (const auto& [from, to] : landmarks)
       add_carried(problem, pre.apply(from), to, Eigen::Vector3d::Zero(), false, o.landmark_weight);
-    int dense = 0;
+    // The strided samples' current images (used by the pairs both ways), in sample order.
+    std::vector<std::size_t> sampled;
+    std::vector<Eigen::Vector3d> image;
     for (std::size_t i = 0; i < moving.points.size(); i += stride) {
+      sampled.push_back(i);
+      image.push_back(graph.apply(moving.points[i]));
+    }
+    int dense = 0;
+    for (std::size_t s = 0; s < sampled.size(); ++s) {
+      const std::size_t i = sampled[s];
       const int c = moving.cls[i] ? 1 : 0;
       if (!trees[c]) continue;
-      const Eigen::Vector3d x = graph.apply(moving.points[i]);
-      const auto [j, d2] = trees[c]->nearest(x);
+      const auto [j, d2] = trees[c]->nearest(image[s]);
       if (d2 > o.max_pair_mm * o.max_pair_mm) continue;
       const int f = fixed_idx[c][j];
       add_carried(problem, y[i], fixed.points[f], fixed.normals[f], true, o.dense_weight);
@@ -286,10 +293,10 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
       // Reverse pairs: from strided fixed points to the moving samples' current images.
       std::vector<Eigen::Vector3d> carried[2];
       std::vector<std::size_t> carried_idx[2];
-      for (std::size_t i = 0; i < moving.points.size(); i += stride) {
-        const int c = moving.cls[i] ? 1 : 0;
-        carried[c].push_back(graph.apply(moving.points[i]));
-        carried_idx[c].push_back(i);
+      for (std::size_t s = 0; s < sampled.size(); ++s) {
+        const int c = moving.cls[sampled[s]] ? 1 : 0;
+        carried[c].push_back(image[s]);
+        carried_idx[c].push_back(sampled[s]);
       }
       std::unique_ptr<NearestPoints> back[2];
       for (int c = 0; c < 2; ++c)
