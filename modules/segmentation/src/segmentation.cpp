@@ -250,6 +250,38 @@ int merge_sulci(const std::vector<std::pair<int, int>>& pairs, const std::vector
   return static_cast<int>(groups.size());
 }
 
+// The level-0 vertices that realise the sulci of one level: a vertex belongs to the sulcus
+// its level-0 sulcus descends from (`descendant`, 0 outside level-0 sulci), or, for a sulcus
+// without any level-0 descendant, to the sulcus its representative at that level lies in
+// (`ancestor`: the level's ancestor map) when it is outside every level-0 sulcus.
+std::vector<int> fine_realisation(const std::vector<int>& descendant, const std::vector<int>& level_sulcus,
+                                  const std::vector<int>& ancestor, int count) {
+  std::vector<char> has_descendants(static_cast<std::size_t>(count) + 1, 0);
+  for (const int d : descendant) has_descendants[d] = 1;
+  std::vector<int> out(descendant.size());
+  for (std::size_t v = 0; v < descendant.size(); ++v) {
+    const int a = level_sulcus[ancestor[v]];
+    out[v] = descendant[v] > 0 ? descendant[v] : (has_descendants[a] ? 0 : a);
+  }
+  return out;
+}
+
+// Depths below the hull of the level-0 vertices in a sulcus (`fine_sulcus` > 0), filled into
+// the cache `depth` (-1: not yet measured) in one batch for the ones not measured yet.
+void measure_depths(const mesh::TriangleMesh& fine, const ConvexHull& hull, const std::vector<int>& fine_sulcus,
+                    std::vector<double>& depth) {
+  std::vector<int> missing;
+  std::vector<Eigen::Vector3d> points;
+  for (int v = 0; v < fine.vertex_count(); ++v) {
+    if (fine_sulcus[v] > 0 && depth[v] < 0) {
+      missing.push_back(v);
+      points.push_back(fine.vertices[v]);
+    }
+  }
+  const std::vector<double> found = hull.depths(points);
+  for (std::size_t i = 0; i < missing.size(); ++i) depth[missing[i]] = found[i];
+}
+
 // Sulcal basins at the coarsest level: sulci whose grown contours meet at a pass at least
 // `min_pass_depth` below the convex hull are one fold (a branch that a saddle at its
 // junction split off).
@@ -519,25 +551,13 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
         if (length >= options.merge_touching_mm) pairs.push_back(key);
       }
     }
-    // Measured as the node depths are (describe_sulci): over the level-0 descendants, or
-    // for a sulcus without any, over the level-0 vertices outside sulci it represents.
-    std::vector<char> has_descendants(static_cast<std::size_t>(count) + 1, 0);
-    for (const int r : root) has_descendants[r] = 1;
-    std::vector<int> owner, vertex_of;
-    std::vector<Eigen::Vector3d> points;
-    for (int v = 0; v < fine.vertex_count(); ++v) {
-      const int a = top.sulcus[h.levels[levels - 1].ancestor[v]];
-      const int s = root[v] > 0 ? root[v] : (has_descendants[a] ? 0 : a);
-      if (s > 0) {
-        owner.push_back(s);
-        vertex_of.push_back(v);
-        points.push_back(fine.vertices[v]);
-      }
-    }
-    const std::vector<double> depth = hull.depths(points);
+    // Measured as the node depths are (describe_sulci).
+    const std::vector<int> realised = fine_realisation(root, top.sulcus, h.levels[levels - 1].ancestor, count);
+    measure_depths(fine, hull, realised, fine_depth);
     std::vector<double> deepest(static_cast<std::size_t>(count) + 1, 0.0);
-    for (std::size_t i = 0; i < owner.size(); ++i) deepest[owner[i]] = std::max(deepest[owner[i]], depth[i]);
-    for (std::size_t i = 0; i < owner.size(); ++i) fine_depth[vertex_of[i]] = depth[i];
+    for (int v = 0; v < nf; ++v) {
+      if (realised[v] > 0) deepest[realised[v]] = std::max(deepest[realised[v]], fine_depth[v]);
+    }
     const std::vector<int> before(top.sulcus);
     const int merged = pairs.empty() ? count : merge_sulci(pairs, top.curvature.area, &top.sulcus, count);
     std::vector<double> group_depth(static_cast<std::size_t>(merged) + 1, 0.0);
@@ -578,23 +598,9 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
       for (int v = 0; v < nf; ++v)
         descendant[v] = descendant[v] > 0 ? finer.nodes[descendant[v] - 1].parent : 0;
     }
-    std::vector<char> has_descendants(seg.nodes.size() + 1, 0);
-    for (int v = 0; v < nf; ++v) has_descendants[descendant[v]] = 1;
-    std::vector<int> fine_sulcus(static_cast<std::size_t>(nf));
-    for (int v = 0; v < nf; ++v) {
-      const int a = seg.sulcus[h.levels[k].ancestor[v]];
-      fine_sulcus[v] = descendant[v] > 0 ? descendant[v] : (has_descendants[a] ? 0 : a);
-    }
-    std::vector<int> missing;
-    std::vector<Eigen::Vector3d> points;
-    for (int v = 0; v < nf; ++v) {
-      if (fine_sulcus[v] > 0 && fine_depth[v] < 0) {
-        missing.push_back(v);
-        points.push_back(fine.vertices[v]);
-      }
-    }
-    const std::vector<double> found = hull.depths(points);
-    for (std::size_t i = 0; i < missing.size(); ++i) fine_depth[missing[i]] = found[i];
+    const std::vector<int> fine_sulcus =
+        fine_realisation(descendant, seg.sulcus, h.levels[k].ancestor, static_cast<int>(seg.nodes.size()));
+    measure_depths(fine, hull, fine_sulcus, fine_depth);
     std::vector<int> parent_of(seg.nodes.size() + 1, 0);
     for (std::size_t i = 0; i < seg.nodes.size(); ++i) parent_of[i + 1] = seg.nodes[i].parent;
     seg.nodes = describe_sulci(h.levels[k].mesh, seg.sulcus, parent_of, static_cast<int>(seg.nodes.size()),
