@@ -385,12 +385,8 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
   // classes and shape files and its classes picture. Each job reads a copy of its level, so
   // nothing it reads can go away under it, and writes only its own slots.
   const std::size_t levels = options.surface.hierarchy.fractions.size();
-  EncodedFiles encoded;
-  std::mutex encoded_mutex;
-  const auto store = [&](fs::path path, std::string bytes) {
-    const std::lock_guard<std::mutex> lock(encoded_mutex);
-    encoded[std::move(path)] = std::move(bytes);
-  };
+  EncodedFiles encoded;  // filled by the background thread only, read after it is closed
+  const auto store = [&](fs::path path, std::string bytes) { encoded[std::move(path)] = std::move(bytes); };
   std::vector<curvature::Curvature> curvatures(levels);
   std::vector<std::promise<void>> ready(levels);
   std::vector<std::future<void>> curvature_done;

@@ -268,8 +268,8 @@ std::vector<int> fine_realisation(const std::vector<int>& descendant, const std:
 
 // Depths below the hull of the level-0 vertices in a sulcus (`fine_sulcus` > 0), filled into
 // the cache `depth` (-1: not yet measured) in one batch for the ones not measured yet.
-void measure_depths(const mesh::TriangleMesh& fine, const ConvexHull& hull, const std::vector<int>& fine_sulcus,
-                    std::vector<double>& depth) {
+void measure_depths(const mesh::TriangleMesh& fine, const ConvexHull& hull,
+                    const std::vector<int>& fine_sulcus, std::vector<double>& depth) {
   std::vector<int> missing;
   std::vector<Eigen::Vector3d> points;
   for (int v = 0; v < fine.vertex_count(); ++v) {
@@ -552,7 +552,8 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
       }
     }
     // Measured as the node depths are (describe_sulci).
-    const std::vector<int> realised = fine_realisation(root, top.sulcus, h.levels[levels - 1].ancestor, count);
+    const std::vector<int> realised =
+        fine_realisation(root, top.sulcus, h.levels[levels - 1].ancestor, count);
     measure_depths(fine, hull, realised, fine_depth);
     std::vector<double> deepest(static_cast<std::size_t>(count) + 1, 0.0);
     for (int v = 0; v < nf; ++v) {
