@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/testing/scratch.h"
 
 using namespace brainmatch;
 namespace fs = std::filesystem;
@@ -16,9 +17,8 @@ namespace {
 class Dataset : public ::testing::Test {
  protected:
   void SetUp() override {
-    root_ = fs::temp_directory_path() /
-            ("bm_cohort_dataset_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
-             ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    root_ = brainmatch::testing::scratch_path(
+        std::string("cohort_dataset_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(root_);
     fs::create_directories(root_);
   }

@@ -8,12 +8,13 @@
 #include <sstream>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/testing/scratch.h"
 
 namespace fs = std::filesystem;
 using namespace brainmatch;
 
 TEST(AtomicFile, WritesContentAndLeavesNoTemporary) {
-  const fs::path dir = fs::temp_directory_path() / "bm_atomic_test";
+  const fs::path dir = brainmatch::testing::scratch_path("atomic_test");
   fs::remove_all(dir);
   write_file_atomically(dir / "sub" / "a.txt", "hello");
   std::ifstream in(dir / "sub" / "a.txt");
@@ -30,7 +31,7 @@ TEST(AtomicFile, WritesContentAndLeavesNoTemporary) {
 }
 
 TEST(AtomicFile, ReplacesExistingFileWhole) {
-  const fs::path dir = fs::temp_directory_path() / "bm_atomic_test2";
+  const fs::path dir = brainmatch::testing::scratch_path("atomic_test2");
   fs::remove_all(dir);
   write_file_atomically(dir / "a.txt", std::string(1000, 'x'));
   write_file_atomically(dir / "a.txt", "short");
@@ -42,7 +43,7 @@ TEST(AtomicFile, UnwritableFolderThrowsIoError) {
   if (::geteuid() == 0) {
     // root ignores permissions: use a path below a regular file instead.
   }
-  const fs::path dir = fs::temp_directory_path() / "bm_atomic_test3";
+  const fs::path dir = brainmatch::testing::scratch_path("atomic_test3");
   fs::remove_all(dir);
   fs::create_directories(dir);
   std::ofstream(dir / "file") << "x";

@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/testing/scratch.h"
 
 using namespace brainmatch;
 using namespace brainmatch::mesh;
@@ -15,7 +16,7 @@ TEST(Gifti, SurfaceRoundTripKeepsCoordinatesAndTriangles) {
   TriangleMesh m;
   m.vertices = {{-71.25, 12.5, 3.0}, {1e-3, -2.0, 88.125}, {0, 0, 0}, {5, 6, 7}};
   m.faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
-  const fs::path p = fs::temp_directory_path() / "bm_gifti_test.surf.gii";
+  const fs::path p = brainmatch::testing::scratch_path("gifti_test.surf.gii");
   write_gifti(p, surface_to_gifti(m));
   const TriangleMesh back = gifti_to_surface(read_gifti(p), p);
   ASSERT_EQ(back.vertex_count(), 4);
@@ -33,7 +34,7 @@ TEST(Gifti, LabelTableAndIntArrayRoundTrip) {
   a.rows = 5;
   a.ints = {0, 7, 7, 0, 7};
   f.arrays.push_back(a);
-  const fs::path p = fs::temp_directory_path() / "bm_gifti_label.label.gii";
+  const fs::path p = brainmatch::testing::scratch_path("gifti_label.label.gii");
   write_gifti(p, f);
   const GiftiFile back = read_gifti(p);
   ASSERT_EQ(back.labels.size(), 2u);
@@ -46,7 +47,7 @@ TEST(Gifti, LabelTableAndIntArrayRoundTrip) {
 }
 
 TEST(Gifti, RejectsFileThatIsNotGifti) {
-  const fs::path p = fs::temp_directory_path() / "bm_not_gifti.gii";
+  const fs::path p = brainmatch::testing::scratch_path("not_gifti.gii");
   std::ofstream(p) << "hello";
   EXPECT_THROW(read_gifti(p), InvalidInputError);
   fs::remove(p);
@@ -63,7 +64,7 @@ TEST(Gifti, UncompressedFloatArrayRoundTripsAsBase64Binary) {
   const std::string xml = encode_gifti(f);
   EXPECT_NE(xml.find("Encoding=\"Base64Binary\""), std::string::npos);
   EXPECT_EQ(xml.find("GZipBase64Binary"), std::string::npos);
-  const fs::path p = fs::temp_directory_path() / "bm_gifti_raw.shape.gii";
+  const fs::path p = brainmatch::testing::scratch_path("gifti_raw.shape.gii");
   write_gifti(p, f);
   const GiftiFile back = read_gifti(p);
   ASSERT_EQ(back.arrays.size(), 1u);

@@ -1,7 +1,6 @@
 #include "brainmatch/phantom/phantom.h"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -16,6 +15,7 @@
 #include <vector>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/testing/scratch.h"
 #include "brainmatch/volume/io.h"
 #include "brainmatch/volume/isovalue.h"
 #include "brainmatch/volume/smooth.h"
@@ -55,7 +55,7 @@ const Phantom& deformed() {
 }
 
 fs::path temp_dir(const std::string& name) {
-  fs::path d = fs::temp_directory_path() / ("brainmatch-phantom-" + std::to_string(::getpid()) + "-" + name);
+  fs::path d = brainmatch::testing::scratch_path("phantom-" + name);
   fs::remove_all(d);
   return d;
 }

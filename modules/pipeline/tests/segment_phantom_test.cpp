@@ -12,6 +12,7 @@
 #include "brainmatch/phantom/phantom.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
 #include "brainmatch/segmentation/segmentation.h"
+#include "brainmatch/testing/scratch.h"
 
 using namespace brainmatch;
 namespace fs = std::filesystem;
@@ -42,7 +43,7 @@ Outcome run_case(const Case& c, const segmentation::SegmentOptions& options = {}
   po.voxel_mm = c.voxel_mm;
   po.bias = 0.05;
   const auto ph = phantom::make_phantom(po);
-  const fs::path dir = fs::temp_directory_path() / ("bm_segment_phantom_" + std::to_string(c.seed));
+  const fs::path dir = brainmatch::testing::scratch_path("segment_phantom_" + std::to_string(c.seed));
   phantom::write_phantom(dir, ph, po);
   pipeline::SurfaceOptions so;
   so.quiet = true;

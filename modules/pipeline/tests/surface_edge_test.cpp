@@ -7,6 +7,7 @@
 
 #include "brainmatch/mesh/triangle_mesh.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
+#include "brainmatch/testing/scratch.h"
 #include "brainmatch/testing/shapes.h"
 #include "brainmatch/volume/io.h"
 
@@ -18,7 +19,7 @@ TEST(SurfaceEdge, ABallCutByTheImageEdgeGivesAClosedSurface) {
   const Eigen::Vector3d centre = geometry.to_world(Eigen::Vector3d(4, 22, 18));  // near the i = 0 face
   auto v = shapes::sample(geometry,
                           [&](const Eigen::Vector3d& p) { return shapes::sphere_field(p, centre, 14.0); });
-  const auto path = std::filesystem::temp_directory_path() / "bm_edge_ball.nii.gz";
+  const auto path = brainmatch::testing::scratch_path("edge_ball.nii.gz");
   volume::write_nifti(path, v);
   pipeline::SurfaceOptions o;
   o.quiet = true;

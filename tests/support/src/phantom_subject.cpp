@@ -2,6 +2,8 @@
 
 #include <filesystem>
 
+#include "brainmatch/testing/scratch.h"
+
 namespace brainmatch::testing {
 
 phantom::PhantomOptions atlas_phantom_options(std::uint64_t seed, int sulci) {
@@ -24,7 +26,7 @@ PhantomSubject make_phantom_subject(const phantom::PhantomOptions& options, cons
   namespace fs = std::filesystem;
   PhantomSubject s;
   s.ph = phantom::make_phantom(options);
-  const fs::path dir = fs::temp_directory_path() / ("bm_subject_" + tag);
+  const fs::path dir = scratch_path("subject_" + tag);
   phantom::write_phantom(dir, s.ph, options);
   pipeline::SurfaceOptions so;
   so.quiet = true;
