@@ -153,8 +153,9 @@ int atlas_build_command(const std::string& t1, const std::string& labels, const 
 }
 
 int transfer_command(const ImageArgs& a, const std::string& atlas_dir, bool no_pictures, double ribbon_mm,
-                     double reverse_weight, const std::string& command_line) {
+                     double reverse_weight, bool no_sulcus_pairs, const std::string& command_line) {
   pipeline::TransferOptions o;
+  o.sulcus_pairs = !no_sulcus_pairs;
   if (!(ribbon_mm > 0)) throw InvalidInputError("--ribbon-mm must be positive (millimetres)");
   o.paint.ribbon_mm = ribbon_mm;
   if (!(reverse_weight >= 0)) throw InvalidInputError("--reverse-pairs must be a non-negative weight");
@@ -164,8 +165,8 @@ int transfer_command(const ImageArgs& a, const std::string& atlas_dir, bool no_p
   o.segment.validate();
   pipeline::check_output_folder(a.out);
   const auto dir = atlas_dir.empty() ? default_atlas_dir() : std::filesystem::path(atlas_dir);
-  const auto atlas = pipeline::load_atlas(dir);
-  const auto r = pipeline::run_transfer(a.image, atlas, o);
+  pipeline::Atlas atlas;
+  const auto r = pipeline::run_transfer(a.image, dir, o, &atlas);
   pipeline::write_transfer_outputs(a.out, r, atlas, o, command_line);
   std::fprintf(
       stderr,
@@ -385,9 +386,13 @@ int run(const std::vector<std::string>& args) {
                            "paint cortical labels up to this far from the white surface, mm (default " +
                                std::to_string(transfer_ribbon_mm).substr(0, 3) + ")");
   double transfer_reverse_weight = matching::DeformationOptions{}.reverse_weight;
-  transfer_cmd->add_option("--reverse-pairs", transfer_reverse_weight,
-                           "weight of dense pairs from the atlas to the patient as well (default 0: off; "
-                           "0.2 gave +0.01 mean Dice on OASIS for ~1.5 s)");
+  transfer_cmd->add_option(
+      "--reverse-pairs", transfer_reverse_weight,
+      "weight of dense pairs from the atlas to the patient as well (default 0.2; 0: off)");
+  bool transfer_no_sulcus_pairs = false;
+  transfer_cmd->add_flag(
+      "--no-sulcus-pairs", transfer_no_sulcus_pairs,
+      "pair concave vertices by class alone, not with the atlas sulcus their sulcus matched");
 
   CohortArgs cohort_args;
   auto* cohort_cmd = app.add_subcommand(
@@ -456,7 +461,7 @@ int run(const std::vector<std::string>& args) {
       return atlas_build_command(atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels, joined(args));
     if (*transfer_cmd)
       return transfer_command(transfer_args, transfer_atlas, transfer_no_pictures, transfer_ribbon_mm,
-                              transfer_reverse_weight, joined(args));
+                              transfer_reverse_weight, transfer_no_sulcus_pairs, joined(args));
     if (*cohort_cmd) return cohort_command(cohort_args, joined(args));
     if (*task_cmd) return cohort::run_task(task_out, task_index, task_threads, task_force);
     if (*compare) return compare_command(compare_a, compare_b, compare_out, compare_levels, joined(args));

@@ -110,8 +110,8 @@ int run_task(const fs::path& out, std::size_t index, int threads, bool force) {
     status["input_crc32"] = d.hex();
     status["input_bytes"] = d.bytes;
     const auto o = transfer_options(plan.options, threads);
-    const auto atlas = pipeline::load_atlas(plan.options.atlas);
-    const auto r = pipeline::run_transfer(s.input, atlas, o);
+    pipeline::Atlas atlas;
+    const auto r = pipeline::run_transfer(s.input, plan.options.atlas, o, &atlas);
     pipeline::write_transfer_outputs(
         tmp, r, atlas, o, "brainmatch cohort-task " + plan.out.string() + " " + std::to_string(index));
     ok = true;

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <map>
 #include <memory>
 #include <utility>
 
@@ -47,6 +49,11 @@ Eigen::Vector3d DeformationGraph::apply(const Eigen::Vector3d& x) const {
   std::vector<int> idx;
   std::vector<double> w;
   influence(y, &idx, &w);
+  return carry(y, idx, w);
+}
+
+Eigen::Vector3d DeformationGraph::carry(const Eigen::Vector3d& y, const std::vector<int>& idx,
+                                        const std::vector<double>& w) const {
   Eigen::Vector3d out = Eigen::Vector3d::Zero();
   for (std::size_t i = 0; i < idx.size(); ++i) {
     const int k = idx[i];
@@ -68,6 +75,8 @@ void DeformationOptions::validate() const {
     throw InvalidInputError("deformation: bad iteration or sample count");
   if (!(reverse_weight >= 0) || !std::isfinite(reverse_weight))
     throw InvalidInputError("deformation: the reverse pair weight must be a non-negative number");
+  if (!(function_tolerance > 0 && function_tolerance < 1))
+    throw InvalidInputError("deformation: the function tolerance must lie in (0, 1)");
 }
 
 namespace {
@@ -168,6 +177,32 @@ class CarriedCost : public ceres::CostFunction {
   bool plane_;
 };
 
+// Points split by an integer key (keys below 0 left out), a k-d tree per key.
+class KeyedTrees {
+ public:
+  KeyedTrees(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& key) {
+    for (std::size_t i = 0; i < key.size(); ++i) {
+      if (key[i] < 0) continue;
+      points_[key[i]].push_back(points[i]);
+      index_[key[i]].push_back(static_cast<int>(i));
+    }
+    for (const auto& [k, pts] : points_) trees_[k] = std::make_unique<NearestPoints>(pts);
+  }
+  //! The nearest point of this key (its index in the constructor's points, squared
+  //! distance); (-1, infinity) when no point has it.
+  std::pair<int, double> nearest(int key, const Eigen::Vector3d& q) const {
+    const auto it = trees_.find(key);
+    if (it == trees_.end()) return {-1, std::numeric_limits<double>::infinity()};
+    const auto [j, d2] = it->second->nearest(q);
+    return {index_.at(key)[j], d2};
+  }
+
+ private:
+  std::map<int, std::vector<Eigen::Vector3d>> points_;  // the trees refer to these
+  std::map<int, std::vector<int>> index_;
+  std::map<int, std::unique_ptr<NearestPoints>> trees_;
+};
+
 std::vector<Eigen::Vector3d> spaced_sample(const std::vector<Eigen::Vector3d>& points, double spacing) {
   // Greedy in index order: a point becomes a node when no node lies within `spacing`.
   std::vector<Eigen::Vector3d> nodes;
@@ -195,7 +230,23 @@ std::vector<int> concave_flags(const curvature::Curvature& c) {
 }
 
 ClassedPoints classed_points(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
-  return {m.vertices, c.normals, concave_flags(c)};
+  return {m.vertices, c.normals, concave_flags(c), {}};
+}
+
+void assign_sulcus_groups(const std::vector<int>& patient_sulcus, const std::vector<int>& atlas_sulcus,
+                          const GraphMatch& match, ClassedPoints* moving, ClassedPoints* fixed) {
+  if (patient_sulcus.size() != moving->points.size() || atlas_sulcus.size() != fixed->points.size())
+    throw InvalidInputError("sulcus groups: one sulcus id per point is needed on both sides");
+  std::map<int, int> to_atlas;
+  for (const auto& m : match.matches) to_atlas[m.patient] = m.atlas;
+  moving->group.assign(moving->points.size(), -1);
+  for (std::size_t v = 0; v < moving->points.size(); ++v) {
+    const auto it = to_atlas.find(patient_sulcus[v]);
+    if (moving->cls[v] && it != to_atlas.end()) moving->group[v] = it->second;
+  }
+  fixed->group.assign(fixed->points.size(), -1);
+  for (std::size_t v = 0; v < fixed->points.size(); ++v)
+    if (fixed->cls[v] && atlas_sulcus[v] > 0) fixed->group[v] = atlas_sulcus[v];
 }
 
 DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoints& fixed,
@@ -219,24 +270,42 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
         if (k != j) near[j].push_back(k);
     }
   }
-  // Same-class trees of the fixed surface.
-  std::vector<Eigen::Vector3d> fixed_pts[2];
-  std::vector<int> fixed_idx[2];
-  for (std::size_t i = 0; i < fixed.points.size(); ++i) {
-    const int c = fixed.cls[i] ? 1 : 0;
-    fixed_pts[c].push_back(fixed.points[i]);
-    fixed_idx[c].push_back(static_cast<int>(i));
-  }
-  std::unique_ptr<NearestPoints> trees[2];
-  for (int c = 0; c < 2; ++c)
-    if (!fixed_pts[c].empty()) trees[c] = std::make_unique<NearestPoints>(fixed_pts[c]);
+  // The fixed points by class and by group, and the pairing rule shared by both directions.
+  const KeyedTrees fixed_by_class(fixed.points, fixed.cls);
+  const bool grouped = !moving.group.empty() && !fixed.group.empty();
+  const KeyedTrees fixed_by_group(fixed.points, grouped ? fixed.group : std::vector<int>{});
+  const double max2 = o.max_pair_mm * o.max_pair_mm;
+  const auto partner = [max2](const KeyedTrees& by_group, const KeyedTrees& by_class, int group, int cls,
+                              const Eigen::Vector3d& q) {
+    if (group >= 0) {
+      const auto [j, d2] = by_group.nearest(group, q);
+      if (j >= 0 && d2 <= max2) return j;
+    }
+    const auto [j, d2] = by_class.nearest(cls, q);
+    return j >= 0 && d2 <= max2 ? j : -1;
+  };
   const std::size_t stride =
       std::max<std::size_t>(1, moving.points.size() / static_cast<std::size_t>(o.samples));
-  auto add_carried = [&](ceres::Problem& problem, const Eigen::Vector3d& yi, const Eigen::Vector3d& q,
-                         const Eigen::Vector3d& n, bool plane, double weight) {
+  // The strided samples and their nodes: the pre-aligned points do not move, so their
+  // influences hold for every outer iteration.
+  struct Influence {
     std::vector<int> idx;
     std::vector<double> w;
-    graph.influence(yi, &idx, &w);
+  };
+  std::vector<std::size_t> sampled;
+  std::vector<Influence> sample_influence;
+  for (std::size_t i = 0; i < moving.points.size(); i += stride) {
+    sampled.push_back(i);
+    sample_influence.emplace_back();
+    graph.influence(y[i], &sample_influence.back().idx, &sample_influence.back().w);
+  }
+  std::vector<Influence> landmark_influence(landmarks.size());
+  for (std::size_t l = 0; l < landmarks.size(); ++l)
+    graph.influence(pre.apply(landmarks[l].first), &landmark_influence[l].idx, &landmark_influence[l].w);
+  auto add_carried = [&](ceres::Problem& problem, const Eigen::Vector3d& yi, const Influence& inf,
+                         const Eigen::Vector3d& q, const Eigen::Vector3d& n, bool plane, double weight) {
+    const auto& idx = inf.idx;
+    const auto& w = inf.w;
     std::vector<Eigen::Vector3d> g;
     g.reserve(idx.size());
     for (int k : idx) g.push_back(graph.nodes()[k]);
@@ -269,46 +338,40 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
                                  a[j].data(), t[j].data(), t[k].data());
       }
     }
-    for (const auto& [from, to] : landmarks)
-      add_carried(problem, pre.apply(from), to, Eigen::Vector3d::Zero(), false, o.landmark_weight);
-    // The strided samples' current images (used by the pairs both ways), in sample order.
-    std::vector<std::size_t> sampled;
-    std::vector<Eigen::Vector3d> image;
-    for (std::size_t i = 0; i < moving.points.size(); i += stride) {
-      sampled.push_back(i);
-      image.push_back(graph.apply(moving.points[i]));
+    for (std::size_t l = 0; l < landmarks.size(); ++l) {
+      add_carried(problem, pre.apply(landmarks[l].first), landmark_influence[l], landmarks[l].second,
+                  Eigen::Vector3d::Zero(), false, o.landmark_weight);
     }
+    // The strided samples' current images (used by the pairs both ways), in sample order.
+    std::vector<Eigen::Vector3d> image(sampled.size());
+    for (std::size_t s = 0; s < sampled.size(); ++s)
+      image[s] = graph.carry(y[sampled[s]], sample_influence[s].idx, sample_influence[s].w);
     int dense = 0;
     for (std::size_t s = 0; s < sampled.size(); ++s) {
       const std::size_t i = sampled[s];
-      const int c = moving.cls[i] ? 1 : 0;
-      if (!trees[c]) continue;
-      const auto [j, d2] = trees[c]->nearest(image[s]);
-      if (d2 > o.max_pair_mm * o.max_pair_mm) continue;
-      const int f = fixed_idx[c][j];
-      add_carried(problem, y[i], fixed.points[f], fixed.normals[f], true, o.dense_weight);
+      const int f = partner(fixed_by_group, fixed_by_class, grouped ? moving.group[i] : -1,
+                            moving.cls[i] ? 1 : 0, image[s]);
+      if (f < 0) continue;
+      add_carried(problem, y[i], sample_influence[s], fixed.points[f], fixed.normals[f], true,
+                  o.dense_weight);
       ++dense;
     }
     if (o.reverse_weight > 0) {
       // Reverse pairs: from strided fixed points to the moving samples' current images.
-      std::vector<Eigen::Vector3d> carried[2];
-      std::vector<std::size_t> carried_idx[2];
+      std::vector<int> sample_cls(sampled.size()), sample_group(grouped ? sampled.size() : 0);
       for (std::size_t s = 0; s < sampled.size(); ++s) {
-        const int c = moving.cls[sampled[s]] ? 1 : 0;
-        carried[c].push_back(image[s]);
-        carried_idx[c].push_back(sampled[s]);
+        sample_cls[s] = moving.cls[sampled[s]] ? 1 : 0;
+        if (grouped) sample_group[s] = moving.group[sampled[s]];
       }
-      std::unique_ptr<NearestPoints> back[2];
-      for (int c = 0; c < 2; ++c)
-        if (!carried[c].empty()) back[c] = std::make_unique<NearestPoints>(carried[c]);
+      const KeyedTrees images_by_class(image, sample_cls), images_by_group(image, sample_group);
       const std::size_t fixed_stride =
           std::max<std::size_t>(1, fixed.points.size() / static_cast<std::size_t>(o.samples));
       for (std::size_t f = 0; f < fixed.points.size(); f += fixed_stride) {
-        const int c = fixed.cls[f] ? 1 : 0;
-        if (!back[c]) continue;
-        const auto [j, d2] = back[c]->nearest(fixed.points[f]);
-        if (d2 > o.max_pair_mm * o.max_pair_mm) continue;
-        add_carried(problem, y[carried_idx[c][j]], fixed.points[f], fixed.normals[f], true, o.reverse_weight);
+        const int m = partner(images_by_group, images_by_class, grouped ? fixed.group[f] : -1,
+                              fixed.cls[f] ? 1 : 0, fixed.points[f]);
+        if (m < 0) continue;
+        add_carried(problem, y[sampled[m]], sample_influence[m], fixed.points[f], fixed.normals[f], true,
+                    o.reverse_weight);
         ++dense;
       }
     }
@@ -321,6 +384,10 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     so.preconditioner_type = ceres::JACOBI;
     so.max_linear_solver_iterations = 100;
     so.max_num_iterations = 15;
+    // Stop when an iteration lowers the cost by less than 1e-4 of it (Ceres's default 1e-6
+    // took 8-10 iterations instead of 4-6 per solve on OASIS-TRT-20 for the same Dice to
+    // 0.001).
+    so.function_tolerance = o.function_tolerance;
     so.num_threads = 1;
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);

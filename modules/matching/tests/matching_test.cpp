@@ -243,34 +243,99 @@ TEST(Deformation, CarriesADeformedPhantomOntoItsTemplate) {
       matching::classed_points(patient.surface.hierarchy.levels[mid].mesh, patient.seg.levels[mid].curvature);
   const auto fixed =
       matching::classed_points(atlas.surface.hierarchy.levels[mid].mesh, atlas.seg.levels[mid].curvature);
-  const auto graph = matching::fit_deformation(moving, fixed, levels.back().transform, landmarks);
-  matching::DeformationOptions both_ways;
-  both_ways.reverse_weight = 0.2;
-  const auto graph2 = matching::fit_deformation(moving, fixed, levels.back().transform, landmarks, both_ways);
-  std::vector<double> before, after, after2;
+  // One way (patient samples to the atlas), the default (reverse pairs as well) and the
+  // default with sulcus-consistent pairs (as `transfer` runs it).
+  matching::DeformationOptions one_way;
+  one_way.reverse_weight = 0;
+  auto moving_grouped = moving, fixed_grouped = fixed;
+  matching::assign_sulcus_groups(patient.seg.levels[mid].sulcus, atlas.seg.levels[mid].sulcus, levels[mid],
+                                 &moving_grouped, &fixed_grouped);
+  const matching::DeformationGraph graphs[3] = {
+      matching::fit_deformation(moving, fixed, levels.back().transform, landmarks, one_way),
+      matching::fit_deformation(moving, fixed, levels.back().transform, landmarks),
+      matching::fit_deformation(moving_grouped, fixed_grouped, levels.back().transform, landmarks)};
+  std::vector<double> before, after[3];
   const auto& verts = patient.ph.white_surface.vertices;
   for (std::size_t i = 0; i < verts.size(); i += 40) {
     const Eigen::Vector3d truth = phantom::invert_deformation(patient.ph.deformation, verts[i]);
     before.push_back((levels.back().transform.apply(verts[i]) - truth).norm());
-    after.push_back((graph.apply(verts[i]) - truth).norm());
-    after2.push_back((graph2.apply(verts[i]) - truth).norm());
+    for (int g = 0; g < 3; ++g) after[g].push_back((graphs[g].apply(verts[i]) - truth).norm());
   }
   const auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
     return std::make_pair(v[v.size() / 2], v[v.size() * 9 / 10]);
   };
   const auto [b50, b90] = median(before);
-  const auto [a50, a90] = median(after);
-  std::printf(
-      "deformation: %zu nodes, %zu landmarks; map error median/p90 %.2f/%.2f mm (similarity only "
-      "%.2f/%.2f mm)\n",
-      graph.nodes().size(), landmarks.size(), a50, a90, b50, b90);
-  // Measured: median 0.50 mm (similarity 0.54), p90 1.12 mm (similarity 1.45).
-  EXPECT_LE(a50, b50);
-  EXPECT_LT(a90, 0.9 * b90);
-  // With reverse pairs (fixed points to the moved samples) as well.
-  const auto [r50, r90] = median(after2);
-  std::printf("deformation with reverse pairs: map error median/p90 %.2f/%.2f mm\n", r50, r90);
-  EXPECT_LE(r50, b50);
-  EXPECT_LT(r90, 0.9 * b90);
+  std::printf("deformation: %zu nodes, %zu landmarks; similarity only: map error median/p90 %.2f/%.2f mm\n",
+              graphs[0].nodes().size(), landmarks.size(), b50, b90);
+  const char* names[3] = {"one way", "both ways (default)", "both ways, sulcus groups"};
+  // Measured: 0.40/0.75, 0.34/0.63 and 0.34/0.63 mm (similarity 0.54/1.45).
+  for (int g = 0; g < 3; ++g) {
+    const auto [a50, a90] = median(after[g]);
+    std::printf("  %s: map error median/p90 %.2f/%.2f mm\n", names[g], a50, a90);
+    EXPECT_LE(a50, b50) << names[g];
+    EXPECT_LT(a90, 0.9 * b90) << names[g];
+  }
+  // Reverse pairs help on this pair.
+  EXPECT_LT(median(after[1]).second, median(after[0]).second);
+}
+
+namespace {
+
+// Two concave spheres of radius 3 mm, centres (0,0,0) and (10,0,0), shifted by `dx`.
+// `group` labels sphere 1 and 2 when asked.
+matching::ClassedPoints two_spheres(double dx, bool groups) {
+  matching::ClassedPoints p;
+  for (int s = 0; s < 2; ++s) {
+    const Eigen::Vector3d c(10.0 * s + dx, 0, 0);
+    for (int i = 0; i < 400; ++i) {  // a Fibonacci sphere
+      const double z = 1.0 - (i + 0.5) / 200.0, r = std::sqrt(1 - z * z), phi = 2.399963229728653 * i;
+      const Eigen::Vector3d n(r * std::cos(phi), r * std::sin(phi), z);
+      p.points.push_back(c + 3.0 * n);
+      p.normals.push_back(n);
+      p.cls.push_back(1);
+      if (groups) p.group.push_back(s + 1);
+    }
+  }
+  return p;
+}
+
+double mean_map_error(const matching::DeformationGraph& map, const matching::ClassedPoints& moving,
+                      double dx) {
+  double e = 0;
+  for (const auto& x : moving.points) e += (map.apply(x) - (x - Eigen::Vector3d(dx, 0, 0))).norm();
+  return e / static_cast<double>(moving.points.size());
+}
+
+}  // namespace
+
+TEST(Deformation, SulcusGroupsPairPointsWithTheirMatchedCounterparts) {
+  // The moving spheres lie 6 mm right of their counterparts, so the first one's nearest
+  // concave fixed points lie mostly on the wrong (second) sphere. With the groups each sphere
+  // pairs only with its own counterpart and the map carries both back by 6 mm.
+  matching::DeformationOptions o;
+  o.node_spacing_mm = 4;
+  const auto fixed_plain = two_spheres(0, false), moving_plain = two_spheres(6, false);
+  const auto fixed = two_spheres(0, true), moving = two_spheres(6, true);
+  const auto with = matching::fit_deformation(moving, fixed, {}, {}, o);
+  const auto without = matching::fit_deformation(moving_plain, fixed_plain, {}, {}, o);
+  const double e_with = mean_map_error(with, moving, 6), e_without = mean_map_error(without, moving, 6);
+  std::printf("mean map error: %.2f mm with groups, %.2f mm without\n", e_with, e_without);
+  EXPECT_LT(e_with, 0.5);
+  EXPECT_GT(e_without, 2.0);
+}
+
+TEST(Deformation, SulcusGroupsComeFromTheMatchedSulci) {
+  matching::ClassedPoints moving, fixed;
+  moving.points.assign(5, Eigen::Vector3d::Zero());
+  moving.cls = {1, 1, 0, 1, 1};
+  fixed.points.assign(4, Eigen::Vector3d::Zero());
+  fixed.cls = {1, 0, 1, 1};
+  matching::GraphMatch match;
+  match.matches = {{1, 7, 0, 0}, {3, 2, 0, 0}};  // patient sulcus 2 stays unmatched
+  matching::assign_sulcus_groups({1, 2, 1, 3, 0}, {7, 7, 2, 0}, match, &moving, &fixed);
+  EXPECT_EQ(moving.group, (std::vector<int>{7, -1, -1, 2, -1}));  // convex vertex 2: no group
+  EXPECT_EQ(fixed.group, (std::vector<int>{7, -1, 2, -1}));
+  EXPECT_THROW(matching::assign_sulcus_groups({1, 2}, {7, 7, 2, 0}, match, &moving, &fixed),
+               InvalidInputError);
 }

@@ -438,6 +438,13 @@ StoredLevel load_stored_level(const fs::path& dir, int k, const std::string& rem
   out.mesh = mesh::gifti_to_surface(mesh::read_gifti(surf), surf);
   auto& level = out.level;
   level.curvature = curvature::compute_curvature(out.mesh);
+  const fs::path spath = dir / "label" / ("level-" + K + ".sulci.label.gii");
+  if (!fs::exists(spath)) throw InvalidInputError(spath.string() + ": missing; " + remedy);
+  const auto sf = mesh::read_gifti(spath);
+  if (sf.arrays.empty() || sf.arrays[0].is_float || sf.arrays[0].ints.size() != out.mesh.vertices.size())
+    throw InvalidInputError(spath.string() + ": does not hold one sulcus id per vertex of " + surf.string() +
+                            "; " + remedy);
+  level.sulcus.assign(sf.arrays[0].ints.begin(), sf.arrays[0].ints.end());
   const fs::path gpath = dir / "graph" / ("level-" + K + ".json");
   std::ifstream in(gpath, std::ios::binary);
   if (!in) throw InvalidInputError(gpath.string() + ": the sulcus graph is missing; " + remedy);

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <future>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -12,6 +13,7 @@
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/checksum.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/parallel.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
 #include "brainmatch/curvature/curvature.h"
@@ -197,9 +199,10 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
   write_file_atomically(out / "manifest.json", manifest.dump(2) + "\n");
 }
 
-Atlas load_atlas(const fs::path& dir) {
-  Atlas a;
-  a.dir = dir;
+namespace {
+
+// The manifest of an atlas folder, checked for the format and version.
+json read_atlas_manifest(const fs::path& dir) {
   const fs::path mpath = dir / "manifest.json";
   json manifest;
   try {
@@ -215,6 +218,15 @@ Atlas load_atlas(const fs::path& dir) {
                             ", this brainmatch reads version " + std::to_string(kAtlasFormatVersion) +
                             "; rebuild the atlas with `brainmatch atlas build`");
   }
+  return manifest;
+}
+
+}  // namespace
+
+Atlas load_atlas(const fs::path& dir) {
+  Atlas a;
+  a.dir = dir;
+  const json manifest = read_atlas_manifest(dir);
   const int levels = manifest.value("levels", 0);
   a.ribbon_coverage = manifest.value("ribbon_coverage", 1.0);
   a.segmentation.levels.resize(static_cast<std::size_t>(levels));
@@ -237,10 +249,12 @@ Atlas load_atlas(const fs::path& dir) {
   return a;
 }
 
-TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const TransferOptions& o) {
-  TransferResult r;
-  volume::Volume t1;  // the patient image as read, for the ribbon painting
-  r.patient = run_segment(patient, o.segment, &t1);
+namespace {
+
+// Everything after the patient's segmentation: alignment, matching, map and labels.
+void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const Atlas& atlas,
+                        const TransferOptions& o, TransferResult* result) {
+  TransferResult& r = *result;
   const auto& ps = r.patient.segmentation;
   const int levels = static_cast<int>(ps.levels.size());
   if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
@@ -275,28 +289,66 @@ TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const T
     landmarks.emplace_back(ps.levels[0].nodes[m.patient - 1].centroid,
                            atlas.segmentation.levels[0].nodes[m.atlas - 1].centroid);
   const int dense = std::min(2, levels - 1);
-  r.map = matching::fit_deformation(
-      matching::classed_points(pm[dense].mesh, ps.levels[dense].curvature),
-      matching::classed_points(atlas.meshes[dense], atlas.segmentation.levels[dense].curvature),
-      r.levels.back().transform, landmarks, o.deformation);
+  auto moving = matching::classed_points(pm[dense].mesh, ps.levels[dense].curvature);
+  auto fixed = matching::classed_points(atlas.meshes[dense], atlas.segmentation.levels[dense].curvature);
+  if (o.sulcus_pairs) {
+    matching::assign_sulcus_groups(ps.levels[dense].sulcus, atlas.segmentation.levels[dense].sulcus,
+                                   r.levels[dense], &moving, &fixed);
+  }
+  r.map = matching::fit_deformation(moving, fixed, r.levels.back().transform, landmarks, o.deformation);
   timer.end();
   timer.begin("transfer");
+  // A parcellation of the whole cortex paints the whole ribbon; an atlas that labels only
+  // some of it (coverage below one half) also decides how far its labels reach, and keeps
+  // the narrow vote that does not erode thin labels.
+  r.gated = atlas.ribbon_coverage < 0.5;
+  transfer::SurfaceTransferOptions surface = o.surface;
+  surface.threads = o.segment.surface.threads;
+  if (!r.gated) surface.neighbours = o.surface.parcellation_neighbours;
   r.vertex_labels = transfer::transfer_surface_labels(
       pm[0].mesh, matching::concave_flags(ps.levels[0].curvature), r.map, atlas.meshes[0],
-      matching::concave_flags(atlas.segmentation.levels[0].curvature), atlas.vertex_labels, o.surface);
+      matching::concave_flags(atlas.segmentation.levels[0].curvature), atlas.vertex_labels, surface);
   transfer::PaintOptions paint = o.paint;
   paint.threads = o.segment.surface.threads;
   paint.ribbon_low =
       0.5 * r.patient.surface.isovalue.pial;  // inside the brain; the atlas gate decides about CSF
   paint.ribbon_high = r.patient.surface.isovalue.white;
   const auto carry = [&r](const Eigen::Vector3d& x) { return r.map.apply(x); };
-  // A parcellation of the whole cortex paints the whole ribbon; an atlas that labels only
-  // some of it (coverage below one half) also decides how far its labels reach.
-  r.gated = atlas.ribbon_coverage < 0.5;
   r.dseg = r.gated ? transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint, carry, &atlas.labels)
                    : transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint);
   timer.end();
   r.stage_seconds = timer.stages();
+}
+
+}  // namespace
+
+TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const TransferOptions& o) {
+  TransferResult r;
+  volume::Volume t1;  // the patient image as read, for the ribbon painting
+  r.patient = run_segment(patient, o.segment, &t1);
+  match_and_transfer(patient, t1, atlas, o, &r);
+  return r;
+}
+
+TransferResult run_transfer(const fs::path& patient, const fs::path& atlas_dir, const TransferOptions& o,
+                            Atlas* atlas) {
+  read_atlas_manifest(atlas_dir);  // a wrong atlas fails before any work
+  TransferResult r;
+  volume::Volume t1;
+  if (worker_count(o.segment.surface.threads) < 2) {
+    *atlas = load_atlas(atlas_dir);
+    r.patient = run_segment(patient, o.segment, &t1);
+  } else {
+    auto loading = std::async(std::launch::async, [&atlas_dir] { return load_atlas(atlas_dir); });
+    try {
+      r.patient = run_segment(patient, o.segment, &t1);
+    } catch (...) {
+      loading.wait();
+      throw;
+    }
+    *atlas = loading.get();
+  }
+  match_and_transfer(patient, t1, *atlas, o, &r);
   return r;
 }
 
@@ -386,7 +438,10 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
             {"deformation",
              {{"nodes", r.map.nodes().size()},
               {"largest_node_translation_mm", r.map.largest_displacement()},
-              {"reverse_pair_weight", o.deformation.reverse_weight}}},
+              {"reverse_pair_weight", o.deformation.reverse_weight},
+              {"sulcus_consistent_pairs", o.sulcus_pairs},
+              {"function_tolerance", o.deformation.function_tolerance}}},
+            {"surface_vote_neighbours", r.gated ? o.surface.neighbours : o.surface.parcellation_neighbours},
             {"surface_label_smoothing_passes", o.surface.smoothing_passes},
             {"timings_seconds", times}};
   write_file_atomically(dir / "transfer.json", j.dump(2) + "\n");

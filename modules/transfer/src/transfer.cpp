@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <map>
 
@@ -116,25 +117,34 @@ std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
   }
   const matching::NearestPoints tree(atlas.vertices);
   std::vector<int> out(patient.vertices.size(), 0);
-  std::map<int, double> votes;
-  for (std::size_t v = 0; v < patient.vertices.size(); ++v) {
-    const Eigen::Vector3d x = map.apply(patient.vertices[v]);
-    votes.clear();
-    for (const auto& [j, d2] : tree.nearest(x, o.neighbours)) {
-      const double w = (1.0 / (std::sqrt(d2) + 0.5)) *
-                       (atlas_concave[j] == patient_concave[v] ? 1.0 : o.other_class_weight);
-      votes[atlas_labels[j]] += w;
-    }
-    int best = 0;
-    double weight = -1;
-    for (const auto& [l, w] : votes) {
-      if (w > weight) {
-        best = l;
-        weight = w;
+  // Each vertex's vote depends on that vertex alone: chunks of vertices on the threads,
+  // each writing only its own entries.
+  const auto vote = [&](std::size_t v0, std::size_t v1) {
+    std::map<int, double> votes;
+    for (std::size_t v = v0; v < v1; ++v) {
+      const Eigen::Vector3d x = map.apply(patient.vertices[v]);
+      votes.clear();
+      for (const auto& [j, d2] : tree.nearest(x, o.neighbours)) {
+        const double w = (1.0 / (std::sqrt(d2) + 0.5)) *
+                         (atlas_concave[j] == patient_concave[v] ? 1.0 : o.other_class_weight);
+        votes[atlas_labels[j]] += w;
       }
+      int best = 0;
+      double weight = -1;
+      for (const auto& [l, w] : votes) {
+        if (w > weight) {
+          best = l;
+          weight = w;
+        }
+      }
+      out[v] = best;
     }
-    out[v] = best;
-  }
+  };
+  const std::size_t n = patient.vertices.size(), chunk = 8192;
+  std::vector<std::function<void()>> jobs;
+  for (std::size_t v0 = 0; v0 < n; v0 += chunk)
+    jobs.emplace_back([&vote, v0, n] { vote(v0, std::min(n, v0 + chunk)); });
+  run_jobs(jobs, o.threads);
   return smooth_vertex_labels(patient, std::move(out), o.smoothing_passes);
 }
 

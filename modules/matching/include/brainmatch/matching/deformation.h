@@ -7,6 +7,7 @@
 
 #include "brainmatch/curvature/curvature.h"
 #include "brainmatch/matching/alignment.h"
+#include "brainmatch/matching/graph_match.h"
 #include "brainmatch/matching/nearest.h"
 #include "brainmatch/mesh/triangle_mesh.h"
 
@@ -29,6 +30,9 @@ class DeformationGraph {
   const std::vector<Eigen::Vector3d>& translation() const { return translation_; }
   //! Nearest nodes of y (pre-aligned point) and their weights, as apply() uses them.
   void influence(const Eigen::Vector3d& y, std::vector<int>* idx, std::vector<double>* w) const;
+  //! The image of y (pre-aligned point) under the nodes `idx` with weights `w` (influence()'s).
+  Eigen::Vector3d carry(const Eigen::Vector3d& y, const std::vector<int>& idx,
+                        const std::vector<double>& w) const;
   int neighbours() const { return neighbours_; }
   //! Largest |apply(x) - pre(x)| over the nodes: the non-rigid part's size.
   double largest_displacement() const;
@@ -60,14 +64,16 @@ struct DeformationOptions {
   double smoothness_weight = 3.0;  //!< neighbouring nodes agree
   double landmark_weight = 3.0;    //!< per landmark pair
   double dense_weight = 0.2;       //!< per dense pair (point-to-plane to the same-class nearest point)
-  //! Per reverse pair: a fixed point (strided, `samples` of them) and the same-class moving
-  //! point whose current image is nearest it, point-to-plane at the fixed point (0: off).
-  //! OASIS-TRT-20 (DKT31) with 0.2: mean Dice 0.627 -> 0.637, restricted agreement 0.719 ->
-  //! 0.724, but the deformation stage 2.5 -> 4.0 s; with 8000-12000 samples each way (about
-  //! the time of 15000 one way) restricted 0.719-0.721, within the sampling noise: hence off.
-  double reverse_weight = 0.0;
+  //! Per reverse pair: a fixed point (strided, `samples` of them) and the moving point of
+  //! its group (else of its class) whose current image is nearest it, point-to-plane at the
+  //! fixed point (0: off). OASIS-TRT-20 (DKT31), with sulcus groups: restricted agreement
+  //! 0.7245 -> 0.7275 and mean Dice 0.632 -> 0.640 with 0.2 (0.7265 when the reverse pairs
+  //! ignore the groups); without groups 0.719 -> 0.724 earlier.
+  double reverse_weight = 0.2;
   double huber_mm = 1.5;
   double max_pair_mm = 10.0;  //!< dense pairs farther than this are dropped
+  //! A Ceres solve stops when an iteration lowers the cost by less than this fraction.
+  double function_tolerance = 1e-4;
   void validate() const;
 };
 
@@ -76,7 +82,18 @@ struct ClassedPoints {
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Vector3d> normals;
   std::vector<int> cls;
+  //! Optional (empty, or one per point on both sides): a correspondence group, -1 none (see
+  //! assign_sulcus_groups). A point of a group pairs with the nearest point of the same group
+  //! on the other side when one lies within max_pair_mm, else with the nearest of its class.
+  std::vector<int> group;
 };
+
+//! Sulcus-consistent pairs: a concave moving (patient) vertex in a sulcus that `match` paired
+//! gets the paired atlas sulcus id as its group; a concave fixed (atlas) vertex gets its own
+//! sulcus id; every other vertex -1. The sulcus arrays are per vertex of the two point sets
+//! (one level's `LevelSegmentation::sulcus`), `match` that level's GraphMatch.
+void assign_sulcus_groups(const std::vector<int>& patient_sulcus, const std::vector<int>& atlas_sulcus,
+                          const GraphMatch& match, ClassedPoints* moving, ClassedPoints* fixed);
 
 //! 1 for concave vertices (Kdir . n > 0), 0 for convex ones.
 std::vector<int> concave_flags(const curvature::Curvature& c);

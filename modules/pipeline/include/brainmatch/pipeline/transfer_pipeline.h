@@ -62,6 +62,9 @@ struct TransferOptions {
   matching::AlignmentOptions alignment;
   matching::MatchOptions match;
   matching::DeformationOptions deformation;
+  //! Dense pairs of a concave patient vertex go to the atlas sulcus its sulcus matched, at
+  //! the level the dense pairs use (matching::assign_sulcus_groups); false: by class alone.
+  bool sulcus_pairs = true;
   transfer::SurfaceTransferOptions surface;
   transfer::PaintOptions paint;  //!< ribbon bounds are set from the patient's isovalues
 };
@@ -79,6 +82,11 @@ struct TransferResult {
 
 TransferResult run_transfer(const std::filesystem::path& patient, const Atlas& atlas,
                             const TransferOptions& o);
+//! The same, the atlas loaded from `atlas_dir` into *atlas (for write_transfer_outputs) on
+//! a second thread while the patient is segmented when two or more threads are allowed. The
+//! manifest is checked first, so an atlas of another format fails before any work.
+TransferResult run_transfer(const std::filesystem::path& patient, const std::filesystem::path& atlas_dir,
+                            const TransferOptions& o, Atlas* atlas);
 
 //! Writes everything write_segment_outputs() writes, plus labels/dseg.nii.gz, labels/dseg.tsv,
 //! label/level-0.atlas.label.gii, match/level-K.tsv, stats.tsv, qc/level-0-atlas-labels.png

@@ -32,9 +32,17 @@ std::vector<int> smooth_vertex_labels(const mesh::TriangleMesh& mesh, std::vecto
 //! `neighbours` nearest atlas vertices vote with weight 1 / (d + 0.5 mm), times
 //! `other_class_weight` when their concave/convex class differs from the patient vertex's.
 struct SurfaceTransferOptions {
+  //! Atlas vertices voting per patient vertex. 6 keeps the thin labels of an atlas of some
+  //! structures (the phantom's planted sulci: volume Dice 0.91 with 6, 0.89 with 64, the
+  //! wide vote erodes them); `run_transfer` takes `parcellation_neighbours` instead for an
+  //! atlas that parcellates the whole cortex (ribbon coverage >= 0.5), whose large regions
+  //! gain from the wider vote (OASIS-TRT-20 restricted agreement 0.727 / 0.732 / 0.734 /
+  //! 0.735 with 6 / 32 / 64 / 96, +0.7 s for 64 on 2 threads).
   int neighbours = 6;
+  int parcellation_neighbours = 64;
   double other_class_weight = 0.3;
   int smoothing_passes = 3;  //!< then smooth_vertex_labels() passes on the patient surface
+  int threads = 1;           //!< vertices voted in parallel (0: one per core); labels do not depend on it
 };
 std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
                                          const std::vector<int>& patient_concave,
