@@ -49,6 +49,36 @@ void apply_levels(const std::string& levels, hierarchy::HierarchyOptions* h) {
   for (double p : parse_list(levels, "--levels")) h->fractions.push_back(p / 100.0);
 }
 
+// "71-78,41,42": integers and inclusive ranges, comma-separated.
+std::vector<int> parse_label_list(const std::string& text, const std::string& option) {
+  std::vector<int> out;
+  std::stringstream in(text);
+  std::string item;
+  const auto bad = [&] {
+    return InvalidInputError(option + " '" + text + "': expected labels and ranges such as 71-78,41,42");
+  };
+  while (std::getline(in, item, ',')) {
+    try {
+      std::size_t used = 0;
+      const int a = std::stoi(item, &used);
+      int b = a;
+      if (used < item.size()) {
+        if (item[used] != '-') throw bad();
+        const std::string rest = item.substr(used + 1);
+        std::size_t used2 = 0;
+        b = std::stoi(rest, &used2);
+        if (used2 != rest.size()) throw bad();
+      }
+      if (a < 1 || b < a) throw bad();
+      for (int l = a; l <= b; ++l) out.push_back(l);
+    } catch (const std::logic_error&) {
+      throw bad();
+    }
+  }
+  if (out.empty()) throw bad();
+  return out;
+}
+
 std::string joined(const std::vector<std::string>& args) {
   std::string s = "brainmatch";
   for (const auto& a : args) s += " " + a;
@@ -141,9 +171,11 @@ std::filesystem::path default_atlas_dir() {
 }
 
 int atlas_build_command(const std::string& t1, const std::string& labels, const std::string& lut,
-                        const std::string& out, const std::string& levels, const std::string& command_line) {
+                        const std::string& out, const std::string& levels, const std::string& volume_labels,
+                        const std::string& command_line) {
   pipeline::AtlasBuildOptions o;
   o.segment.surface.quiet = false;
+  if (!volume_labels.empty()) o.volume_labels = parse_label_list(volume_labels, "--volume-labels");
   apply_levels(levels, &o.segment.surface.hierarchy);
   pipeline::build_atlas(t1, labels, lut, out, o, command_line);
   std::fprintf(
@@ -361,7 +393,7 @@ int run(const std::vector<std::string>& args) {
   compare->add_option("-o,--output", compare_out, "output folder")->required();
   compare->add_option("--levels", compare_levels, "vertex percentages of the levels (default 100,50,20,8)");
 
-  std::string atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels;
+  std::string atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels, atlas_volume_labels;
   auto* atlas_cmd = app.add_subcommand("atlas", "atlas tools");
   auto* atlas_build = atlas_cmd->add_subcommand("build", "segment an atlas T1 and store what transfer needs");
   atlas_cmd->require_subcommand(1);
@@ -371,6 +403,9 @@ int run(const std::vector<std::string>& args) {
       ->required();
   atlas_build->add_option("-o,--output", atlas_out, "atlas folder")->required();
   atlas_build->add_option("--levels", atlas_levels, "vertex percentages of the levels (default 100,50,20,8)");
+  atlas_build->add_option(
+      "--volume-labels", atlas_volume_labels,
+      "labels that are not cortical (deep nuclei), carried through the dense map, e.g. 71-78");
 
   ImageArgs transfer_args;
   std::string transfer_atlas;
@@ -458,7 +493,8 @@ int run(const std::vector<std::string>& args) {
     if (*check) return isovalue_check_command(check_args, check_iso);
     if (*phantom_cmd) return phantom_command(phantom_options, phantom_out, phantom_spacing);
     if (*atlas_build)
-      return atlas_build_command(atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels, joined(args));
+      return atlas_build_command(atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels,
+                                 atlas_volume_labels, joined(args));
     if (*transfer_cmd)
       return transfer_command(transfer_args, transfer_atlas, transfer_no_pictures, transfer_ribbon_mm,
                               transfer_reverse_weight, transfer_no_sulcus_pairs, joined(args));

@@ -60,6 +60,8 @@ expect_error "no manifest" "manifest.json" "$work/o1" -- "$BM" transfer "$work/b
 cp -r "$work/atlas" "$work/atlas-v99"; sed -i 's/"format_version": 1/"format_version": 99/' "$work/atlas-v99/manifest.json"
 expect_error "format version" "format version 99" "$work/o2" -- "$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas-v99" -o "$work/o2"
 expect_error "label grid" "grid" "$work/o3" -- "$BM" atlas build --t1 "$work/a/t1.nii.gz" --labels "$work/b/labels.nii.gz" --lut "$work/lut.tsv" -o "$work/o3"
+expect_error "volume label not in the LUT" "volume label 999" "$work/o6" -- "$BM" atlas build --t1 "$work/a/t1.nii.gz" --labels "$work/a/labels.nii.gz" --lut "$work/lut.tsv" --volume-labels 2,999 -o "$work/o6"
+expect_error "bad volume label list" "--volume-labels" "$work/o7" -- "$BM" atlas build --t1 "$work/a/t1.nii.gz" --labels "$work/a/labels.nii.gz" --lut "$work/lut.tsv" --volume-labels 5-x -o "$work/o7"
 "$PY" - "$work" <<'PYEOF'
 import sys, numpy as np, nibabel as nib
 w = sys.argv[1]

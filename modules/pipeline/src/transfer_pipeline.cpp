@@ -159,6 +159,11 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
   }
   std::set<int> known;
   for (const auto& e : lut) known.insert(e.index);
+  for (int l : o.volume_labels) {
+    if (!known.count(l))
+      throw InvalidInputError(lut_path.string() + ": volume label " + std::to_string(l) +
+                              " has no entry; list only labels of the LUT");
+  }
   const SegmentResult seg = run_segment(t1, o.segment);
   write_segment_outputs(out, seg, o.segment, command_line);
   const auto& m0 = seg.surface.hierarchy.levels[0].mesh;
@@ -194,7 +199,8 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
         {"merge_touching_mm", o.segment.segment.merge_touching_mm},
         {"min_sulcus_depth_mm", o.segment.segment.min_sulcus_depth_mm}}},
       {"label_voxels_without_lut_entry", unknown},
-      {"ribbon_coverage", coverage}};
+      {"ribbon_coverage", coverage},
+      {"volume_labels", std::set<int>(o.volume_labels.begin(), o.volume_labels.end())}};
   // The manifest is written last: an atlas folder without one is incomplete.
   write_file_atomically(out / "manifest.json", manifest.dump(2) + "\n");
 }
@@ -229,6 +235,13 @@ Atlas load_atlas(const fs::path& dir) {
   const json manifest = read_atlas_manifest(dir);
   const int levels = manifest.value("levels", 0);
   a.ribbon_coverage = manifest.value("ribbon_coverage", 1.0);
+  try {
+    if (manifest.contains("volume_labels"))
+      a.volume_labels = manifest.at("volume_labels").get<std::set<int>>();
+  } catch (const json::exception&) {
+    throw InvalidInputError((dir / "manifest.json").string() +
+                            ": volume_labels is not a list of integers; rebuild the atlas");
+  }
   a.segmentation.levels.resize(static_cast<std::size_t>(levels));
   for (int k = 0; k < levels; ++k) {
     StoredLevel stored = load_stored_level(dir, k, "rebuild the atlas with `brainmatch atlas build`");
@@ -316,6 +329,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   const auto carry = [&r](const Eigen::Vector3d& x) { return r.map.apply(x); };
   r.dseg = r.gated ? transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint, carry, &atlas.labels)
                    : transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint);
+  transfer::paint_volume_labels(t1, paint, carry, atlas.labels, atlas.volume_labels, &r.dseg);
   timer.end();
   r.stage_seconds = timer.stages();
 }

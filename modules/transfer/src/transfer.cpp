@@ -5,6 +5,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <set>
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/parallel.h"
@@ -150,6 +151,18 @@ std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
 
 namespace {
 
+// Runs slab(k0, k1) over 16 slabs of [0, nz) on up to `threads` threads.
+void for_each_slab(int nz, int threads, const std::function<void(int, int)>& slab) {
+  const int slabs = 16;
+  std::vector<std::function<void()>> jobs;
+  for (int b = 0; b < slabs; ++b) {
+    const int k0 = static_cast<int>(static_cast<long long>(nz) * b / slabs);
+    const int k1 = static_cast<int>(static_cast<long long>(nz) * (b + 1) / slabs);
+    if (k1 > k0) jobs.emplace_back([&slab, k0, k1] { slab(k0, k1); });
+  }
+  run_jobs(jobs, threads);
+}
+
 // Visits the ribbon voxels of `t1` (see paint_ribbon) with their flat index, world position
 // and nearest surface vertex, slab by slab on up to `threads` threads: `visit` is called
 // concurrently for distinct voxels.
@@ -178,14 +191,7 @@ void for_each_ribbon_voxel(const volume::Volume& t1, const mesh::TriangleMesh& s
       }
     }
   };
-  const int slabs = 16;
-  std::vector<std::function<void()>> jobs;
-  for (int b = 0; b < slabs; ++b) {
-    const int k0 = static_cast<int>(static_cast<long long>(s[2]) * b / slabs);
-    const int k1 = static_cast<int>(static_cast<long long>(s[2]) * (b + 1) / slabs);
-    if (k1 > k0) jobs.emplace_back([&slab, k0, k1] { slab(k0, k1); });
-  }
-  run_jobs(jobs, threads);
+  for_each_slab(s[2], threads, slab);
 }
 
 }  // namespace
@@ -205,6 +211,29 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
     out.voxels[q] = static_cast<float>(vertex_labels[v]);
   });
   return out;
+}
+
+void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
+                         const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map,
+                         const volume::Volume& atlas_labels, const std::set<int>& volume_labels,
+                         volume::Volume* dseg) {
+  if (dseg->voxels.size() != t1.voxels.size())
+    throw InvalidInputError("painting through the map: the label map and the T1 grids differ");
+  if (volume_labels.empty()) return;
+  const auto& s = t1.geometry.size;
+  const auto slab = [&](int k0, int k1) {
+    for (int k = k0; k < k1; ++k) {
+      for (int j = 0; j < s[1]; ++j) {
+        for (int i = 0; i < s[0]; ++i) {
+          const std::size_t q = t1.index(i, j, k);
+          if (!(t1.voxels[q] >= o.ribbon_low)) continue;
+          const int l = label_at(atlas_labels, map(t1.geometry.to_world(Eigen::Vector3d(i, j, k))));
+          if (l != 0 && volume_labels.count(l) != 0) dseg->voxels[q] = static_cast<float>(l);
+        }
+      }
+    }
+  };
+  for_each_slab(s[2], o.threads, slab);
 }
 
 double ribbon_coverage(const volume::Volume& t1, const mesh::TriangleMesh& surface,

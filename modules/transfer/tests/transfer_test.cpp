@@ -19,6 +19,7 @@
 #include "brainmatch/pipeline/surface_pipeline.h"
 #include "brainmatch/segmentation/segmentation.h"
 #include "brainmatch/testing/phantom_subject.h"
+#include "brainmatch/testing/shapes.h"
 
 using namespace brainmatch;
 namespace fs = std::filesystem;
@@ -142,4 +143,51 @@ TEST(Transfer, LabelSmoothingRemovesIsolatedLabelsAndKeepsRegions) {
     }
   }
   EXPECT_THROW(transfer::smooth_vertex_labels(m, std::vector<int>(3, 1), 1), InvalidInputError);
+}
+
+TEST(Transfer, VolumeLabelsGoThroughTheMapOntoAnObliqueGrid) {
+  // Atlas: 1 mm axis-aligned grid, a ball of radius 10 mm (label 5, a deep nucleus) inside a
+  // ball of radius 20 mm (label 3). Patient: a 1.3 x 1.5 x 1.8 mm grid rotated by 25 degrees,
+  // brain-bright inside 30 mm, already painted 3 inside 20 mm (what the ribbon pass left).
+  // The map moves patient points by +4 mm in x, so the patient's ball sits at x = -4 mm.
+  const Eigen::Vector3d o(0, 0, 0), shift(4, 0, 0);
+  const auto atlas_grid = shapes::oblique_geometry({60, 60, 60}, {1, 1, 1}, Eigen::Matrix3d::Identity(), o);
+  const auto atlas = shapes::sample(atlas_grid, [&](const Eigen::Vector3d& p) {
+    const double r = (p - o).norm();
+    return r < 10 ? 5.0 : (r < 20 ? 3.0 : 0.0);
+  });
+  const auto grid = shapes::oblique_geometry({50, 44, 36}, {1.3, 1.5, 1.8},
+                                             shapes::rotation(25, Eigen::Vector3d(1, 2, 3).normalized()), o);
+  const auto t1 =
+      shapes::sample(grid, [&](const Eigen::Vector3d& p) { return (p - o).norm() < 30 ? 1.0 : 0.0; });
+  volume::Volume dseg =
+      shapes::sample(grid, [&](const Eigen::Vector3d& p) { return (p - o).norm() < 20 ? 3.0 : 0.0; });
+  transfer::PaintOptions po;
+  po.ribbon_low = 0.5;
+  po.ribbon_high = 2.0;
+  po.threads = 2;
+  const auto map = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(x + shift); };
+  transfer::paint_volume_labels(t1, po, map, atlas, {5}, &dseg);
+  int inside = 0, inside_five = 0, outside = 0, outside_kept = 0;
+  for (int k = 0; k < grid.size[2]; ++k)
+    for (int j = 0; j < grid.size[1]; ++j)
+      for (int i = 0; i < grid.size[0]; ++i) {
+        const Eigen::Vector3d p = grid.to_world(Eigen::Vector3d(i, j, k));
+        const double r = (p + shift - o).norm();  // radius of the image in the atlas
+        const float l = dseg.at(i, j, k);
+        if (r < 9.0) {
+          ++inside;
+          inside_five += l == 5.0f ? 1 : 0;
+        } else if (r > 11.0) {  // label 3 is not a volume label: the ribbon's labels (or 0) stay
+          ++outside;
+          outside_kept += l == ((p - o).norm() < 20 ? 3.0f : 0.0f) ? 1 : 0;
+        }
+      }
+  EXPECT_GT(inside, 500);
+  EXPECT_EQ(inside_five, inside);  // every voxel whose image lies in the atlas ball
+  EXPECT_EQ(outside_kept, outside);
+  // Nothing changes without volume labels.
+  volume::Volume again = dseg;
+  transfer::paint_volume_labels(t1, po, map, atlas, {}, &again);
+  EXPECT_EQ(again.voxels, dseg.voxels);
 }

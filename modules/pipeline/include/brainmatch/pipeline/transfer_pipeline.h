@@ -3,6 +3,7 @@
 //! `brainmatch transfer PATIENT --atlas DIR -o OUT` segments the patient, matches its sulcus
 //! graphs to the atlas's coarse to fine, fits the non-rigid map and transfers the labels.
 #include <filesystem>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,9 @@ std::string lut_to_tsv(const std::vector<LutEntry>& lut);
 struct AtlasBuildOptions {
   SegmentJobOptions segment;
   transfer::RibbonSampling sampling;
+  //! Labels that are not cortical (deep nuclei): `transfer` carries them through the dense
+  //! map (transfer::paint_volume_labels) instead of the surface. Each must be in the LUT.
+  std::vector<int> volume_labels;
 };
 
 //! Builds ATLASDIR: the segment outputs of the atlas T1, labels.nii.gz (the label volume on
@@ -51,6 +55,7 @@ struct Atlas {
   volume::Volume labels;
   std::vector<LutEntry> lut;
   double ribbon_coverage = 1.0;  //!< manifest: share of the atlas ribbon its labels cover
+  std::set<int> volume_labels;   //!< manifest: labels painted through the dense map
 };
 
 //! Loads ATLASDIR; a missing file or another format version is an InvalidInputError naming

@@ -3,6 +3,7 @@
 //! surface through the matching's map with class-consistent voting, and painted into the
 //! patient's own cortical ribbon on exactly the patient's voxel grid.
 #include <functional>
+#include <set>
 #include <vector>
 
 #include "brainmatch/matching/deformation.h"
@@ -77,6 +78,15 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
                             const std::vector<int>& vertex_labels, const PaintOptions& options,
                             const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map = nullptr,
                             const volume::Volume* atlas_labels = nullptr);
+
+//! Labels that are not cortical (deep nuclei, declared by the atlas: `volume_labels`) go
+//! through the dense map, not the surface: every voxel of the patient's brain (intensity at
+//! least ribbon_low, whatever the tissue) whose image map(x) lands on an atlas voxel of one
+//! of these labels (nearest voxel) takes it, over what paint_ribbon wrote there.
+void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options,
+                         const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map,
+                         const volume::Volume& atlas_labels, const std::set<int>& volume_labels,
+                         volume::Volume* dseg);
 
 //! The fraction of the ribbon voxels (as paint_ribbon selects them) that `labels`, on the
 //! T1's grid, labels: near 1 for a parcellation of the whole cortex (DKT, AAL), small for
