@@ -20,6 +20,7 @@
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/render/render.h"
 #include "brainmatch/volume/io.h"
+#include "brainmatch/volume/slice_check.h"
 #include "gifti_arrays.h"
 
 namespace brainmatch::pipeline {
@@ -330,6 +331,14 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   r.dseg = r.gated ? transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint, carry, &atlas.labels)
                    : transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint);
   transfer::paint_volume_labels(t1, paint, carry, atlas.labels, atlas.volume_labels, &r.dseg);
+  if (o.segment.pictures) {
+    std::map<int, std::array<std::uint8_t, 3>> colour;
+    for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
+    r.label_slices = volume::render_label_slices(t1, r.dseg, [&colour](int l) {
+      const auto it = colour.find(l);
+      return it == colour.end() ? std::array<std::uint8_t, 3>{255, 255, 255} : it->second;
+    });
+  }
   timer.end();
   r.stage_seconds = timer.stages();
 }
@@ -416,6 +425,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
     ro.width = 640;
     ro.height = 520;
     ro.supersample = 1;
+    write_png(dir / "qc" / "labels-slices.png", r.label_slices);
     write_png(dir / "qc" / "level-0-atlas-labels.png",
               render::render_views(r.patient.surface.hierarchy.levels[0].mesh, colours,
                                    {render::View::kLeft, render::View::kRight, render::View::kTop}, ro));

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 namespace brainmatch::volume {
 
@@ -34,75 +36,122 @@ void dominant_axes(const VolumeGeometry& g, int axis_of_world[3], int sign_of_wo
   }
 }
 
-}  // namespace
+// One of the three slice views: its place in the picture and, per pixel (row-major), the
+// continuous voxel index it shows.
+struct SliceView {
+  int x0 = 0, width = 0, height = 0;
+  std::vector<Eigen::Vector3d> ijk;
+};
 
-RgbImage render_isovalue_check(const Volume& volume, double iso, int zoom) {
-  const auto& g = volume.geometry;
+// Axial, coronal and sagittal views through voxel `centre` (see render_isovalue_check for
+// the orientation), each voxel `zoom` x `zoom` pixels, side by side with a gap; *width and
+// *height receive the picture's size.
+std::vector<SliceView> slice_views(const VolumeGeometry& g, const int centre[3], int zoom, int* width,
+                                   int* height) {
   int axis_of_world[3] = {-1, -1, -1}, sign_of_world[3] = {1, 1, 1};
   dominant_axes(g, axis_of_world, sign_of_world);
-  // Centre of the voxels above the isovalue, as the slice position.
+  // Views: (horizontal world axis, vertical world axis, fixed world axis).
+  const int views[3][3] = {{0, 1, 2}, {0, 2, 1}, {1, 2, 0}};
+  std::vector<SliceView> out(3);
+  int x0 = 0;
+  *height = 0;
+  for (int v = 0; v < 3; ++v) {
+    const int ha = axis_of_world[views[v][0]], va = axis_of_world[views[v][1]],
+              fa = axis_of_world[views[v][2]];
+    const int hs = sign_of_world[views[v][0]], vs = sign_of_world[views[v][1]];
+    SliceView& s = out[v];
+    s.x0 = x0;
+    s.width = g.size[ha] * zoom;
+    s.height = g.size[va] * zoom;
+    s.ijk.resize(static_cast<std::size_t>(s.width) * s.height);
+    const int nu = g.size[ha], nw = g.size[va];
+    for (int py = 0; py < s.height; ++py) {
+      for (int px = 0; px < s.width; ++px) {
+        // Continuous voxel coordinates along the two in-plane axes (pixel centres).
+        double u = (px + 0.5) / zoom - 0.5, w = (py + 0.5) / zoom - 0.5;
+        if (hs < 0) u = nu - 1 - u;  // world axis increases to the right
+        if (vs > 0) w = nw - 1 - w;  // world axis increases upwards
+        Eigen::Vector3d ijk;
+        ijk[ha] = std::clamp(u, 0.0, nu - 1.0);
+        ijk[va] = std::clamp(w, 0.0, nw - 1.0);
+        ijk[fa] = std::clamp(centre[fa], 0, g.size[fa] - 1);
+        s.ijk[static_cast<std::size_t>(py) * s.width + px] = ijk;
+      }
+    }
+    x0 += s.width + 2 * zoom;
+    *height = std::max(*height, s.height);
+  }
+  *width = out[2].x0 + out[2].width;
+  return out;
+}
+
+// Trilinear interpolation at a continuous voxel index inside the grid.
+double interpolate(const Volume& v, const Eigen::Vector3d& ijk) {
+  const auto& s = v.geometry.size;
+  int i0[3];
+  double f[3];
+  for (int a = 0; a < 3; ++a) {
+    i0[a] = std::min(static_cast<int>(ijk[a]), std::max(0, s[a] - 2));
+    f[a] = s[a] > 1 ? ijk[a] - i0[a] : 0.0;
+  }
+  double val = 0;
+  for (int c = 0; c < 8; ++c) {
+    const int i = std::min(i0[0] + (c & 1), s[0] - 1), j = std::min(i0[1] + ((c >> 1) & 1), s[1] - 1),
+              k = std::min(i0[2] + ((c >> 2) & 1), s[2] - 1);
+    const double w =
+        ((c & 1) ? f[0] : 1 - f[0]) * (((c >> 1) & 1) ? f[1] : 1 - f[1]) * (((c >> 2) & 1) ? f[2] : 1 - f[2]);
+    if (w != 0) val += w * v.at(i, j, k);
+  }
+  return val;
+}
+
+// The grey window: the minimum to the 99.5th percentile of the voxels.
+std::pair<float, float> grey_window(const Volume& volume) {
+  const float lo = *std::min_element(volume.voxels.begin(), volume.voxels.end());
+  std::vector<float> sorted(volume.voxels);
+  const auto p = static_cast<long>(0.995 * static_cast<double>(sorted.size() - 1));
+  std::nth_element(sorted.begin(), sorted.begin() + p, sorted.end());
+  return {lo, std::max(sorted[p], lo + 1e-6f)};
+}
+
+std::uint8_t grey_of(double value, std::pair<float, float> window) {
+  const double t = std::clamp((value - window.first) / (window.second - window.first), 0.0, 1.0);
+  return static_cast<std::uint8_t>(std::lround(255 * t));
+}
+
+// The voxel centre of the voxels `inside` selects, or the grid centre when none does.
+template <typename Inside>
+void centre_of(const VolumeGeometry& g, Inside inside, int centre[3]) {
   double c[3] = {0, 0, 0};
   double n = 0;
   for (int k = 0; k < g.size[2]; ++k)
     for (int j = 0; j < g.size[1]; ++j)
       for (int i = 0; i < g.size[0]; ++i)
-        if (volume.at(i, j, k) > iso) {
+        if (inside(i, j, k)) {
           c[0] += i;
           c[1] += j;
           c[2] += k;
           n += 1;
         }
-  int centre[3];
   for (int a = 0; a < 3; ++a) centre[a] = n > 0 ? static_cast<int>(std::lround(c[a] / n)) : g.size[a] / 2;
-  float lo = *std::min_element(volume.voxels.begin(), volume.voxels.end());
-  float hi = *std::max_element(volume.voxels.begin(), volume.voxels.end());
-  {
-    std::vector<float> sorted(volume.voxels);
-    const auto p = static_cast<long>(0.995 * static_cast<double>(sorted.size() - 1));
-    std::nth_element(sorted.begin(), sorted.begin() + p, sorted.end());
-    hi = std::max(sorted[p], lo + 1e-6f);
-  }
-  // Views: (horizontal world axis, vertical world axis, fixed world axis).
-  const int views[3][3] = {{0, 1, 2}, {0, 2, 1}, {1, 2, 0}};
-  int widths[3], heights[3];
-  for (int v = 0; v < 3; ++v) {
-    widths[v] = g.size[axis_of_world[views[v][0]]] * zoom;
-    heights[v] = g.size[axis_of_world[views[v][1]]] * zoom;
-  }
-  const int width = widths[0] + widths[1] + widths[2] + 4 * zoom;
-  const int height = std::max({heights[0], heights[1], heights[2]});
+}
+
+}  // namespace
+
+RgbImage render_isovalue_check(const Volume& volume, double iso, int zoom) {
+  const auto& g = volume.geometry;
+  int centre[3];  // of the voxels above the isovalue, as the slice position
+  centre_of(
+      g, [&](int i, int j, int k) { return volume.at(i, j, k) > iso; }, centre);
+  const auto window = grey_window(volume);
+  int width = 0, height = 0;
+  const auto views = slice_views(g, centre, zoom, &width, &height);
   RgbImage img(width, height);
-  int x0 = 0;
-  for (int v = 0; v < 3; ++v) {
-    const int ha = axis_of_world[views[v][0]], va = axis_of_world[views[v][1]],
-              fa = axis_of_world[views[v][2]];
-    const int hs = sign_of_world[views[v][0]], vs = sign_of_world[views[v][1]];
-    const int W = widths[v], H = heights[v];
-    std::vector<float> sample(static_cast<std::size_t>(W) * H);
-    for (int py = 0; py < H; ++py) {
-      for (int px = 0; px < W; ++px) {
-        // Continuous voxel coordinates along the two in-plane axes (pixel centres).
-        double u = (px + 0.5) / zoom - 0.5, w = (py + 0.5) / zoom - 0.5;
-        const int nu = g.size[ha], nw = g.size[va];
-        if (hs < 0) u = nu - 1 - u;  // world axis increases to the right
-        if (vs > 0) w = nw - 1 - w;  // world axis increases upwards
-        u = std::clamp(u, 0.0, nu - 1.0);
-        w = std::clamp(w, 0.0, nw - 1.0);
-        const int u0 = std::min(static_cast<int>(u), nu - 2 < 0 ? 0 : nu - 2);
-        const int w0 = std::min(static_cast<int>(w), nw - 2 < 0 ? 0 : nw - 2);
-        const double fu = u - u0, fw = w - w0;
-        auto at = [&](int uu, int ww) {
-          int ijk[3];
-          ijk[ha] = std::min(uu, nu - 1);
-          ijk[va] = std::min(ww, nw - 1);
-          ijk[fa] = std::clamp(centre[fa], 0, g.size[fa] - 1);
-          return static_cast<double>(volume.at(ijk[0], ijk[1], ijk[2]));
-        };
-        const double val = (1 - fu) * (1 - fw) * at(u0, w0) + fu * (1 - fw) * at(u0 + 1, w0) +
-                           (1 - fu) * fw * at(u0, w0 + 1) + fu * fw * at(u0 + 1, w0 + 1);
-        sample[static_cast<std::size_t>(py) * W + px] = static_cast<float>(val);
-      }
-    }
+  for (const auto& view : views) {
+    const int W = view.width, H = view.height;
+    std::vector<float> sample(view.ijk.size());
+    for (std::size_t p = 0; p < sample.size(); ++p)
+      sample[p] = static_cast<float>(interpolate(volume, view.ijk[p]));
     for (int py = 0; py < H; ++py) {
       for (int px = 0; px < W; ++px) {
         const float s = sample[static_cast<std::size_t>(py) * W + px];
@@ -111,15 +160,46 @@ RgbImage render_isovalue_check(const Volume& volume, double iso, int zoom) {
         if (px + 1 < W) edge = edge || ((sample[static_cast<std::size_t>(py) * W + px + 1] > iso) != in);
         if (py + 1 < H) edge = edge || ((sample[static_cast<std::size_t>(py + 1) * W + px] > iso) != in);
         if (edge) {
-          img.set(x0 + px, py, 255, 0, 0);
+          img.set(view.x0 + px, py, 255, 0, 0);
         } else {
-          const double t = std::clamp((s - lo) / (hi - lo), 0.0f, 1.0f);
-          const auto grey = static_cast<std::uint8_t>(std::lround(255 * t));
-          img.set(x0 + px, py, grey, grey, grey);
+          const auto grey = grey_of(s, window);
+          img.set(view.x0 + px, py, grey, grey, grey);
         }
       }
     }
-    x0 += W + 2 * zoom;
+  }
+  return img;
+}
+
+RgbImage render_label_slices(const Volume& image, const Volume& labels,
+                             const std::function<std::array<std::uint8_t, 3>(int)>& colour_of, int zoom,
+                             double opacity) {
+  const auto& g = image.geometry;
+  int centre[3];  // of the labelled voxels
+  centre_of(
+      g, [&](int i, int j, int k) { return labels.at(i, j, k) != 0.0f; }, centre);
+  const auto window = grey_window(image);
+  int width = 0, height = 0;
+  const auto views = slice_views(g, centre, zoom, &width, &height);
+  RgbImage img(width, height);
+  for (const auto& view : views) {
+    for (int py = 0; py < view.height; ++py) {
+      for (int px = 0; px < view.width; ++px) {
+        const Eigen::Vector3d& ijk = view.ijk[static_cast<std::size_t>(py) * view.width + px];
+        const double grey = grey_of(interpolate(image, ijk), window);
+        const int l = static_cast<int>(std::lround(labels.at(static_cast<int>(std::lround(ijk[0])),
+                                                             static_cast<int>(std::lround(ijk[1])),
+                                                             static_cast<int>(std::lround(ijk[2])))));
+        std::array<double, 3> rgb{grey, grey, grey};
+        if (l != 0) {
+          const auto c = colour_of(l);
+          for (int a = 0; a < 3; ++a) rgb[a] = (1 - opacity) * grey + opacity * c[a];
+        }
+        img.set(view.x0 + px, py, static_cast<std::uint8_t>(std::lround(rgb[0])),
+                static_cast<std::uint8_t>(std::lround(rgb[1])),
+                static_cast<std::uint8_t>(std::lround(rgb[2])));
+      }
+    }
   }
   return img;
 }

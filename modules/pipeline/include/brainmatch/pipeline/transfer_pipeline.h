@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "brainmatch/core/png.h"
 #include "brainmatch/matching/alignment.h"
 #include "brainmatch/matching/deformation.h"
 #include "brainmatch/matching/graph_match.h"
@@ -81,6 +82,7 @@ struct TransferResult {
   matching::DeformationGraph map;
   std::vector<int> vertex_labels;  //!< patient level 0
   volume::Volume dseg;             //!< on the patient's grid
+  RgbImage label_slices;           //!< dseg over three slices of the T1 (when pictures are on)
   bool gated = false;              //!< painting limited to the atlas label extent
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
