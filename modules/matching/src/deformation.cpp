@@ -254,6 +254,11 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
                                  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& landmarks,
                                  const DeformationOptions& o) {
   o.validate();
+  for (const ClassedPoints* p : {&moving, &fixed}) {
+    if (p->normals.size() != p->points.size() || p->cls.size() != p->points.size() ||
+        (!p->group.empty() && p->group.size() != p->points.size()))
+      throw InvalidInputError("deformation: normals, classes and groups must be given per point");
+  }
   std::vector<Eigen::Vector3d> y(moving.points.size());
   for (std::size_t i = 0; i < y.size(); ++i) y[i] = pre.apply(moving.points[i]);
   DeformationGraph graph(pre, spaced_sample(y, o.node_spacing_mm), o.neighbours);

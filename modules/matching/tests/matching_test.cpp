@@ -338,4 +338,8 @@ TEST(Deformation, SulcusGroupsComeFromTheMatchedSulci) {
   EXPECT_EQ(fixed.group, (std::vector<int>{7, -1, 2, -1}));
   EXPECT_THROW(matching::assign_sulcus_groups({1, 2}, {7, 7, 2, 0}, match, &moving, &fixed),
                InvalidInputError);
+  // Groups (or classes, or normals) that are not one per point are refused.
+  auto spheres = two_spheres(0, true);
+  spheres.group.pop_back();
+  EXPECT_THROW(matching::fit_deformation(spheres, two_spheres(6, true), {}, {}), InvalidInputError);
 }
