@@ -425,7 +425,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
     ro.width = 640;
     ro.height = 520;
     ro.supersample = 1;
-    write_png(dir / "qc" / "labels-slices.png", r.label_slices);
+    if (r.label_slices.width > 0) write_png(dir / "qc" / "labels-slices.png", r.label_slices);
     write_png(dir / "qc" / "level-0-atlas-labels.png",
               render::render_views(r.patient.surface.hierarchy.levels[0].mesh, colours,
                                    {render::View::kLeft, render::View::kRight, render::View::kTop}, ro));
@@ -465,6 +465,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
               {"reverse_pair_weight", o.deformation.reverse_weight},
               {"sulcus_consistent_pairs", o.sulcus_pairs},
               {"function_tolerance", o.deformation.function_tolerance}}},
+            {"volume_labels_through_the_map", atlas.volume_labels},
             {"surface_vote_neighbours", r.gated ? o.surface.neighbours : o.surface.parcellation_neighbours},
             {"surface_label_smoothing_passes", o.surface.smoothing_passes},
             {"timings_seconds", times}};
