@@ -105,10 +105,15 @@ double interpolate(const Volume& v, const Eigen::Vector3d& ijk) {
   return val;
 }
 
-// The grey window: the minimum to the 99.5th percentile of the voxels.
+// The grey window: the minimum to the 99.5th percentile of the voxels above it (the
+// background of a skull-stripped image would otherwise push the percentile into the white
+// matter and saturate it).
 std::pair<float, float> grey_window(const Volume& volume) {
   const float lo = *std::min_element(volume.voxels.begin(), volume.voxels.end());
-  std::vector<float> sorted(volume.voxels);
+  std::vector<float> sorted;
+  for (float v : volume.voxels)
+    if (v > lo) sorted.push_back(v);
+  if (sorted.empty()) return {lo, lo + 1e-6f};
   const auto p = static_cast<long>(0.995 * static_cast<double>(sorted.size() - 1));
   std::nth_element(sorted.begin(), sorted.begin() + p, sorted.end());
   return {lo, std::max(sorted[p], lo + 1e-6f)};
