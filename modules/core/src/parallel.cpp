@@ -35,4 +35,14 @@ void run_jobs(const std::vector<std::function<void()>>& jobs, int threads) {
   }
 }
 
+void run_ranges(long long n, int pieces, int threads,
+                const std::function<void(long long, long long)>& range) {
+  std::vector<std::function<void()>> jobs;
+  for (int b = 0; b < pieces; ++b) {
+    const long long begin = n * b / pieces, end = n * (b + 1) / pieces;
+    if (end > begin) jobs.emplace_back([&range, begin, end] { range(begin, end); });
+  }
+  run_jobs(jobs, threads);
+}
+
 }  // namespace brainmatch

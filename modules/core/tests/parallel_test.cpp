@@ -47,3 +47,16 @@ TEST(WorkerCount, ZeroMeansAtLeastOne) {
 
 }  // namespace
 }  // namespace brainmatch
+
+TEST(Parallel, RangesCoverEveryIndexOnce) {
+  for (const long long n : {0LL, 3LL, 16LL, 1001LL}) {
+    for (const int pieces : {1, 7, 16}) {
+      std::vector<int> hits(static_cast<std::size_t>(n), 0);
+      brainmatch::run_ranges(n, pieces, 2, [&](long long begin, long long end) {
+        EXPECT_LT(begin, end);
+        for (long long i = begin; i < end; ++i) ++hits[static_cast<std::size_t>(i)];
+      });
+      for (int h : hits) EXPECT_EQ(h, 1) << "n " << n << " pieces " << pieces;
+    }
+  }
+}

@@ -141,27 +141,14 @@ std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
       out[v] = best;
     }
   };
-  const std::size_t n = patient.vertices.size(), chunk = 8192;
-  std::vector<std::function<void()>> jobs;
-  for (std::size_t v0 = 0; v0 < n; v0 += chunk)
-    jobs.emplace_back([&vote, v0, n] { vote(v0, std::min(n, v0 + chunk)); });
-  run_jobs(jobs, o.threads);
+  run_ranges(static_cast<long long>(patient.vertices.size()), 32, o.threads,
+             [&vote](long long v0, long long v1) {
+               vote(static_cast<std::size_t>(v0), static_cast<std::size_t>(v1));
+             });
   return smooth_vertex_labels(patient, std::move(out), o.smoothing_passes);
 }
 
 namespace {
-
-// Runs slab(k0, k1) over 16 slabs of [0, nz) on up to `threads` threads.
-void for_each_slab(int nz, int threads, const std::function<void(int, int)>& slab) {
-  const int slabs = 16;
-  std::vector<std::function<void()>> jobs;
-  for (int b = 0; b < slabs; ++b) {
-    const int k0 = static_cast<int>(static_cast<long long>(nz) * b / slabs);
-    const int k1 = static_cast<int>(static_cast<long long>(nz) * (b + 1) / slabs);
-    if (k1 > k0) jobs.emplace_back([&slab, k0, k1] { slab(k0, k1); });
-  }
-  run_jobs(jobs, threads);
-}
 
 // Visits the ribbon voxels of `t1` (see paint_ribbon) with their flat index, world position
 // and nearest surface vertex, slab by slab on up to `threads` threads: `visit` is called
@@ -191,7 +178,8 @@ void for_each_ribbon_voxel(const volume::Volume& t1, const mesh::TriangleMesh& s
       }
     }
   };
-  for_each_slab(s[2], threads, slab);
+  run_ranges(s[2], 16, threads,
+             [&slab](long long k0, long long k1) { slab(static_cast<int>(k0), static_cast<int>(k1)); });
 }
 
 }  // namespace
@@ -233,7 +221,8 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
       }
     }
   };
-  for_each_slab(s[2], o.threads, slab);
+  run_ranges(s[2], 16, o.threads,
+             [&slab](long long k0, long long k1) { slab(static_cast<int>(k0), static_cast<int>(k1)); });
 }
 
 double ribbon_coverage(const volume::Volume& t1, const mesh::TriangleMesh& surface,

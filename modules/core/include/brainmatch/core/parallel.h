@@ -14,4 +14,8 @@ int worker_count(int threads);
 //! rethrows the exception of the first failed job in job order, if any.
 void run_jobs(const std::vector<std::function<void()>>& jobs, int threads);
 
+//! Splits [0, n) into `pieces` contiguous ranges and runs range(begin, end) for each as a
+//! job of run_jobs: for loops whose iterations each write only their own results.
+void run_ranges(long long n, int pieces, int threads, const std::function<void(long long, long long)>& range);
+
 }  // namespace brainmatch
