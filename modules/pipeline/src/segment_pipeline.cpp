@@ -1,5 +1,6 @@
 #include "brainmatch/pipeline/segment_pipeline.h"
 
+#include <chrono>
 #include <condition_variable>
 #include <exception>
 #include <fstream>
@@ -112,15 +113,33 @@ fs::path picture_path(const fs::path& dir, std::size_t k, const char* what) {
   return dir / "qc" / ("level-" + std::to_string(k) + "-" + what + ".png");
 }
 
+// A level's surface rasterised for its pictures, kept with the level it refers to: the
+// classes picture is drawn from it as soon as the level is built, the sulci picture once the
+// segmentation is done.
+struct LevelRaster {
+  std::shared_ptr<const hierarchy::HierarchyLevel> level;
+  render::Rasterisation raster;
+};
+using LevelRasters = std::vector<std::unique_ptr<LevelRaster>>;  // per level; null: none kept
+
+std::unique_ptr<LevelRaster> rasterise_level(std::shared_ptr<const hierarchy::HierarchyLevel> level) {
+  const mesh::TriangleMesh& m = level->mesh;
+  return std::make_unique<LevelRaster>(
+      LevelRaster{std::move(level), render::Rasterisation(m, picture_views(), picture_options(m))});
+}
+
 // qc/level-K-classes.png, encoded: the Table 1 classes.
-std::string encode_classes_picture(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
-  return encode_png(render::render_views(m, class_colours(c), picture_views(), picture_options(m)));
+std::string encode_classes_picture(const LevelRaster& r, const curvature::Curvature& c) {
+  const render::Picture classes{class_colours(c), picture_options(r.level->mesh), nullptr};
+  return encode_png(r.raster.render({classes}).front());
 }
 
 // The sulci picture of level k (and its classes picture unless `classes_too` is false): one
-// rasterisation per view, shaded per picture (the same bytes as rendering each alone).
+// rasterisation per view (`raster` when given, which must be of `m`), shaded per picture (the
+// same bytes as rendering each alone).
 void write_pictures(const fs::path& dir, std::size_t k, const mesh::TriangleMesh& m,
-                    const segmentation::LevelSegmentation& seg, bool classes_too) {
+                    const segmentation::LevelSegmentation& seg, bool classes_too,
+                    const render::Rasterisation* raster) {
   const render::RenderOptions o = picture_options(m);
   // Sulci coloured by id on grey, gyri in a light tone; the graph on top.
   std::vector<render::Rgb> colours(static_cast<std::size_t>(m.vertex_count()));
@@ -148,7 +167,8 @@ void write_pictures(const fs::path& dir, std::size_t k, const mesh::TriangleMesh
   with_graph.occluded_graph_opacity = 0.35;
   std::vector<render::Picture> wanted{render::Picture{colours, with_graph, &g}};
   if (classes_too) wanted.push_back(render::Picture{class_colours(seg.curvature), o, nullptr});
-  const auto pictures = render::render_pictures(m, picture_views(), wanted);
+  const auto pictures =
+      raster != nullptr ? raster->render(wanted) : render::render_pictures(m, picture_views(), wanted);
   write_png(picture_path(dir, k, "sulci"), pictures[0]);
   if (classes_too) write_png(picture_path(dir, k, "classes"), pictures[1]);
 }
@@ -228,7 +248,8 @@ namespace {
 
 // write_segment_outputs(); the files `encoded` (when not null) holds are written as they are.
 void write_segment_files(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
-                         const std::string& command_line, const EncodedFiles* encoded) {
+                         const std::string& command_line, const EncodedFiles* encoded,
+                         const LevelRasters* rasters) {
   Stopwatch watch;
   const auto& levels = r.segmentation.levels;
   // Every file of a level is a job of its own, on up to `threads` threads, the longest
@@ -243,7 +264,9 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
                                            : EncodedFiles::const_iterator{};
         const bool classes_done = encoded != nullptr && it != encoded->end();
         if (classes_done) write_file_atomically(it->first, it->second);
-        write_pictures(dir, k, surface.hierarchy.levels[k].mesh, levels[k], !classes_done);
+        const LevelRaster* kept = rasters != nullptr && k < rasters->size() ? (*rasters)[k].get() : nullptr;
+        write_pictures(dir, k, surface.hierarchy.levels[k].mesh, levels[k], !classes_done,
+                       kept != nullptr ? &kept->raster : nullptr);
       } catch (const std::exception& e) {
         throw IoError(std::string("qc pictures: ") + e.what());
       }
@@ -306,13 +329,16 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
 
 void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
                            const std::string& command_line) {
-  write_segment_files(dir, r, o, command_line, nullptr);
+  write_segment_files(dir, r, o, command_line, nullptr, nullptr);
 }
 
 namespace {
 
 // One background thread that runs submitted jobs, the lowest priority value first, then in
-// submission order. close() waits for every job and rethrows the first error.
+// submission order. The owner's thread helps rather than wait: help_until() runs the queued
+// jobs of the most urgent priorities while a result it needs is not ready, and close() runs
+// what is left alongside the background thread, then rethrows the first error. Every job
+// writes only its own slots, so which thread runs it does not change a byte.
 class Background {
  public:
   Background() : thread_([this] { loop(); }) {}
@@ -331,7 +357,20 @@ class Background {
     }
     wake_.notify_one();
   }
+  //! Runs queued jobs of priority <= `max_priority` on this thread until `result` is ready;
+  //! when none is queued, the job `result` waits for is running on the background thread.
+  void help_until(const std::future<void>& result, int max_priority) {
+    while (result.wait_for(std::chrono::seconds(0)) != std::future_status::ready) {
+      std::function<void()> job = take(max_priority);
+      if (!job) {
+        result.wait();
+        return;
+      }
+      run(job);
+    }
+  }
   void close() {
+    while (std::function<void()> job = take(std::numeric_limits<int>::max())) run(job);
     {
       const std::lock_guard<std::mutex> lock(mutex_);
       closed_ = true;
@@ -342,6 +381,22 @@ class Background {
   }
 
  private:
+  // The first queued job of priority <= max_priority, removed from the queue; empty if none.
+  std::function<void()> take(int max_priority) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (queue_.empty() || queue_.begin()->first.first > max_priority) return {};
+    std::function<void()> job = std::move(queue_.begin()->second);
+    queue_.erase(queue_.begin());
+    return job;
+  }
+  void run(const std::function<void()>& job) {
+    try {
+      job();  // every job runs, also after an error: a job may own a promise
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      if (!error_) error_ = std::current_exception();
+    }
+  }
   void loop() {
     for (;;) {
       std::function<void()> job;
@@ -352,11 +407,7 @@ class Background {
         job = std::move(queue_.begin()->second);
         queue_.erase(queue_.begin());
       }
-      try {
-        job();  // every job runs, also after an error: a job may own a promise
-      } catch (...) {
-        if (!error_) error_ = std::current_exception();
-      }
+      run(job);
     }
   }
   std::mutex mutex_;
@@ -364,8 +415,8 @@ class Background {
   std::map<std::pair<int, long>, std::function<void()>> queue_;
   long next_ = 0;
   bool closed_ = false;
-  std::exception_ptr error_;
-  std::thread thread_;  // last: starts once the members above exist
+  std::exception_ptr error_;  // under mutex_ while jobs run; read after the join
+  std::thread thread_;        // last: starts once the members above exist
 };
 
 }  // namespace
@@ -382,10 +433,12 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
   // A second thread works on each hierarchy level as soon as it is built, while the coarser
   // levels are: its curvature first (the segmentation waits for those), then, encoded into
   // memory (nothing is written before the segmentation is done), its surf/ files, its
-  // classes and shape files and its classes picture. Each job reads a copy of its level, so
+  // classes and shape files and its classes picture, whose rasterisation is kept for the
+  // sulci picture drawn after the segmentation. Each job reads a copy of its level, so
   // nothing it reads can go away under it, and writes only its own slots.
   const std::size_t levels = options.surface.hierarchy.fractions.size();
-  EncodedFiles encoded;  // filled by the background thread only, read after it is closed
+  EncodedFiles encoded;          // filled by the background thread only, read after it is closed
+  LevelRasters rasters(levels);  // likewise
   const auto store = [&](fs::path path, std::string bytes) { encoded[std::move(path)] = std::move(bytes); };
   std::vector<curvature::Curvature> curvatures(levels);
   std::vector<std::promise<void>> ready(levels);
@@ -413,14 +466,20 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
       store(ancestor_map_path(dir, k), mesh::encode_gifti(ancestor_map_gifti(*level, k)));
       store(classes_path(dir, k), mesh::encode_gifti(classes_gifti(*c)));
       store(shape_path(dir, k), mesh::encode_gifti(shape_gifti(*c)));
-      if (pictures) store(picture_path(dir, k, "classes"), encode_classes_picture(level->mesh, *c));
+      if (pictures) {
+        rasters[k] = rasterise_level(level);
+        store(picture_path(dir, k, "classes"), encode_classes_picture(*rasters[k], *c));
+      }
     });
   };
   r.surface = run_surface(image, options.surface, nullptr, nullptr, on_level);
-  for (auto& done : curvature_done) done.get();
+  for (auto& done : curvature_done) {
+    background.help_until(done, 0);  // priority 0: the curvatures
+    done.get();
+  }
   segment_surfaces(r, options, std::move(curvatures));
   background.close();
-  write_segment_files(dir, r, options, command_line, &encoded);
+  write_segment_files(dir, r, options, command_line, &encoded, &rasters);
   return r;
 }
 

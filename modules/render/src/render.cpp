@@ -111,8 +111,8 @@ Box scene_box(const mesh::TriangleMesh& mesh, const GraphOverlay* graph) {
   return bounding_box(graph->nodes);
 }
 
-void check_inputs(const mesh::TriangleMesh& mesh, const std::vector<Rgb>& colours,
-                  const RenderOptions& options, const GraphOverlay* graph) {
+void check_picture(const mesh::TriangleMesh& mesh, const std::vector<Rgb>& colours,
+                   const RenderOptions& options, const GraphOverlay* graph) {
   options.validate();
   if (graph != nullptr) graph->validate();
   if (!colours.empty() && colours.size() != mesh.vertices.size()) {
@@ -120,6 +120,9 @@ void check_inputs(const mesh::TriangleMesh& mesh, const std::vector<Rgb>& colour
                             std::to_string(mesh.vertices.size()) +
                             " vertices (give one per vertex, or none)");
   }
+}
+
+void check_mesh(const mesh::TriangleMesh& mesh) {
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
     if (!mesh.vertices[i].allFinite()) {
       throw InvalidInputError("render: vertex " + std::to_string(i) + " is not finite");
@@ -136,11 +139,18 @@ void check_inputs(const mesh::TriangleMesh& mesh, const std::vector<Rgb>& colour
   }
 }
 
-// Per-call data shared by all views and pictures.
+// Data shared by all views and pictures of one rasterisation.
 struct Scene {
   const mesh::TriangleMesh& mesh;
   std::vector<Eigen::Vector3d> normals;  // unit vertex normals (Gouraud only)
 };
+
+bool same_surface_options(const RenderOptions& o, const RenderOptions& first) {
+  return o.width == first.width && o.height == first.height && o.background == first.background &&
+         o.margin_fraction == first.margin_fraction && o.flat_shading == first.flat_shading &&
+         o.ambient == first.ambient && o.supersample == first.supersample &&
+         o.cull_back_faces == first.cull_back_faces;
+}
 
 std::vector<Eigen::Vector3d> vertex_normals(const mesh::TriangleMesh& mesh) {
   std::vector<Eigen::Vector3d> normals(mesh.vertices.size(), Eigen::Vector3d::Zero());
@@ -176,21 +186,24 @@ struct Coverage {
   int h = 0;
   std::vector<float> depth;
   std::vector<int> face;
-  std::vector<ScreenVertex> sv;  // the mesh's vertices in this view
 };
+
+// The mesh's vertices in one view at the coverage's (supersampled) resolution; cheap next to
+// the rasterisation, so kept only while a view is drawn.
+using ScreenVertices = std::vector<ScreenVertex>;
 
 // A picture being drawn: colour bytes per sample over the surface's depth buffer.
 struct Frame {
   int w = 0;
   int h = 0;
   std::vector<std::uint8_t> rgb;
-  const std::vector<float>& depth;
+  const std::vector<float>* depth = nullptr;  // the coverage's
 
-  explicit Frame(const Coverage& coverage) : depth(coverage.depth) {}
   // Sized like the coverage and filled with the background (the buffer is reused).
   void clear(const Coverage& coverage, Rgb bg) {
     w = coverage.w;
     h = coverage.h;
+    depth = &coverage.depth;
     rgb.resize(static_cast<std::size_t>(w) * h * 3);
     for (std::size_t i = 0; i < rgb.size(); i += 3) {
       rgb[i] = bg.r;
@@ -225,8 +238,8 @@ struct ScreenFace {
   bool back_facing;
 };
 
-ScreenFace screen_face(const Coverage& c, const std::array<int, 3>& face) {
-  ScreenFace s{face, {&c.sv[face[0]], &c.sv[face[1]], &c.sv[face[2]]}, 0, false};
+ScreenFace screen_face(const ScreenVertices& sv, const std::array<int, 3>& face) {
+  ScreenFace s{face, {&sv[face[0]], &sv[face[1]], &sv[face[2]]}, 0, false};
   const ScreenVertex *v0 = s.v[0], *v1 = s.v[1], *v2 = s.v[2];
   s.area = (v1->x - v0->x) * (v2->y - v0->y) - (v1->y - v0->y) * (v2->x - v0->x);
   // With y down, faces that are counter-clockwise seen from the camera have negative area.
@@ -248,30 +261,35 @@ std::int64_t edge_at(const ScreenFace& s, int e, std::int64_t i, std::int64_t j)
   return (b->x - a->x) * (py - a->y) - (b->y - a->y) * (px - a->x);
 }
 
-// Fills `cov` (its buffers are reused from view to view: fresh pages cost more than refilling).
-void rasterise_surface(const mesh::TriangleMesh& mesh, const Projection& proj, const RenderOptions& o,
+// Fills `sv` (its buffer is reused from view to view).
+void project_vertices(const mesh::TriangleMesh& mesh, const Projection& proj, const RenderOptions& o,
+                      ScreenVertices& sv) {
+  const double s = proj.pixels_per_mm * o.supersample;
+  const double cx = 0.5 * o.width * o.supersample;
+  const double cy = 0.5 * o.height * o.supersample;
+  sv.resize(mesh.vertices.size());
+  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
+    const Eigen::Vector3d d = mesh.vertices[i] - proj.centre;
+    const double x = cx + s * d.dot(proj.right);
+    const double y = cy - s * d.dot(proj.up);
+    sv[i].x = std::llround(x * kSubpixel);
+    sv[i].y = std::llround(y * kSubpixel);
+    sv[i].z = d.dot(proj.forward);
+  }
+}
+
+// Fills `cov` from the vertices `sv` projected in its view.
+void rasterise_surface(const mesh::TriangleMesh& mesh, const ScreenVertices& sv, const RenderOptions& o,
                        Coverage& cov) {
   cov.w = o.width * o.supersample;
   cov.h = o.height * o.supersample;
   cov.depth.assign(static_cast<std::size_t>(cov.w) * cov.h, std::numeric_limits<float>::infinity());
   cov.face.assign(cov.depth.size(), -1);
-  const double s = proj.pixels_per_mm * o.supersample;
-  const double cx = 0.5 * cov.w;
-  const double cy = 0.5 * cov.h;
-  cov.sv.resize(mesh.vertices.size());
-  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
-    const Eigen::Vector3d d = mesh.vertices[i] - proj.centre;
-    const double x = cx + s * d.dot(proj.right);
-    const double y = cy - s * d.dot(proj.up);
-    cov.sv[i].x = std::llround(x * kSubpixel);
-    cov.sv[i].y = std::llround(y * kSubpixel);
-    cov.sv[i].z = d.dot(proj.forward);
-  }
 
   const std::int64_t max_x = cov.w - 1;
   const std::int64_t max_y = cov.h - 1;
   for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
-    const ScreenFace sf = screen_face(cov, mesh.faces[f]);
+    const ScreenFace sf = screen_face(sv, mesh.faces[f]);
     if (sf.area == 0) continue;
     if (sf.back_facing && o.cull_back_faces) continue;
     const ScreenVertex *v0 = sf.v[0], *v1 = sf.v[1], *v2 = sf.v[2];
@@ -329,7 +347,7 @@ void rasterise_surface(const mesh::TriangleMesh& mesh, const Projection& proj, c
 // Colours every covered sample from the face seen there: Gouraud (lit vertex colours,
 // barycentric weights from the same edge functions as the rasteriser) or flat.
 void shade_surface(const Scene& scene, const std::vector<Rgb>& colours, const Coverage& cov,
-                   const Projection& proj, const RenderOptions& o, Frame& frame) {
+                   const ScreenVertices& sv, const Projection& proj, const RenderOptions& o, Frame& frame) {
   const mesh::TriangleMesh& mesh = scene.mesh;
   const Eigen::Vector3d towards_camera = -proj.forward;
   // Gouraud: lit colour per vertex (headlight: the light comes from the camera).
@@ -354,7 +372,7 @@ void shade_surface(const Scene& scene, const std::vector<Rgb>& colours, const Co
       const int f = cov.face[at];
       if (f < 0) continue;
       if (f != last) {
-        sf = screen_face(cov, mesh.faces[f]);
+        sf = screen_face(sv, mesh.faces[f]);
         inv_area = 1.0 / static_cast<double>(sf.area);
         last = f;
       }
@@ -393,7 +411,7 @@ GraphPoint to_samples(const Projection& proj, int k, const Eigen::Vector3d& p) {
 
 bool unoccluded(const Frame& frame, const RenderOptions& o, int i, int j, double z) {
   if (o.graph_through_surface) return true;
-  const float surface = frame.depth[static_cast<std::size_t>(j) * frame.w + i];
+  const float surface = (*frame.depth)[static_cast<std::size_t>(j) * frame.w + i];
   return z <= static_cast<double>(surface) + o.occlusion_tolerance_mm;
 }
 
@@ -635,60 +653,86 @@ Projection fit_projection(const mesh::TriangleMesh& mesh, const std::vector<View
   return fit(bounding_box(mesh.vertices), views.empty() ? std::vector<View>{view} : views, view, options);
 }
 
-std::vector<RgbImage> render_pictures(const mesh::TriangleMesh& mesh, const std::vector<View>& views,
-                                      const std::vector<Picture>& pictures) {
+struct Rasterisation::Data {
+  Scene scene;
+  std::vector<View> views;
+  RenderOptions options;           // its surface fields are the ones that count
+  Box box;                         // the mesh's, which the camera fits
+  std::vector<Coverage> coverage;  // one per view
+};
+
+Rasterisation::Rasterisation(const mesh::TriangleMesh& mesh, std::vector<View> views,
+                             const RenderOptions& options) {
   if (views.empty()) throw InvalidInputError("render_views: give at least one view");
+  options.validate();
+  if (views.size() > static_cast<std::size_t>(kMaxSide / options.width)) {
+    throw InvalidInputError("render_views: views.size() * width must not exceed 16384");
+  }
+  check_mesh(mesh);
+  data_ = std::make_unique<Data>(
+      Data{Scene{mesh, {}}, std::move(views), options, bounding_box(mesh.vertices), {}});
+  Data& d = *data_;
+  if (!options.flat_shading) d.scene.normals = vertex_normals(mesh);
+  d.coverage.resize(d.views.size());
+  ScreenVertices sv;
+  for (std::size_t v = 0; v < d.views.size(); ++v) {
+    project_vertices(mesh, fit(d.box, d.views, d.views[v], options), options, sv);
+    rasterise_surface(mesh, sv, options, d.coverage[v]);
+  }
+}
+
+Rasterisation::~Rasterisation() = default;
+Rasterisation::Rasterisation(Rasterisation&&) noexcept = default;
+Rasterisation& Rasterisation::operator=(Rasterisation&&) noexcept = default;
+
+std::vector<RgbImage> Rasterisation::render(const std::vector<Picture>& pictures) const {
   if (pictures.empty()) throw InvalidInputError("render_pictures: give at least one picture");
-  for (const Picture& p : pictures) check_inputs(mesh, p.colours, p.options, p.graph);
-  const RenderOptions& first = pictures.front().options;
+  const Data& d = *data_;
+  const mesh::TriangleMesh& mesh = d.scene.mesh;
   for (const Picture& p : pictures) {
-    const RenderOptions& o = p.options;
-    if (o.width != first.width || o.height != first.height || o.background != first.background ||
-        o.margin_fraction != first.margin_fraction || o.flat_shading != first.flat_shading ||
-        o.ambient != first.ambient || o.supersample != first.supersample ||
-        o.cull_back_faces != first.cull_back_faces) {
+    check_picture(mesh, p.colours, p.options, p.graph);
+    if (!same_surface_options(p.options, d.options)) {
       throw InvalidInputError(
           "render_pictures: the pictures must share the surface options (size, background, margin, shading, "
           "ambient, supersample, back-face culling); only colours and graph settings may differ");
     }
   }
-  if (views.size() > static_cast<std::size_t>(kMaxSide / first.width)) {
-    throw InvalidInputError("render_views: views.size() * width must not exceed 16384");
-  }
-  Scene scene{mesh, {}};
-  if (!first.flat_shading) scene.normals = vertex_normals(mesh);
   std::vector<std::vector<Rgb>> colours;
   colours.reserve(pictures.size());
   for (const Picture& p : pictures) {
     colours.push_back(p.colours.empty() ? std::vector<Rgb>(mesh.vertices.size(), kUnlabelled) : p.colours);
   }
-
-  const int k = first.supersample;
+  const int k = d.options.supersample;
+  const int width = d.options.width;
   std::vector<RgbImage> out;
   for (std::size_t p = 0; p < pictures.size(); ++p) {
-    out.emplace_back(first.width * static_cast<int>(views.size()), first.height);
+    out.emplace_back(width * static_cast<int>(d.views.size()), d.options.height);
   }
   // The camera fits the mesh (the same for every picture), or each picture's graph when the
   // mesh is empty (then there is no surface to share).
-  const Box mesh_box = bounding_box(mesh.vertices);
   std::vector<Box> boxes;
   boxes.reserve(pictures.size());
-  for (const Picture& p : pictures)
-    boxes.push_back(mesh.vertices.empty() ? scene_box(mesh, p.graph) : mesh_box);
-  Coverage cov;
-  Frame frame(cov);
-  for (std::size_t v = 0; v < views.size(); ++v) {
-    rasterise_surface(mesh, fit(boxes.front(), views, views[v], first), first, cov);
+  for (const Picture& p : pictures) boxes.push_back(mesh.vertices.empty() ? scene_box(mesh, p.graph) : d.box);
+  ScreenVertices sv;
+  Frame frame;
+  for (std::size_t v = 0; v < d.views.size(); ++v) {
+    project_vertices(mesh, fit(d.box, d.views, d.views[v], d.options), d.options, sv);
     for (std::size_t p = 0; p < pictures.size(); ++p) {
       const Picture& pic = pictures[p];
-      const Projection proj = fit(boxes[p], views, views[v], pic.options);
-      frame.clear(cov, first.background);
-      shade_surface(scene, colours[p], cov, proj, pic.options, frame);
+      const Projection proj = fit(boxes[p], d.views, d.views[v], pic.options);
+      frame.clear(d.coverage[v], d.options.background);
+      shade_surface(d.scene, colours[p], d.coverage[v], sv, proj, pic.options, frame);
       if (pic.graph != nullptr) draw_graph(*pic.graph, proj, pic.options, frame);
-      downsample(frame, k, out[p], static_cast<int>(v) * first.width);
+      downsample(frame, k, out[p], static_cast<int>(v) * width);
     }
   }
   return out;
+}
+
+std::vector<RgbImage> render_pictures(const mesh::TriangleMesh& mesh, const std::vector<View>& views,
+                                      const std::vector<Picture>& pictures) {
+  if (pictures.empty()) throw InvalidInputError("render_pictures: give at least one picture");
+  return Rasterisation(mesh, views, pictures.front().options).render(pictures);
 }
 
 RgbImage render_views(const mesh::TriangleMesh& mesh, const std::vector<Rgb>& vertex_colours,

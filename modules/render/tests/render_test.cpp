@@ -276,11 +276,17 @@ TEST(RenderDeterminism, SameInputsGiveIdenticalPixels) {
   }
 }
 
-TEST(RenderPictures, EachPictureEqualsItsOwnRender) {
-  const auto sphere = icosphere(4, 30.0);
+// Three nodes on the sphere of radius 30 (on the -x, +y and +z axes), joined in a triangle.
+GraphOverlay triangle_on_sphere_of_30() {
   GraphOverlay g;
   g.nodes = {{-30, 0, 0}, {0, 30, 0}, {0, 0, 30}};
   g.edges = {{0, 1}, {1, 2}, {2, 0}};
+  return g;
+}
+
+TEST(RenderPictures, EachPictureEqualsItsOwnRender) {
+  const auto sphere = icosphere(4, 30.0);
+  const GraphOverlay g = triangle_on_sphere_of_30();
   const std::vector<View> views{View::kLeft, View::kTop, View::kFront};
   for (const bool flat : {false, true}) {
     RenderOptions o;
@@ -311,6 +317,47 @@ TEST(RenderPictures, RejectsPicturesWithDifferentSurfaceOptions) {
   EXPECT_THROW(render_pictures(sphere, {View::kLeft}, {{{}, a, nullptr}, {{}, b, nullptr}}),
                InvalidInputError);
   EXPECT_THROW(render_pictures(sphere, {View::kLeft}, {}), InvalidInputError);
+}
+
+TEST(Rasterisation, KeptRasterisationDrawsLaterPicturesLikeTheirOwnRender) {
+  const auto sphere = icosphere(4, 30.0);
+  const GraphOverlay g = triangle_on_sphere_of_30();
+  const std::vector<View> views{View::kLeft, View::kRight, View::kTop};
+  RenderOptions o;
+  o.width = 180;
+  o.height = 140;
+  Rasterisation kept(sphere, views, o);
+  const Rasterisation moved = std::move(kept);  // what a pipeline keeps until the colours are known
+  RenderOptions with_graph = o;
+  with_graph.occluded_graph_opacity = 0.35;
+  for (const auto& colours : {colour_by(sphere, red_left_blue_right), colour_by(sphere, anatomical_caps)}) {
+    for (int twice = 0; twice < 2; ++twice) {
+      const auto images = moved.render({{colours, o, nullptr}, {colours, with_graph, &g}});
+      ASSERT_EQ(images.size(), 2u);
+      EXPECT_EQ(images[0].pixels, render_views(sphere, colours, views, o).pixels);
+      EXPECT_EQ(images[1].pixels, render_views(sphere, colours, views, with_graph, &g).pixels);
+    }
+  }
+  // The red-left / blue-right sphere seen from the left is red at the centre of the first view.
+  const auto left = moved.render({{colour_by(sphere, red_left_blue_right), o, nullptr}}).front();
+  const std::size_t centre = (static_cast<std::size_t>(o.height / 2) * left.width + o.width / 2) * 3;
+  EXPECT_GT(left.pixels[centre], 150);
+  EXPECT_LT(left.pixels[centre + 2], 60);
+}
+
+TEST(Rasterisation, RejectsPicturesWithOtherSurfaceOptionsOrColourCounts) {
+  const auto sphere = icosphere(2, 1.0);
+  RenderOptions o;
+  const Rasterisation r(sphere, {View::kLeft}, o);
+  RenderOptions bigger = o;
+  bigger.width += 10;
+  EXPECT_THROW(r.render({{{}, bigger, nullptr}}), InvalidInputError);
+  EXPECT_THROW(r.render({{std::vector<Rgb>(3), o, nullptr}}), InvalidInputError);
+  EXPECT_THROW(r.render({}), InvalidInputError);
+  EXPECT_THROW(Rasterisation(sphere, {}, o), InvalidInputError);
+  auto broken = sphere;
+  broken.faces.push_back({0, 1, static_cast<int>(sphere.vertices.size())});
+  EXPECT_THROW(Rasterisation(broken, {View::kLeft}, o), InvalidInputError);
 }
 
 TEST(RenderViews, WidthIsTheSumOfTheViewsAndEachSliceIsThatView) {

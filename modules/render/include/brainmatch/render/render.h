@@ -4,6 +4,7 @@
 //! over it, like Fig. 13 and Fig. 15 of Vivodtzev et al. 2003.
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <utility>
 #include <vector>
 
@@ -126,6 +127,31 @@ struct Picture {
 //! ambient, supersample, back-face culling) differ.
 std::vector<RgbImage> render_pictures(const mesh::TriangleMesh& mesh, const std::vector<View>& views,
                                       const std::vector<Picture>& pictures);
+
+//! A mesh rasterised once from some views (nearest depth and visible face per sample, per
+//! view) with the surface options of `options` (size, background, margin, shading, ambient,
+//! supersample, back-face culling): what render_pictures() shares among its pictures, kept
+//! so that pictures coloured later (say, once a segmentation is known) need not rasterise
+//! the surface again. It refers to `mesh`, which must outlive it unchanged. Throws
+//! InvalidInputError on bad options, vertices or faces.
+class Rasterisation {
+ public:
+  Rasterisation(const mesh::TriangleMesh& mesh, std::vector<View> views, const RenderOptions& options);
+  ~Rasterisation();
+  Rasterisation(Rasterisation&&) noexcept;
+  Rasterisation& operator=(Rasterisation&&) noexcept;
+  Rasterisation(const Rasterisation&) = delete;
+  Rasterisation& operator=(const Rasterisation&) = delete;
+
+  //! Pictures of the rasterised surface, each byte-identical to render_views(mesh,
+  //! pictures[p].colours, views, pictures[p].options, pictures[p].graph). Throws
+  //! InvalidInputError when a picture's surface options differ from the rasterisation's.
+  std::vector<RgbImage> render(const std::vector<Picture>& pictures) const;
+
+ private:
+  struct Data;
+  std::unique_ptr<Data> data_;
+};
 
 //! Pictures side by side, top-aligned; shorter ones padded with white.
 RgbImage hstack(const std::vector<RgbImage>& images);
