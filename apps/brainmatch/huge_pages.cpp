@@ -1,0 +1,44 @@
+// Large C++ allocations of the brainmatch executable on transparent huge pages.
+//
+// Why: on our 2-core machines (a paravirtualised VM, kernel THP in "madvise" mode) the first
+// touch of every fresh 4 KiB page is a costly fault, and `segment` on a 1 mm brain touches
+// its whole peak (~400 MB, ~100 k faults) once. Asking for huge pages on the large blocks cut
+// the faults about threefold and `segment`'s CPU time by 10-15 % (Colin27, measured with
+// perf stat against glibc's own glibc.malloc.hugetlb=1 tunable, which gave the same).
+// Allocation addresses never reach an output, so the bytes written are unchanged.
+//
+// Replacing the global operator new is the standard hook for this ([new.delete]); every block
+// still comes from malloc or aligned_alloc, so every operator delete (also the aligned and
+// array forms of the library) frees it with free().
+#include <sys/mman.h>
+
+#include <cstddef>
+#include <cstdlib>
+#include <new>
+
+namespace {
+
+constexpr std::size_t kHugePage = std::size_t{2} << 20;  // x86-64 and arm64 (4 KiB granule) PMD size
+constexpr std::size_t kLarge = 2 * kHugePage;            // blocks from 4 MiB (at most 1/3 rounding)
+
+void* allocate(std::size_t size) {
+  if (size < kLarge) return std::malloc(size == 0 ? 1 : size);
+  const std::size_t rounded = (size + kHugePage - 1) / kHugePage * kHugePage;
+  void* p = std::aligned_alloc(kHugePage, rounded);
+  if (p != nullptr) (void)madvise(p, rounded, MADV_HUGEPAGE);  // advice only: no THP, no harm
+  return p;
+}
+
+}  // namespace
+
+void* operator new(std::size_t size) {
+  for (;;) {
+    if (void* p = allocate(size)) return p;
+    const std::new_handler handler = std::get_new_handler();
+    if (handler == nullptr) throw std::bad_alloc();
+    handler();
+  }
+}
+
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t /*size*/) noexcept { std::free(p); }
