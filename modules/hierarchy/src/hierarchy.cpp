@@ -20,78 +20,40 @@ struct Candidate {
 // Edge-length priority queue with buckets on a logarithmic scale: 512 buckets per octave of
 // squared length (edge lengths ordered to within 0.07 %), last in, first out within a
 // bucket. Push and pop are O(1) and touch memory sequentially, several times faster than a
-// binary heap of a million edges (measured on Colin27); the order is deterministic. A bucket
-// is a stack of fixed-size chunks from one pool, and a chunk emptied by the pops goes back to
-// the pool: the queue's memory is allocated once, up to its largest size, instead of every
-// bucket growing its own array (page faults and copies were a third of the hierarchy's time).
+// binary heap of a million edges (measured on Colin27); the order is deterministic.
 class LengthQueue {
  public:
   static constexpr int kPerOctave = 512;
   static constexpr int kMinOctave = -40;  // (1e-6 mm)^2
   static constexpr int kMaxOctave = 24;   // (4 m)^2
-  LengthQueue() : top_((kMaxOctave - kMinOctave) * kPerOctave + 1, kNone) {}
+  LengthQueue() : buckets_((kMaxOctave - kMinOctave) * kPerOctave + 1) {}
   void push(double length2, const Candidate& c) {
     const double l = length2 > 0 ? std::log2(length2) : static_cast<double>(kMinOctave);
     const double pos =
         (std::clamp(l, static_cast<double>(kMinOctave), static_cast<double>(kMaxOctave)) - kMinOctave) *
         kPerOctave;
     const auto b = static_cast<std::size_t>(pos);
-    int t = top_[b];
-    if (t == kNone || chunks_[t].count == kChunk) {
-      t = new_chunk(t);
-      top_[b] = t;
-    }
-    Chunk& chunk = chunks_[t];
-    chunk.items[chunk.count++] = c;
+    buckets_[b].push_back(c);
     cursor_ = std::min(cursor_, b);
     ++size_;
   }
   bool empty() const { return size_ == 0; }
   Candidate pop() {
-    while (top_[cursor_] == kNone) ++cursor_;
-    const int t = top_[cursor_];
-    Chunk& chunk = chunks_[t];
-    const Candidate c = chunk.items[--chunk.count];
-    if (chunk.count == 0) {
-      top_[cursor_] = chunk.below;
-      free_.push_back(t);
-    }
+    while (buckets_[cursor_].empty()) ++cursor_;
+    const Candidate c = buckets_[cursor_].back();
+    buckets_[cursor_].pop_back();
     --size_;
     return c;
   }
-  //! The entry `ahead` pops after the next one in the current bucket, if it lies in the same
-  //! chunk (for prefetching what its validity check will read).
+  //! The entry `ahead` pops after the next one in the current bucket, if there is one (for
+  //! prefetching what its validity check will read).
   const Candidate* upcoming(std::size_t ahead) const {
-    const int t = top_[cursor_];
-    if (t == kNone) return nullptr;
-    const Chunk& chunk = chunks_[t];
-    return static_cast<std::size_t>(chunk.count) > ahead ? &chunk.items[chunk.count - 1 - ahead] : nullptr;
+    const auto& b = buckets_[cursor_];
+    return b.size() > ahead ? &b[b.size() - 1 - ahead] : nullptr;
   }
 
  private:
-  static constexpr int kNone = -1;
-  static constexpr int kChunk = 32;
-  struct Chunk {
-    Candidate items[kChunk];
-    int count;
-    int below;  // the next chunk down the bucket's stack, or kNone
-  };
-  int new_chunk(int below) {
-    int t;
-    if (!free_.empty()) {
-      t = free_.back();
-      free_.pop_back();
-    } else {
-      t = static_cast<int>(chunks_.size());
-      chunks_.emplace_back();
-    }
-    chunks_[t].count = 0;
-    chunks_[t].below = below;
-    return t;
-  }
-  std::vector<int> top_;  // per bucket: its top chunk, or kNone when empty
-  std::vector<Chunk> chunks_;
-  std::vector<int> free_;
+  std::vector<std::vector<Candidate>> buckets_;
   std::size_t cursor_ = 0;
   std::size_t size_ = 0;
 };
