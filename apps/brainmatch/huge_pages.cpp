@@ -2,10 +2,12 @@
 //
 // Why: on our 2-core machines (a paravirtualised VM, kernel THP in "madvise" mode) the first
 // touch of every fresh 4 KiB page is a costly fault, and `segment` on a 1 mm brain touches
-// its whole peak (~400 MB, ~100 k faults) once. Asking for huge pages on the large blocks cut
-// the faults about threefold and `segment`'s CPU time by 10-15 % (Colin27, measured with
-// perf stat against glibc's own glibc.malloc.hugetlb=1 tunable, which gave the same).
-// Allocation addresses never reach an output, so the bytes written are unchanged.
+// its whole peak (~400 MB, ~100 k faults) once. Asking for huge pages on the blocks from
+// 4 MiB halved the faults and took `segment` from 2.84 s to 2.42 s (Colin27, 2 threads,
+// median of 5 interleaved runs against blocks from 16 MiB only; glibc's own
+// glibc.malloc.hugetlb=1 tunable gave the same gain), for ~100 MB more peak RSS (the partly
+// filled last huge page of each block). Allocation addresses never reach an output, so the
+// bytes written are unchanged.
 //
 // Replacing the global operator new is the standard hook for this ([new.delete]); every block
 // still comes from malloc or aligned_alloc, so every operator delete (also the aligned and
