@@ -359,7 +359,7 @@ class Background {
   }
   //! Runs queued jobs of priority <= `max_priority` on this thread until `result` is ready;
   //! when none is queued, the job `result` waits for is running on the background thread.
-  void help_until(const std::future<void>& result, int max_priority) {
+  void help_until(const std::shared_future<void>& result, int max_priority) {
     while (result.wait_for(std::chrono::seconds(0)) != std::future_status::ready) {
       std::function<void()> job = take(max_priority);
       if (!job) {
@@ -437,14 +437,20 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
   // sulci picture drawn after the segmentation. Each job reads a copy of its level, so
   // nothing it reads can go away under it, and writes only its own slots.
   const std::size_t levels = options.surface.hierarchy.fractions.size();
-  EncodedFiles encoded;          // filled by the background thread only, read after it is closed
-  LevelRasters rasters(levels);  // likewise
-  const auto store = [&](fs::path path, std::string bytes) { encoded[std::move(path)] = std::move(bytes); };
+  // Filled by the jobs, read after the background is closed. Jobs may run on both threads
+  // (Background::close), so the map is guarded; each job fills only its own raster slot.
+  EncodedFiles encoded;
+  std::mutex encoded_mutex;
+  LevelRasters rasters(levels);
+  const auto store = [&](fs::path path, std::string bytes) {
+    const std::lock_guard<std::mutex> lock(encoded_mutex);
+    encoded[std::move(path)] = std::move(bytes);
+  };
   std::vector<curvature::Curvature> curvatures(levels);
   std::vector<std::promise<void>> ready(levels);
-  std::vector<std::future<void>> curvature_done;
+  std::vector<std::shared_future<void>> curvature_done;
   curvature_done.reserve(levels);
-  for (auto& p : ready) curvature_done.push_back(p.get_future());
+  for (auto& p : ready) curvature_done.push_back(p.get_future().share());
   const bool pictures = options.pictures;
   Background background;
   const auto on_level = [&](std::size_t k, const hierarchy::HierarchyLevel& built) {
@@ -461,6 +467,8 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
       }
     });
     background.submit(1, [&, k, level, c] {
+      // Its curvature may still be computed on the main thread (Background::help_until).
+      curvature_done[k].get();
       store(surface_level_path(dir, k),
             mesh::encode_gifti(surface_level_gifti(level->mesh, level->fraction, k, image)));
       store(ancestor_map_path(dir, k), mesh::encode_gifti(ancestor_map_gifti(*level, k)));
