@@ -2,11 +2,12 @@
 //
 // Why: on our 2-core machines (a paravirtualised VM, kernel THP in "madvise" mode) the first
 // touch of every fresh 4 KiB page is a costly fault, and `segment` on a 1 mm brain touches
-// its whole peak (~400 MB, ~100 k faults) once. Asking for huge pages on the blocks from
-// 4 MiB halved the faults and took `segment` from 2.84 s to 2.42 s (Colin27, 2 threads,
-// median of 5 interleaved runs against blocks from 16 MiB only; glibc's own
-// glibc.malloc.hugetlb=1 tunable gave the same gain), for ~100 MB more peak RSS (the partly
-// filled last huge page of each block). Allocation addresses never reach an output, so the
+// its whole peak (~400 MB, ~100 k faults) once. Colin27, 2 threads, medians of interleaved
+// runs: huge pages for the blocks from 8 MiB took `segment` from 2.56 s (blocks from 16 MiB
+// only; 91 k faults, 432 MB peak RSS) to 2.21 s (65 k faults, 503 MB); from 4 MiB gave the
+// same time (2.28 s against 2.28 s) for 68 MB more. glibc's own glibc.malloc.hugetlb=1
+// tunable gave the same gain, but only from the environment. The RSS cost is the partly
+// filled last huge page of each block. Allocation addresses never reach an output, so the
 // bytes written are unchanged.
 //
 // Replacing the global operator new is the standard hook for this ([new.delete]); every block
@@ -21,7 +22,7 @@
 namespace {
 
 constexpr std::size_t kHugePage = std::size_t{2} << 20;  // x86-64 and arm64 (4 KiB granule) PMD size
-constexpr std::size_t kLarge = 2 * kHugePage;            // blocks from 4 MiB (at most 1/3 rounding)
+constexpr std::size_t kLarge = 4 * kHugePage;            // blocks from 8 MiB (under 1/4 rounding)
 
 void* allocate(std::size_t size) {
   if (size < kLarge) return std::malloc(size == 0 ? 1 : size);
