@@ -385,6 +385,10 @@ class Background {
   std::function<void()> take(int max_priority) {
     const std::lock_guard<std::mutex> lock(mutex_);
     if (queue_.empty() || queue_.begin()->first.first > max_priority) return {};
+    return pop_first();
+  }
+  // The first queued job, removed from the queue (mutex_ held, queue not empty).
+  std::function<void()> pop_first() {
     std::function<void()> job = std::move(queue_.begin()->second);
     queue_.erase(queue_.begin());
     return job;
@@ -404,8 +408,7 @@ class Background {
         std::unique_lock<std::mutex> lock(mutex_);
         wake_.wait(lock, [this] { return closed_ || !queue_.empty(); });
         if (queue_.empty()) return;
-        job = std::move(queue_.begin()->second);
-        queue_.erase(queue_.begin());
+        job = pop_first();
       }
       run(job);
     }
