@@ -25,7 +25,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(ITK REQUIRED COMPONENTS
   ITKCommon ITKIOImageBase ITKIONIFTI ITKIONRRD ITKIOMeta ITKIOGDCM ITKIOMINC
-  ITKSmoothing)
+  ITKSmoothing ITKRegistrationMethodsv4 ITKMetricsv4 ITKOptimizersv4 ITKBiasCorrection ITKTransform
+  ITKImageGrid)
 find_package(GTest REQUIRED)
 
 enable_testing()
@@ -59,6 +60,7 @@ add_subdirectory(modules/core)
 add_subdirectory(modules/volume)
 add_subdirectory(modules/mesh)
 add_subdirectory(modules/render)
+add_subdirectory(modules/brainmask)
 add_subdirectory(modules/isosurface)
 add_subdirectory(modules/hierarchy)
 add_subdirectory(modules/curvature)

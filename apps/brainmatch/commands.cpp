@@ -96,6 +96,9 @@ struct ImageArgs {
   bool no_smooth = false;
   std::string surface = "white";
   int threads = 0;
+  std::string skull_strip = "auto";
+  std::string brain_mask;
+  bool no_bias_correction = false;
 
   void add(CLI::App* cmd) {
     cmd->add_option("IMAGE", image, "T1 image: NIfTI, DICOM series folder, NRRD, MHA, MINC")->required();
@@ -109,6 +112,14 @@ struct ImageArgs {
     cmd->add_option("--surface", surface, "white (grey/white boundary, default) or pial (CSF/grey)")
         ->check(CLI::IsMember({"white", "pial"}));
     cmd->add_option("--threads", threads, "worker threads, 0: one per core (outputs do not depend on it)");
+    cmd->add_option("--skull-strip", skull_strip,
+                    "auto (default: decide from the image), yes (a head: extract the brain) or no "
+                    "(already skull-stripped)")
+        ->check(CLI::IsMember({"auto", "yes", "no"}));
+    cmd->add_option("--brain-mask", brain_mask,
+                    "brain mask from elsewhere (any grid, resampled through its header); wins over "
+                    "--skull-strip");
+    cmd->add_flag("--no-bias-correction", no_bias_correction, "do not correct the bias field (N4)");
   }
 
   pipeline::SurfaceOptions options() const {
@@ -120,6 +131,11 @@ struct ImageArgs {
     o.smooth.sigma_mm = smooth_sigma;
     o.isovalue.surface = surface == "pial" ? volume::SurfaceKind::kPial : volume::SurfaceKind::kWhite;
     o.threads = threads;
+    o.brainmask.skull_strip = skull_strip == "yes"  ? brainmask::SkullStrip::kYes
+                              : skull_strip == "no" ? brainmask::SkullStrip::kNo
+                                                    : brainmask::SkullStrip::kAuto;
+    o.brainmask.mask_file = brain_mask;
+    o.brainmask.bias_correction = !no_bias_correction;
     return o;
   }
 };
@@ -244,12 +260,25 @@ int phantom_command(phantom::PhantomOptions o, const std::string& out, const std
   return 0;
 }
 
+int brainmask_command(const ImageArgs& a, const std::string& command_line) {
+  pipeline::SurfaceOptions o = a.options();
+  o.validate();
+  pipeline::check_output_folder(a.out);
+  const auto r = pipeline::run_brain_mask(a.image, o);
+  pipeline::write_brain_mask_job(a.out, r, o, command_line);
+  std::fprintf(stderr,
+               "[brainmatch] brainmask: %s, %.0f ml; wrote %s/mask/brainmask.nii.gz, mask/brain.nii.gz, "
+               "qc/brainmask.png and run.json\n",
+               r.brain.decision.c_str(), r.brain.brain_ml, a.out.c_str());
+  return 0;
+}
+
 int isovalue_check_command(const ImageArgs& a, const std::string& iso) {
   pipeline::SurfaceOptions o = a.options();
   o.validate();
   pipeline::check_output_folder(a.out);
-  volume::VolumeInfo info;
-  const volume::Volume original = volume::read_volume(a.image, o.read, &info);
+  const auto job = pipeline::run_brain_mask(a.image, o);
+  const volume::Volume& original = job.image;
   const volume::Volume smoothed = volume::smooth(original, o.smooth);
   const auto choice = volume::choose_isovalue(original, smoothed, o.isovalue);
   std::vector<double> values;
@@ -377,6 +406,11 @@ int run(const std::vector<std::string>& args) {
   phantom_cmd->add_option("--deform-mm", phantom_options.deform_mm,
                           "known smooth deformation (rigid + nonlinear), largest displacement in mm");
 
+  ImageArgs brainmask_args;
+  auto* brainmask_cmd = app.add_subcommand(
+      "brainmask", "find the brain (skull-stripping a head), correct the bias field, write the mask");
+  brainmask_args.add(brainmask_cmd);
+
   ImageArgs check_args;
   std::string check_iso;
   auto* check = app.add_subcommand("isovalue-check",
@@ -491,6 +525,7 @@ int run(const std::vector<std::string>& args) {
   try {
     if (*surface) return surface_command(surface_args, surface_iso, levels, joined(args));
     if (*check) return isovalue_check_command(check_args, check_iso);
+    if (*brainmask_cmd) return brainmask_command(brainmask_args, joined(args));
     if (*phantom_cmd) return phantom_command(phantom_options, phantom_out, phantom_spacing);
     if (*atlas_build)
       return atlas_build_command(atlas_t1, atlas_labels, atlas_lut, atlas_out, atlas_levels,

@@ -1,6 +1,6 @@
 brainmatch_module(pipeline
   SOURCES src/surface_pipeline.cpp src/segment_pipeline.cpp src/compare_pipeline.cpp src/transfer_pipeline.cpp
-  PUBLIC_DEPS brainmatch::volume brainmatch::mesh brainmatch::hierarchy brainmatch::segmentation brainmatch::matching brainmatch::transfer
+  PUBLIC_DEPS brainmatch::volume brainmatch::brainmask brainmatch::mesh brainmatch::hierarchy brainmatch::segmentation brainmatch::matching brainmatch::transfer
   PRIVATE_DEPS ZLIB::ZLIB brainmatch::isosurface brainmatch::core brainmatch::render nlohmann_json::nlohmann_json Threads::Threads)
 
 brainmatch_test(pipeline_tests SOURCES tests/segment_phantom_test.cpp tests/surface_edge_test.cpp

@@ -298,6 +298,7 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
                                         {"sulci", sulci}});
   }
   write_file_atomically(dir / "graph" / "hierarchy.json", hierarchy_json.dump(1) + "\n");
+  write_brain_mask_outputs(dir, r.surface);
   const double write_seconds = watch.seconds();
 
   json j = surface_run_json(r.surface, o.surface, command_line);

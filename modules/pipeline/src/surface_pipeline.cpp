@@ -6,9 +6,11 @@
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/mesh/gifti.h"
+#include "brainmatch/volume/slice_check.h"
 #include "run_json.h"
 
 namespace brainmatch::pipeline {
@@ -54,11 +56,38 @@ volume::Volume padded(const volume::Volume* v, double iso) {
   return p;
 }
 
+// Finds the brain, corrects the bias field and masks `image` in place; returns the progress
+// line. The outline picture shows the image as read (with its skull, before N4).
+std::string front_end(volume::Volume& image, const SurfaceOptions& options, brainmask::BrainMask* brain,
+                      std::string* picture) {
+  const volume::Volume as_read = image;
+  *brain = brainmask::prepare_brain(image, options.brainmask, options.threads);
+  *picture = encode_png(volume::render_contour_check(as_read, brainmask::mask_volume(brain->mask), 0.5, 2));
+  char ml[32];
+  std::snprintf(ml, sizeof ml, "%.0f ml", brain->brain_ml);
+  return brain->decision + ", " + ml + "; " + brain->evidence.reason +
+         (brain->bias.applied ? "; N4 bias field applied" : "; no bias correction: " + brain->bias.skipped_because);
+}
+
 }  // namespace
 using nlohmann::json;
 
+BrainMaskJob run_brain_mask(const fs::path& image, const SurfaceOptions& options) {
+  options.validate();
+  StageTimer timer(options.quiet);
+  BrainMaskJob j;
+  j.input = image;
+  timer.begin("read", false);
+  j.image = volume::read_volume(image, options.read, &j.info);
+  timer.end();
+  timer.begin("brain_mask");
+  timer.end(front_end(j.image, options, &j.brain, &j.brain_picture_png));
+  return j;
+}
+
 void SurfaceOptions::validate() const {
   read.validate();
+  brainmask.validate();
   smooth.validate();
   isovalue.validate();
   hierarchy.validate();
@@ -94,6 +123,9 @@ SurfaceResult run_surface(
   timer.end(std::to_string(original.geometry.size[0]) + "x" + std::to_string(original.geometry.size[1]) +
             "x" + std::to_string(original.geometry.size[2]) + " voxels, world from " +
             r.info.world_transform);
+
+  timer.begin("brain_mask");
+  timer.end(front_end(original, options, &r.brain, &r.brain_picture_png));
 
   timer.begin("smooth");
   volume::Volume smoothed = volume::smooth(original, options.smooth);
@@ -222,6 +254,36 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                   {"levels_percent", percent},
                   {"max_normal_change_deg", o.hierarchy.max_normal_change_deg}};
   const auto& iv = r.isovalue;
+  const auto& b = r.brain;
+  j["brain_mask"] = {{"decision", b.decision},
+                     {"skull_strip", brainmask::skull_strip_name(o.brainmask.skull_strip)},
+                     {"mask_file", o.brainmask.mask_file.empty() ? json(nullptr)
+                                                                 : json(fs::absolute(o.brainmask.mask_file).string())},
+                     {"brain_ml", b.brain_ml},
+                     {"mask", "mask/brainmask.nii.gz"},
+                     {"evidence",
+                      {{"background_level", b.evidence.background_level},
+                       {"foreground_ml", b.evidence.foreground_ml},
+                       {"foreground_share", b.evidence.foreground_share},
+                       {"shell_dip", b.evidence.shell_dip},
+                       {"looks_like_head", b.evidence.looks_like_head},
+                       {"reason", b.evidence.reason}}},
+                     {"bias_correction",
+                      {{"applied", b.bias.applied},
+                       {"skipped_because", b.bias.skipped_because},
+                       {"field_min", b.bias.field_min},
+                       {"field_max", b.bias.field_max}}}};
+  if (b.registration.ran)
+    j["brain_mask"]["registration"] = {{"template", fs::absolute(o.brainmask.template_head).string()},
+                                       {"mattes_mi", b.registration.metric},
+                                       {"iterations", b.registration.iterations},
+                                       {"scale", b.registration.scale},
+                                       {"patient_to_template_affine", b.registration.affine},
+                                       {"prior_ml", b.registration.prior_ml},
+                                       {"dice_refined_vs_prior", b.registration.dice_with_prior}};
+  for (const auto& [name, s] : b.stage_seconds) j["brain_mask"]["timings_seconds"][name] = s;
+  j["options"]["skull_strip"] = brainmask::skull_strip_name(o.brainmask.skull_strip);
+  j["options"]["bias_correction"] = o.brainmask.bias_correction;
   j["isovalue"] = {{"value", iv.iso},           {"method", iv.method},
                    {"white", iv.white},         {"pial", iv.pial},
                    {"csf_class", iv.csf_class}, {"otsu2", iv.otsu2},
@@ -260,9 +322,32 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
   return j;
 }
 
+void write_brain_mask_outputs(const fs::path& dir, const SurfaceResult& r) {
+  volume::write_nifti(dir / "mask" / "brainmask.nii.gz", brainmask::mask_volume(r.brain.mask),
+                      volume::NiftiType::kUint8);
+  if (!r.brain_picture_png.empty()) write_file_atomically(dir / "qc" / "brainmask.png", r.brain_picture_png);
+}
+
+void write_brain_mask_job(const fs::path& dir, const BrainMaskJob& job, const SurfaceOptions& o,
+                          const std::string& command_line) {
+  SurfaceResult r;
+  r.input = job.input;
+  r.info = job.info;
+  r.geometry = job.image.geometry;
+  r.brain = job.brain;
+  r.brain_picture_png = job.brain_picture_png;
+  r.peak_rss_bytes = peak_rss_bytes();
+  json j = surface_run_json(r, o, command_line);
+  for (const char* key : {"isovalue", "counts", "levels"}) j.erase(key);
+  volume::write_nifti(dir / "mask" / "brain.nii.gz", job.image, volume::NiftiType::kFloat32);
+  write_brain_mask_outputs(dir, r);
+  write_file_atomically(dir / "run.json", j.dump(2) + "\n");
+}
+
 void write_surface_outputs(const fs::path& dir, const SurfaceResult& r, const SurfaceOptions& o,
                            const std::string& command_line) {
   write_surface_levels(dir, r);
+  write_brain_mask_outputs(dir, r);
   write_file_atomically(dir / "run.json", surface_run_json(r, o, command_line).dump(2) + "\n");
 }
 

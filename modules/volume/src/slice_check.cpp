@@ -1,5 +1,7 @@
 #include "brainmatch/volume/slice_check.h"
 
+#include "brainmatch/volume/resample.h"
+
 #include <algorithm>
 #include <cmath>
 #include <utility>
@@ -85,26 +87,6 @@ std::vector<SliceView> slice_views(const VolumeGeometry& g, const int centre[3],
   return out;
 }
 
-// Trilinear interpolation at a continuous voxel index inside the grid.
-double interpolate(const Volume& v, const Eigen::Vector3d& ijk) {
-  const auto& s = v.geometry.size;
-  int i0[3];
-  double f[3];
-  for (int a = 0; a < 3; ++a) {
-    i0[a] = std::min(static_cast<int>(ijk[a]), std::max(0, s[a] - 2));
-    f[a] = s[a] > 1 ? ijk[a] - i0[a] : 0.0;
-  }
-  double val = 0;
-  for (int c = 0; c < 8; ++c) {
-    const int i = std::min(i0[0] + (c & 1), s[0] - 1), j = std::min(i0[1] + ((c >> 1) & 1), s[1] - 1),
-              k = std::min(i0[2] + ((c >> 2) & 1), s[2] - 1);
-    const double w =
-        ((c & 1) ? f[0] : 1 - f[0]) * (((c >> 1) & 1) ? f[1] : 1 - f[1]) * (((c >> 2) & 1) ? f[2] : 1 - f[2]);
-    if (w != 0) val += w * v.at(i, j, k);
-  }
-  return val;
-}
-
 // The grey window: the minimum to the 99.5th percentile of the voxels above it (the
 // background of a skull-stripped image would otherwise push the percentile into the white
 // matter and saturate it).
@@ -144,19 +126,25 @@ void centre_of(const VolumeGeometry& g, Inside inside, int centre[3]) {
 }  // namespace
 
 RgbImage render_isovalue_check(const Volume& volume, double iso, int zoom) {
+  return render_contour_check(volume, volume, iso, zoom);
+}
+
+RgbImage render_contour_check(const Volume& volume, const Volume& field, double iso, int zoom) {
   const auto& g = volume.geometry;
-  int centre[3];  // of the voxels above the isovalue, as the slice position
+  int centre[3];  // of the voxels above the level, as the slice position
   centre_of(
-      g, [&](int i, int j, int k) { return volume.at(i, j, k) > iso; }, centre);
+      g, [&](int i, int j, int k) { return field.at(i, j, k) > iso; }, centre);
   const auto window = grey_window(volume);
   int width = 0, height = 0;
   const auto views = slice_views(g, centre, zoom, &width, &height);
   RgbImage img(width, height);
   for (const auto& view : views) {
     const int W = view.width, H = view.height;
-    std::vector<float> sample(view.ijk.size());
-    for (std::size_t p = 0; p < sample.size(); ++p)
-      sample[p] = static_cast<float>(interpolate(volume, view.ijk[p]));
+    std::vector<float> sample(view.ijk.size()), grey(view.ijk.size());
+    for (std::size_t p = 0; p < sample.size(); ++p) {
+      sample[p] = static_cast<float>(interpolate_voxel(field, view.ijk[p]));
+      grey[p] = &field == &volume ? sample[p] : static_cast<float>(interpolate_voxel(volume, view.ijk[p]));
+    }
     for (int py = 0; py < H; ++py) {
       for (int px = 0; px < W; ++px) {
         const float s = sample[static_cast<std::size_t>(py) * W + px];
@@ -167,8 +155,8 @@ RgbImage render_isovalue_check(const Volume& volume, double iso, int zoom) {
         if (edge) {
           img.set(view.x0 + px, py, 255, 0, 0);
         } else {
-          const auto grey = grey_of(s, window);
-          img.set(view.x0 + px, py, grey, grey, grey);
+          const auto g8 = grey_of(grey[static_cast<std::size_t>(py) * W + px], window);
+          img.set(view.x0 + px, py, g8, g8, g8);
         }
       }
     }
@@ -191,7 +179,7 @@ RgbImage render_label_slices(const Volume& image, const Volume& labels,
     for (int py = 0; py < view.height; ++py) {
       for (int px = 0; px < view.width; ++px) {
         const Eigen::Vector3d& ijk = view.ijk[static_cast<std::size_t>(py) * view.width + px];
-        const double grey = grey_of(interpolate(image, ijk), window);
+        const double grey = grey_of(interpolate_voxel(image, ijk), window);
         const int l = static_cast<int>(std::lround(labels.at(static_cast<int>(std::lround(ijk[0])),
                                                              static_cast<int>(std::lround(ijk[1])),
                                                              static_cast<int>(std::lround(ijk[2])))));

@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "brainmatch/brainmask/brainmask.h"
 #include "brainmatch/hierarchy/hierarchy.h"
 #include "brainmatch/mesh/triangle_mesh.h"
 #include "brainmatch/volume/io.h"
@@ -18,6 +19,7 @@ namespace brainmatch::pipeline {
 //! Every option of the surface job.
 struct SurfaceOptions {
   volume::ReadOptions read;
+  brainmask::BrainMaskOptions brainmask;
   volume::SmoothOptions smooth;
   volume::IsovalueOptions isovalue;
   hierarchy::HierarchyOptions hierarchy;
@@ -32,6 +34,8 @@ struct SurfaceResult {
   std::filesystem::path input;
   volume::VolumeInfo info;
   volume::VolumeGeometry geometry;
+  brainmask::BrainMask brain;      //!< the front end's mask, decision and evidence
+  std::string brain_picture_png;   //!< qc/brainmask.png, encoded: the mask outline over the input
   volume::IsovalueChoice isovalue;
   int marching_cubes_vertices = 0;
   int marching_cubes_faces = 0;
@@ -51,7 +55,27 @@ SurfaceResult run_surface(
     volume::Volume* original = nullptr,
     const std::function<void(std::size_t, const hierarchy::HierarchyLevel&)>& on_level = {});
 
-//! Writes DIR/surf/level-K.surf.gii and DIR/run.json (each file atomically).
+//! The brain-mask job alone (the `brainmask` command, and `isovalue-check`).
+struct BrainMaskJob {
+  std::filesystem::path input;
+  volume::VolumeInfo info;
+  volume::Volume image;  //!< bias-corrected, zero outside the brain
+  brainmask::BrainMask brain;
+  std::string brain_picture_png;
+};
+
+//! Reads and checks the image, then finds the brain, corrects the bias field and masks it.
+BrainMaskJob run_brain_mask(const std::filesystem::path& image, const SurfaceOptions& options);
+
+//! Writes DIR/mask/brainmask.nii.gz, DIR/mask/brain.nii.gz (the corrected, masked image,
+//! float32), DIR/qc/brainmask.png and DIR/run.json.
+void write_brain_mask_job(const std::filesystem::path& dir, const BrainMaskJob& job, const SurfaceOptions& options,
+                          const std::string& command_line);
+
+//! Writes DIR/mask/brainmask.nii.gz (uint8, the input's grid) and DIR/qc/brainmask.png.
+void write_brain_mask_outputs(const std::filesystem::path& dir, const SurfaceResult& result);
+
+//! Writes DIR/surf/level-K.surf.gii, the brain-mask outputs and DIR/run.json (each file atomically).
 void write_surface_outputs(const std::filesystem::path& dir, const SurfaceResult& result,
                            const SurfaceOptions& options, const std::string& command_line);
 

@@ -17,6 +17,11 @@ namespace brainmatch::volume {
 //! as `zoom` x `zoom` pixels and the red contour follows the bilinearly interpolated image.
 RgbImage render_isovalue_check(const Volume& volume, double iso, int zoom = 3);
 
+//! The same three slices of `image` with the contour where `field` (on the image's grid)
+//! crosses `level` in red, through the centre of the voxels of `field` above it: the brain
+//! mask's outline over the head (field = the mask, level 0.5).
+RgbImage render_contour_check(const Volume& image, const Volume& field, double level, int zoom = 3);
+
 //! The same three slices, through the centre of the labelled voxels, of `image` with the
 //! label map `labels` (on the image's grid) drawn over it in `colour_of(label)` at
 //! `opacity` (nearest voxel; label 0 shows the image alone): transfer's qc picture.

@@ -1,0 +1,114 @@
+#pragma once
+//! \file The front end between reading a T1 and choosing its isovalue: find the brain (a
+//! skull-stripped image's foreground, or a head's brain by template registration and tissue
+//! refinement), correct the bias field inside it (N4), and mask the image.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "brainmatch/volume/volume.h"
+
+namespace brainmatch::brainmask {
+
+//! Whether to extract the brain from a head.
+enum class SkullStrip {
+  kAuto,  //!< decide from the image (evidence in BrainMask::evidence)
+  kYes,   //!< the image is a head: extract the brain
+  kNo,    //!< the image is skull-stripped already: the brain is its foreground
+};
+
+//! "auto", "yes" or "no".
+const char* skull_strip_name(SkullStrip mode);
+
+//! Options of the front end.
+struct BrainMaskOptions {
+  SkullStrip skull_strip = SkullStrip::kAuto;
+  //! A brain mask from elsewhere (any grid, resampled through its own header; non-zero is
+  //! brain). When set it wins over the stage.
+  std::filesystem::path mask_file;
+  bool bias_correction = true;  //!< N4 inside the brain
+  //! The head template with a known brain: Colin27 from Debian's mricron-data.
+  std::filesystem::path template_head = "/usr/share/mricron/templates/ch2.nii.gz";
+  std::filesystem::path template_brain = "/usr/share/mricron/templates/ch2bet.nii.gz";
+  //! Throws InvalidInputError naming the bad option.
+  void validate() const;
+};
+
+//! A binary mask on a grid (1 = brain).
+struct Mask {
+  volume::VolumeGeometry geometry;
+  std::vector<std::uint8_t> inside;
+  long long count() const;
+  double volume_ml() const;
+};
+
+//! What the image itself says about being a head or a stripped brain.
+struct HeadEvidence {
+  double background_level = 0;  //!< intensity above which a voxel is foreground
+  double foreground_ml = 0;     //!< the filled foreground's volume
+  double foreground_share = 0;  //!< of the field of view
+  //! The darkest median intensity 3..20 mm inside the foreground's border over the brightest
+  //! 0..3 mm inside it: below 1 in a head (skull and CSF under the scalp), above in a brain.
+  double shell_dip = 0;
+  bool looks_like_head = false;
+  std::string reason;  //!< the decision in words
+};
+
+//! The template registration of a head.
+struct RegistrationReport {
+  bool ran = false;
+  double metric = 0;              //!< final Mattes mutual information (negative: better)
+  int iterations = 0;             //!< over all levels
+  double scale = 1;               //!< cube root of the affine determinant
+  std::vector<double> affine;     //!< 12 numbers, patient world -> template world, row-major 3x4
+  double prior_ml = 0;            //!< the template brain carried onto the patient
+  double dice_with_prior = 0;     //!< of the refined mask with it
+};
+
+//! The bias-field correction.
+struct BiasReport {
+  bool applied = false;
+  std::string skipped_because;  //!< why not, when not applied
+  double field_min = 1, field_max = 1;  //!< range of the multiplicative field inside the brain
+};
+
+//! What the front end found.
+struct BrainMask {
+  Mask mask;              //!< on the input grid
+  std::string decision;   //!< "head", "stripped" or "given"
+  HeadEvidence evidence;  //!< always measured
+  RegistrationReport registration;
+  BiasReport bias;
+  double brain_ml = 0;
+  std::vector<std::pair<std::string, double>> stage_seconds;
+};
+
+//! Finds the brain of `t1`, corrects its bias field inside it and masks it: `t1` is replaced
+//! by the corrected image with every voxel outside the brain set to the background value.
+//! Throws InvalidInputError for an unreadable or empty --brain-mask, or a template that is
+//! missing when a head must be stripped.
+BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads = 0);
+
+//! The evidence alone (what `auto` decides on).
+HeadEvidence measure_head_evidence(const volume::Volume& t1);
+
+//! The foreground of a skull-stripped image: voxels above the background level of the
+//! smoothed image, opened once, the largest component, holes filled.
+Mask foreground_mask(const volume::Volume& t1, double background_level);
+
+//! Background level: 1.25 x the 99th percentile of the border voxels below the image's
+//! 2-class Otsu threshold (the noise floor; 0 for an exactly zero background).
+double estimate_background(const volume::Volume& t1);
+
+//! A mask file carried onto `grid` through both headers (nearest voxel at each centre).
+Mask read_mask(const std::filesystem::path& path, const volume::VolumeGeometry& grid);
+
+//! Dice overlap of two masks on the same grid.
+double dice(const Mask& a, const Mask& b);
+
+//! The mask as a uint8 volume (for writing).
+volume::Volume mask_volume(const Mask& mask);
+
+}  // namespace brainmatch::brainmask

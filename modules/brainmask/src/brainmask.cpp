@@ -1,0 +1,479 @@
+// The front end: head-or-brain evidence, the stripped image's foreground, a head's brain by
+// template registration and tissue refinement, N4 inside the brain, and the masking.
+#include "brainmatch/brainmask/brainmask.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "brainmatch/core/error.h"
+#include "brainmatch/core/parallel.h"
+#include "brainmatch/core/progress.h"
+#include "brainmatch/volume/io.h"
+#include "brainmatch/volume/isovalue.h"
+#include "brainmatch/volume/resample.h"
+#include "brainmatch/volume/smooth.h"
+#include "itk_steps.h"
+#include "morphology.h"
+
+namespace brainmatch::brainmask {
+
+namespace fs = std::filesystem;
+using detail::Bits;
+using detail::Grid;
+
+namespace {
+
+constexpr double kWorkSpacingMm = 3.0;  // registration and N4 grid
+
+Grid grid_of(const volume::VolumeGeometry& g) {
+  Grid grid;
+  grid.size = g.size;
+  grid.spacing = g.spacing();
+  return grid;
+}
+
+double voxel_ml(const volume::VolumeGeometry& g) {
+  return std::abs(g.voxel_to_ras.topLeftCorner<3, 3>().determinant()) / 1000.0;
+}
+
+double percentile(std::vector<float> v, double q) {
+  if (v.empty()) return 0;
+  const auto k = static_cast<long>(std::floor(q / 100.0 * static_cast<double>(v.size() - 1)));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[static_cast<std::size_t>(k)];
+}
+
+// Histogram of `values` over [lo, hi] in `bins` bins (ends clamped) and their centres.
+void histogram(const std::vector<float>& values, double lo, double hi, int bins, std::vector<double>* counts,
+               std::vector<double>* centres) {
+  counts->assign(bins, 0.0);
+  centres->resize(bins);
+  const double w = (hi - lo) / bins;
+  for (int b = 0; b < bins; ++b) (*centres)[b] = lo + (b + 0.5) * w;
+  for (float v : values) {
+    const int b = std::clamp(static_cast<int>(std::floor((v - lo) / w)), 0, bins - 1);
+    (*counts)[b] += 1;
+  }
+}
+
+// Means of the three Otsu classes of `values` and the lower threshold.
+struct Tissues {
+  double csf = 0, grey = 0, white = 0, csf_grey = 0, grey_white = 0;
+};
+
+Tissues three_classes(const std::vector<float>& values) {
+  const double lo = percentile(values, 0.5), hi = percentile(values, 99.5);
+  if (!(hi > lo)) throw InvalidInputError("no intensity contrast inside the brain");
+  std::vector<double> counts, centres;
+  histogram(values, lo, hi, 128, &counts, &centres);
+  const auto split = volume::otsu_split(counts, centres, 3);
+  double s[3] = {0, 0, 0}, n[3] = {0, 0, 0};
+  for (int b = 0; b < 128; ++b) {
+    const int c = b < split[0] ? 0 : (b < split[1] ? 1 : 2);
+    s[c] += counts[b] * centres[b];
+    n[c] += counts[b];
+  }
+  const double w = (hi - lo) / 128;
+  Tissues t;
+  t.csf = s[0] / std::max(1.0, n[0]);
+  t.grey = s[1] / std::max(1.0, n[1]);
+  t.white = s[2] / std::max(1.0, n[2]);
+  t.csf_grey = lo + split[0] * w;
+  t.grey_white = lo + split[1] * w;
+  return t;
+}
+
+Eigen::Vector3d world_of(const volume::VolumeGeometry& g, std::size_t q) {
+  const std::size_t nx = g.size[0], ny = g.size[1];
+  return g.to_world(Eigen::Vector3d(static_cast<double>(q % nx), static_cast<double>((q / nx) % ny),
+                                    static_cast<double>(q / (nx * ny))));
+}
+
+// Centre of the upper 110 mm of a foreground (world z up): the same head part whatever the
+// field of view holds below it (neck, shoulders), to start the registration.
+Eigen::Vector3d upper_centre(const volume::VolumeGeometry& g, const Bits& fg) {
+  double top = -1e300;
+  for (std::size_t q = 0; q < fg.size(); ++q)
+    if (fg[q]) top = std::max(top, world_of(g, q)[2]);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double n = 0;
+  for (std::size_t q = 0; q < fg.size(); ++q)
+    if (fg[q]) {
+      const Eigen::Vector3d p = world_of(g, q);
+      if (p[2] > top - 110.0) {
+        sum += p;
+        n += 1;
+      }
+    }
+  return n > 0 ? Eigen::Vector3d(sum / n) : Eigen::Vector3d::Zero();
+}
+
+Mask make_mask(const volume::VolumeGeometry& g, Bits bits) {
+  Mask m;
+  m.geometry = g;
+  m.inside = std::move(bits);
+  return m;
+}
+
+// The template, read once per process.
+struct Template {
+  volume::Volume head;  // ch2, original grid
+  Bits brain;           // ch2bet > 0, holes filled, on the same grid
+  volume::Volume brain_float;
+  Bits head_fg;
+};
+
+Template load_template(const BrainMaskOptions& o) {
+  Template t;
+  for (const auto& p : {o.template_head, o.template_brain})
+    if (!fs::exists(p))
+      throw InvalidInputError(p.string() +
+                              ": the head template is missing; install Debian's mricron-data (scripts/setup) "
+                              "or pass --skull-strip no for a skull-stripped image");
+  t.head = volume::read_volume(o.template_head);
+  const volume::Volume bet = volume::read_volume(o.template_brain);
+  if (bet.geometry.size != t.head.geometry.size)
+    throw InvalidInputError(o.template_brain.string() + ": not on the grid of " + o.template_head.string());
+  Bits b(bet.voxels.size());
+  for (std::size_t q = 0; q < b.size(); ++q) b[q] = bet.voxels[q] > 0;
+  const Grid g = grid_of(t.head.geometry);
+  t.brain = detail::fill_holes(detail::largest_component(b, g), g);
+  t.brain_float.geometry = t.head.geometry;
+  t.brain_float.voxels.assign(t.brain.begin(), t.brain.end());
+  t.head_fg = foreground_mask(t.head, estimate_background(t.head)).inside;
+  return t;
+}
+
+volume::Volume bits_volume(const volume::VolumeGeometry& g, const Bits& bits) {
+  volume::Volume v;
+  v.geometry = g;
+  v.voxels.assign(bits.begin(), bits.end());
+  return v;
+}
+
+// The template brain carried onto the patient grid through an affine registration of the
+// template head onto the patient's head.
+Bits register_prior(const volume::Volume& t1, const Bits& fg, const Template& tpl, int threads,
+                    RegistrationReport* report) {
+  const auto fixed_grid = volume::working_grid(t1.geometry, kWorkSpacingMm);
+  const auto moving_grid = volume::working_grid(tpl.head.geometry, kWorkSpacingMm);
+  const volume::Volume fixed = volume::resample_mean(t1, fixed_grid);
+  const volume::Volume moving = volume::resample_mean(tpl.head, moving_grid);
+  Eigen::Matrix4d initial = Eigen::Matrix4d::Identity();
+  initial.topRightCorner<3, 1>() = upper_centre(tpl.head.geometry, tpl.head_fg) - upper_centre(t1.geometry, fg);
+  const detail::AffineFit fit = detail::register_affine(fixed, moving, initial);
+  report->ran = true;
+  report->metric = fit.metric;
+  report->iterations = fit.iterations;
+  report->scale = std::cbrt(std::abs(fit.fixed_to_moving.topLeftCorner<3, 3>().determinant()));
+  report->affine.clear();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) report->affine.push_back(fit.fixed_to_moving(r, c));
+  const auto& g = t1.geometry;
+  Bits prior(g.voxel_count(), 0);
+  const Eigen::Matrix4d to_tpl_voxel = tpl.head.geometry.voxel_to_ras.inverse() * fit.fixed_to_moving * g.voxel_to_ras;
+  const Eigen::Matrix3d m = to_tpl_voxel.topLeftCorner<3, 3>();
+  const Eigen::Vector3d off = to_tpl_voxel.topRightCorner<3, 1>();
+  const auto& ts = tpl.head.geometry.size;
+  run_ranges(g.size[2], 16, threads, [&](long long k0, long long k1) {
+    for (long long k = k0; k < k1; ++k)
+      for (int j = 0; j < g.size[1]; ++j)
+        for (int i = 0; i < g.size[0]; ++i) {
+          const Eigen::Vector3d ijk = m * Eigen::Vector3d(i, j, static_cast<double>(k)) + off;
+          bool in = true;
+          for (int a = 0; a < 3; ++a) in = in && ijk[a] >= 0 && ijk[a] <= ts[a] - 1;
+          if (in && volume::interpolate_voxel(tpl.brain_float, ijk) >= 0.5)
+            prior[t1.index(i, j, static_cast<int>(k))] = 1;
+        }
+  });
+  report->prior_ml = static_cast<double>(std::count(prior.begin(), prior.end(), 1)) * voxel_ml(g);
+  return prior;
+}
+
+// The brain of a head from the carried template brain and the patient's own tissues: voxels
+// brighter than CSF and darker than fat within 8 mm of the prior, cut from the scalp and
+// dura by a 3 mm erosion, kept where connected to the prior's core, grown back, joined to
+// the core (ventricles, deep CSF), closed by 4 mm (sulcal CSF under the envelope), filled.
+Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads) {
+  const Grid grid = grid_of(t1.geometry);
+  const Bits core = detail::erode(prior, grid, 6.0, threads);
+  const Bits zone = detail::dilate(prior, grid, 8.0, threads);
+  std::vector<float> values;
+  for (std::size_t q = 0; q < core.size(); ++q)
+    if (core[q]) values.push_back(t1.voxels[q]);
+  if (values.size() < 1000) throw InvalidInputError("the carried template brain is too small");
+  const Tissues t = three_classes(values);
+  const double lo = t.csf_grey, hi = t.white + 2.0 * (t.white - t.grey);
+  Bits tissue(core.size());
+  for (std::size_t q = 0; q < core.size(); ++q)
+    tissue[q] = zone[q] && t1.voxels[q] > lo && t1.voxels[q] < hi;
+  const Bits eroded = detail::erode(tissue, grid, 3.0, threads);
+  std::vector<long long> sizes;
+  const auto label = detail::components(eroded, grid, &sizes);
+  std::vector<long long> overlap(sizes.size(), 0);
+  for (std::size_t q = 0; q < core.size(); ++q)
+    if (label[q] && core[q]) ++overlap[label[q]];
+  const double vml = voxel_ml(t1.geometry);
+  Bits kept(core.size(), 0);
+  for (std::size_t q = 0; q < core.size(); ++q)
+    kept[q] = label[q] && static_cast<double>(overlap[label[q]]) * vml >= 0.5;
+  Bits grown = detail::dilate(kept, grid, 3.5, threads);
+  for (std::size_t q = 0; q < core.size(); ++q) grown[q] = (grown[q] && tissue[q]) || core[q];
+  Bits closed = detail::close(grown, grid, 4.0, threads);
+  for (std::size_t q = 0; q < core.size(); ++q) closed[q] = closed[q] && zone[q];
+  return detail::fill_holes(detail::largest_component(closed, grid), grid);
+}
+
+// N4 on the working grid inside `brain`; divides `t1` by the field. Returns the report.
+BiasReport correct_bias(volume::Volume& t1, const Bits& brain) {
+  BiasReport r;
+  double lowest = 1e300;
+  for (std::size_t q = 0; q < brain.size(); ++q)
+    if (brain[q]) lowest = std::min(lowest, static_cast<double>(t1.voxels[q]));
+  if (!(lowest > 0)) {
+    r.skipped_because = "intensities <= 0 inside the brain (N4 needs a positive MR magnitude image)";
+    return r;
+  }
+  const auto grid = volume::working_grid(t1.geometry, kWorkSpacingMm);
+  const volume::Volume work = volume::resample_mean(t1, grid);
+  const volume::Volume wmask = volume::resample_mean(bits_volume(t1.geometry, brain), grid);
+  std::vector<std::uint8_t> m(wmask.voxels.size());
+  long long n = 0;
+  for (std::size_t q = 0; q < m.size(); ++q) {
+    m[q] = wmask.voxels[q] >= 0.5f && work.voxels[q] > 0;
+    n += m[q];
+  }
+  if (n < 100) {
+    r.skipped_because = "the brain is too small for N4 on a 3 mm grid";
+    return r;
+  }
+  const volume::Volume log_field = detail::n4_log_field(work, m);
+  double fmin = 1e300, fmax = -1e300;
+  const auto& g = t1.geometry;
+  const Eigen::Matrix4d to_work = grid.voxel_to_ras.inverse() * g.voxel_to_ras;
+  for (int k = 0; k < g.size[2]; ++k)
+    for (int j = 0; j < g.size[1]; ++j)
+      for (int i = 0; i < g.size[0]; ++i) {
+        const Eigen::Vector3d ijk = to_work.topLeftCorner<3, 3>() * Eigen::Vector3d(i, j, k) + to_work.topRightCorner<3, 1>();
+        const double f = std::exp(volume::interpolate_voxel(log_field, ijk));
+        const std::size_t q = t1.index(i, j, k);
+        t1.voxels[q] = static_cast<float>(t1.voxels[q] / f);
+        if (brain[q]) {
+          fmin = std::min(fmin, f);
+          fmax = std::max(fmax, f);
+        }
+      }
+  r.applied = true;
+  r.field_min = fmin;
+  r.field_max = fmax;
+  return r;
+}
+
+}  // namespace
+
+const char* skull_strip_name(SkullStrip mode) {
+  switch (mode) {
+    case SkullStrip::kAuto:
+      return "auto";
+    case SkullStrip::kYes:
+      return "yes";
+    case SkullStrip::kNo:
+      return "no";
+  }
+  return "auto";
+}
+
+void BrainMaskOptions::validate() const {
+  if (!mask_file.empty() && !fs::exists(mask_file))
+    throw InvalidInputError(mask_file.string() + ": --brain-mask file not found; give an existing mask image");
+}
+
+long long Mask::count() const { return std::count(inside.begin(), inside.end(), std::uint8_t{1}); }
+
+double Mask::volume_ml() const { return static_cast<double>(count()) * voxel_ml(geometry); }
+
+double dice(const Mask& a, const Mask& b) {
+  if (a.inside.size() != b.inside.size()) throw InvalidInputError("dice: masks on different grids");
+  long long both = 0, na = 0, nb = 0;
+  for (std::size_t q = 0; q < a.inside.size(); ++q) {
+    na += a.inside[q];
+    nb += b.inside[q];
+    both += a.inside[q] && b.inside[q];
+  }
+  return na + nb > 0 ? 2.0 * static_cast<double>(both) / static_cast<double>(na + nb) : 1.0;
+}
+
+volume::Volume mask_volume(const Mask& mask) { return bits_volume(mask.geometry, mask.inside); }
+
+double estimate_background(const volume::Volume& t1) {
+  const auto& s = t1.geometry.size;
+  std::vector<float> border;
+  for (int k = 0; k < s[2]; ++k)
+    for (int j = 0; j < s[1]; ++j)
+      for (int i = 0; i < s[0]; ++i) {
+        if (i == 0 || j == 0 || k == 0 || i == s[0] - 1 || j == s[1] - 1 || k == s[2] - 1)
+          border.push_back(t1.at(i, j, k));
+        else if (j > 0 && j < s[1] - 1 && k > 0 && k < s[2] - 1)
+          i = s[0] - 2;
+      }
+  // The image's 2-class Otsu threshold separates the background (and dark tissue) from the
+  // rest; border voxels below it are background noise.
+  const double lo = *std::min_element(t1.voxels.begin(), t1.voxels.end());
+  const double hi = percentile(t1.voxels, 99.9);
+  if (!(hi > lo)) return lo;
+  std::vector<double> counts, centres;
+  histogram(t1.voxels, lo, hi, 256, &counts, &centres);
+  const double otsu = lo + volume::otsu_split(counts, centres, 2)[0] * (hi - lo) / 256;
+  std::vector<float> dark;
+  for (float v : border)
+    if (v < otsu) dark.push_back(v);
+  if (dark.empty()) return lo;
+  // Rician noise of zero signal is Rayleigh: its 75th percentile is 1.67 sigma; 4.3 sigma
+  // is exceeded by 1e-4 of the background.
+  return lo + 2.6 * (percentile(dark, 75) - lo);
+}
+
+Mask foreground_mask(const volume::Volume& t1, double background) {
+  const auto& g = t1.geometry;
+  const Grid grid = grid_of(g);
+  Bits fg(t1.voxels.size());
+  const double lo = *std::min_element(t1.voxels.begin(), t1.voxels.end());
+  if (background > lo) {
+    // Noisy background: threshold the smoothed image (the noise is 2.5x weaker there).
+    const volume::Volume s = volume::smooth(t1);
+    for (std::size_t q = 0; q < fg.size(); ++q) fg[q] = s.voxels[q] > background;
+  } else {
+    for (std::size_t q = 0; q < fg.size(); ++q) fg[q] = t1.voxels[q] > background;
+  }
+  return make_mask(g, detail::fill_holes(detail::largest_component(fg, grid), grid));
+}
+
+HeadEvidence measure_head_evidence(const volume::Volume& t1) {
+  HeadEvidence e;
+  e.background_level = estimate_background(t1);
+  const Mask fg = foreground_mask(t1, e.background_level);
+  e.foreground_ml = fg.volume_ml();
+  e.foreground_share = static_cast<double>(fg.count()) / static_cast<double>(fg.inside.size());
+  const Grid grid = grid_of(t1.geometry);
+  const auto d2 = detail::squared_distance(fg.inside, grid, 0, 1);
+  std::vector<std::vector<float>> shells(20);
+  for (std::size_t q = 0; q < d2.size(); ++q) {
+    if (!fg.inside[q]) continue;
+    const double d = std::sqrt(d2[q]) - 0.5 * grid.spacing.minCoeff();
+    const int b = static_cast<int>(std::floor(d));
+    if (b >= 0 && b < 20) shells[b].push_back(t1.voxels[q]);
+  }
+  double outer = 0, inner = 1e300;
+  for (int b = 0; b < 20; ++b) {
+    if (shells[b].size() < 100) continue;
+    const double m = percentile(shells[b], 50);
+    if (b < 3) outer = std::max(outer, m);
+    if (b >= 3) inner = std::min(inner, m);
+  }
+  e.shell_dip = outer > 0 && inner < 1e300 ? inner / outer : 1.0;
+  const bool dark_layer = e.shell_dip < 0.75;
+  const bool large = e.foreground_ml > 2600;
+  e.looks_like_head = (dark_layer && e.foreground_ml > 1200) || large;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "foreground %.0f ml (%.0f %% of the field of view), shell dip %.2f: %s",
+                e.foreground_ml, 100 * e.foreground_share, e.shell_dip,
+                e.looks_like_head ? (dark_layer ? "a dark layer under the surface (skull): a head"
+                                                : "larger than a brain: a head")
+                                  : "no dark layer under the surface: a skull-stripped brain");
+  e.reason = buf;
+  return e;
+}
+
+Mask read_mask(const fs::path& path, const volume::VolumeGeometry& grid) {
+  volume::Volume m;
+  try {
+    m = volume::read_volume(path);
+  } catch (const InvalidInputError& e) {
+    throw InvalidInputError(std::string(e.what()) + " (the --brain-mask file)");
+  }
+  Bits bits(grid.voxel_count(), 0);
+  std::size_t q = 0;
+  const volume::Volume mf = [&] {
+    volume::Volume b = m;
+    for (auto& v : b.voxels) v = v != 0 ? 1.0f : 0.0f;
+    return b;
+  }();
+  for (int k = 0; k < grid.size[2]; ++k)
+    for (int j = 0; j < grid.size[1]; ++j)
+      for (int i = 0; i < grid.size[0]; ++i, ++q)
+        bits[q] = volume::sample_world(mf, grid.to_world(Eigen::Vector3d(i, j, k))) >= 0.5;
+  Mask out = make_mask(grid, std::move(bits));
+  if (out.count() == 0)
+    throw InvalidInputError(path.string() +
+                            ": the --brain-mask covers no voxel of the image; give a mask of this subject's brain");
+  return out;
+}
+
+BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads) {
+  options.validate();
+  BrainMask r;
+  Stopwatch watch;
+  auto lap = [&](const char* name) {
+    r.stage_seconds.emplace_back(name, watch.seconds());
+    watch = Stopwatch();
+  };
+  const auto [lo_it, hi_it] = std::minmax_element(t1.voxels.begin(), t1.voxels.end());
+  if (*lo_it < -0.01 * std::max(std::abs(*lo_it), std::abs(*hi_it))) {
+    // Signed fields and other non-magnitude images: nothing to strip or correct.
+    r.decision = "none";
+    r.evidence.reason = "negative intensities: not an MR magnitude image; the brain-mask stage is off";
+    r.bias.skipped_because = "not an MR magnitude image";
+    r.mask = make_mask(t1.geometry, Bits(t1.voxels.size(), 1));
+    r.brain_ml = r.mask.volume_ml();
+    return r;
+  }
+  r.evidence = measure_head_evidence(t1);
+  const Mask fg = foreground_mask(t1, r.evidence.background_level);
+  lap("brain_evidence");
+  Bits brain;
+  bool head = options.skull_strip == SkullStrip::kYes ||
+              (options.skull_strip == SkullStrip::kAuto && r.evidence.looks_like_head);
+  if (!options.mask_file.empty()) {
+    r.decision = "given";
+    brain = read_mask(options.mask_file, t1.geometry).inside;
+    head = false;
+    lap("brain_mask_file");
+  } else if (!head) {
+    r.decision = "stripped";
+    brain = fg.inside;
+  } else {
+    r.decision = "head";
+    static const Template tpl = load_template(options);
+    lap("template");
+    const Bits prior = register_prior(t1, fg.inside, tpl, threads, &r.registration);
+    lap("registration");
+    if (options.bias_correction) {
+      const Grid grid = grid_of(t1.geometry);
+      r.bias = correct_bias(t1, detail::dilate(prior, grid, 3.0, threads));
+      lap("bias_correction");
+    }
+    brain = refine_prior(t1, prior, threads);
+    r.registration.dice_with_prior =
+        dice(make_mask(t1.geometry, prior), make_mask(t1.geometry, brain));
+    lap("refinement");
+  }
+  if (!head) {
+    if (options.bias_correction) {
+      r.bias = correct_bias(t1, brain);
+      lap("bias_correction");
+    } else {
+      r.bias.skipped_because = "--no-bias-correction";
+    }
+  } else if (!options.bias_correction) {
+    r.bias.skipped_because = "--no-bias-correction";
+  }
+  r.mask = make_mask(t1.geometry, std::move(brain));
+  r.brain_ml = r.mask.volume_ml();
+  const float fill = std::min(0.0f, *std::min_element(t1.voxels.begin(), t1.voxels.end()));
+  for (std::size_t q = 0; q < t1.voxels.size(); ++q)
+    if (!r.mask.inside[q]) t1.voxels[q] = fill;
+  return r;
+}
+
+}  // namespace brainmatch::brainmask

@@ -1,0 +1,218 @@
+// Binary morphology for the brain mask (distances, balls, components, holes).
+#include "morphology.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "brainmatch/core/parallel.h"
+
+namespace brainmatch::brainmask::detail {
+
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// 1-D squared distance transform of f (sampled every `w` mm) into d (Felzenszwalb and
+// Huttenlocher 2012): d[p] = min_q (w (p - q))^2 + f[q].
+void edt_line(const float* f, int n, double w, float* d, int* v, double* z) {
+  const double w2 = w * w;
+  auto meet = [&](int q, int p) {  // where the parabolas rooted at q and p (p < q) cross
+    return ((f[q] + w2 * q * q) - (f[p] + w2 * static_cast<double>(p) * p)) / (2.0 * w2 * (q - p));
+  };
+  int k = -1;
+  for (int q = 0; q < n; ++q) {
+    if (f[q] == kInf) continue;
+    if (k < 0) {
+      k = 0;
+      v[0] = q;
+      z[0] = -1e300;
+      z[1] = 1e300;
+      continue;
+    }
+    double s = meet(q, v[k]);
+    while (s <= z[k]) {  // z[0] is -inf, so this stops at k = 0
+      --k;
+      s = meet(q, v[k]);
+    }
+    ++k;
+    v[k] = q;
+    z[k] = s;
+    z[k + 1] = 1e300;
+  }
+  if (k < 0) {
+    std::fill(d, d + n, kInf);
+    return;
+  }
+  int j = 0;
+  for (int q = 0; q < n; ++q) {
+    while (z[j + 1] < q) ++j;
+    const double dq = q - v[j];
+    d[q] = static_cast<float>(w2 * dq * dq + f[v[j]]);
+  }
+}
+
+}  // namespace
+
+std::vector<float> squared_distance(const Bits& bits, const Grid& g, std::uint8_t target, int threads) {
+  const std::size_t n = g.count();
+  std::vector<float> d(n);
+  for (std::size_t q = 0; q < n; ++q) d[q] = bits[q] == target ? 0.0f : kInf;
+  const std::size_t stride[3] = {1, static_cast<std::size_t>(g.size[0]),
+                                 static_cast<std::size_t>(g.size[0]) * g.size[1]};
+  for (int axis = 0; axis < 3; ++axis) {
+    const int len = g.size[axis];
+    const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
+    const long long lines = static_cast<long long>(g.size[a1]) * g.size[a2];
+    run_ranges(lines, 16, threads, [&](long long begin, long long end) {
+      std::vector<float> f(len), out(len);
+      std::vector<int> v(len);
+      std::vector<double> z(len + 1);
+      for (long long line = begin; line < end; ++line) {
+        const std::size_t base = static_cast<std::size_t>(line % g.size[a1]) * stride[a1] +
+                                 static_cast<std::size_t>(line / g.size[a1]) * stride[a2];
+        for (int t = 0; t < len; ++t) f[t] = d[base + t * stride[axis]];
+        edt_line(f.data(), len, g.spacing[axis], out.data(), v.data(), z.data());
+        for (int t = 0; t < len; ++t) d[base + t * stride[axis]] = out[t];
+      }
+    });
+  }
+  return d;
+}
+
+Bits erode(const Bits& bits, const Grid& g, double r, int threads) {
+  const auto d = squared_distance(bits, g, 0, threads);
+  Bits out(bits.size());
+  const auto r2 = static_cast<float>(r * r);
+  for (std::size_t q = 0; q < bits.size(); ++q) out[q] = bits[q] && d[q] > r2;
+  return out;
+}
+
+Bits dilate(const Bits& bits, const Grid& g, double r, int threads) {
+  const auto d = squared_distance(bits, g, 1, threads);
+  Bits out(bits.size());
+  const auto r2 = static_cast<float>(r * r);
+  for (std::size_t q = 0; q < bits.size(); ++q) out[q] = d[q] <= r2;
+  return out;
+}
+
+Bits close(const Bits& bits, const Grid& g, double r, int threads) {
+  return erode(dilate(bits, g, r, threads), g, r, threads);
+}
+
+Bits open(const Bits& bits, const Grid& g, double r, int threads) {
+  return dilate(erode(bits, g, r, threads), g, r, threads);
+}
+
+std::vector<int> components(const Bits& bits, const Grid& g, std::vector<long long>* sizes) {
+  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
+  std::vector<int> label(bits.size(), 0);
+  sizes->assign(1, 0);
+  std::vector<std::size_t> stack;
+  const std::size_t sy = static_cast<std::size_t>(nx), sz = sy * ny;
+  int next = 0;
+  for (std::size_t s = 0; s < bits.size(); ++s) {
+    if (!bits[s] || label[s]) continue;
+    ++next;
+    long long size = 0;
+    label[s] = next;
+    stack.push_back(s);
+    while (!stack.empty()) {
+      const std::size_t q = stack.back();
+      stack.pop_back();
+      ++size;
+      const int i = static_cast<int>(q % sy), j = static_cast<int>((q / sy) % ny),
+                k = static_cast<int>(q / sz);
+      auto visit = [&](std::size_t r) {
+        if (bits[r] && !label[r]) {
+          label[r] = next;
+          stack.push_back(r);
+        }
+      };
+      if (i > 0) visit(q - 1);
+      if (i + 1 < nx) visit(q + 1);
+      if (j > 0) visit(q - sy);
+      if (j + 1 < ny) visit(q + sy);
+      if (k > 0) visit(q - sz);
+      if (k + 1 < nz) visit(q + sz);
+    }
+    sizes->push_back(size);
+  }
+  return label;
+}
+
+Bits largest_component(const Bits& bits, const Grid& g) {
+  std::vector<long long> sizes;
+  const auto label = components(bits, g, &sizes);
+  int best = 0;
+  for (int l = 1; l < static_cast<int>(sizes.size()); ++l)
+    if (best == 0 || sizes[l] > sizes[best]) best = l;
+  Bits out(bits.size(), 0);
+  if (best == 0) return out;
+  for (std::size_t q = 0; q < bits.size(); ++q) out[q] = label[q] == best;
+  return out;
+}
+
+Bits fill_holes(const Bits& bits, const Grid& g) {
+  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
+  const std::size_t sy = static_cast<std::size_t>(nx), sz = sy * ny;
+  Bits outside(bits.size(), 0);
+  std::vector<std::size_t> stack;
+  auto seed = [&](std::size_t q) {
+    if (!bits[q] && !outside[q]) {
+      outside[q] = 1;
+      stack.push_back(q);
+    }
+  };
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        if (i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1) seed(i + sy * j + sz * k);
+  while (!stack.empty()) {
+    const std::size_t q = stack.back();
+    stack.pop_back();
+    const int i = static_cast<int>(q % sy), j = static_cast<int>((q / sy) % ny), k = static_cast<int>(q / sz);
+    if (i > 0) seed(q - 1);
+    if (i + 1 < nx) seed(q + 1);
+    if (j > 0) seed(q - sy);
+    if (j + 1 < ny) seed(q + sy);
+    if (k > 0) seed(q - sz);
+    if (k + 1 < nz) seed(q + sz);
+  }
+  Bits out(bits.size());
+  for (std::size_t q = 0; q < bits.size(); ++q) out[q] = !outside[q];
+  return out;
+}
+
+Bits grow_within(const Bits& seed, const Bits& allowed, const Grid& g, int steps) {
+  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
+  const std::size_t sy = static_cast<std::size_t>(nx), sz = sy * ny;
+  Bits out(seed.size(), 0);
+  std::vector<std::size_t> front, next;
+  for (std::size_t q = 0; q < seed.size(); ++q)
+    if (seed[q] && allowed[q]) {
+      out[q] = 1;
+      front.push_back(q);
+    }
+  for (int s = 0; s < steps && !front.empty(); ++s) {
+    next.clear();
+    for (const std::size_t q : front) {
+      const int i = static_cast<int>(q % sy), j = static_cast<int>((q / sy) % ny), k = static_cast<int>(q / sz);
+      for (int dk = -1; dk <= 1; ++dk)
+        for (int dj = -1; dj <= 1; ++dj)
+          for (int di = -1; di <= 1; ++di) {
+            const int a = i + di, b = j + dj, c = k + dk;
+            if (a < 0 || b < 0 || c < 0 || a >= nx || b >= ny || c >= nz) continue;
+            const std::size_t r = static_cast<std::size_t>(a) + sy * b + sz * c;
+            if (allowed[r] && !out[r]) {
+              out[r] = 1;
+              next.push_back(r);
+            }
+          }
+    }
+    front.swap(next);
+  }
+  return out;
+}
+
+}  // namespace brainmatch::brainmask::detail

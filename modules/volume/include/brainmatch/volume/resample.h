@@ -1,0 +1,29 @@
+#pragma once
+//! \file Sampling a volume at world points, and coarse axis-aligned working grids.
+#include <Eigen/Core>
+
+#include "brainmatch/volume/volume.h"
+
+namespace brainmatch::volume {
+
+//! Trilinear interpolation at a continuous voxel index; indices outside the grid are clamped
+//! to its edge (edge voxels replicated).
+double interpolate_voxel(const Volume& volume, const Eigen::Vector3d& ijk);
+
+//! Trilinear interpolation at a world point (RAS mm); `outside` beyond half a voxel past the
+//! grid's edge.
+double sample_world(const Volume& volume, const Eigen::Vector3d& ras, double outside = 0.0);
+
+//! An axis-aligned RAS grid of isotropic `spacing_mm` covering the world bounding box of
+//! `geometry` (voxel centres; size at least 2 per axis).
+VolumeGeometry working_grid(const VolumeGeometry& geometry, double spacing_mm);
+
+//! `volume` carried onto `grid` (any geometry): each grid voxel gets the mean of the input
+//! voxels whose centres fall in it (a box filter, so no aliasing when the grid is coarser),
+//! or the trilinear sample at its centre when none does; `outside` beyond the input.
+Volume resample_mean(const Volume& volume, const VolumeGeometry& grid, double outside = 0.0);
+
+//! `volume` sampled trilinearly at the centres of `grid`'s voxels (`outside` beyond it).
+Volume resample_linear(const Volume& volume, const VolumeGeometry& grid, double outside = 0.0);
+
+}  // namespace brainmatch::volume

@@ -1,0 +1,104 @@
+// Trilinear sampling and box-filtered working grids (the one sampler of the project).
+#include "brainmatch/volume/resample.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace brainmatch::volume {
+
+double interpolate_voxel(const Volume& v, const Eigen::Vector3d& ijk) {
+  const auto& s = v.geometry.size;
+  int i0[3];
+  double f[3];
+  for (int a = 0; a < 3; ++a) {
+    const double c = std::clamp(ijk[a], 0.0, s[a] - 1.0);
+    i0[a] = std::min(static_cast<int>(c), std::max(0, s[a] - 2));
+    f[a] = s[a] > 1 ? c - i0[a] : 0.0;
+  }
+  double val = 0;
+  for (int c = 0; c < 8; ++c) {
+    const int i = std::min(i0[0] + (c & 1), s[0] - 1), j = std::min(i0[1] + ((c >> 1) & 1), s[1] - 1),
+              k = std::min(i0[2] + ((c >> 2) & 1), s[2] - 1);
+    const double w =
+        ((c & 1) ? f[0] : 1 - f[0]) * (((c >> 1) & 1) ? f[1] : 1 - f[1]) * (((c >> 2) & 1) ? f[2] : 1 - f[2]);
+    if (w != 0) val += w * v.at(i, j, k);
+  }
+  return val;
+}
+
+double sample_world(const Volume& v, const Eigen::Vector3d& ras, double outside) {
+  const Eigen::Vector3d ijk = v.geometry.to_voxel(ras);
+  for (int a = 0; a < 3; ++a)
+    if (ijk[a] < -0.5 || ijk[a] > v.geometry.size[a] - 0.5) return outside;
+  return interpolate_voxel(v, ijk);
+}
+
+VolumeGeometry working_grid(const VolumeGeometry& g, double spacing_mm) {
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = Eigen::Vector3d::Constant(-1e300);
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d ijk((c & 1) ? g.size[0] - 1 : 0, (c & 2) ? g.size[1] - 1 : 0,
+                              (c & 4) ? g.size[2] - 1 : 0);
+    const Eigen::Vector3d p = g.to_world(ijk);
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  VolumeGeometry w;
+  for (int a = 0; a < 3; ++a)
+    w.size[a] = std::max(2, static_cast<int>(std::ceil((hi[a] - lo[a]) / spacing_mm)) + 1);
+  w.voxel_to_ras = Eigen::Matrix4d::Identity();
+  w.voxel_to_ras.topLeftCorner<3, 3>() *= spacing_mm;
+  // Centre the grid on the box.
+  for (int a = 0; a < 3; ++a)
+    w.voxel_to_ras(a, 3) = 0.5 * (lo[a] + hi[a]) - 0.5 * spacing_mm * (w.size[a] - 1);
+  return w;
+}
+
+Volume resample_linear(const Volume& v, const VolumeGeometry& grid, double outside) {
+  Volume out;
+  out.geometry = grid;
+  out.voxels.resize(grid.voxel_count());
+  const Eigen::Matrix4d to_src = v.geometry.voxel_to_ras.inverse() * grid.voxel_to_ras;
+  const Eigen::Matrix3d m = to_src.topLeftCorner<3, 3>();
+  const Eigen::Vector3d t = to_src.topRightCorner<3, 1>();
+  std::size_t q = 0;
+  for (int k = 0; k < grid.size[2]; ++k)
+    for (int j = 0; j < grid.size[1]; ++j)
+      for (int i = 0; i < grid.size[0]; ++i, ++q) {
+        const Eigen::Vector3d ijk = m * Eigen::Vector3d(i, j, k) + t;
+        bool in = true;
+        for (int a = 0; a < 3; ++a) in = in && ijk[a] >= -0.5 && ijk[a] <= v.geometry.size[a] - 0.5;
+        out.voxels[q] = static_cast<float>(in ? interpolate_voxel(v, ijk) : outside);
+      }
+  return out;
+}
+
+Volume resample_mean(const Volume& v, const VolumeGeometry& grid, double outside) {
+  Volume out = resample_linear(v, grid, outside);
+  std::vector<double> sum(grid.voxel_count(), 0.0);
+  std::vector<int> count(grid.voxel_count(), 0);
+  const Eigen::Matrix4d to_grid = grid.voxel_to_ras.inverse() * v.geometry.voxel_to_ras;
+  const Eigen::Matrix3d m = to_grid.topLeftCorner<3, 3>();
+  const Eigen::Vector3d t = to_grid.topRightCorner<3, 1>();
+  const auto& gs = grid.size;
+  std::size_t q = 0;
+  for (int k = 0; k < v.geometry.size[2]; ++k)
+    for (int j = 0; j < v.geometry.size[1]; ++j) {
+      const Eigen::Vector3d row = m * Eigen::Vector3d(0, j, k) + t;
+      const Eigen::Vector3d step = m.col(0);
+      for (int i = 0; i < v.geometry.size[0]; ++i, ++q) {
+        const Eigen::Vector3d p = row + step * i;
+        const long gi = std::lround(p[0]), gj = std::lround(p[1]), gk = std::lround(p[2]);
+        if (gi < 0 || gj < 0 || gk < 0 || gi >= gs[0] || gj >= gs[1] || gk >= gs[2]) continue;
+        const std::size_t g = static_cast<std::size_t>(gi) +
+                              static_cast<std::size_t>(gs[0]) * (static_cast<std::size_t>(gj) +
+                                                                 static_cast<std::size_t>(gs[1]) * gk);
+        sum[g] += v.voxels[q];
+        ++count[g];
+      }
+    }
+  for (std::size_t g = 0; g < sum.size(); ++g)
+    if (count[g] > 0) out.voxels[g] = static_cast<float>(sum[g] / count[g]);
+  return out;
+}
+
+}  // namespace brainmatch::volume
