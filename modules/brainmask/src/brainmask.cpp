@@ -204,7 +204,10 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads) {
     if (core[q]) values.push_back(t1.voxels[q]);
   if (values.size() < 1000) throw InvalidInputError("the carried template brain is too small");
   const Tissues t = three_classes(values);
-  const double lo = t.csf_grey, hi = t.white + 2.0 * (t.white - t.grey);
+  // Brighter than CSF (40 % of the way to grey: the dimmer cerebellar cortex stays in) and
+  // darker than fat; inside the prior itself anything above a quarter of the way is brain.
+  const double lo = t.csf + 0.4 * (t.grey - t.csf), hi = t.white + 2.0 * (t.white - t.grey);
+  const double lo_prior = t.csf + 0.25 * (t.grey - t.csf);
   Bits tissue(core.size());
   for (std::size_t q = 0; q < core.size(); ++q)
     tissue[q] = zone[q] && t1.voxels[q] > lo && t1.voxels[q] < hi;
@@ -219,7 +222,8 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads) {
   for (std::size_t q = 0; q < core.size(); ++q)
     kept[q] = label[q] && static_cast<double>(overlap[label[q]]) * vml >= 0.5;
   Bits grown = detail::dilate(kept, grid, 3.5, threads);
-  for (std::size_t q = 0; q < core.size(); ++q) grown[q] = (grown[q] && tissue[q]) || core[q];
+  for (std::size_t q = 0; q < core.size(); ++q)
+    grown[q] = (grown[q] && tissue[q]) || core[q] || (prior[q] && t1.voxels[q] > lo_prior && t1.voxels[q] < hi);
   Bits closed = detail::close(grown, grid, 4.0, threads);
   for (std::size_t q = 0; q < core.size(); ++q) closed[q] = closed[q] && zone[q];
   return detail::fill_holes(detail::largest_component(closed, grid), grid);
