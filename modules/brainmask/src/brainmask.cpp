@@ -24,7 +24,8 @@ using detail::Grid;
 
 namespace {
 
-constexpr double kWorkSpacingMm = 3.0;  // registration and N4 grid
+constexpr double kWorkSpacingMm = 3.0;  // registration grid
+constexpr double kBiasSpacingMm = 4.0;  // N4 grid (the usual shrink factor 4 of a 1 mm image)
 
 Grid grid_of(const volume::VolumeGeometry& g) {
   Grid grid;
@@ -121,7 +122,8 @@ struct Template {
   volume::Volume head;  // ch2, original grid
   Bits brain;           // ch2bet > 0, holes filled, on the same grid
   volume::Volume brain_float;
-  Bits head_fg;
+  Eigen::Vector3d upper_centre = Eigen::Vector3d::Zero();
+  volume::Volume head_work;  // ch2 on the registration grid
 };
 
 Template load_template(const BrainMaskOptions& o) {
@@ -141,7 +143,8 @@ Template load_template(const BrainMaskOptions& o) {
   t.brain = detail::fill_holes(detail::largest_component(b, g), g);
   t.brain_float.geometry = t.head.geometry;
   t.brain_float.voxels.assign(t.brain.begin(), t.brain.end());
-  t.head_fg = foreground_mask(t.head, estimate_background(t.head)).inside;
+  t.upper_centre = upper_centre(t.head.geometry, foreground_mask(t.head, estimate_background(t.head)).inside);
+  t.head_work = volume::resample_mean(t.head, volume::working_grid(t.head.geometry, kWorkSpacingMm));
   return t;
 }
 
@@ -157,12 +160,10 @@ volume::Volume bits_volume(const volume::VolumeGeometry& g, const Bits& bits) {
 Bits register_prior(const volume::Volume& t1, const Bits& fg, const Template& tpl, int threads,
                     RegistrationReport* report) {
   const auto fixed_grid = volume::working_grid(t1.geometry, kWorkSpacingMm);
-  const auto moving_grid = volume::working_grid(tpl.head.geometry, kWorkSpacingMm);
   const volume::Volume fixed = volume::resample_mean(t1, fixed_grid);
-  const volume::Volume moving = volume::resample_mean(tpl.head, moving_grid);
   Eigen::Matrix4d initial = Eigen::Matrix4d::Identity();
-  initial.topRightCorner<3, 1>() = upper_centre(tpl.head.geometry, tpl.head_fg) - upper_centre(t1.geometry, fg);
-  const detail::AffineFit fit = detail::register_affine(fixed, moving, initial);
+  initial.topRightCorner<3, 1>() = tpl.upper_centre - upper_centre(t1.geometry, fg);
+  const detail::AffineFit fit = detail::register_affine(fixed, tpl.head_work, initial);
   report->ran = true;
   report->metric = fit.metric;
   report->iterations = fit.iterations;
@@ -239,7 +240,7 @@ BiasReport correct_bias(volume::Volume& t1, const Bits& brain) {
     r.skipped_because = "intensities <= 0 inside the brain (N4 needs a positive MR magnitude image)";
     return r;
   }
-  const auto grid = volume::working_grid(t1.geometry, kWorkSpacingMm);
+  const auto grid = volume::working_grid(t1.geometry, kBiasSpacingMm);
   const volume::Volume work = volume::resample_mean(t1, grid);
   const volume::Volume wmask = volume::resample_mean(bits_volume(t1.geometry, brain), grid);
   std::vector<std::uint8_t> m(wmask.voxels.size());
@@ -353,10 +354,10 @@ Mask foreground_mask(const volume::Volume& t1, double background) {
   return make_mask(g, detail::fill_holes(detail::largest_component(fg, grid), grid));
 }
 
-HeadEvidence measure_head_evidence(const volume::Volume& t1) {
+HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground) {
   HeadEvidence e;
   e.background_level = estimate_background(t1);
-  const Mask fg = foreground_mask(t1, e.background_level);
+  Mask fg = foreground_mask(t1, e.background_level);
   e.foreground_ml = fg.volume_ml();
   e.foreground_share = static_cast<double>(fg.count()) / static_cast<double>(fg.inside.size());
   const Grid grid = grid_of(t1.geometry);
@@ -386,6 +387,7 @@ HeadEvidence measure_head_evidence(const volume::Volume& t1) {
                                                 : "larger than a brain: a head")
                                   : "no dark layer under the surface: a skull-stripped brain");
   e.reason = buf;
+  if (foreground) *foreground = std::move(fg);
   return e;
 }
 
@@ -432,8 +434,8 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     r.brain_ml = r.mask.volume_ml();
     return r;
   }
-  r.evidence = measure_head_evidence(t1);
-  const Mask fg = foreground_mask(t1, r.evidence.background_level);
+  Mask fg;
+  r.evidence = measure_head_evidence(t1, &fg);
   lap("brain_evidence");
   Bits brain;
   bool head = options.skull_strip == SkullStrip::kYes ||

@@ -10,6 +10,8 @@
 #include <itkRegistrationParameterScalesFromPhysicalShift.h>
 #include <itkRegularStepGradientDescentOptimizerv4.h>
 
+#include <itkMultiThreaderBase.h>
+
 #include <cmath>
 
 #include "brainmatch/core/error.h"
@@ -18,6 +20,9 @@ namespace brainmatch::brainmask::detail {
 
 namespace {
 
+// A fixed number of work units (not the --threads option): ITK sums per work unit, so the
+// bytes depend on this count only, never on the machine or the thread option.
+constexpr itk::ThreadIdType kWorkUnits = 2;
 using Image = itk::Image<float, 3>;
 using MaskImage = itk::Image<unsigned char, 3>;
 
@@ -50,8 +55,14 @@ void check_axis_aligned(const volume::VolumeGeometry& g) {
 
 }  // namespace
 
+static void fix_itk_threads() {
+  // Filters ITK creates internally (N4's B-spline fitter) take the global default.
+  itk::MultiThreaderBase::SetGlobalDefaultNumberOfThreads(kWorkUnits);
+}
+
 AffineFit register_affine(const volume::Volume& fixed, const volume::Volume& moving,
                           const Eigen::Matrix4d& initial) {
+  fix_itk_threads();
   check_axis_aligned(fixed.geometry);
   check_axis_aligned(moving.geometry);
   using Transform = itk::AffineTransform<double, 3>;
@@ -81,14 +92,14 @@ AffineFit register_affine(const volume::Volume& fixed, const volume::Volume& mov
 
   auto metric = Metric::New();
   metric->SetNumberOfHistogramBins(32);
-  metric->SetMaximumNumberOfWorkUnits(1);
+  metric->SetMaximumNumberOfWorkUnits(kWorkUnits);
   auto optimizer = Optimizer::New();
   optimizer->SetLearningRate(1.0);
   optimizer->SetMinimumStepLength(1e-3);
   optimizer->SetRelaxationFactor(0.5);
   optimizer->SetNumberOfIterations(120);
   optimizer->SetGradientMagnitudeTolerance(1e-6);
-  optimizer->SetNumberOfWorkUnits(1);
+  optimizer->SetNumberOfWorkUnits(kWorkUnits);
   auto scales = Scales::New();
   scales->SetMetric(metric);
   scales->SetTransformForward(true);
@@ -102,7 +113,7 @@ AffineFit register_affine(const volume::Volume& fixed, const volume::Volume& mov
   reg->SetOptimizer(optimizer);
   reg->SetInitialTransform(transform);
   reg->InPlaceOn();
-  reg->SetNumberOfWorkUnits(1);
+  reg->SetNumberOfWorkUnits(kWorkUnits);
   Registration::ShrinkFactorsArrayType shrink(2);
   shrink[0] = 2;
   shrink[1] = 1;
@@ -136,6 +147,7 @@ AffineFit register_affine(const volume::Volume& fixed, const volume::Volume& mov
 
 volume::Volume n4_log_field(const volume::Volume& image, const std::vector<std::uint8_t>& mask) {
   check_axis_aligned(image.geometry);
+  fix_itk_threads();
   using N4 = itk::N4BiasFieldCorrectionImageFilter<Image, MaskImage, Image>;
   auto img = to_itk<float, Image>(image.geometry, image.voxels);
   auto msk = to_itk<std::uint8_t, MaskImage>(image.geometry, mask);
@@ -143,6 +155,9 @@ volume::Volume n4_log_field(const volume::Volume& image, const std::vector<std::
   n4->SetInput(img);
   n4->SetMaskImage(msk);
   n4->SetMaskLabel(1);
+  // Three fitting levels (4, 8 and 16 control points a side): measured on Colin27 times a
+  // planted +-20 % field, they leave +-3 % of it (two levels: +-7 %, four: +-1 % but a
+  // +-10 % field of Colin27's own anatomy), converging within 20 iterations a level.
   n4->SetNumberOfFittingLevels(3);
   N4::VariableSizeArrayType iterations(3);
   iterations[0] = 50;
@@ -150,7 +165,7 @@ volume::Volume n4_log_field(const volume::Volume& image, const std::vector<std::
   iterations[2] = 30;
   n4->SetMaximumNumberOfIterations(iterations);
   n4->SetConvergenceThreshold(1e-3f);
-  n4->SetNumberOfWorkUnits(1);
+  n4->SetNumberOfWorkUnits(kWorkUnits);
   try {
     n4->Update();
   } catch (const itk::ExceptionObject& e) {
@@ -165,7 +180,7 @@ volume::Volume n4_log_field(const volume::Volume& image, const std::vector<std::
   rec->SetOrigin(img->GetOrigin());
   rec->SetSpacing(img->GetSpacing());
   rec->SetDirection(img->GetDirection());
-  rec->SetNumberOfWorkUnits(1);
+  rec->SetNumberOfWorkUnits(kWorkUnits);
   rec->Update();
   volume::Volume log_field;
   log_field.geometry = image.geometry;

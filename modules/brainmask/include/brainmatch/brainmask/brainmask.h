@@ -91,8 +91,9 @@ struct BrainMask {
 //! missing when a head must be stripped.
 BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads = 0);
 
-//! The evidence alone (what `auto` decides on).
-HeadEvidence measure_head_evidence(const volume::Volume& t1);
+//! The evidence alone (what `auto` decides on); the foreground it measured through
+//! `foreground` when not null.
+HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground = nullptr);
 
 //! The foreground of a skull-stripped image: voxels above the background level of the
 //! smoothed image, opened once, the largest component, holes filled.
