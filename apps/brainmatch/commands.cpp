@@ -403,6 +403,8 @@ int run(const std::vector<std::string>& args) {
                           "Gaussian noise sigma, fraction of white (default 0)");
   phantom_cmd->add_option("--bias", phantom_options.bias,
                           "bias field amplitude, e.g. 0.1 for +-10 % (default 0)");
+  phantom_cmd->add_flag("--head", phantom_options.head,
+                        "grow a head: CSF, skull, muscle and fat shells; Rician noise everywhere");
   phantom_cmd->add_option("--deform-mm", phantom_options.deform_mm,
                           "known smooth deformation (rigid + nonlinear), largest displacement in mm");
 

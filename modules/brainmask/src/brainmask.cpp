@@ -192,16 +192,20 @@ Bits register_prior(const volume::Volume& t1, const Bits& fg, const Template& tp
   return prior;
 }
 
-// The brain of a head from the carried template brain and the patient's own tissues: voxels
-// brighter than CSF and darker than fat within 8 mm of the prior, cut from the scalp and
-// dura by a 3 mm erosion, kept where connected to the prior's core, grown back, joined to
-// the core (ventricles, deep CSF), closed by 4 mm (sulcal CSF under the envelope), filled.
+// The brain of a head from the carried template brain and the patient's own tissues:
+// voxels brighter than CSF and darker than fat within 15 mm of the prior ("tissue"), cut
+// from the scalp, muscles and dura by a 3 mm erosion; the piece that overlaps the prior's
+// core most is grown back within the tissue and joined by the core's own tissue (deep grey
+// matter, the ventricles' walls) and the prior's tissue connected to it; then closed by 4 mm
+// (sulcal CSF under the envelope), holes filled (ventricles), the largest component kept.
+// Nothing dark joins it, so the skull and the CSF around the brain keep it from the scalp.
 Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads) {
   const Grid grid = grid_of(t1.geometry);
+  const std::size_t n = prior.size();
   const Bits core = detail::erode(prior, grid, 6.0, threads);
-  const Bits zone = detail::dilate(prior, grid, 8.0, threads);
+  const Bits zone = detail::dilate(prior, grid, 15.0, threads);
   std::vector<float> values;
-  for (std::size_t q = 0; q < core.size(); ++q)
+  for (std::size_t q = 0; q < n; ++q)
     if (core[q]) values.push_back(t1.voxels[q]);
   if (values.size() < 1000) throw InvalidInputError("the carried template brain is too small");
   const Tissues t = three_classes(values);
@@ -209,25 +213,37 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads) {
   // darker than fat; inside the prior itself anything above a quarter of the way is brain.
   const double lo = t.csf + 0.4 * (t.grey - t.csf), hi = t.white + 2.0 * (t.white - t.grey);
   const double lo_prior = t.csf + 0.25 * (t.grey - t.csf);
-  Bits tissue(core.size());
-  for (std::size_t q = 0; q < core.size(); ++q)
-    tissue[q] = zone[q] && t1.voxels[q] > lo && t1.voxels[q] < hi;
+  Bits tissue(n), prior_tissue(n);
+  for (std::size_t q = 0; q < n; ++q) {
+    const float v = t1.voxels[q];
+    tissue[q] = zone[q] && v > lo && v < hi;
+    prior_tissue[q] = prior[q] && v > lo_prior && v < hi;
+  }
   const Bits eroded = detail::erode(tissue, grid, 3.0, threads);
   std::vector<long long> sizes;
   const auto label = detail::components(eroded, grid, &sizes);
   std::vector<long long> overlap(sizes.size(), 0);
-  for (std::size_t q = 0; q < core.size(); ++q)
+  for (std::size_t q = 0; q < n; ++q)
     if (label[q] && core[q]) ++overlap[label[q]];
-  const double vml = voxel_ml(t1.geometry);
-  Bits kept(core.size(), 0);
-  for (std::size_t q = 0; q < core.size(); ++q)
-    kept[q] = label[q] && static_cast<double>(overlap[label[q]]) * vml >= 0.5;
-  Bits grown = detail::dilate(kept, grid, 3.5, threads);
-  for (std::size_t q = 0; q < core.size(); ++q)
-    grown[q] = (grown[q] && tissue[q]) || core[q] || (prior[q] && t1.voxels[q] > lo_prior && t1.voxels[q] < hi);
-  Bits closed = detail::close(grown, grid, 4.0, threads);
-  for (std::size_t q = 0; q < core.size(); ++q) closed[q] = closed[q] && zone[q];
-  return detail::fill_holes(detail::largest_component(closed, grid), grid);
+  const int seed = static_cast<int>(std::max_element(overlap.begin(), overlap.end()) - overlap.begin());
+  if (seed == 0 || overlap[seed] == 0)
+    throw InvalidInputError("no brain tissue inside the carried template brain");
+  Bits grown(n);
+  for (std::size_t q = 0; q < n; ++q) grown[q] = label[q] == seed;
+  grown = detail::dilate(grown, grid, 3.5, threads);
+  for (std::size_t q = 0; q < n; ++q) grown[q] = (grown[q] && tissue[q]) || (core[q] && prior_tissue[q]);
+  const Bits brain = detail::largest_component(grown, grid);
+  // The prior's tissue touching it.
+  Bits joined(n);
+  for (std::size_t q = 0; q < n; ++q) joined[q] = brain[q] || prior_tissue[q];
+  const auto jl = detail::components(joined, grid, &sizes);
+  int keep = 0;
+  for (std::size_t q = 0; q < n && keep == 0; ++q)
+    if (brain[q]) keep = jl[q];
+  for (std::size_t q = 0; q < n; ++q) joined[q] = jl[q] == keep;
+  Bits closed = detail::close(joined, grid, 4.0, threads);
+  for (std::size_t q = 0; q < n; ++q) closed[q] = closed[q] && zone[q];
+  return detail::largest_component(detail::fill_holes(closed, grid), grid);
 }
 
 // N4 on the working grid inside `brain`; divides `t1` by the field. Returns the report.
@@ -351,7 +367,8 @@ Mask foreground_mask(const volume::Volume& t1, double background) {
   } else {
     for (std::size_t q = 0; q < fg.size(); ++q) fg[q] = t1.voxels[q] > background;
   }
-  return make_mask(g, detail::fill_holes(detail::largest_component(fg, grid), grid));
+  // Holes first: a scalp above a dark skull encloses the brain, and the head is one object.
+  return make_mask(g, detail::largest_component(detail::fill_holes(fg, grid), grid));
 }
 
 HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground) {

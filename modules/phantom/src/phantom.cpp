@@ -826,6 +826,23 @@ struct Tissue {
   double outer() const { return grey_mm + csf_mm + 0.5 * ramp; }
 };
 
+// The head's layers beyond the brain's CSF (PhantomOptions::head), by body distance.
+constexpr double kHeadCsfMm = 2.5, kSkullMm = 6.0, kMuscleMm = 3.0, kFatMm = 3.0;
+constexpr double kSkullFraction = 0.1, kFatFraction = 1.3;  // of the white intensity
+
+struct HeadLayers {
+  const Tissue& t;
+  double skull, fat;
+  double start() const { return t.grey_mm + t.csf_mm; }
+  double outer() const { return start() + kHeadCsfMm + kSkullMm + kMuscleMm + kFatMm + 0.5 * t.ramp; }
+  // Added to Tissue::intensity: keeps the CSF past its end, then skull, muscle, fat, air.
+  double added(double d) const {
+    const double s0 = start() + kHeadCsfMm, m0 = s0 + kSkullMm, f0 = m0 + kMuscleMm, a0 = f0 + kFatMm;
+    return t.csf * t.ramp_at(d - start()) + (skull - t.csf) * t.ramp_at(d - s0) +
+           (t.grey - skull) * t.ramp_at(d - m0) + (fat - t.grey) * t.ramp_at(d - f0) + (0.0 - fat) * t.ramp_at(d - a0);
+  }
+};
+
 json v3(const Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
 
 json polyline(const std::vector<Vector3d>& pts) {
@@ -875,6 +892,7 @@ json options_json(const PhantomOptions& o) {
           {"mirrored", o.mirrored},
           {"noise", o.noise},
           {"noise_background", o.noise_background},
+          {"head", o.head},
           {"bias", o.bias},
           {"deform_mm", o.deform_mm},
           {"semi_axes_mm", v3(o.semi_axes_mm)},
@@ -1065,6 +1083,8 @@ Phantom make_phantom(const PhantomOptions& options) {
 
   // Grid: rotated (and possibly mirrored) axes through the deformed body centre, covering the
   // deformed head plus three voxels.
+  const HeadLayers layers{tissue, kSkullFraction * o.white_intensity, kFatFraction * o.white_intensity};
+  const double extent = o.head ? layers.outer() : tissue.outer();
   const Vector3d spacing = o.grid_spacing();
   Matrix3d axes =
       Eigen::AngleAxisd(o.oblique_deg * kPi / 180.0, Vector3d(1, 2, 3).normalized()).toRotationMatrix();
@@ -1080,7 +1100,7 @@ Phantom make_phantom(const PhantomOptions& options) {
         const Vector3d u(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
         const Vector3d s = project_to_body(body, u);
         const Vector3d x =
-            apply_deformation(def, s + (tissue.outer() + 0.5 * tissue.ramp) * body_normal(body, s));
+            apply_deformation(def, s + (extent + 0.5 * tissue.ramp) * body_normal(body, s));
         const Vector3d y = axes.transpose() * (x - centre_world);
         lo = lo.cwiseMin(y);
         hi = hi.cwiseMax(y);
@@ -1109,9 +1129,11 @@ Phantom make_phantom(const PhantomOptions& options) {
     boxes[g].min() -= Vector3d::Constant(pad);
     boxes[g].max() += Vector3d::Constant(pad);
   }
-  const double outer_cut = tissue.outer() + 0.01;
+  const double outer_cut = extent + 0.01;
   const Vector3d skip_axes = o.semi_axes_mm * (1.0 + kShapeAmplitude) +
-                             Vector3d::Constant(2.0 * (tissue.outer() + o.deform_mm) + 3.0);
+                             Vector3d::Constant(2.0 * (extent + o.deform_mm) + 3.0);
+  ph.brain_mask.geometry = geom;
+  ph.brain_mask.voxels.assign(geom.voxel_count(), 0.0f);
   std::vector<long long> counts(grooves.size(), 0);
   const Vector3d origin = geom.voxel_to_ras.topRightCorner<3, 1>();
   for (int k = 0; k < geom.size[2]; ++k) {
@@ -1145,7 +1167,8 @@ Phantom make_phantom(const PhantomOptions& options) {
         }
         const double dw = std::max(db, -gmin);
         const std::size_t q = clean.index(i, j, k);
-        clean.voxels[q] = static_cast<float>(tissue.intensity(dw));
+        clean.voxels[q] = static_cast<float>(tissue.intensity(dw) + (o.head ? layers.added(db) : 0.0));
+        if (db < o.grey_mm) ph.brain_mask.voxels[q] = 1.0f;
         if (which >= 0 && gmin < 0 && db < 0) {
           ph.labels.voxels[q] = static_cast<float>(which + 1);
           ++counts[which];
@@ -1215,9 +1238,14 @@ Phantom make_phantom(const PhantomOptions& options) {
         for (int i = 0; i < geom.size[0]; ++i) {
           const std::size_t q = ph.t1.index(i, j, k);
           double v = ph.t1.voxels[q];
-          if (v == 0 && !o.noise_background) continue;
+          if (v == 0 && !o.noise_background && !o.head) continue;
           if (o.bias > 0) v *= bias_field(ph.bias, origin + linear * Vector3d(i, j, k));
-          if (noisy) v += sigma * rng.normal();
+          if (noisy && o.head) {
+            const double re = v + sigma * rng.normal(), im = sigma * rng.normal();
+            v = std::sqrt(re * re + im * im);  // Rician: a magnitude image
+          } else if (noisy) {
+            v += sigma * rng.normal();
+          }
           ph.t1.voxels[q] = static_cast<float>(std::max(0.0, v));
         }
   }
@@ -1229,6 +1257,7 @@ void write_phantom(const std::filesystem::path& dir, const Phantom& phantom, con
   const PhantomOptions& o = options;
   volume::write_nifti(dir / "t1.nii.gz", ph.t1, volume::NiftiType::kFloat32);
   volume::write_nifti(dir / "labels.nii.gz", ph.labels, volume::NiftiType::kInt16);
+  volume::write_nifti(dir / "brainmask.nii.gz", ph.brain_mask, volume::NiftiType::kUint8);
   mesh::GiftiFile surf = mesh::surface_to_gifti(ph.white_surface);
   surf.metadata["description"] =
       "brainmatch phantom: noise-free white surface (marching cubes at (white+grey)/2)";
@@ -1276,6 +1305,12 @@ void write_phantom(const std::filesystem::path& dir, const Phantom& phantom, con
                       {"csf", ph.csf_intensity},
                       {"background", 0.0}};
   j["tissue"] = {{"grey_mm", o.grey_mm}, {"csf_mm", o.csf_mm}, {"ramp_mm", o.voxel_mm}};
+  if (o.head)
+    j["head"] = {{"csf_mm", kHeadCsfMm}, {"skull_mm", kSkullMm}, {"muscle_mm", kMuscleMm}, {"fat_mm", kFatMm},
+                 {"skull_intensity", kSkullFraction * o.white_intensity},
+                 {"muscle_intensity", o.grey_intensity}, {"fat_intensity", kFatFraction * o.white_intensity},
+                 {"noise", "Rician, sigma = noise x white, background included"}};
+  j["brain_mask"] = "brainmask.nii.gz: body distance below grey_mm (the pial envelope)";
   j["body"] = {{"model",
                 "r(u) = (1 + sum_m shape[m] M_m(u)) / |u / a|, M = (x, y, z, xy, yz, zx, x^2 - y^2, "
                 "(3 z^2 - 1)/2, 3 sqrt(3) xyz)"},

@@ -96,7 +96,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
 HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground = nullptr);
 
 //! The foreground of a skull-stripped image: voxels above the background level of the
-//! smoothed image, opened once, the largest component, holes filled.
+//! smoothed image (the image itself for a zero background), holes filled, the largest component.
 Mask foreground_mask(const volume::Volume& t1, double background_level);
 
 //! Background level: 1.25 x the 99th percentile of the border voxels below the image's

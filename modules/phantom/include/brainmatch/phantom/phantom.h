@@ -37,6 +37,10 @@ struct PhantomOptions {
   //! skull-stripped image, so the isovalue's brain mask (value > 0) is the head.
   bool noise_background = false;
   double bias = 0;  //!< multiplicative bias field amplitude (0.1: within 1 +- 10 %), 0..0.5
+  //! Grow a head around the brain: 2.5 mm more CSF (with the dura), a 6 mm skull (dark), a
+  //! 3 mm muscle layer (grey's intensity) and 3 mm of fat (1.3 x white), then air; the noise
+  //! is then Rician (the magnitude of complex Gaussian noise) everywhere, background included.
+  bool head = false;
   //! Largest displacement (mm, 0..10) of the template-to-world deformation over the head:
   //! the nonlinear part reaches half of it, the rigid part (rotation and translation) stays
   //! below the other half. 0: the world frame is the template frame.
@@ -148,6 +152,9 @@ struct Phantom {
   //! linear partial-volume ramp at each boundary, times the bias field, plus noise (clamped at 0).
   volume::Volume t1;
   volume::Volume labels;             //!< same grid: sulcus id where the groove was carved, else 0
+  //! Same grid: 1 inside the brain's pial envelope (body distance below grey_mm: the cortex,
+  //! white matter and the CSF of the grooves), else 0: the truth for brain masks.
+  volume::Volume brain_mask;
   mesh::TriangleMesh white_surface;  //!< marching cubes of the noise-free image at (white+grey)/2
   std::vector<PlantedSulcus> sulci;  //!< sulci[i].id == i + 1
   BodyParams body;
@@ -164,7 +171,7 @@ struct Phantom {
 //! with the required gaps (too many for the body).
 Phantom make_phantom(const PhantomOptions& options);
 
-//! Writes DIR/t1.nii.gz (float32), DIR/labels.nii.gz (int16), DIR/white.surf.gii (the
+//! Writes DIR/t1.nii.gz (float32), DIR/labels.nii.gz (int16), DIR/brainmask.nii.gz (uint8), DIR/white.surf.gii (the
 //! noise-free white surface), DIR/sulci.json and DIR/deformation.json, each atomically
 //! (fields described in modules/phantom/README.md). Same phantom and options: same bytes.
 void write_phantom(const std::filesystem::path& dir, const Phantom& phantom, const PhantomOptions& options);
