@@ -1,13 +1,40 @@
-// Brain masks with known answers: balls, phantoms with and without a head.
+// Brain masks with known answers: balls, head phantoms whose brain is known, stripped
+// phantoms with a noisy background, masks given on other grids.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <random>
 
 #include "../src/morphology.h"
 #include "brainmatch/brainmask/brainmask.h"
+#include "brainmatch/core/error.h"
+#include "brainmatch/phantom/phantom.h"
+#include "brainmatch/testing/scratch.h"
+#include "brainmatch/testing/shapes.h"
+#include "brainmatch/volume/io.h"
+#include "brainmatch/volume/resample.h"
 
 namespace brainmatch::brainmask {
 namespace {
+
+Mask truth_of(const phantom::Phantom& p) {
+  Mask m;
+  m.geometry = p.brain_mask.geometry;
+  m.inside.resize(p.brain_mask.voxels.size());
+  for (std::size_t q = 0; q < m.inside.size(); ++q) m.inside[q] = p.brain_mask.voxels[q] > 0.5f;
+  return m;
+}
+
+// Share of the truth's voxels inside `mask`.
+double kept(const Mask& mask, const Mask& truth) {
+  long long both = 0, n = 0;
+  for (std::size_t q = 0; q < truth.inside.size(); ++q) {
+    n += truth.inside[q];
+    both += truth.inside[q] && mask.inside[q];
+  }
+  return static_cast<double>(both) / static_cast<double>(n);
+}
 
 TEST(Morphology, DistanceInsideABallIsItsDepth) {
   detail::Grid g;
@@ -36,8 +63,145 @@ TEST(Morphology, DistanceInsideABallIsItsDepth) {
       }
   EXPECT_LT(worst, 1.4);  // within about one voxel of the discretised boundary
   const auto eroded = detail::erode(ball, g, 4.0, 1);
-  const auto filled = detail::fill_holes(eroded, g);
-  EXPECT_EQ(eroded, filled);
+  EXPECT_EQ(eroded, detail::fill_holes(eroded, g));  // a ball has no holes
+  // A hollow ball is filled.
+  detail::Bits shell(g.count());
+  for (std::size_t q = 0; q < shell.size(); ++q) shell[q] = ball[q] && !eroded[q];
+  EXPECT_EQ(detail::fill_holes(shell, g), ball);
+}
+
+struct HeadCase {
+  std::uint64_t seed;
+  double oblique_deg;
+  Eigen::Vector3d spacing;
+  double noise, bias;
+};
+
+class HeadPhantom : public ::testing::TestWithParam<HeadCase> {};
+
+TEST_P(HeadPhantom, MaskMatchesTheKnownBrain) {
+  const HeadCase& c = GetParam();
+  phantom::PhantomOptions o;
+  o.seed = c.seed;
+  o.head = true;
+  o.oblique_deg = c.oblique_deg;
+  o.spacing = c.spacing;
+  o.noise = c.noise;
+  o.bias = c.bias;
+  o.deform_mm = 4;
+  const phantom::Phantom p = phantom::make_phantom(o);
+  volume::Volume t1 = p.t1;
+  const BrainMask r = prepare_brain(t1, {}, 2);
+  EXPECT_EQ(r.decision, "head") << r.evidence.reason;
+  EXPECT_TRUE(r.evidence.looks_like_head);
+  EXPECT_TRUE(r.registration.ran);
+  EXPECT_TRUE(r.bias.applied);
+  const Mask truth = truth_of(p);
+  EXPECT_GE(dice(r.mask, truth), 0.97);
+  EXPECT_GE(kept(r.mask, truth), 0.995);
+  // Everything outside the brain is background now: the scalp is gone.
+  for (std::size_t q = 0; q < t1.voxels.size(); ++q)
+    if (!r.mask.inside[q]) {
+      ASSERT_EQ(t1.voxels[q], 0.0f);
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    SeedsGridsNoiseBias, HeadPhantom,
+    ::testing::Values(HeadCase{3, 20, Eigen::Vector3d(1.2, 1.4, 1.6), 0.04, 0.15},
+                      HeadCase{7, -35, Eigen::Vector3d(1.5, 1.5, 1.5), 0.03, 0.2},
+                      HeadCase{11, 60, Eigen::Vector3d(1.0, 1.3, 2.0), 0.05, 0.1}));
+
+// A skull-stripped phantom (no head) with Rician noise added to its zero background.
+TEST(StrippedPhantom, NoisyBackgroundGivesTheBrainNotTheGrid) {
+  phantom::PhantomOptions o;
+  o.seed = 5;
+  o.oblique_deg = 15;
+  o.bias = 0.15;
+  const phantom::Phantom p = phantom::make_phantom(o);
+  Mask clean;
+  clean.geometry = p.t1.geometry;
+  clean.inside.resize(p.t1.voxels.size());
+  for (std::size_t q = 0; q < clean.inside.size(); ++q) clean.inside[q] = p.t1.voxels[q] > 0;
+  volume::Volume t1 = p.t1;
+  std::mt19937_64 rng(17);
+  std::normal_distribution<double> n(0.0, 0.04 * o.white_intensity);
+  for (auto& v : t1.voxels) {
+    const double re = v + n(rng), im = n(rng);
+    v = static_cast<float>(std::sqrt(re * re + im * im));
+  }
+  const BrainMask r = prepare_brain(t1, {}, 2);
+  EXPECT_EQ(r.decision, "stripped") << r.evidence.reason;
+  EXPECT_GT(r.evidence.background_level, 0.0);
+  EXPECT_LT(r.mask.count(), static_cast<long long>(0.6 * static_cast<double>(t1.voxels.size())));
+  EXPECT_GE(dice(r.mask, clean), 0.98);
+  EXPECT_GE(kept(r.mask, truth_of(p)), 0.999);  // the whole pial envelope
+}
+
+TEST(GivenMask, AnotherGridGivesTheSameMaskWithinAVoxel) {
+  phantom::PhantomOptions o;
+  o.seed = 9;
+  o.oblique_deg = 25;
+  const phantom::Phantom p = phantom::make_phantom(o);
+  const Mask truth = truth_of(p);
+  // The truth carried onto a coarser, differently oriented grid, then read back onto the T1's.
+  volume::VolumeGeometry other = volume::working_grid(p.t1.geometry, 1.1);
+  other.voxel_to_ras.topLeftCorner<3, 3>() = shapes::rotation(-30, Eigen::Vector3d(0, 1, 1)) * 1.1;
+  other.voxel_to_ras.topRightCorner<3, 1>() =
+      p.t1.geometry.to_world(0.5 * Eigen::Vector3d(p.t1.geometry.size[0], p.t1.geometry.size[1],
+                                                   p.t1.geometry.size[2])) -
+      other.voxel_to_ras.topLeftCorner<3, 3>() * Eigen::Vector3d(130, 130, 130) * 0.5;
+  other.size = {130, 130, 130};
+  volume::Volume moved = volume::resample_linear(mask_volume(truth), other);
+  for (auto& v : moved.voxels) v = v >= 0.5f ? 1.0f : 0.0f;
+  const auto path = testing::scratch_path("given-mask.nii.gz");
+  volume::write_nifti(path, moved, volume::NiftiType::kUint8);
+  volume::Volume t1 = p.t1;
+  BrainMaskOptions bo;
+  bo.mask_file = path;
+  const BrainMask r = prepare_brain(t1, bo, 1);
+  std::filesystem::remove(path);
+  EXPECT_EQ(r.decision, "given");
+  EXPECT_GE(dice(r.mask, truth), 0.97);
+  // Every disagreement lies within one voxel of the truth's border.
+  detail::Grid g;
+  g.size = truth.geometry.size;
+  g.spacing = truth.geometry.spacing();
+  const auto inner = detail::squared_distance(truth.inside, g, 0, 1);
+  const auto outer = detail::squared_distance(truth.inside, g, 1, 1);
+  const double reach = std::pow(1.01 * g.spacing.maxCoeff() + 1.1, 2);
+  for (std::size_t q = 0; q < truth.inside.size(); ++q)
+    if (r.mask.inside[q] != truth.inside[q]) {
+      ASSERT_LE(std::min(inner[q], outer[q]), reach) << q;
+    }
+}
+
+TEST(GivenMask, ThatCoversNoVoxelIsRefused) {
+  phantom::PhantomOptions o;
+  const phantom::Phantom p = phantom::make_phantom(o);
+  volume::Volume far = p.brain_mask;
+  far.geometry.voxel_to_ras(0, 3) += 1000;  // another place in the world
+  const auto path = testing::scratch_path("far-mask.nii.gz");
+  volume::write_nifti(path, far, volume::NiftiType::kUint8);
+  volume::Volume t1 = p.t1;
+  BrainMaskOptions bo;
+  bo.mask_file = path;
+  EXPECT_THROW(prepare_brain(t1, bo, 1), InvalidInputError);
+  std::filesystem::remove(path);
+  bo.mask_file = testing::scratch_path("missing-mask.nii.gz");
+  EXPECT_THROW(bo.validate(), InvalidInputError);
+}
+
+TEST(FrontEnd, LeavesASignedFieldAlone) {
+  const auto g = shapes::oblique_geometry({40, 40, 40}, Eigen::Vector3d(1, 1, 1),
+                                           shapes::rotation(10, Eigen::Vector3d(1, 0, 0)), Eigen::Vector3d::Zero());
+  volume::Volume v = shapes::sample(
+      g, [](const Eigen::Vector3d& p) { return shapes::sphere_field(p, Eigen::Vector3d::Zero(), 10); });
+  const volume::Volume before = v;
+  const BrainMask r = prepare_brain(v, {}, 1);
+  EXPECT_EQ(r.decision, "none");
+  EXPECT_FALSE(r.bias.applied);
+  EXPECT_EQ(v.voxels, before.voxels);
 }
 
 }  // namespace
