@@ -26,6 +26,9 @@ namespace {
 
 constexpr double kWorkSpacingMm = 3.0;  // registration grid
 constexpr double kBiasSpacingMm = 4.0;  // N4 grid (the usual shrink factor 4 of a 1 mm image)
+// N4 leaves about +-3 % of a planted +-20 % field (Colin27) and finds fields of that size in
+// unbiased images: a field spreading less than this over the brain is not applied.
+constexpr double kMinBiasSpread = 0.06;
 
 Grid grid_of(const volume::VolumeGeometry& g) {
   Grid grid;
@@ -196,8 +199,9 @@ Bits register_prior(const volume::Volume& t1, const Bits& fg, const Template& tp
 // voxels brighter than CSF and darker than fat within 15 mm of the prior ("tissue"), cut
 // from the scalp, muscles and dura by a 3 mm erosion; the piece that overlaps the prior's
 // core most is grown back within the tissue and joined by the core's own tissue (deep grey
-// matter, the ventricles' walls) and the prior's tissue connected to it; then closed by 4 mm
-// (sulcal CSF under the envelope), holes filled (ventricles), the largest component kept.
+// matter, the ventricles' walls) and the prior's tissue connected to it; then closed by 6 mm
+// (sulcal and basal CSF under the envelope; 4 mm kept 98.8 % of a moved Colin27's brain, 6 mm
+// 99.3 %), holes filled (ventricles), the largest component kept.
 // Nothing dark joins it, so the skull and the CSF around the brain keep it from the scalp.
 Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads) {
   const Grid grid = grid_of(t1.geometry);
@@ -241,7 +245,7 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads) {
   for (std::size_t q = 0; q < n && keep == 0; ++q)
     if (brain[q]) keep = jl[q];
   for (std::size_t q = 0; q < n; ++q) joined[q] = jl[q] == keep;
-  Bits closed = detail::close(joined, grid, 4.0, threads);
+  Bits closed = detail::close(joined, grid, 6.0, threads);
   for (std::size_t q = 0; q < n; ++q) closed[q] = closed[q] && zone[q];
   return detail::largest_component(detail::fill_holes(closed, grid), grid);
 }
@@ -269,8 +273,20 @@ BiasReport correct_bias(volume::Volume& t1, const Bits& brain) {
     r.skipped_because = "the brain is too small for N4 on a 3 mm grid";
     return r;
   }
-  const volume::Volume log_field = detail::n4_log_field(work, m);
-  double fmin = 1e300, fmax = -1e300;
+  volume::Volume log_field = detail::n4_log_field(work, m);
+  // The field's spread over the brain (2nd to 98th percentile), normalised to median 1 so
+  // the intensities keep their scale.
+  std::vector<float> inside;
+  for (std::size_t q = 0; q < m.size(); ++q)
+    if (m[q]) inside.push_back(log_field.voxels[q]);
+  const double median = percentile(inside, 50);
+  r.field_p2 = std::exp(percentile(inside, 2) - median);
+  r.field_p98 = std::exp(percentile(inside, 98) - median);
+  if (r.field_p98 / r.field_p2 - 1.0 < kMinBiasSpread) {
+    r.skipped_because = "the estimated field varies by less than 6 % over the brain, within N4's own error";
+    return r;
+  }
+  for (auto& v : log_field.voxels) v = static_cast<float>(v - median);
   const auto& g = t1.geometry;
   const Eigen::Matrix4d to_work = grid.voxel_to_ras.inverse() * g.voxel_to_ras;
   for (int k = 0; k < g.size[2]; ++k)
@@ -280,14 +296,8 @@ BiasReport correct_bias(volume::Volume& t1, const Bits& brain) {
         const double f = std::exp(volume::interpolate_voxel(log_field, ijk));
         const std::size_t q = t1.index(i, j, k);
         t1.voxels[q] = static_cast<float>(t1.voxels[q] / f);
-        if (brain[q]) {
-          fmin = std::min(fmin, f);
-          fmax = std::max(fmax, f);
-        }
       }
   r.applied = true;
-  r.field_min = fmin;
-  r.field_max = fmax;
   return r;
 }
 

@@ -271,8 +271,8 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                      {"bias_correction",
                       {{"applied", b.bias.applied},
                        {"skipped_because", b.bias.skipped_because},
-                       {"field_min", b.bias.field_min},
-                       {"field_max", b.bias.field_max}}}};
+                       {"field_p2", b.bias.field_p2},
+                       {"field_p98", b.bias.field_p98}}}};
   if (b.registration.ran)
     j["brain_mask"]["registration"] = {{"template", fs::absolute(o.brainmask.template_head).string()},
                                        {"mattes_mi", b.registration.metric},

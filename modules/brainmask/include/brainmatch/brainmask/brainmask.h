@@ -71,7 +71,9 @@ struct RegistrationReport {
 struct BiasReport {
   bool applied = false;
   std::string skipped_because;  //!< why not, when not applied
-  double field_min = 1, field_max = 1;  //!< range of the multiplicative field inside the brain
+  //! 2nd and 98th percentiles of the estimated multiplicative field over the brain (median 1);
+  //! it is applied only when they differ by 6 % or more.
+  double field_p2 = 1, field_p98 = 1;
 };
 
 //! What the front end found.
