@@ -99,6 +99,7 @@ struct ImageArgs {
   std::string skull_strip = "auto";
   std::string brain_mask;
   bool no_bias_correction = false;
+  bool force = false;
 
   void add(CLI::App* cmd) {
     cmd->add_option("IMAGE", image, "T1 image: NIfTI, DICOM series folder, NRRD, MHA, MINC")->required();
@@ -120,6 +121,9 @@ struct ImageArgs {
                     "brain mask from elsewhere (any grid, resampled through its header); wins over "
                     "--skull-strip");
     cmd->add_flag("--no-bias-correction", no_bias_correction, "do not correct the bias field (N4)");
+    cmd->add_flag("--force", force,
+                  "go on with an image that does not look like a whole-brain T1 (the run is marked in "
+                  "run.json)");
   }
 
   pipeline::SurfaceOptions options() const {
@@ -136,6 +140,7 @@ struct ImageArgs {
                                                     : brainmask::SkullStrip::kAuto;
     o.brainmask.mask_file = brain_mask;
     o.brainmask.bias_correction = !no_bias_correction;
+    o.force = force;
     return o;
   }
 };
@@ -191,6 +196,7 @@ int atlas_build_command(const std::string& t1, const std::string& labels, const 
                         const std::string& command_line) {
   pipeline::AtlasBuildOptions o;
   o.segment.surface.quiet = false;
+  o.segment.surface.refuse_unlabelable = true;
   if (!volume_labels.empty()) o.volume_labels = parse_label_list(volume_labels, "--volume-labels");
   apply_levels(levels, &o.segment.surface.hierarchy);
   pipeline::build_atlas(t1, labels, lut, out, o, command_line);
@@ -209,6 +215,7 @@ int transfer_command(const ImageArgs& a, const std::string& atlas_dir, bool no_p
   if (!(reverse_weight >= 0)) throw InvalidInputError("--reverse-pairs must be a non-negative weight");
   o.deformation.reverse_weight = reverse_weight;
   o.segment.surface = a.options();
+  o.segment.surface.refuse_unlabelable = true;
   o.segment.pictures = !no_pictures;
   o.segment.validate();
   pipeline::check_output_folder(a.out);
@@ -308,6 +315,8 @@ struct CohortArgs {
   int jobs = 0, threads = 0;
   double smooth_sigma = 0;
   bool no_smooth = false, no_pictures = false, force = false;
+  std::string skull_strip = "auto";
+  bool no_bias_correction = false, force_unfit = false;
   cohort::SlurmOptions slurm;
 };
 
@@ -324,6 +333,9 @@ int cohort_command(const CohortArgs& a, const std::string& command_line) {
   o.smooth = !a.no_smooth;
   o.smooth_sigma_mm = a.smooth_sigma;
   o.pictures = !a.no_pictures;
+  o.skull_strip = a.skull_strip;
+  o.bias_correction = !a.no_bias_correction;
+  o.force = a.force_unfit;
   if (!a.levels.empty()) o.levels = parse_list(a.levels, "--levels");
   if (a.jobs < 0) throw InvalidInputError("--jobs must be positive (0: one per core)");
   if (a.engine == "slurm" && !a.slurm.dry_run) cohort::check_slurm_available();
@@ -489,6 +501,11 @@ int run(const std::vector<std::string>& args) {
   cohort_cmd->add_option("--smooth-sigma", cohort_args.smooth_sigma,
                          "Gaussian sigma in mm (default 3x3x3 discrete)");
   cohort_cmd->add_flag("--no-smooth", cohort_args.no_smooth, "do not smooth the volumes");
+  cohort_cmd->add_option("--skull-strip", cohort_args.skull_strip, "auto (default), yes (heads) or no (stripped)")
+      ->check(CLI::IsMember({"auto", "yes", "no"}));
+  cohort_cmd->add_flag("--no-bias-correction", cohort_args.no_bias_correction, "do not correct the bias field (N4)");
+  cohort_cmd->add_flag("--label-unfit", cohort_args.force_unfit,
+                       "label images that do not look like whole-brain T1s too (marked in run.json)");
   cohort_cmd->add_option("--levels", cohort_args.levels,
                          "vertex percentages of the levels (default 100,50,20,8)");
   cohort_cmd->add_option("--slurm-partition", cohort_args.slurm.partition,

@@ -25,7 +25,9 @@ using detail::Grid;
 namespace {
 
 constexpr double kWorkSpacingMm = 3.0;  // registration grid
-constexpr double kBiasSpacingMm = 4.0;  // N4 grid (the usual shrink factor 4 of a 1 mm image)
+// N4 grid: the field is smooth (tens of cm), and 8 mm left as little of a planted field as
+// 4 mm (+-1.6 % of +-7 %, moved noisy Colin27) in a quarter of the time.
+constexpr double kBiasSpacingMm = 8.0;
 // N4 leaves about +-3 % of a planted +-20 % field (Colin27) and finds fields of that size in
 // unbiased images: a field spreading less than this over the brain is not applied.
 constexpr double kMinBiasSpread = 0.06;
@@ -253,20 +255,13 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads) {
 // N4 on the working grid inside `brain`; divides `t1` by the field. Returns the report.
 BiasReport correct_bias(volume::Volume& t1, const Bits& brain) {
   BiasReport r;
-  double lowest = 1e300;
-  for (std::size_t q = 0; q < brain.size(); ++q)
-    if (brain[q]) lowest = std::min(lowest, static_cast<double>(t1.voxels[q]));
-  if (!(lowest > 0)) {
-    r.skipped_because = "intensities <= 0 inside the brain (N4 needs a positive MR magnitude image)";
-    return r;
-  }
   const auto grid = volume::working_grid(t1.geometry, kBiasSpacingMm);
   const volume::Volume work = volume::resample_mean(t1, grid);
   const volume::Volume wmask = volume::resample_mean(bits_volume(t1.geometry, brain), grid);
   std::vector<std::uint8_t> m(wmask.voxels.size());
   long long n = 0;
   for (std::size_t q = 0; q < m.size(); ++q) {
-    m[q] = wmask.voxels[q] >= 0.5f && work.voxels[q] > 0;
+    m[q] = wmask.voxels[q] >= 0.5f && work.voxels[q] > 0;  // N4 takes logarithms
     n += m[q];
   }
   if (n < 100) {
@@ -389,27 +384,34 @@ HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground) {
   e.foreground_share = static_cast<double>(fg.count()) / static_cast<double>(fg.inside.size());
   const Grid grid = grid_of(t1.geometry);
   const auto d2 = detail::squared_distance(fg.inside, grid, 0, 1);
-  std::vector<std::vector<float>> shells(20);
+  std::vector<std::vector<float>> shells(40);
   for (std::size_t q = 0; q < d2.size(); ++q) {
     if (!fg.inside[q]) continue;
     const double d = std::sqrt(d2[q]) - 0.5 * grid.spacing.minCoeff();
     const int b = static_cast<int>(std::floor(d));
-    if (b >= 0 && b < 20) shells[b].push_back(t1.voxels[q]);
+    if (b >= 0 && b < 40) shells[b].push_back(t1.voxels[q]);
   }
-  double outer = 0, inner = 1e300;
-  for (int b = 0; b < 20; ++b) {
+  // A head's profile inward: bright scalp, dark skull and CSF, then the bright brain again
+  // (20-40 mm deep). A T2-like stripped brain is bright at its edge and stays darker inside.
+  double outer = 0, inner = 1e300, deep = 0;
+  for (int b = 0; b < 40; ++b) {
     if (shells[b].size() < 100) continue;
     const double m = percentile(shells[b], 50);
     if (b < 3) outer = std::max(outer, m);
-    if (b >= 3) inner = std::min(inner, m);
+    if (b >= 3 && b < 20) inner = std::min(inner, m);
+    if (b >= 20) deep = std::max(deep, m);
   }
   e.shell_dip = outer > 0 && inner < 1e300 ? inner / outer : 1.0;
-  const bool dark_layer = e.shell_dip < 0.75;
+  e.deep_recovery = inner > 0 && inner < 1e300 ? deep / inner : 0.0;
+  // Measured: heads (Colin27, moved noisy copies, phantoms) recover 2.4-9.3; an inverted
+  // (T2-like) stripped Colin27 1.54.
+  const bool dark_layer = e.shell_dip < 0.75 && e.deep_recovery > 1.8;
   const bool large = e.foreground_ml > 2600;
   e.looks_like_head = (dark_layer && e.foreground_ml > 1200) || large;
   char buf[256];
-  std::snprintf(buf, sizeof buf, "foreground %.0f ml (%.0f %% of the field of view), shell dip %.2f: %s",
-                e.foreground_ml, 100 * e.foreground_share, e.shell_dip,
+  std::snprintf(buf, sizeof buf,
+                "foreground %.0f ml (%.0f %% of the field of view), shell dip %.2f, deep recovery %.2f: %s",
+                e.foreground_ml, 100 * e.foreground_share, e.shell_dip, e.deep_recovery,
                 e.looks_like_head ? (dark_layer ? "a dark layer under the surface (skull): a head"
                                                 : "larger than a brain: a head")
                                   : "no dark layer under the surface: a skull-stripped brain");
@@ -441,6 +443,95 @@ Mask read_mask(const fs::path& path, const volume::VolumeGeometry& grid) {
     throw InvalidInputError(path.string() +
                             ": the --brain-mask covers no voxel of the image; give a mask of this subject's brain");
   return out;
+}
+
+ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask) {
+  ContrastReport c;
+  const auto& s = t1.geometry.size;
+  const std::size_t sy = static_cast<std::size_t>(s[0]), sz = sy * s[1];
+  double n = 0, sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+  long long inside = 0, flat = 0;
+  for (int k = 1; k + 1 < s[2]; ++k)
+    for (int j = 1; j + 1 < s[1]; ++j)
+      for (int i = 1; i + 1 < s[0]; ++i) {
+        const std::size_t q = t1.index(i, j, k);
+        if (!mask.inside[q]) continue;
+        const float v = t1.voxels[q];
+        ++inside;
+        if (v == t1.voxels[q - 1] && v == t1.voxels[q + 1] && v == t1.voxels[q - sy] && v == t1.voxels[q + sy] &&
+            v == t1.voxels[q - sz] && v == t1.voxels[q + sz])
+          ++flat;
+        if (!mask.inside[q + 1]) continue;
+        const double a = v, b = t1.voxels[q + 1];
+        n += 1;
+        sa += a;
+        sb += b;
+        saa += a * a;
+        sbb += b * b;
+        sab += a * b;
+      }
+  if (inside < 1000 || n < 1000) {
+    c.problem = "fewer than 1000 brain voxels";
+    return c;
+  }
+  const double va = saa / n - (sa / n) * (sa / n), vb = sbb / n - (sb / n) * (sb / n);
+  c.neighbour_correlation = va > 0 && vb > 0 ? (sab / n - (sa / n) * (sb / n)) / std::sqrt(va * vb) : 0.0;
+  c.flat_share = static_cast<double>(flat) / static_cast<double>(inside);
+  const Grid grid = grid_of(t1.geometry);
+  const auto d2 = detail::squared_distance(mask.inside, grid, 0, 1);
+  std::vector<float> edge, core, all;
+  for (std::size_t q = 0; q < d2.size(); ++q) {
+    if (!mask.inside[q]) continue;
+    all.push_back(t1.voxels[q]);
+    if (d2[q] <= 4.0f) edge.push_back(t1.voxels[q]);
+    if (d2[q] >= 64.0f) core.push_back(t1.voxels[q]);
+  }
+  const double core_median = percentile(core, 50);
+  c.edge_to_core = core.size() > 100 && core_median > 0 ? percentile(edge, 50) / core_median : 0.0;
+  try {
+    const double lo = percentile(all, 0.5), hi = percentile(all, 99.5);
+    if (hi > lo) {
+      std::vector<double> counts, centres;
+      histogram(all, lo, hi, 128, &counts, &centres);
+      const auto split = volume::otsu_split(counts, centres, 3);
+      double share[3] = {0, 0, 0};
+      for (int b = 0; b < 128; ++b) share[b < split[0] ? 0 : (b < split[1] ? 1 : 2)] += counts[b];
+      for (double& x : share) c.class_shares.push_back(x / static_cast<double>(all.size()));
+    }
+  } catch (const InvalidInputError&) {
+  }
+  char buf[200];
+  if (c.flat_share > 0.6) {
+    std::snprintf(buf, sizeof buf,
+                  "%.0f %% of the brain voxels equal all their neighbours: a label map or a mask, not a T1 image",
+                  100 * c.flat_share);
+    c.problem = buf;
+  } else if (c.neighbour_correlation < 0.5) {
+    std::snprintf(buf, sizeof buf,
+                  "no spatial structure inside the brain (neighbouring voxels correlate %.2f; a T1 gives > 0.9): "
+                  "noise, not an MR image of a brain",
+                  c.neighbour_correlation);
+    c.problem = buf;
+  } else if (c.edge_to_core > 1.05) {
+    std::snprintf(buf, sizeof buf,
+                  "the brain's edge is brighter than its core (%.2f): looks like a T2-weighted (or inverted) image",
+                  c.edge_to_core);
+    c.problem = buf;
+  }
+  return c;
+}
+
+std::string labelling_problem(const BrainMask& b) {
+  if (b.decision == "none") return "negative intensities: not an MR magnitude image (a T1 has none)";
+  char buf[320];
+  if (b.brain_ml < kMinBrainMl || b.brain_ml > kMaxBrainMl) {
+    std::snprintf(buf, sizeof buf,
+                  "the brain found is %.0f ml, outside the adult range %.0f-%.0f ml (decision: %s; %s): not a "
+                  "whole adult brain (a crop, a child, wrong voxel sizes, or no brain)",
+                  b.brain_ml, kMinBrainMl, kMaxBrainMl, b.decision.c_str(), b.evidence.reason.c_str());
+    return buf;
+  }
+  return b.contrast.problem;
 }
 
 BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads) {
@@ -503,6 +594,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   }
   r.mask = make_mask(t1.geometry, std::move(brain));
   r.brain_ml = r.mask.volume_ml();
+  r.contrast = assess_contrast(t1, r.mask);
   const float fill = std::min(0.0f, *std::min_element(t1.voxels.begin(), t1.voxels.end()));
   for (std::size_t q = 0; q < t1.voxels.size(); ++q)
     if (!r.mask.inside[q]) t1.voxels[q] = fill;

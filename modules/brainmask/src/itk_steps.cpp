@@ -155,16 +155,17 @@ volume::Volume n4_log_field(const volume::Volume& image, const std::vector<std::
   n4->SetInput(img);
   n4->SetMaskImage(msk);
   n4->SetMaskLabel(1);
-  // Three fitting levels (4, 8 and 16 control points a side): measured on Colin27 times a
-  // planted +-20 % field, they leave +-3 % of it (two levels: +-7 %, four: +-1 % but a
-  // +-10 % field of Colin27's own anatomy), converging within 20 iterations a level.
+  // Three fitting levels (4, 8 and 16 control points a side): two left +-7 % of a planted
+  // field on Colin27, four fit a +-10 % field to Colin27's own anatomy.
   n4->SetNumberOfFittingLevels(3);
   N4::VariableSizeArrayType iterations(3);
   iterations[0] = 50;
   iterations[1] = 50;
   iterations[2] = 30;
   n4->SetMaximumNumberOfIterations(iterations);
-  n4->SetConvergenceThreshold(1e-3f);
+  // Every iteration runs: with ITK's usual 1e-3 threshold N4 stopped after a few and found a
+  // third of a planted field (Colin27, +-7 % over the brain; 1e-6 leaves +-1.6 % of it).
+  n4->SetConvergenceThreshold(1e-6f);
   n4->SetNumberOfWorkUnits(kWorkUnits);
   try {
     n4->Update();

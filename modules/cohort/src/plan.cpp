@@ -23,7 +23,10 @@ json options_json(const CohortOptions& o) {
           {"smooth", o.smooth},
           {"smooth_sigma_mm", o.smooth_sigma_mm},
           {"pictures", o.pictures},
-          {"levels_percent", o.levels}};
+          {"levels_percent", o.levels},
+          {"skull_strip", o.skull_strip},
+          {"bias_correction", o.bias_correction},
+          {"force_unfit_images", o.force}};
 }
 
 // Creates OUT and writes a probe file in it (the last check before work: a folder that
@@ -135,6 +138,9 @@ Plan read_plan(const fs::path& out) {
     p.options.smooth_sigma_mm = o.at("smooth_sigma_mm");
     p.options.pictures = o.at("pictures");
     p.options.levels = o.at("levels_percent").get<std::vector<double>>();
+    p.options.skull_strip = o.at("skull_strip");
+    p.options.bias_correction = o.at("bias_correction");
+    p.options.force = o.at("force_unfit_images");
     for (const auto& s : j.at("subjects"))
       p.subjects.push_back({s.at("id"), fs::path(s.at("input").get<std::string>()),
                             fs::path(s.at("folder").get<std::string>())});

@@ -29,6 +29,12 @@ pipeline::TransferOptions transfer_options(const CohortOptions& c, int threads) 
   s.smooth.sigma_mm = c.smooth_sigma_mm;
   s.isovalue.surface = c.surface == "pial" ? volume::SurfaceKind::kPial : volume::SurfaceKind::kWhite;
   s.threads = threads;
+  s.brainmask.skull_strip = c.skull_strip == "yes"  ? brainmask::SkullStrip::kYes
+                            : c.skull_strip == "no" ? brainmask::SkullStrip::kNo
+                                                    : brainmask::SkullStrip::kAuto;
+  s.brainmask.bias_correction = c.bias_correction;
+  s.refuse_unlabelable = true;
+  s.force = c.force;
   if (!c.levels.empty()) {
     s.hierarchy.fractions.clear();
     for (double p : c.levels) s.hierarchy.fractions.push_back(p / 100.0);

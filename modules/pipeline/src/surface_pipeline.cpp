@@ -126,6 +126,13 @@ SurfaceResult run_surface(
 
   timer.begin("brain_mask");
   timer.end(front_end(original, options, &r.brain, &r.brain_picture_png));
+  if (const std::string problem = brainmask::labelling_problem(r.brain); !problem.empty()) {
+    if (options.refuse_unlabelable && !options.force)
+      throw InvalidInputError(image.string() + ": " + problem +
+                              "; brainmatch labels whole-brain T1-weighted images (--force goes on anyway)");
+    r.warnings.push_back(problem);
+    if (!options.quiet) std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", image.c_str(), problem.c_str());
+  }
 
   timer.begin("smooth");
   volume::Volume smoothed = volume::smooth(original, options.smooth);
@@ -266,6 +273,7 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                        {"foreground_ml", b.evidence.foreground_ml},
                        {"foreground_share", b.evidence.foreground_share},
                        {"shell_dip", b.evidence.shell_dip},
+                       {"deep_recovery", b.evidence.deep_recovery},
                        {"looks_like_head", b.evidence.looks_like_head},
                        {"reason", b.evidence.reason}}},
                      {"bias_correction",
@@ -273,6 +281,11 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                        {"skipped_because", b.bias.skipped_because},
                        {"field_p2", b.bias.field_p2},
                        {"field_p98", b.bias.field_p98}}}};
+  j["brain_mask"]["contrast"] = {{"neighbour_correlation", b.contrast.neighbour_correlation},
+                                 {"flat_share", b.contrast.flat_share},
+                                 {"edge_to_core", b.contrast.edge_to_core},
+                                 {"class_shares", b.contrast.class_shares},
+                                 {"problem", b.contrast.problem}};
   if (b.registration.ran)
     j["brain_mask"]["registration"] = {{"template", fs::absolute(o.brainmask.template_head).string()},
                                        {"mattes_mi", b.registration.metric},
@@ -282,6 +295,8 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                                        {"prior_ml", b.registration.prior_ml},
                                        {"dice_refined_vs_prior", b.registration.dice_with_prior}};
   for (const auto& [name, s] : b.stage_seconds) j["brain_mask"]["timings_seconds"][name] = s;
+  j["warnings"] = r.warnings;
+  j["options"]["force"] = o.force;
   j["options"]["skull_strip"] = brainmask::skull_strip_name(o.brainmask.skull_strip);
   j["options"]["bias_correction"] = o.brainmask.bias_correction;
   j["isovalue"] = {{"value", iv.iso},           {"method", iv.method},

@@ -52,6 +52,9 @@ struct HeadEvidence {
   //! The darkest median intensity 3..20 mm inside the foreground's border over the brightest
   //! 0..3 mm inside it: below 1 in a head (skull and CSF under the scalp), above in a brain.
   double shell_dip = 0;
+  //! The brightest median 20..40 mm inside over that darkest one: a head's brain is bright
+  //! again under its skull (above 1.5).
+  double deep_recovery = 0;
   bool looks_like_head = false;
   std::string reason;  //!< the decision in words
 };
@@ -76,6 +79,21 @@ struct BiasReport {
   double field_p2 = 1, field_p98 = 1;
 };
 
+//! Whether the image inside the brain looks like a T1-weighted brain (measured on the
+//! corrected image inside the mask).
+struct ContrastReport {
+  double neighbour_correlation = 0;  //!< of voxel pairs along the first axis: ~0 for noise
+  double flat_share = 0;             //!< voxels equal to all six neighbours: high in label maps
+  double edge_to_core = 0;           //!< median of the outer 2 mm over the median deeper than 8 mm
+  std::vector<double> class_shares;  //!< dark, middle, bright 3-class Otsu shares
+  std::string problem;               //!< empty for a T1 brain; else what it looks like, in words
+};
+
+//! Measures ContrastReport. T1 brains (Colin27, OASIS-TRT-20, phantoms) give a correlation
+//! above 0.9, a flat share below 0.3 and an edge darker than the core (grey and CSF around
+//! white matter); a T2-like image has a bright edge (CSF) and a small bright class.
+ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask);
+
 //! What the front end found.
 struct BrainMask {
   Mask mask;              //!< on the input grid
@@ -83,6 +101,7 @@ struct BrainMask {
   HeadEvidence evidence;  //!< always measured
   RegistrationReport registration;
   BiasReport bias;
+  ContrastReport contrast;
   double brain_ml = 0;
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
@@ -92,6 +111,14 @@ struct BrainMask {
 //! Throws InvalidInputError for an unreadable or empty --brain-mask, or a template that is
 //! missing when a head must be stripped.
 BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads = 0);
+
+//! Adult brain volumes the mask may have for the image to be labelled (ml): a crop, a child,
+//! a wrong voxel size or no brain at all falls outside.
+constexpr double kMinBrainMl = 800, kMaxBrainMl = 2500;
+
+//! Why the image cannot be labelled well, in words (empty when it can): not a magnitude
+//! image, a brain volume outside [kMinBrainMl, kMaxBrainMl], or a ContrastReport problem.
+std::string labelling_problem(const BrainMask& brain);
 
 //! The evidence alone (what `auto` decides on); the foreground it measured through
 //! `foreground` when not null.

@@ -29,6 +29,9 @@ struct CohortOptions {
   bool smooth = true;
   bool pictures = true;
   std::vector<double> levels;  //!< vertex percentages; empty: the default hierarchy
+  std::string skull_strip = "auto";  //!< auto, yes or no (brainmask::SkullStrip)
+  bool bias_correction = true;
+  bool force = false;  //!< label images the front end finds unfit (marked in run.json)
 };
 
 struct Plan {

@@ -24,6 +24,11 @@ struct SurfaceOptions {
   volume::IsovalueOptions isovalue;
   hierarchy::HierarchyOptions hierarchy;
   bool quiet = false;  //!< no progress on stderr
+  //! Refuse (InvalidInputError) an image the front end finds unfit for labelling
+  //! (brainmask::labelling_problem): set by the commands that label (transfer, atlas build,
+  //! cohort). Otherwise, and with `force`, the problem is a warning in run.json and on stderr.
+  bool refuse_unlabelable = false;
+  bool force = false;
   int threads =
       0;  //!< worker threads (marching cubes, pictures); 0: one per core. Outputs never depend on it.
   void validate() const;
@@ -36,6 +41,7 @@ struct SurfaceResult {
   volume::VolumeGeometry geometry;
   brainmask::BrainMask brain;      //!< the front end's mask, decision and evidence
   std::string brain_picture_png;   //!< qc/brainmask.png, encoded: the mask outline over the input
+  std::vector<std::string> warnings;  //!< for run.json (an unfit image let through by --force)
   volume::IsovalueChoice isovalue;
   int marching_cubes_vertices = 0;
   int marching_cubes_faces = 0;
