@@ -2,7 +2,9 @@
 // phantoms with a noisy background, masks given on other grids.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <random>
 
@@ -95,7 +97,6 @@ TEST_P(HeadPhantom, MaskMatchesTheKnownBrain) {
   EXPECT_EQ(r.decision, "head") << r.evidence.reason;
   EXPECT_TRUE(r.evidence.looks_like_head);
   EXPECT_TRUE(r.registration.ran);
-  EXPECT_TRUE(r.bias.applied);
   const Mask truth = truth_of(p);
   EXPECT_GE(dice(r.mask, truth), 0.97);
   EXPECT_GE(kept(r.mask, truth), 0.995);
@@ -106,11 +107,66 @@ TEST_P(HeadPhantom, MaskMatchesTheKnownBrain) {
     }
 }
 
+std::string case_name(const ::testing::TestParamInfo<HeadCase>& info) {
+  return "Seed" + std::to_string(info.param.seed);
+}
+
 INSTANTIATE_TEST_SUITE_P(
     SeedsGridsNoiseBias, HeadPhantom,
     ::testing::Values(HeadCase{3, 20, Eigen::Vector3d(1.2, 1.4, 1.6), 0.04, 0.15},
                       HeadCase{7, -35, Eigen::Vector3d(1.5, 1.5, 1.5), 0.03, 0.2},
-                      HeadCase{11, 60, Eigen::Vector3d(1.0, 1.3, 2.0), 0.05, 0.1}));
+                      HeadCase{11, 60, Eigen::Vector3d(1.0, 1.3, 2.0), 0.05, 0.1}),
+    case_name);
+
+// Spread (98th over 2nd percentile, minus 1) of the ratio of two images over the white
+// matter of `reference`, after 5 mm box smoothing of both (so noise does not count).
+double field_spread(const volume::Volume& image, const volume::Volume& reference, double white) {
+  const auto& s = reference.geometry.size;
+  std::vector<float> ratio;
+  for (int k = 3; k + 3 < s[2]; k += 2)
+    for (int j = 3; j + 3 < s[1]; j += 2)
+      for (int i = 3; i + 3 < s[0]; i += 2) {
+        double a = 0, b = 0;
+        bool wm = true;
+        for (int dk = -1; dk <= 1; ++dk)
+          for (int dj = -1; dj <= 1; ++dj)
+            for (int di = -1; di <= 1; ++di) {
+              const double r = reference.at(i + di, j + dj, k + dk);
+              wm = wm && r >= white - 1e-3;
+              a += image.at(i + di, j + dj, k + dk);
+              b += r;
+            }
+        if (wm) ratio.push_back(static_cast<float>(a / b));
+      }
+  if (ratio.size() < 100) return -1;
+  std::sort(ratio.begin(), ratio.end());
+  return ratio[ratio.size() * 98 / 100] / ratio[ratio.size() * 2 / 100] - 1.0;
+}
+
+// A planted field of +-30 % (at most, over the grid) on a noisy phantom: N4 removes most
+// of it; the same phantom without a field is left as it is (its field is within N4's error).
+TEST(BiasCorrection, RemovesMostOfAPlantedField) {
+  phantom::PhantomOptions o;
+  o.seed = 4;
+  o.oblique_deg = 30;
+  const phantom::Phantom flat = phantom::make_phantom(o);  // noise-free, no field: the reference
+  o.noise = 0.02;
+  o.bias = 0.3;
+  const phantom::Phantom biased = phantom::make_phantom(o);
+  const double before = field_spread(biased.t1, flat.t1, o.white_intensity);
+  volume::Volume t1 = biased.t1;
+  const BrainMask r = prepare_brain(t1, {}, 2);
+  EXPECT_TRUE(r.bias.applied) << r.bias.skipped_because;
+  const double after = field_spread(t1, flat.t1, o.white_intensity);
+  std::printf("planted field spread over the white matter %.3f, after N4 %.3f\n", before, after);
+  EXPECT_GT(before, 0.1);
+  EXPECT_LT(after, 0.4 * before);
+  o.bias = 0;
+  volume::Volume unbiased = phantom::make_phantom(o).t1;
+  const BrainMask u = prepare_brain(unbiased, {}, 2);
+  EXPECT_FALSE(u.bias.applied);
+  EXPECT_LT(u.bias.field_p98 / u.bias.field_p2 - 1.0, 0.06);
+}
 
 // A skull-stripped phantom (no head) with Rician noise added to its zero background.
 TEST(StrippedPhantom, NoisyBackgroundGivesTheBrainNotTheGrid) {
