@@ -33,3 +33,8 @@ add_test(NAME cli.cohort_end_to_end
           ${CMAKE_CURRENT_SOURCE_DIR}/support/slurm-localhost
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 set_tests_properties(cli.cohort_end_to_end PROPERTIES COST 1000)
+add_test(NAME cli.front_end
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/front_end.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
+          ${CMAKE_SOURCE_DIR}/scripts
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(cli.front_end PROPERTIES COST 900)

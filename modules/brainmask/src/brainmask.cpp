@@ -554,6 +554,9 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   }
   Mask fg;
   r.evidence = measure_head_evidence(t1, &fg);
+  volume::Volume as_read;  // the contrast is judged before N4 smooths away a label map's steps
+  as_read.geometry = t1.geometry;
+  as_read.voxels = t1.voxels;
   lap("brain_evidence");
   Bits brain;
   bool head = options.skull_strip == SkullStrip::kYes ||
@@ -594,7 +597,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   }
   r.mask = make_mask(t1.geometry, std::move(brain));
   r.brain_ml = r.mask.volume_ml();
-  r.contrast = assess_contrast(t1, r.mask);
+  r.contrast = assess_contrast(as_read, r.mask);
   const float fill = std::min(0.0f, *std::min_element(t1.voxels.begin(), t1.voxels.end()));
   for (std::size_t q = 0; q < t1.voxels.size(); ++q)
     if (!r.mask.inside[q]) t1.voxels[q] = fill;

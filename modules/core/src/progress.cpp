@@ -16,9 +16,20 @@ void StageTimer::end(const std::string& detail) {
   const double s = watch_.seconds();
   stages_.emplace_back(current_, s);
   if (!quiet_) {
-    std::fprintf(stderr, "[brainmatch] %s done in %.3f s%s%s\n", current_.c_str(), s,
-                 detail.empty() ? "" : ": ", detail.c_str());
+    char head[160];
+    std::snprintf(head, sizeof head, "[brainmatch] %s done in %.3f s", current_.c_str(), s);
+    const std::string line = head + (detail.empty() ? "" : ": " + detail) + "\n";
+    if (holding_)
+      held_ += line;
+    else
+      std::fputs(line.c_str(), stderr);
   }
+}
+
+void StageTimer::release() {
+  holding_ = false;
+  std::fputs(held_.c_str(), stderr);
+  held_.clear();
 }
 
 double StageTimer::total_seconds() const {

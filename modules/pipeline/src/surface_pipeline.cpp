@@ -117,6 +117,7 @@ SurfaceResult run_surface(
   SurfaceResult r;
   r.input = image;
 
+  timer.hold();
   timer.begin("read", false);
   volume::Volume original = volume::read_volume(image, options.read, &r.info);
   r.geometry = original.geometry;
@@ -124,8 +125,9 @@ SurfaceResult run_surface(
             "x" + std::to_string(original.geometry.size[2]) + " voxels, world from " +
             r.info.world_transform);
 
-  timer.begin("brain_mask");
-  timer.end(front_end(original, options, &r.brain, &r.brain_picture_png));
+  // Silent until checked, so that a refused image gets exactly one line.
+  timer.begin("brain_mask", false);
+  const std::string brain_line = front_end(original, options, &r.brain, &r.brain_picture_png);
   if (const std::string problem = brainmask::labelling_problem(r.brain); !problem.empty()) {
     if (options.refuse_unlabelable && !options.force)
       throw InvalidInputError(image.string() + ": " + problem +
@@ -133,6 +135,8 @@ SurfaceResult run_surface(
     r.warnings.push_back(problem);
     if (!options.quiet) std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", image.c_str(), problem.c_str());
   }
+  timer.end(brain_line);
+  timer.release();
 
   timer.begin("smooth");
   volume::Volume smoothed = volume::smooth(original, options.smooth);

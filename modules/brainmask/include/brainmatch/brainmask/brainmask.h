@@ -79,8 +79,8 @@ struct BiasReport {
   double field_p2 = 1, field_p98 = 1;
 };
 
-//! Whether the image inside the brain looks like a T1-weighted brain (measured on the
-//! corrected image inside the mask).
+//! Whether the image inside the brain looks like a T1-weighted brain (measured on the image
+//! as read, inside the mask).
 struct ContrastReport {
   double neighbour_correlation = 0;  //!< of voxel pairs along the first axis: ~0 for noise
   double flat_share = 0;             //!< voxels equal to all six neighbours: high in label maps

@@ -31,11 +31,17 @@ class StageTimer {
   void begin(const std::string& name, bool announce = true);
   //! Ends the current stage, recording its duration; `detail` is appended to the message.
   void end(const std::string& detail = "");
+  //! Keeps the lines of the stages that end from now on until release(): a run refused after
+  //! them still prints one line, the error.
+  void hold() { holding_ = true; }
+  void release();
   const std::vector<std::pair<std::string, double>>& stages() const { return stages_; }
   double total_seconds() const;
 
  private:
   bool quiet_;
+  bool holding_ = false;
+  std::string held_;
   std::string current_;
   Stopwatch watch_;
   std::vector<std::pair<std::string, double>> stages_;
