@@ -1193,8 +1193,8 @@ Phantom make_phantom(const PhantomOptions& options) {
       b.max() += Vector3d::Constant(pad);
       world_boxes[g] = b;
     }
-    std::vector<Vector3d> weighted(grooves.size(), Vector3d::Zero());
-    std::vector<double> area(grooves.size(), 0.0);
+    std::vector<Vector3d> weighted(grooves.size(), Vector3d::Zero()), basin_weighted(grooves.size(), Vector3d::Zero());
+    std::vector<double> area(grooves.size(), 0.0), basin_area(grooves.size(), 0.0);
     const auto& m = ph.white_surface;
     for (const auto& f : m.faces) {
       const Vector3d& a = m.vertices[f[0]];
@@ -1218,12 +1218,21 @@ Phantom make_phantom(const PhantomOptions& options) {
       }
       if (which < 0) continue;
       const double fa = 0.5 * (b - a).cross(c - a).norm();
-      weighted[which] += fa * x;
-      area[which] += fa;
+      basin_weighted[which] += fa * x;
+      basin_area[which] += fa;
+      // The concave part: on the walls or the floor (not the 1 mm band beyond the rim) and at
+      // least 1 mm below the body surface (not the rounded rim and lips).
+      // (best is the blade distance minus width / 2 + 1 mm.)
+      if (best <= -0.5 && body_signed_distance(body, p) <= -1.0) {
+        weighted[which] += fa * x;
+        area[which] += fa;
+      }
     }
     for (std::size_t g = 0; g < grooves.size(); ++g) {
       ph.sulci[g].area_mm2 = area[g];
       ph.sulci[g].centroid = area[g] > 0 ? Vector3d(weighted[g] / area[g]) : Vector3d::Zero();
+      ph.sulci[g].basin_area_mm2 = basin_area[g];
+      ph.sulci[g].basin_centroid = basin_area[g] > 0 ? Vector3d(basin_weighted[g] / basin_area[g]) : Vector3d::Zero();
     }
   }
 
@@ -1278,6 +1287,8 @@ void write_phantom(const std::filesystem::path& dir, const Phantom& phantom, con
                      {"branch_length_mm", s.branch_length_mm},
                      {"centroid", v3(s.centroid)},
                      {"area_mm2", s.area_mm2},
+                     {"basin_centroid", v3(s.basin_centroid)},
+                     {"basin_area_mm2", s.basin_area_mm2},
                      {"neighbours", s.neighbours},
                      {"neighbour_gap_mm", s.neighbour_gap_mm},
                      {"label_voxels", s.label_voxels},

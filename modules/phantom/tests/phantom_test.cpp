@@ -266,19 +266,30 @@ TEST(Phantom, CentroidsLieOnTheSurfaceNearTheGroove) {
       double nearest = 1e300;
       for (const auto& v : p->white_surface.vertices) nearest = std::min(nearest, (v - s.centroid).norm());
       EXPECT_LT(nearest, 0.5 * s.width_mm + 1.0) << s.id;
-      // Patch area against the walls, floor and 1 mm rim band of the groove, integrated along the
-      // centre line: per unit length two walls of the blade depth, a half-cylinder floor and two bands.
-      double expected = 0;
+      // Patch areas against the groove integrated along the centre line. Per unit length the
+      // basin has two walls of the blade depth, a half-cylinder floor and two 1 mm bands; the
+      // concave part the floor and the walls below 1 mm under the body surface.
+      double basin = 0, concave = 0;
       auto add = [&](const std::vector<Eigen::Vector3d>& c, const std::vector<double>& depth) {
         for (std::size_t i = 1; i < c.size(); ++i) {
           const double blade = std::max(0.0, 0.5 * (depth[i] + depth[i - 1]) - 0.5 * s.width_mm);
-          expected += (c[i] - c[i - 1]).norm() * (2 * blade + kPi * 0.5 * s.width_mm + 2.0);
+          const double len = (c[i] - c[i - 1]).norm();
+          basin += len * (2 * blade + kPi * 0.5 * s.width_mm + 2.0);
+          concave += len * (2 * std::max(0.0, blade - 1.0) + kPi * 0.5 * s.width_mm);
         }
       };
       add(s.centre_line_template, s.centre_line_depth_mm);
       add(s.branch_template, s.branch_depth_mm);
-      EXPECT_NEAR(s.area_mm2 / expected, 1.0, 0.2)
-          << s.id << " area " << s.area_mm2 << " expected " << expected;
+      EXPECT_NEAR(s.basin_area_mm2 / basin, 1.0, 0.2)
+          << s.id << " basin area " << s.basin_area_mm2 << " expected " << basin;
+      EXPECT_NEAR(s.area_mm2 / concave, 1.0, 0.25)
+          << s.id << " concave area " << s.area_mm2 << " expected " << concave;
+      EXPECT_LT(s.area_mm2, s.basin_area_mm2);
+      // The concave part lies deeper than the basin: its centroid is farther below the surface.
+      EXPECT_LT(phantom::body_signed_distance(p->body, t),
+                phantom::body_signed_distance(p->body,
+                                              phantom::invert_deformation(p->deformation, s.basin_centroid)))
+          << s.id;
     }
   }
 }

@@ -128,8 +128,9 @@ HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground = 
 //! smoothed image (the image itself for a zero background), holes filled, the largest component.
 Mask foreground_mask(const volume::Volume& t1, double background_level);
 
-//! Background level: 1.25 x the 99th percentile of the border voxels below the image's
-//! 2-class Otsu threshold (the noise floor; 0 for an exactly zero background).
+//! Background level: the minimum plus 2.6 x (the 75th percentile of the border voxels below
+//! the image's 2-class Otsu threshold minus the minimum): 4.3 sigma of Rayleigh (zero-signal
+//! Rician) noise, exceeded by 1e-4 of the background; the minimum for an exact background.
 double estimate_background(const volume::Volume& t1);
 
 //! A mask file carried onto `grid` through both headers (nearest voxel at each centre).

@@ -124,10 +124,16 @@ struct PlantedSulcus {
   double depth_mm = 0;                       //!< largest depth of the floor below the surface (3..15)
   double length_mm = 0;                      //!< template arc length of the centre line
   double branch_length_mm = 0;
-  //! Area-weighted centroid (world) of the noise-free white surface patch lying in the groove:
-  //! the faces of Phantom::white_surface whose centroid lies within width_mm / 2 + 1 mm of the blade.
+  //! Area-weighted centroid (world) of the concave part of the groove on the noise-free white
+  //! surface, what a sulcus node is (the paper's concave region): the faces of
+  //! Phantom::white_surface whose centroid, pulled back, lies within width_mm / 2 + 0.5 mm of
+  //! the blade and at least 1 mm below the body surface (the floor and the lower walls).
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  double area_mm2 = 0;                   //!< area of that patch (world)
+  double area_mm2 = 0;  //!< area of that patch (world)
+  //! The same for the sulcal basin: every face within width_mm / 2 + 1 mm of the blade (the
+  //! walls up to the rim, the flat upper banks and the convex lips included).
+  Eigen::Vector3d basin_centroid = Eigen::Vector3d::Zero();
+  double basin_area_mm2 = 0;
   std::vector<int> neighbours;           //!< ids of the nearly touching sulci, ascending
   std::vector<double> neighbour_gap_mm;  //!< rim-to-rim gap to each neighbour (template, 4..7)
   long long label_voxels = 0;            //!< voxels carrying this id in Phantom::labels
