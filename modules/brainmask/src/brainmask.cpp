@@ -28,9 +28,11 @@ constexpr double kWorkSpacingMm = 3.0;  // registration grid
 // N4 grid: the field is smooth (tens of cm), and 8 mm left as little of a planted field as
 // 4 mm (+-1.6 % of +-7 %, moved noisy Colin27) in a quarter of the time.
 constexpr double kBiasSpacingMm = 8.0;
-// N4 leaves about +-3 % of a planted +-20 % field (Colin27) and finds fields of that size in
-// unbiased images: a field spreading less than this over the brain is not applied.
-constexpr double kMinBiasSpread = 0.06;
+// N4 reads +-3.5-4 % into phantoms whose true field is +-1.5 % (it fits some anatomy), and
+// applying such fields flipped planted-sulcus graphs: a field spreading less than this over
+// the brain is not applied. Applied on OASIS-TRT-20 (fields of 16-24 % on three of five) it
+// raised the restricted Dice of bench-transfer from 0.734 to 0.741.
+constexpr double kMinBiasSpread = 0.10;
 
 Grid grid_of(const volume::VolumeGeometry& g) {
   Grid grid;
@@ -278,7 +280,7 @@ BiasReport correct_bias(volume::Volume& t1, const Bits& brain) {
   r.field_p2 = std::exp(percentile(inside, 2) - median);
   r.field_p98 = std::exp(percentile(inside, 98) - median);
   if (r.field_p98 / r.field_p2 - 1.0 < kMinBiasSpread) {
-    r.skipped_because = "the estimated field varies by less than 6 % over the brain, within N4's own error";
+    r.skipped_because = "the estimated field varies by less than 10 % over the brain, within N4's own error";
     return r;
   }
   for (auto& v : log_field.voxels) v = static_cast<float>(v - median);

@@ -165,7 +165,7 @@ TEST(BiasCorrection, RemovesMostOfAPlantedField) {
   volume::Volume unbiased = phantom::make_phantom(o).t1;
   const BrainMask u = prepare_brain(unbiased, {}, 2);
   EXPECT_FALSE(u.bias.applied);
-  EXPECT_LT(u.bias.field_p98 / u.bias.field_p2 - 1.0, 0.06);
+  EXPECT_LT(u.bias.field_p98 / u.bias.field_p2 - 1.0, 0.10);
 }
 
 // A skull-stripped phantom (no head) with Rician noise added to its zero background.

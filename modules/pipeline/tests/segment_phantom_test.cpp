@@ -100,15 +100,14 @@ Outcome run_case(const Case& c, const segmentation::SegmentOptions& options = {}
 
 }  // namespace
 
-// The target: exact on every phantom (K nodes, every centroid within 2 mm, edges
-// exactly the planted neighbours). Seed 11 (K = 30) carries a narrow branch that the
-// coarsest level splits from its groove near the junction (merged again because the
-// finest level's regions touch, `merge_touching_mm`); seed 19 (K = 28) carries a shallow
-// dimple at a groove's tip and a split narrow groove (dropped by `min_sulcus_depth_mm`,
-// merged by the touching rule). The centroids reach 2 mm for all but one of the planted
-// sulci (measured: median 1.08 mm, worst 2.02 mm, a 13.7 mm deep groove whose concave
-// floor is about half of the planted groove patch, banks included), so the centroid
-// bound is the measured one with margin.
+// Exact on every phantom (K nodes, every centroid within 2 mm, edges exactly the planted
+// neighbours). Seed 11 (K = 30) carries a narrow branch that the coarsest level splits from
+// its groove near the junction (merged again because the finest level's regions touch,
+// `merge_touching_mm`); seed 19 (K = 28) carries a shallow dimple at a groove's tip and a
+// split narrow groove (dropped by `min_sulcus_depth_mm`, merged by the touching rule). A
+// node is the concave region (the paper's sulcus), so the truth is the centroid of the
+// groove's concave part, floor and lower walls (PlantedSulcus::centroid; measured: median
+// 0.50 mm, worst under 2 mm; against the bank-inclusive basin the worst was 2.02 mm).
 TEST(SegmentPhantom, CoarseGraphRecoversPlantedSulciAndNeighbours) {
   const std::vector<Case> cases = {{1, 6, 0.0, 1.5},   {2, 12, 0.03, 1.5},  {3, 20, 0.05, 1.2},
                                    {7, 20, 0.02, 1.5}, {9, 25, 0.03, 1.5},  {11, 30, 0.0, 1.5},
@@ -142,9 +141,9 @@ TEST(SegmentPhantom, CoarseGraphRecoversPlantedSulciAndNeighbours) {
   EXPECT_GE(static_cast<double>(found) / planted, 0.95);
   EXPECT_EQ(exact, static_cast<int>(cases.size()));
   EXPECT_EQ(edges_exact, static_cast<int>(cases.size()));
-  EXPECT_LT(median, 1.5);
-  EXPECT_GE(within2, 0.98);       // measured 99.3 %
-  EXPECT_LE(errors.back(), 2.5);  // measured 2.02 mm
+  EXPECT_LT(median, 1.0);
+  EXPECT_EQ(within2, 1.0);
+  EXPECT_LE(errors.back(), 2.0);
   EXPECT_GE(edge_true, 0.85 * (edge_true + edge_missed));
   EXPECT_LE(edge_false, 2);
 }

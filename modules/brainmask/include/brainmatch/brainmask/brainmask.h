@@ -75,7 +75,7 @@ struct BiasReport {
   bool applied = false;
   std::string skipped_because;  //!< why not, when not applied
   //! 2nd and 98th percentiles of the estimated multiplicative field over the brain (median 1);
-  //! it is applied only when they differ by 6 % or more.
+  //! it is applied only when they differ by 10 % or more.
   double field_p2 = 1, field_p98 = 1;
 };
 
