@@ -68,8 +68,13 @@ w = sys.argv[1]
 g = np.stack(np.meshgrid(*[np.arange(96)] * 3, indexing="ij"), -1) - 47.5
 ball = (np.linalg.norm(g, axis=-1) < 40).astype(np.float32) * 100
 nib.save(nib.Nifti1Image(ball, np.diag([1.5, 1.5, 1.5, 1])), f"{w}/sphere.nii.gz")
+from scipy import ndimage
+rng = np.random.default_rng(2)
+smooth = ndimage.gaussian_filter(ball, 2.0) + rng.normal(0, 2, ball.shape).astype(np.float32)
+nib.save(nib.Nifti1Image(np.abs(smooth).astype(np.float32), np.diag([1.5, 1.5, 1.5, 1])), f"{w}/blob.nii.gz")
 nib.save(nib.Nifti1Image(np.random.default_rng(1).random((64, 64)).astype(np.float32), np.eye(4)), f"{w}/flat.nii.gz")
 PYEOF
-expect_error "sphere" "does not look like a brain" "$work/o4" -- "$BM" transfer "$work/sphere.nii.gz" --atlas "$work/atlas" -o "$work/o4" --no-pictures
+expect_error "sphere" "a label map or a mask" "$work/o4" -- "$BM" transfer "$work/sphere.nii.gz" --atlas "$work/atlas" -o "$work/o4" --no-pictures
+expect_error "blob" "does not look like a brain" "$work/o4b" -- "$BM" transfer "$work/blob.nii.gz" --atlas "$work/atlas" -o "$work/o4b" --no-pictures
 expect_error "2-D" "flat.nii.gz" "$work/o5" -- "$BM" transfer "$work/flat.nii.gz" --atlas "$work/atlas" -o "$work/o5"
 echo "transfer end to end: ok"

@@ -502,8 +502,14 @@ ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask) {
     }
   } catch (const InvalidInputError&) {
   }
+  {
+    std::vector<float> sorted = all;
+    std::sort(sorted.begin(), sorted.end());
+    c.distinct_values = static_cast<long long>(std::unique(sorted.begin(), sorted.end()) - sorted.begin());
+  }
   char buf[200];
-  if (c.flat_share > 0.6) {
+  // A noise-free phantom is flat too, but its partial-volume ramps give many distinct values.
+  if (c.flat_share > 0.6 && c.distinct_values <= 1000) {
     std::snprintf(buf, sizeof buf,
                   "%.0f %% of the brain voxels equal all their neighbours: a label map or a mask, not a T1 image",
                   100 * c.flat_share);

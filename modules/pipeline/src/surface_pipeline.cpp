@@ -287,6 +287,7 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                        {"field_p98", b.bias.field_p98}}}};
   j["brain_mask"]["contrast"] = {{"neighbour_correlation", b.contrast.neighbour_correlation},
                                  {"flat_share", b.contrast.flat_share},
+                                 {"distinct_values", b.contrast.distinct_values},
                                  {"edge_to_core", b.contrast.edge_to_core},
                                  {"class_shares", b.contrast.class_shares},
                                  {"problem", b.contrast.problem}};

@@ -84,6 +84,7 @@ struct BiasReport {
 struct ContrastReport {
   double neighbour_correlation = 0;  //!< of voxel pairs along the first axis: ~0 for noise
   double flat_share = 0;             //!< voxels equal to all six neighbours: high in label maps
+  long long distinct_values = 0;     //!< distinct intensities inside the brain (a label map: few)
   double edge_to_core = 0;           //!< median of the outer 2 mm over the median deeper than 8 mm
   std::vector<double> class_shares;  //!< dark, middle, bright 3-class Otsu shares
   std::string problem;               //!< empty for a T1 brain; else what it looks like, in words
