@@ -207,7 +207,7 @@ Bits register_prior(const volume::Volume& t1, const Bits& fg, const Template& tp
 // (sulcal and basal CSF under the envelope; 4 mm kept 98.8 % of a moved Colin27's brain, 6 mm
 // 99.3 %), holes filled (ventricles), the largest component kept.
 // Nothing dark joins it, so the skull and the CSF around the brain keep it from the scalp.
-Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads) {
+Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads, Bits* tissue_only) {
   const Grid grid = grid_of(t1.geometry);
   const std::size_t n = prior.size();
   const Bits core = detail::erode(prior, grid, 6.0, threads);
@@ -251,7 +251,24 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads) {
   for (std::size_t q = 0; q < n; ++q) joined[q] = jl[q] == keep;
   Bits closed = detail::close(joined, grid, 6.0, threads);
   for (std::size_t q = 0; q < n; ++q) closed[q] = closed[q] && zone[q];
-  return detail::largest_component(detail::fill_holes(closed, grid), grid);
+  Bits envelope = detail::largest_component(detail::fill_holes(closed, grid), grid);
+  // The tissue the rest of the pipeline sees: the envelope less its CSF open to the outside
+  // (dark voxels connected to the envelope's exterior through dark voxels), as in an image
+  // stripped at the pial surface; enclosed CSF (the ventricles) stays.
+  Bits outer_dark(n);
+  for (std::size_t q = 0; q < n; ++q) outer_dark[q] = !envelope[q] || t1.voxels[q] <= lo;
+  Bits outside(n, 0);
+  {
+    std::vector<long long> dsz;
+    const auto dl = detail::components(outer_dark, grid, &dsz);
+    std::vector<std::uint8_t> touches(dsz.size(), 0);
+    for (std::size_t q = 0; q < n; ++q)
+      if (dl[q] && !envelope[q]) touches[dl[q]] = 1;
+    for (std::size_t q = 0; q < n; ++q) outside[q] = dl[q] && touches[dl[q]];
+  }
+  tissue_only->assign(n, 0);
+  for (std::size_t q = 0; q < n; ++q) (*tissue_only)[q] = envelope[q] && !outside[q];
+  return envelope;
 }
 
 // N4 on the working grid inside `brain`; divides `t1` by the field. Returns the report.
@@ -566,7 +583,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   as_read.geometry = t1.geometry;
   as_read.voxels = t1.voxels;
   lap("brain_evidence");
-  Bits brain;
+  Bits brain, tissue;  // the mask, and what of it the image keeps (tissue: heads only)
   bool head = options.skull_strip == SkullStrip::kYes ||
               (options.skull_strip == SkullStrip::kAuto && r.evidence.looks_like_head);
   if (!options.mask_file.empty()) {
@@ -588,7 +605,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
       r.bias = correct_bias(t1, detail::dilate(prior, grid, 3.0, threads));
       lap("bias_correction");
     }
-    brain = refine_prior(t1, prior, threads);
+    brain = refine_prior(t1, prior, threads, &tissue);
     r.registration.dice_with_prior =
         dice(make_mask(t1.geometry, prior), make_mask(t1.geometry, brain));
     lap("refinement");
@@ -606,9 +623,11 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   r.mask = make_mask(t1.geometry, std::move(brain));
   r.brain_ml = r.mask.volume_ml();
   r.contrast = assess_contrast(as_read, r.mask);
+  const auto& keep = tissue.empty() ? r.mask.inside : tissue;
+  r.tissue_ml = static_cast<double>(std::count(keep.begin(), keep.end(), std::uint8_t{1})) * voxel_ml(t1.geometry);
   const float fill = std::min(0.0f, *std::min_element(t1.voxels.begin(), t1.voxels.end()));
   for (std::size_t q = 0; q < t1.voxels.size(); ++q)
-    if (!r.mask.inside[q]) t1.voxels[q] = fill;
+    if (!keep[q]) t1.voxels[q] = fill;
   return r;
 }
 

@@ -271,6 +271,7 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                      {"mask_file", o.brainmask.mask_file.empty() ? json(nullptr)
                                                                  : json(fs::absolute(o.brainmask.mask_file).string())},
                      {"brain_ml", b.brain_ml},
+                     {"tissue_ml", b.tissue_ml},
                      {"mask", "mask/brainmask.nii.gz"},
                      {"evidence",
                       {{"background_level", b.evidence.background_level},

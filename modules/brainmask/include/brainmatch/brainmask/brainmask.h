@@ -104,11 +104,15 @@ struct BrainMask {
   BiasReport bias;
   ContrastReport contrast;
   double brain_ml = 0;
+  //! What the image keeps: a head's mask less the CSF open to the outside (the image is then
+  //! like one stripped at the pial surface); the whole mask otherwise.
+  double tissue_ml = 0;
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
 
 //! Finds the brain of `t1`, corrects its bias field inside it and masks it: `t1` is replaced
-//! by the corrected image with every voxel outside the brain set to the background value.
+//! by the corrected image with every voxel outside the brain set to the background value
+//! (for a head, outside the brain less its CSF open to the outside: BrainMask::tissue_ml).
 //! Throws InvalidInputError for an unreadable or empty --brain-mask, or a template that is
 //! missing when a head must be stripped.
 BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads = 0);
