@@ -4,11 +4,9 @@
 # and a +-20 % bias field, and its skull-stripped twin (same map, noise and field).
 #  - brainmask: `auto` says head / stripped; the head's mask against the moved ch2bet mask:
 #    Dice >= 0.95, >= 99 % of the brain kept; the twin's mask likewise.
-#  - transfer (default atlas) on both: >= 98 % of the labelled voxels within 2 mm of the true
-#    brain (the moved ch2bet mask; BET's boundary lies about a voxel inside the partial-volume
-#    cortex that the head still has, so 92 % lie inside it on this 1.5 mm grid, see
-#    docs/brainmask.md) and >= 90 % inside it; agreement with the moved AAL truth where both
-#    label within 0.03 of the twin's.
+#  - transfer (default atlas) on both: >= 97 % of the labelled voxels inside the true brain
+#    (the moved ch2bet mask) and >= 99 % within 2 mm of it; agreement with the moved AAL truth
+#    where both label within 0.03 of the twin's.
 #  - refusals: a label map, a binary mask, noise and a T2-like image given as the T1 get one
 #    line naming the file, exit 2 and no output folder; --force goes on and marks run.json.
 # Usage: front_end.sh BRAINMATCH PYTHON3 SCRIPTS_DIR
@@ -53,7 +51,7 @@ for kind, decision in (("head", "head"), ("brain", "stripped")):
     agree[kind] = (lab[both] == aal[both]).mean()
     print(f"{kind}: transfer labels inside the brain {100 * inside:.2f} %, within 2 mm {100 * within:.2f} %, "
           f"agreement with AAL {agree[kind]:.4f}")
-    assert within >= 0.98 and inside >= 0.90, (kind, inside, within)
+    assert inside >= 0.97 and within >= 0.99, (kind, inside, within)
     tj = json.load(open(f"{w}/tr-{kind}/run.json"))
     assert tj["brain_mask"]["decision"] == decision and tj["warnings"] == [], tj["warnings"]
 assert agree["head"] >= agree["brain"] - 0.03, agree
