@@ -38,3 +38,8 @@ add_test(NAME cli.front_end
           ${CMAKE_SOURCE_DIR}/scripts
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 set_tests_properties(cli.front_end PROPERTIES COST 900)
+add_test(NAME cli.oasis_heads
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/oasis_heads.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
+          ${CMAKE_SOURCE_DIR}/scripts
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(cli.oasis_heads PROPERTIES COST 800 SKIP_RETURN_CODE 77)
