@@ -28,10 +28,10 @@ constexpr double kWorkSpacingMm = 3.0;  // registration grid
 // N4 grid: the field is smooth (tens of cm), and 8 mm left as little of a planted field as
 // 4 mm (+-1.6 % of +-7 %, moved noisy Colin27) in a quarter of the time.
 constexpr double kBiasSpacingMm = 8.0;
-// N4 reads +-3.5-4 % into phantoms whose true field is +-1.5 % (it fits some anatomy), and
-// applying such fields flipped planted-sulcus graphs: a field spreading less than this over
-// the brain is not applied. Applied on OASIS-TRT-20 (fields of 16-24 % on three of five) it
-// raised the restricted Dice of bench-transfer from 0.734 to 0.741.
+// Fields spreading less than this over the brain are not applied: on the planted-sulcus
+// phantoms (bias 0.05) N4 finds 7-8 % and applying it lost 1-3 of their 42 graph edges; on
+// OASIS-TRT-20 it finds 7-24 % (applied from 6 %: bench-transfer restricted 0.741, from 10 %:
+// 0.737, without N4 0.734).
 constexpr double kMinBiasSpread = 0.10;
 
 Grid grid_of(const volume::VolumeGeometry& g) {
@@ -275,16 +275,21 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads, Bits
 BiasReport correct_bias(volume::Volume& t1, const Bits& brain) {
   BiasReport r;
   const auto grid = volume::working_grid(t1.geometry, kBiasSpacingMm);
-  const volume::Volume work = volume::resample_mean(t1, grid);
+  // The mean over the brain's voxels only in each cell: a plain mean darkens the cells at the
+  // brain's edge with the background, a rim N4 would take for part of the field.
+  volume::Volume inside_only = bits_volume(t1.geometry, brain);
+  for (std::size_t q = 0; q < inside_only.voxels.size(); ++q) inside_only.voxels[q] *= t1.voxels[q];
+  volume::Volume work = volume::resample_mean(inside_only, grid);
   const volume::Volume wmask = volume::resample_mean(bits_volume(t1.geometry, brain), grid);
   std::vector<std::uint8_t> m(wmask.voxels.size());
   long long n = 0;
   for (std::size_t q = 0; q < m.size(); ++q) {
+    if (wmask.voxels[q] > 0) work.voxels[q] /= wmask.voxels[q];
     m[q] = wmask.voxels[q] >= 0.5f && work.voxels[q] > 0;  // N4 takes logarithms
     n += m[q];
   }
   if (n < 100) {
-    r.skipped_because = "the brain is too small for N4 on a 3 mm grid";
+    r.skipped_because = "the brain is too small for N4 on an 8 mm grid";
     return r;
   }
   volume::Volume log_field = detail::n4_log_field(work, m);
