@@ -400,14 +400,14 @@ Mask foreground_mask(const volume::Volume& t1, double background) {
   return make_mask(g, detail::largest_component(detail::fill_holes(fg, grid), grid));
 }
 
-HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground) {
+HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground, int threads) {
   HeadEvidence e;
   e.background_level = estimate_background(t1);
   Mask fg = foreground_mask(t1, e.background_level);
   e.foreground_ml = fg.volume_ml();
   e.foreground_share = static_cast<double>(fg.count()) / static_cast<double>(fg.inside.size());
   const Grid grid = grid_of(t1.geometry);
-  const auto d2 = detail::squared_distance(fg.inside, grid, 0, 1);
+  const auto d2 = detail::squared_distance(fg.inside, grid, 0, threads);
   std::vector<std::vector<float>> shells(40);
   for (std::size_t q = 0; q < d2.size(); ++q) {
     if (!fg.inside[q]) continue;
@@ -469,7 +469,7 @@ Mask read_mask(const fs::path& path, const volume::VolumeGeometry& grid) {
   return out;
 }
 
-ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask) {
+ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask, int threads) {
   ContrastReport c;
   const auto& s = t1.geometry.size;
   const std::size_t sy = static_cast<std::size_t>(s[0]), sz = sy * s[1];
@@ -502,7 +502,7 @@ ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask) {
   c.neighbour_correlation = va > 0 && vb > 0 ? (sab / n - (sa / n) * (sb / n)) / std::sqrt(va * vb) : 0.0;
   c.flat_share = static_cast<double>(flat) / static_cast<double>(inside);
   const Grid grid = grid_of(t1.geometry);
-  const auto d2 = detail::squared_distance(mask.inside, grid, 0, 1);
+  const auto d2 = detail::squared_distance(mask.inside, grid, 0, threads);
   std::vector<float> edge, core, all;
   for (std::size_t q = 0; q < d2.size(); ++q) {
     if (!mask.inside[q]) continue;
@@ -583,7 +583,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     return r;
   }
   Mask fg;
-  r.evidence = measure_head_evidence(t1, &fg);
+  r.evidence = measure_head_evidence(t1, &fg, threads);
   volume::Volume as_read;  // the contrast is judged before N4 smooths away a label map's steps
   as_read.geometry = t1.geometry;
   as_read.voxels = t1.voxels;
@@ -605,15 +605,23 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     lap("template");
     const Bits prior = register_prior(t1, fg.inside, tpl, threads, &r.registration);
     lap("registration");
+    // The refinement's thresholds want the field corrected inside the prior; the image keeps
+    // the field estimated on its own tissue afterwards, as a stripped brain's would be (the
+    // prior's field, with the CSF and skull at its edge, cost OASIS heads 0.02-0.04 Dice).
+    volume::Volume work = t1;
     if (options.bias_correction) {
       const Grid grid = grid_of(t1.geometry);
-      r.bias = correct_bias(t1, detail::dilate(prior, grid, 3.0, threads));
-      lap("bias_correction");
+      correct_bias(work, detail::dilate(prior, grid, 3.0, threads));
+      lap("bias_correction_prior");
     }
-    brain = refine_prior(t1, prior, threads, &tissue);
+    brain = refine_prior(work, prior, threads, &tissue);
     r.registration.dice_with_prior =
         dice(make_mask(t1.geometry, prior), make_mask(t1.geometry, brain));
     lap("refinement");
+    if (options.bias_correction) {
+      r.bias = correct_bias(t1, tissue);
+      lap("bias_correction");
+    }
   }
   if (!head) {
     if (options.bias_correction) {
@@ -627,7 +635,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   }
   r.mask = make_mask(t1.geometry, std::move(brain));
   r.brain_ml = r.mask.volume_ml();
-  r.contrast = assess_contrast(as_read, r.mask);
+  r.contrast = assess_contrast(as_read, r.mask, threads);
   const auto& keep = tissue.empty() ? r.mask.inside : tissue;
   r.tissue_ml = static_cast<double>(std::count(keep.begin(), keep.end(), std::uint8_t{1})) * voxel_ml(t1.geometry);
   const float fill = std::min(0.0f, *std::min_element(t1.voxels.begin(), t1.voxels.end()));

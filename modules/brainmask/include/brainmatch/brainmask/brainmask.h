@@ -93,7 +93,7 @@ struct ContrastReport {
 //! Measures ContrastReport. T1 brains (Colin27, OASIS-TRT-20, phantoms) give a correlation
 //! above 0.9, a flat share below 0.3 and an edge darker than the core (grey and CSF around
 //! white matter); a T2-like image has a bright edge (CSF) and a small bright class.
-ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask);
+ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask, int threads = 1);
 
 //! What the front end found.
 struct BrainMask {
@@ -127,7 +127,7 @@ std::string labelling_problem(const BrainMask& brain);
 
 //! The evidence alone (what `auto` decides on); the foreground it measured through
 //! `foreground` when not null.
-HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground = nullptr);
+HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground = nullptr, int threads = 1);
 
 //! The foreground of a skull-stripped image: voxels above the background level of the
 //! smoothed image (the image itself for a zero background), holes filled, the largest component.
