@@ -501,9 +501,11 @@ int run(const std::vector<std::string>& args) {
   cohort_cmd->add_option("--smooth-sigma", cohort_args.smooth_sigma,
                          "Gaussian sigma in mm (default 3x3x3 discrete)");
   cohort_cmd->add_flag("--no-smooth", cohort_args.no_smooth, "do not smooth the volumes");
-  cohort_cmd->add_option("--skull-strip", cohort_args.skull_strip, "auto (default), yes (heads) or no (stripped)")
+  cohort_cmd
+      ->add_option("--skull-strip", cohort_args.skull_strip, "auto (default), yes (heads) or no (stripped)")
       ->check(CLI::IsMember({"auto", "yes", "no"}));
-  cohort_cmd->add_flag("--no-bias-correction", cohort_args.no_bias_correction, "do not correct the bias field (N4)");
+  cohort_cmd->add_flag("--no-bias-correction", cohort_args.no_bias_correction,
+                       "do not correct the bias field (N4)");
   cohort_cmd->add_flag("--label-unfit", cohort_args.force_unfit,
                        "label images that do not look like whole-brain T1s too (marked in run.json)");
   cohort_cmd->add_option("--levels", cohort_args.levels,

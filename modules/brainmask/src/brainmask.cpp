@@ -180,7 +180,8 @@ Bits register_prior(const volume::Volume& t1, const Bits& fg, const Template& tp
     for (int c = 0; c < 4; ++c) report->affine.push_back(fit.fixed_to_moving(r, c));
   const auto& g = t1.geometry;
   Bits prior(g.voxel_count(), 0);
-  const Eigen::Matrix4d to_tpl_voxel = tpl.head.geometry.voxel_to_ras.inverse() * fit.fixed_to_moving * g.voxel_to_ras;
+  const Eigen::Matrix4d to_tpl_voxel =
+      tpl.head.geometry.voxel_to_ras.inverse() * fit.fixed_to_moving * g.voxel_to_ras;
   const Eigen::Matrix3d m = to_tpl_voxel.topLeftCorner<3, 3>();
   const Eigen::Vector3d off = to_tpl_voxel.topRightCorner<3, 1>();
   const auto& ts = tpl.head.geometry.size;
@@ -311,7 +312,8 @@ BiasReport correct_bias(volume::Volume& t1, const Bits& brain) {
   for (int k = 0; k < g.size[2]; ++k)
     for (int j = 0; j < g.size[1]; ++j)
       for (int i = 0; i < g.size[0]; ++i) {
-        const Eigen::Vector3d ijk = to_work.topLeftCorner<3, 3>() * Eigen::Vector3d(i, j, k) + to_work.topRightCorner<3, 1>();
+        const Eigen::Vector3d ijk =
+            to_work.topLeftCorner<3, 3>() * Eigen::Vector3d(i, j, k) + to_work.topRightCorner<3, 1>();
         const double f = std::exp(volume::interpolate_voxel(log_field, ijk));
         const std::size_t q = t1.index(i, j, k);
         t1.voxels[q] = static_cast<float>(t1.voxels[q] / f);
@@ -336,7 +338,8 @@ const char* skull_strip_name(SkullStrip mode) {
 
 void BrainMaskOptions::validate() const {
   if (!mask_file.empty() && !fs::exists(mask_file))
-    throw InvalidInputError(mask_file.string() + ": --brain-mask file not found; give an existing mask image");
+    throw InvalidInputError(mask_file.string() +
+                            ": --brain-mask file not found; give an existing mask image");
 }
 
 long long Mask::count() const { return std::count(inside.begin(), inside.end(), std::uint8_t{1}); }
@@ -464,8 +467,9 @@ Mask read_mask(const fs::path& path, const volume::VolumeGeometry& grid) {
         bits[q] = volume::sample_world(mf, grid.to_world(Eigen::Vector3d(i, j, k))) >= 0.5;
   Mask out = make_mask(grid, std::move(bits));
   if (out.count() == 0)
-    throw InvalidInputError(path.string() +
-                            ": the --brain-mask covers no voxel of the image; give a mask of this subject's brain");
+    throw InvalidInputError(
+        path.string() +
+        ": the --brain-mask covers no voxel of the image; give a mask of this subject's brain");
   return out;
 }
 
@@ -482,8 +486,8 @@ ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask, int t
         if (!mask.inside[q]) continue;
         const float v = t1.voxels[q];
         ++inside;
-        if (v == t1.voxels[q - 1] && v == t1.voxels[q + 1] && v == t1.voxels[q - sy] && v == t1.voxels[q + sy] &&
-            v == t1.voxels[q - sz] && v == t1.voxels[q + sz])
+        if (v == t1.voxels[q - 1] && v == t1.voxels[q + 1] && v == t1.voxels[q - sy] &&
+            v == t1.voxels[q + sy] && v == t1.voxels[q - sz] && v == t1.voxels[q + sz])
           ++flat;
         if (!mask.inside[q + 1]) continue;
         const double a = v, b = t1.voxels[q + 1];
@@ -532,20 +536,23 @@ ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask, int t
   char buf[200];
   // A noise-free phantom is flat too, but its partial-volume ramps give many distinct values.
   if (c.flat_share > 0.6 && c.distinct_values <= 1000) {
-    std::snprintf(buf, sizeof buf,
-                  "%.0f %% of the brain voxels equal all their neighbours: a label map or a mask, not a T1 image",
-                  100 * c.flat_share);
+    std::snprintf(
+        buf, sizeof buf,
+        "%.0f %% of the brain voxels equal all their neighbours: a label map or a mask, not a T1 image",
+        100 * c.flat_share);
     c.problem = buf;
   } else if (c.neighbour_correlation < 0.5) {
-    std::snprintf(buf, sizeof buf,
-                  "no spatial structure inside the brain (neighbouring voxels correlate %.2f; a T1 gives > 0.9): "
-                  "noise, not an MR image of a brain",
-                  c.neighbour_correlation);
+    std::snprintf(
+        buf, sizeof buf,
+        "no spatial structure inside the brain (neighbouring voxels correlate %.2f; a T1 gives > 0.9): "
+        "noise, not an MR image of a brain",
+        c.neighbour_correlation);
     c.problem = buf;
   } else if (c.edge_to_core > 1.05) {
-    std::snprintf(buf, sizeof buf,
-                  "the brain's edge is brighter than its core (%.2f): looks like a T2-weighted (or inverted) image",
-                  c.edge_to_core);
+    std::snprintf(
+        buf, sizeof buf,
+        "the brain's edge is brighter than its core (%.2f): looks like a T2-weighted (or inverted) image",
+        c.edge_to_core);
     c.problem = buf;
   }
   return c;
@@ -555,10 +562,11 @@ std::string labelling_problem(const BrainMask& b) {
   if (b.decision == "none") return "negative intensities: not an MR magnitude image (a T1 has none)";
   char buf[320];
   if (b.brain_ml < kMinBrainMl || b.brain_ml > kMaxBrainMl) {
-    std::snprintf(buf, sizeof buf,
-                  "the brain found is %.0f ml, outside the adult range %.0f-%.0f ml (decision: %s; %s): not a "
-                  "whole adult brain (a crop, a child, wrong voxel sizes, or no brain)",
-                  b.brain_ml, kMinBrainMl, kMaxBrainMl, b.decision.c_str(), b.evidence.reason.c_str());
+    std::snprintf(
+        buf, sizeof buf,
+        "the brain found is %.0f ml, outside the adult range %.0f-%.0f ml (decision: %s; %s): not a "
+        "whole adult brain (a crop, a child, wrong voxel sizes, or no brain)",
+        b.brain_ml, kMinBrainMl, kMaxBrainMl, b.decision.c_str(), b.evidence.reason.c_str());
     return buf;
   }
   return b.contrast.problem;
@@ -615,8 +623,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
       lap("bias_correction_prior");
     }
     brain = refine_prior(work, prior, threads, &tissue);
-    r.registration.dice_with_prior =
-        dice(make_mask(t1.geometry, prior), make_mask(t1.geometry, brain));
+    r.registration.dice_with_prior = dice(make_mask(t1.geometry, prior), make_mask(t1.geometry, brain));
     lap("refinement");
     if (options.bias_correction) {
       r.bias = correct_bias(t1, tissue);
@@ -637,7 +644,8 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   r.brain_ml = r.mask.volume_ml();
   r.contrast = assess_contrast(as_read, r.mask, threads);
   const auto& keep = tissue.empty() ? r.mask.inside : tissue;
-  r.tissue_ml = static_cast<double>(std::count(keep.begin(), keep.end(), std::uint8_t{1})) * voxel_ml(t1.geometry);
+  r.tissue_ml =
+      static_cast<double>(std::count(keep.begin(), keep.end(), std::uint8_t{1})) * voxel_ml(t1.geometry);
   const float fill = std::min(0.0f, *std::min_element(t1.voxels.begin(), t1.voxels.end()));
   for (std::size_t q = 0; q < t1.voxels.size(); ++q)
     if (!keep[q]) t1.voxels[q] = fill;

@@ -6,11 +6,10 @@
 #include <itkImage.h>
 #include <itkImageRegistrationMethodv4.h>
 #include <itkMattesMutualInformationImageToImageMetricv4.h>
+#include <itkMultiThreaderBase.h>
 #include <itkN4BiasFieldCorrectionImageFilter.h>
 #include <itkRegistrationParameterScalesFromPhysicalShift.h>
 #include <itkRegularStepGradientDescentOptimizerv4.h>
-
-#include <itkMultiThreaderBase.h>
 
 #include <cmath>
 
@@ -85,8 +84,9 @@ AffineFit register_affine(const volume::Volume& fixed, const volume::Volume& mov
   transform->SetOffset(offset);
   // Rotate and scale about the centre of the fixed grid (better conditioned than the origin).
   Transform::InputPointType centre;
-  const Eigen::Vector3d c = fixed.geometry.to_world(
-      0.5 * Eigen::Vector3d(fixed.geometry.size[0] - 1, fixed.geometry.size[1] - 1, fixed.geometry.size[2] - 1));
+  const Eigen::Vector3d c =
+      fixed.geometry.to_world(0.5 * Eigen::Vector3d(fixed.geometry.size[0] - 1, fixed.geometry.size[1] - 1,
+                                                    fixed.geometry.size[2] - 1));
   for (int a = 0; a < 3; ++a) centre[a] = c[a];
   transform->SetCenter(centre);  // keeps the map, recomputes the translation
 

@@ -167,7 +167,8 @@ Bits fill_holes(const Bits& bits, const Grid& g) {
   for (int k = 0; k < nz; ++k)
     for (int j = 0; j < ny; ++j)
       for (int i = 0; i < nx; ++i)
-        if (i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1) seed(i + sy * j + sz * k);
+        if (i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1)
+          seed(i + sy * j + sz * k);
   while (!stack.empty()) {
     const std::size_t q = stack.back();
     stack.pop_back();
@@ -197,7 +198,8 @@ Bits grow_within(const Bits& seed, const Bits& allowed, const Grid& g, int steps
   for (int s = 0; s < steps && !front.empty(); ++s) {
     next.clear();
     for (const std::size_t q : front) {
-      const int i = static_cast<int>(q % sy), j = static_cast<int>((q / sy) % ny), k = static_cast<int>(q / sz);
+      const int i = static_cast<int>(q % sy), j = static_cast<int>((q / sy) % ny),
+                k = static_cast<int>(q / sz);
       for (int dk = -1; dk <= 1; ++dk)
         for (int dj = -1; dj <= 1; ++dj)
           for (int di = -1; di <= 1; ++di) {

@@ -1,11 +1,10 @@
 #pragma once
 // Binary morphology on voxel grids for the brain mask: exact Euclidean distances in mm
 // (anisotropic spacing), erosion and dilation by a ball, connected components, hole filling.
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace brainmatch::brainmask::detail {
 

@@ -1,5 +1,7 @@
 // Brain masks with known answers: balls, head phantoms whose brain is known, stripped
 // phantoms with a noisy background, masks given on other grids.
+#include "brainmatch/brainmask/brainmask.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -9,7 +11,6 @@
 #include <random>
 
 #include "../src/morphology.h"
-#include "brainmatch/brainmask/brainmask.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/phantom/phantom.h"
 #include "brainmatch/testing/scratch.h"
@@ -111,12 +112,11 @@ std::string case_name(const ::testing::TestParamInfo<HeadCase>& info) {
   return "Seed" + std::to_string(info.param.seed);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    SeedsGridsNoiseBias, HeadPhantom,
-    ::testing::Values(HeadCase{3, 20, Eigen::Vector3d(1.2, 1.4, 1.6), 0.04, 0.15},
-                      HeadCase{7, -35, Eigen::Vector3d(1.5, 1.5, 1.5), 0.03, 0.2},
-                      HeadCase{11, 60, Eigen::Vector3d(1.0, 1.3, 2.0), 0.05, 0.1}),
-    case_name);
+INSTANTIATE_TEST_SUITE_P(SeedsGridsNoiseBias, HeadPhantom,
+                         ::testing::Values(HeadCase{3, 20, Eigen::Vector3d(1.2, 1.4, 1.6), 0.04, 0.15},
+                                           HeadCase{7, -35, Eigen::Vector3d(1.5, 1.5, 1.5), 0.03, 0.2},
+                                           HeadCase{11, 60, Eigen::Vector3d(1.0, 1.3, 2.0), 0.05, 0.1}),
+                         case_name);
 
 // Spread (98th over 2nd percentile, minus 1) of the ratio of two images over the white
 // matter of `reference`, after 5 mm box smoothing of both (so noise does not count).
@@ -204,8 +204,8 @@ TEST(GivenMask, AnotherGridGivesTheSameMaskWithinAVoxel) {
   volume::VolumeGeometry other = volume::working_grid(p.t1.geometry, 1.1);
   other.voxel_to_ras.topLeftCorner<3, 3>() = shapes::rotation(-30, Eigen::Vector3d(0, 1, 1)) * 1.1;
   other.voxel_to_ras.topRightCorner<3, 1>() =
-      p.t1.geometry.to_world(0.5 * Eigen::Vector3d(p.t1.geometry.size[0], p.t1.geometry.size[1],
-                                                   p.t1.geometry.size[2])) -
+      p.t1.geometry.to_world(
+          0.5 * Eigen::Vector3d(p.t1.geometry.size[0], p.t1.geometry.size[1], p.t1.geometry.size[2])) -
       other.voxel_to_ras.topLeftCorner<3, 3>() * Eigen::Vector3d(130, 130, 130) * 0.5;
   other.size = {130, 130, 130};
   volume::Volume moved = volume::resample_linear(mask_volume(truth), other);
@@ -249,8 +249,9 @@ TEST(GivenMask, ThatCoversNoVoxelIsRefused) {
 }
 
 TEST(FrontEnd, LeavesASignedFieldAlone) {
-  const auto g = shapes::oblique_geometry({40, 40, 40}, Eigen::Vector3d(1, 1, 1),
-                                           shapes::rotation(10, Eigen::Vector3d(1, 0, 0)), Eigen::Vector3d::Zero());
+  const auto g =
+      shapes::oblique_geometry({40, 40, 40}, Eigen::Vector3d(1, 1, 1),
+                               shapes::rotation(10, Eigen::Vector3d(1, 0, 0)), Eigen::Vector3d::Zero());
   volume::Volume v = shapes::sample(
       g, [](const Eigen::Vector3d& p) { return shapes::sphere_field(p, Eigen::Vector3d::Zero(), 10); });
   const volume::Volume before = v;

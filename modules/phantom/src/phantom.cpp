@@ -839,7 +839,8 @@ struct HeadLayers {
   double added(double d) const {
     const double s0 = start() + kHeadCsfMm, m0 = s0 + kSkullMm, f0 = m0 + kMuscleMm, a0 = f0 + kFatMm;
     return t.csf * t.ramp_at(d - start()) + (skull - t.csf) * t.ramp_at(d - s0) +
-           (t.grey - skull) * t.ramp_at(d - m0) + (fat - t.grey) * t.ramp_at(d - f0) + (0.0 - fat) * t.ramp_at(d - a0);
+           (t.grey - skull) * t.ramp_at(d - m0) + (fat - t.grey) * t.ramp_at(d - f0) +
+           (0.0 - fat) * t.ramp_at(d - a0);
   }
 };
 
@@ -1099,8 +1100,7 @@ Phantom make_phantom(const PhantomOptions& options) {
         const double phi = 2 * kPi * b / np;
         const Vector3d u(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), std::cos(theta));
         const Vector3d s = project_to_body(body, u);
-        const Vector3d x =
-            apply_deformation(def, s + (extent + 0.5 * tissue.ramp) * body_normal(body, s));
+        const Vector3d x = apply_deformation(def, s + (extent + 0.5 * tissue.ramp) * body_normal(body, s));
         const Vector3d y = axes.transpose() * (x - centre_world);
         lo = lo.cwiseMin(y);
         hi = hi.cwiseMax(y);
@@ -1130,8 +1130,8 @@ Phantom make_phantom(const PhantomOptions& options) {
     boxes[g].max() += Vector3d::Constant(pad);
   }
   const double outer_cut = extent + 0.01;
-  const Vector3d skip_axes = o.semi_axes_mm * (1.0 + kShapeAmplitude) +
-                             Vector3d::Constant(2.0 * (extent + o.deform_mm) + 3.0);
+  const Vector3d skip_axes =
+      o.semi_axes_mm * (1.0 + kShapeAmplitude) + Vector3d::Constant(2.0 * (extent + o.deform_mm) + 3.0);
   ph.brain_mask.geometry = geom;
   ph.brain_mask.voxels.assign(geom.voxel_count(), 0.0f);
   std::vector<long long> counts(grooves.size(), 0);
@@ -1193,7 +1193,8 @@ Phantom make_phantom(const PhantomOptions& options) {
       b.max() += Vector3d::Constant(pad);
       world_boxes[g] = b;
     }
-    std::vector<Vector3d> weighted(grooves.size(), Vector3d::Zero()), basin_weighted(grooves.size(), Vector3d::Zero());
+    std::vector<Vector3d> weighted(grooves.size(), Vector3d::Zero()),
+        basin_weighted(grooves.size(), Vector3d::Zero());
     std::vector<double> area(grooves.size(), 0.0), basin_area(grooves.size(), 0.0);
     const auto& m = ph.white_surface;
     for (const auto& f : m.faces) {
@@ -1232,7 +1233,8 @@ Phantom make_phantom(const PhantomOptions& options) {
       ph.sulci[g].area_mm2 = area[g];
       ph.sulci[g].centroid = area[g] > 0 ? Vector3d(weighted[g] / area[g]) : Vector3d::Zero();
       ph.sulci[g].basin_area_mm2 = basin_area[g];
-      ph.sulci[g].basin_centroid = basin_area[g] > 0 ? Vector3d(basin_weighted[g] / basin_area[g]) : Vector3d::Zero();
+      ph.sulci[g].basin_centroid =
+          basin_area[g] > 0 ? Vector3d(basin_weighted[g] / basin_area[g]) : Vector3d::Zero();
     }
   }
 
@@ -1317,9 +1319,13 @@ void write_phantom(const std::filesystem::path& dir, const Phantom& phantom, con
                       {"background", 0.0}};
   j["tissue"] = {{"grey_mm", o.grey_mm}, {"csf_mm", o.csf_mm}, {"ramp_mm", o.voxel_mm}};
   if (o.head)
-    j["head"] = {{"csf_mm", kHeadCsfMm}, {"skull_mm", kSkullMm}, {"muscle_mm", kMuscleMm}, {"fat_mm", kFatMm},
+    j["head"] = {{"csf_mm", kHeadCsfMm},
+                 {"skull_mm", kSkullMm},
+                 {"muscle_mm", kMuscleMm},
+                 {"fat_mm", kFatMm},
                  {"skull_intensity", kSkullFraction * o.white_intensity},
-                 {"muscle_intensity", o.grey_intensity}, {"fat_intensity", kFatFraction * o.white_intensity},
+                 {"muscle_intensity", o.grey_intensity},
+                 {"fat_intensity", kFatFraction * o.white_intensity},
                  {"noise", "Rician, sigma = noise x white, background included"}};
   j["brain_mask"] = "brainmask.nii.gz: body distance below grey_mm (the pial envelope)";
   j["body"] = {{"model",

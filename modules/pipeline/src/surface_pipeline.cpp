@@ -66,7 +66,8 @@ std::string front_end(volume::Volume& image, const SurfaceOptions& options, brai
   char ml[32];
   std::snprintf(ml, sizeof ml, "%.0f ml", brain->brain_ml);
   return brain->decision + ", " + ml + "; " + brain->evidence.reason +
-         (brain->bias.applied ? "; N4 bias field applied" : "; no bias correction: " + brain->bias.skipped_because);
+         (brain->bias.applied ? "; N4 bias field applied"
+                              : "; no bias correction: " + brain->bias.skipped_because);
 }
 
 }  // namespace
@@ -133,7 +134,8 @@ SurfaceResult run_surface(
       throw InvalidInputError(image.string() + ": " + problem +
                               "; brainmatch labels whole-brain T1-weighted images (--force goes on anyway)");
     r.warnings.push_back(problem);
-    if (!options.quiet) std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", image.c_str(), problem.c_str());
+    if (!options.quiet)
+      std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", image.c_str(), problem.c_str());
   }
   timer.end(brain_line);
   timer.release();
@@ -266,26 +268,27 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                   {"max_normal_change_deg", o.hierarchy.max_normal_change_deg}};
   const auto& iv = r.isovalue;
   const auto& b = r.brain;
-  j["brain_mask"] = {{"decision", b.decision},
-                     {"skull_strip", brainmask::skull_strip_name(o.brainmask.skull_strip)},
-                     {"mask_file", o.brainmask.mask_file.empty() ? json(nullptr)
-                                                                 : json(fs::absolute(o.brainmask.mask_file).string())},
-                     {"brain_ml", b.brain_ml},
-                     {"tissue_ml", b.tissue_ml},
-                     {"mask", "mask/brainmask.nii.gz"},
-                     {"evidence",
-                      {{"background_level", b.evidence.background_level},
-                       {"foreground_ml", b.evidence.foreground_ml},
-                       {"foreground_share", b.evidence.foreground_share},
-                       {"shell_dip", b.evidence.shell_dip},
-                       {"deep_recovery", b.evidence.deep_recovery},
-                       {"looks_like_head", b.evidence.looks_like_head},
-                       {"reason", b.evidence.reason}}},
-                     {"bias_correction",
-                      {{"applied", b.bias.applied},
-                       {"skipped_because", b.bias.skipped_because},
-                       {"field_p2", b.bias.field_p2},
-                       {"field_p98", b.bias.field_p98}}}};
+  j["brain_mask"] = {
+      {"decision", b.decision},
+      {"skull_strip", brainmask::skull_strip_name(o.brainmask.skull_strip)},
+      {"mask_file",
+       o.brainmask.mask_file.empty() ? json(nullptr) : json(fs::absolute(o.brainmask.mask_file).string())},
+      {"brain_ml", b.brain_ml},
+      {"tissue_ml", b.tissue_ml},
+      {"mask", "mask/brainmask.nii.gz"},
+      {"evidence",
+       {{"background_level", b.evidence.background_level},
+        {"foreground_ml", b.evidence.foreground_ml},
+        {"foreground_share", b.evidence.foreground_share},
+        {"shell_dip", b.evidence.shell_dip},
+        {"deep_recovery", b.evidence.deep_recovery},
+        {"looks_like_head", b.evidence.looks_like_head},
+        {"reason", b.evidence.reason}}},
+      {"bias_correction",
+       {{"applied", b.bias.applied},
+        {"skipped_because", b.bias.skipped_because},
+        {"field_p2", b.bias.field_p2},
+        {"field_p98", b.bias.field_p98}}}};
   j["brain_mask"]["contrast"] = {{"neighbour_correlation", b.contrast.neighbour_correlation},
                                  {"flat_share", b.contrast.flat_share},
                                  {"distinct_values", b.contrast.distinct_values},

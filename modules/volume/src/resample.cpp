@@ -90,8 +90,8 @@ Volume resample_mean(const Volume& v, const VolumeGeometry& grid, double outside
         const long gi = std::lround(p[0]), gj = std::lround(p[1]), gk = std::lround(p[2]);
         if (gi < 0 || gj < 0 || gk < 0 || gi >= gs[0] || gj >= gs[1] || gk >= gs[2]) continue;
         const std::size_t g = static_cast<std::size_t>(gi) +
-                              static_cast<std::size_t>(gs[0]) * (static_cast<std::size_t>(gj) +
-                                                                 static_cast<std::size_t>(gs[1]) * gk);
+                              static_cast<std::size_t>(gs[0]) *
+                                  (static_cast<std::size_t>(gj) + static_cast<std::size_t>(gs[1]) * gk);
         sum[g] += v.voxels[q];
         ++count[g];
       }

@@ -1,11 +1,11 @@
 #include "brainmatch/volume/slice_check.h"
 
-#include "brainmatch/volume/resample.h"
-
 #include <algorithm>
 #include <cmath>
 #include <utility>
 #include <vector>
+
+#include "brainmatch/volume/resample.h"
 
 namespace brainmatch::volume {
 

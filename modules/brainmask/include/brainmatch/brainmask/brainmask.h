@@ -62,12 +62,12 @@ struct HeadEvidence {
 //! The template registration of a head.
 struct RegistrationReport {
   bool ran = false;
-  double metric = 0;              //!< final Mattes mutual information (negative: better)
-  int iterations = 0;             //!< over all levels
-  double scale = 1;               //!< cube root of the affine determinant
-  std::vector<double> affine;     //!< 12 numbers, patient world -> template world, row-major 3x4
-  double prior_ml = 0;            //!< the template brain carried onto the patient
-  double dice_with_prior = 0;     //!< of the refined mask with it
+  double metric = 0;           //!< final Mattes mutual information (negative: better)
+  int iterations = 0;          //!< over all levels
+  double scale = 1;            //!< cube root of the affine determinant
+  std::vector<double> affine;  //!< 12 numbers, patient world -> template world, row-major 3x4
+  double prior_ml = 0;         //!< the template brain carried onto the patient
+  double dice_with_prior = 0;  //!< of the refined mask with it
 };
 
 //! The bias-field correction.

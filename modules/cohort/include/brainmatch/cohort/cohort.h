@@ -28,7 +28,7 @@ struct CohortOptions {
   double smooth_sigma_mm = 0;  //!< 0: the 3x3x3 discrete Gaussian
   bool smooth = true;
   bool pictures = true;
-  std::vector<double> levels;  //!< vertex percentages; empty: the default hierarchy
+  std::vector<double> levels;        //!< vertex percentages; empty: the default hierarchy
   std::string skull_strip = "auto";  //!< auto, yes or no (brainmask::SkullStrip)
   bool bias_correction = true;
   bool force = false;  //!< label images the front end finds unfit (marked in run.json)

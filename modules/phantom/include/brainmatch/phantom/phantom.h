@@ -157,7 +157,7 @@ struct Phantom {
   //! T1-like intensities (world RAS geometry): white, grey, CSF, 0 beyond, with a one-voxel
   //! linear partial-volume ramp at each boundary, times the bias field, plus noise (clamped at 0).
   volume::Volume t1;
-  volume::Volume labels;             //!< same grid: sulcus id where the groove was carved, else 0
+  volume::Volume labels;  //!< same grid: sulcus id where the groove was carved, else 0
   //! Same grid: 1 inside the brain's pial envelope (body distance below grey_mm: the cortex,
   //! white matter and the CSF of the grooves), else 0: the truth for brain masks.
   volume::Volume brain_mask;
@@ -177,9 +177,9 @@ struct Phantom {
 //! with the required gaps (too many for the body).
 Phantom make_phantom(const PhantomOptions& options);
 
-//! Writes DIR/t1.nii.gz (float32), DIR/labels.nii.gz (int16), DIR/brainmask.nii.gz (uint8), DIR/white.surf.gii (the
-//! noise-free white surface), DIR/sulci.json and DIR/deformation.json, each atomically
-//! (fields described in modules/phantom/README.md). Same phantom and options: same bytes.
+//! Writes DIR/t1.nii.gz (float32), DIR/labels.nii.gz (int16), DIR/brainmask.nii.gz (uint8),
+//! DIR/white.surf.gii (the noise-free white surface), DIR/sulci.json and DIR/deformation.json, each
+//! atomically (fields described in modules/phantom/README.md). Same phantom and options: same bytes.
 void write_phantom(const std::filesystem::path& dir, const Phantom& phantom, const PhantomOptions& options);
 
 //! Distance (mm) from a template point to the sulcus's blade; the groove is where it is below

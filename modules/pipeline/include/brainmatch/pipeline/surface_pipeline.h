@@ -39,8 +39,8 @@ struct SurfaceResult {
   std::filesystem::path input;
   volume::VolumeInfo info;
   volume::VolumeGeometry geometry;
-  brainmask::BrainMask brain;      //!< the front end's mask, decision and evidence
-  std::string brain_picture_png;   //!< qc/brainmask.png, encoded: the mask outline over the input
+  brainmask::BrainMask brain;         //!< the front end's mask, decision and evidence
+  std::string brain_picture_png;      //!< qc/brainmask.png, encoded: the mask outline over the input
   std::vector<std::string> warnings;  //!< for run.json (an unfit image let through by --force)
   volume::IsovalueChoice isovalue;
   int marching_cubes_vertices = 0;
@@ -75,8 +75,8 @@ BrainMaskJob run_brain_mask(const std::filesystem::path& image, const SurfaceOpt
 
 //! Writes DIR/mask/brainmask.nii.gz, DIR/mask/brain.nii.gz (the corrected, masked image,
 //! float32), DIR/qc/brainmask.png and DIR/run.json.
-void write_brain_mask_job(const std::filesystem::path& dir, const BrainMaskJob& job, const SurfaceOptions& options,
-                          const std::string& command_line);
+void write_brain_mask_job(const std::filesystem::path& dir, const BrainMaskJob& job,
+                          const SurfaceOptions& options, const std::string& command_line);
 
 //! Writes DIR/mask/brainmask.nii.gz (uint8, the input's grid) and DIR/qc/brainmask.png.
 void write_brain_mask_outputs(const std::filesystem::path& dir, const SurfaceResult& result);
