@@ -94,8 +94,8 @@ Tissues three_classes(const std::vector<float>& values) {
 
 Eigen::Vector3d world_of(const volume::VolumeGeometry& g, std::size_t q) {
   const std::size_t nx = g.size[0], ny = g.size[1];
-  return g.to_world(Eigen::Vector3d(static_cast<double>(q % nx), static_cast<double>((q / nx) % ny),
-                                    static_cast<double>(q / (nx * ny))));
+  const std::size_t i = q % nx, j = (q / nx) % ny, k = q / (nx * ny);  // voxel indices
+  return g.to_world(Eigen::Vector3d(static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)));
 }
 
 // Centre of the upper 110 mm of a foreground (world z up): the same head part whatever the
