@@ -613,22 +613,17 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     lap("template");
     const Bits prior = register_prior(t1, fg.inside, tpl, threads, &r.registration);
     lap("registration");
-    // The refinement's thresholds want the field corrected inside the prior; the image keeps
-    // the field estimated on its own tissue afterwards, as a stripped brain's would be (the
-    // prior's field, with the CSF and skull at its edge, cost OASIS heads 0.02-0.04 Dice).
-    volume::Volume work = t1;
+    // N4 inside the prior (dilated), before the refinement whose thresholds need it. A second
+    // N4 on the refined tissue, as a stripped brain gets, changed the OASIS heads' restricted
+    // Dice by -0.007..+0.007 (mean +0.001) for 0.5 s more: not kept.
     if (options.bias_correction) {
       const Grid grid = grid_of(t1.geometry);
-      correct_bias(work, detail::dilate(prior, grid, 3.0, threads));
-      lap("bias_correction_prior");
-    }
-    brain = refine_prior(work, prior, threads, &tissue);
-    r.registration.dice_with_prior = dice(make_mask(t1.geometry, prior), make_mask(t1.geometry, brain));
-    lap("refinement");
-    if (options.bias_correction) {
-      r.bias = correct_bias(t1, tissue);
+      r.bias = correct_bias(t1, detail::dilate(prior, grid, 3.0, threads));
       lap("bias_correction");
     }
+    brain = refine_prior(t1, prior, threads, &tissue);
+    r.registration.dice_with_prior = dice(make_mask(t1.geometry, prior), make_mask(t1.geometry, brain));
+    lap("refinement");
   }
   if (!head) {
     if (options.bias_correction) {
