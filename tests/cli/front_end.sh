@@ -7,6 +7,8 @@
 #  - transfer (default atlas) on both: >= 97 % of the labelled voxels inside the true brain
 #    (the moved ch2bet mask) and >= 99 % within 2 mm of it; agreement with the moved AAL truth
 #    where both label within 0.03 of the twin's.
+#  - a clean stripped twin (no noise, no field): the noisy, biased twin's agreement with the AAL
+#    truth lies within 0.02 of the clean one's.
 #  - refusals: a label map, a binary mask, noise and a T2-like image given as the T1 get one
 #    line naming the file, exit 2 and no output folder; --force goes on and marks run.json.
 # Usage: front_end.sh BRAINMATCH PYTHON3 SCRIPTS_DIR
@@ -18,10 +20,12 @@ T=/usr/share/mricron/templates
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-for kind in head brain; do
-  flag=""; [[ $kind == brain ]] && flag="--brain"
+for kind in head brain clean; do
+  flag="--noise 0.04 --bias 0.2"
+  [[ $kind == brain ]] && flag="$flag --brain"
+  [[ $kind == clean ]] && flag="--noise 0 --bias 0 --brain"
   "$SCRIPTS/make-colin-variant" "$work/$kind" --seed 2 --spacing 1.5,1.4,1.6 --oblique-deg 25 \
-    --noise 0.04 --bias 0.2 --deform-mm 3 $flag >/dev/null
+    --deform-mm 3 $flag >/dev/null
   "$BM" brainmask "$work/$kind/t1.nii.gz" -o "$work/mask-$kind" 2>"$work/mask-$kind.log"
   "$BM" transfer "$work/$kind/t1.nii.gz" -o "$work/tr-$kind" --no-pictures 2>"$work/tr-$kind.log"
 done
@@ -35,7 +39,7 @@ truth = load(f"{w}/head/brainmask.nii.gz") > 0
 near = ndimage.distance_transform_edt(~truth, sampling=nib.load(f"{w}/head/brainmask.nii.gz").header.get_zooms()) <= 2.0
 aal = load(f"{w}/head/truth.nii.gz")
 agree = {}
-for kind, decision in (("head", "head"), ("brain", "stripped")):
+for kind, decision in (("head", "head"), ("brain", "stripped"), ("clean", "stripped")):
     run = json.load(open(f"{w}/mask-{kind}/run.json"))["brain_mask"]
     assert run["decision"] == decision, (kind, run["decision"], run["evidence"]["reason"])
     m = load(f"{w}/mask-{kind}/mask/brainmask.nii.gz") > 0
@@ -55,6 +59,7 @@ for kind, decision in (("head", "head"), ("brain", "stripped")):
     tj = json.load(open(f"{w}/tr-{kind}/run.json"))
     assert tj["brain_mask"]["decision"] == decision and tj["warnings"] == [], tj["warnings"]
 assert agree["head"] >= agree["brain"] - 0.03, agree
+assert abs(agree["brain"] - agree["clean"]) <= 0.02, agree
 # Images that are not T1 brains.
 t1 = nib.load("/usr/share/mricron/templates/ch2bet.nii.gz")
 b = np.asarray(t1.dataobj).astype(np.float32)
