@@ -65,9 +65,9 @@ void histogram(const std::vector<float>& values, double lo, double hi, int bins,
   }
 }
 
-// Means of the three Otsu classes of `values` and the lower threshold.
+// Means of the three Otsu classes of `values`.
 struct Tissues {
-  double csf = 0, grey = 0, white = 0, csf_grey = 0, grey_white = 0;
+  double csf = 0, grey = 0, white = 0;
 };
 
 Tissues three_classes(const std::vector<float>& values) {
@@ -82,13 +82,10 @@ Tissues three_classes(const std::vector<float>& values) {
     s[c] += counts[b] * centres[b];
     n[c] += counts[b];
   }
-  const double w = (hi - lo) / 128;
   Tissues t;
   t.csf = s[0] / std::max(1.0, n[0]);
   t.grey = s[1] / std::max(1.0, n[1]);
   t.white = s[2] / std::max(1.0, n[2]);
-  t.csf_grey = lo + split[0] * w;
-  t.grey_white = lo + split[1] * w;
   return t;
 }
 
