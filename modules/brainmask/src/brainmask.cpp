@@ -121,11 +121,9 @@ Mask make_mask(const volume::VolumeGeometry& g, Bits bits) {
   return m;
 }
 
-// The template, read once per process.
+// The template, read once per process (the first call's paths: one per run in practice).
 struct Template {
-  volume::Volume head;  // ch2, original grid
-  Bits brain;           // ch2bet > 0, holes filled, on the same grid
-  volume::Volume brain_float;
+  volume::Volume brain_float;  // ch2bet > 0, holes filled, as 0/1 on ch2's grid
   Eigen::Vector3d upper_centre = Eigen::Vector3d::Zero();
   volume::Volume head_work;  // ch2 on the registration grid
 };
@@ -137,18 +135,18 @@ Template load_template(const BrainMaskOptions& o) {
       throw InvalidInputError(p.string() +
                               ": the head template is missing; install Debian's mricron-data (scripts/setup) "
                               "or pass --skull-strip no for a skull-stripped image");
-  t.head = volume::read_volume(o.template_head);
+  const volume::Volume head = volume::read_volume(o.template_head);
   const volume::Volume bet = volume::read_volume(o.template_brain);
-  if (bet.geometry.size != t.head.geometry.size)
+  if (bet.geometry.size != head.geometry.size)
     throw InvalidInputError(o.template_brain.string() + ": not on the grid of " + o.template_head.string());
   Bits b(bet.voxels.size());
   for (std::size_t q = 0; q < b.size(); ++q) b[q] = bet.voxels[q] > 0;
-  const Grid g = grid_of(t.head.geometry);
-  t.brain = detail::fill_holes(detail::largest_component(b, g), g);
-  t.brain_float.geometry = t.head.geometry;
-  t.brain_float.voxels.assign(t.brain.begin(), t.brain.end());
-  t.upper_centre = upper_centre(t.head.geometry, foreground_mask(t.head, estimate_background(t.head)).inside);
-  t.head_work = volume::resample_mean(t.head, volume::working_grid(t.head.geometry, kWorkSpacingMm));
+  const Grid g = grid_of(head.geometry);
+  b = detail::fill_holes(detail::largest_component(b, g), g);
+  t.brain_float.geometry = head.geometry;
+  t.brain_float.voxels.assign(b.begin(), b.end());
+  t.upper_centre = upper_centre(head.geometry, foreground_mask(head, estimate_background(head)).inside);
+  t.head_work = volume::resample_mean(head, volume::working_grid(head.geometry, kWorkSpacingMm));
   return t;
 }
 
@@ -178,10 +176,10 @@ Bits register_prior(const volume::Volume& t1, const Bits& fg, const Template& tp
   const auto& g = t1.geometry;
   Bits prior(g.voxel_count(), 0);
   const Eigen::Matrix4d to_tpl_voxel =
-      tpl.head.geometry.voxel_to_ras.inverse() * fit.fixed_to_moving * g.voxel_to_ras;
+      tpl.brain_float.geometry.voxel_to_ras.inverse() * fit.fixed_to_moving * g.voxel_to_ras;
   const Eigen::Matrix3d m = to_tpl_voxel.topLeftCorner<3, 3>();
   const Eigen::Vector3d off = to_tpl_voxel.topRightCorner<3, 1>();
-  const auto& ts = tpl.head.geometry.size;
+  const auto& ts = tpl.brain_float.geometry.size;
   run_ranges(g.size[2], 16, threads, [&](long long k0, long long k1) {
     for (long long k = k0; k < k1; ++k)
       for (int j = 0; j < g.size[1]; ++j)
@@ -270,7 +268,7 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads, Bits
 }
 
 // N4 on the working grid inside `brain`; divides `t1` by the field. Returns the report.
-BiasReport correct_bias(volume::Volume& t1, const Bits& brain) {
+BiasReport correct_bias(volume::Volume& t1, const Bits& brain, int threads) {
   BiasReport r;
   const auto grid = volume::working_grid(t1.geometry, kBiasSpacingMm);
   // The mean over the brain's voxels only in each cell: a plain mean darkens the cells at the
@@ -306,15 +304,18 @@ BiasReport correct_bias(volume::Volume& t1, const Bits& brain) {
   for (auto& v : log_field.voxels) v = static_cast<float>(v - median);
   const auto& g = t1.geometry;
   const Eigen::Matrix4d to_work = grid.voxel_to_ras.inverse() * g.voxel_to_ras;
-  for (int k = 0; k < g.size[2]; ++k)
-    for (int j = 0; j < g.size[1]; ++j)
-      for (int i = 0; i < g.size[0]; ++i) {
-        const Eigen::Vector3d ijk =
-            to_work.topLeftCorner<3, 3>() * Eigen::Vector3d(i, j, k) + to_work.topRightCorner<3, 1>();
-        const double f = std::exp(volume::interpolate_voxel(log_field, ijk));
-        const std::size_t q = t1.index(i, j, k);
-        t1.voxels[q] = static_cast<float>(t1.voxels[q] / f);
-      }
+  run_ranges(g.size[2], 16, threads, [&](long long k0, long long k1) {  // disjoint slabs
+    for (long long k = k0; k < k1; ++k)
+      for (int j = 0; j < g.size[1]; ++j)
+        for (int i = 0; i < g.size[0]; ++i) {
+          const Eigen::Vector3d ijk =
+              to_work.topLeftCorner<3, 3>() * Eigen::Vector3d(i, j, static_cast<double>(k)) +
+              to_work.topRightCorner<3, 1>();
+          const double f = std::exp(volume::interpolate_voxel(log_field, ijk));
+          const std::size_t q = t1.index(i, j, static_cast<int>(k));
+          t1.voxels[q] = static_cast<float>(t1.voxels[q] / f);
+        }
+  });
   r.applied = true;
   return r;
 }
@@ -451,17 +452,13 @@ Mask read_mask(const fs::path& path, const volume::VolumeGeometry& grid) {
   } catch (const InvalidInputError& e) {
     throw InvalidInputError(std::string(e.what()) + " (the --brain-mask file)");
   }
+  for (auto& v : m.voxels) v = v != 0 ? 1.0f : 0.0f;
   Bits bits(grid.voxel_count(), 0);
   std::size_t q = 0;
-  const volume::Volume mf = [&] {
-    volume::Volume b = m;
-    for (auto& v : b.voxels) v = v != 0 ? 1.0f : 0.0f;
-    return b;
-  }();
   for (int k = 0; k < grid.size[2]; ++k)
     for (int j = 0; j < grid.size[1]; ++j)
       for (int i = 0; i < grid.size[0]; ++i, ++q)
-        bits[q] = volume::sample_world(mf, grid.to_world(Eigen::Vector3d(i, j, k))) >= 0.5;
+        bits[q] = volume::sample_world(m, grid.to_world(Eigen::Vector3d(i, j, k))) >= 0.5;
   Mask out = make_mask(grid, std::move(bits));
   if (out.count() == 0)
     throw InvalidInputError(
@@ -569,7 +566,8 @@ std::string labelling_problem(const BrainMask& b) {
   return b.contrast.problem;
 }
 
-BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads) {
+BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads,
+                        volume::Volume* as_read_out) {
   options.validate();
   BrainMask r;
   Stopwatch watch;
@@ -585,6 +583,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     r.bias.skipped_because = "not an MR magnitude image";
     r.mask = make_mask(t1.geometry, Bits(t1.voxels.size(), 1));
     r.brain_ml = r.mask.volume_ml();
+    if (as_read_out) *as_read_out = t1;
     return r;
   }
   Mask fg;
@@ -615,7 +614,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     // Dice by -0.007..+0.007 (mean +0.001) for 0.5 s more: not kept.
     if (options.bias_correction) {
       const Grid grid = grid_of(t1.geometry);
-      r.bias = correct_bias(t1, detail::dilate(prior, grid, 3.0, threads));
+      r.bias = correct_bias(t1, detail::dilate(prior, grid, 3.0, threads), threads);
       lap("bias_correction");
     }
     brain = refine_prior(t1, prior, threads, &tissue);
@@ -624,7 +623,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   }
   if (!head) {
     if (options.bias_correction) {
-      r.bias = correct_bias(t1, brain);
+      r.bias = correct_bias(t1, brain, threads);
       lap("bias_correction");
     } else {
       r.bias.skipped_because = "--no-bias-correction";
@@ -641,6 +640,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   const float fill = std::min(0.0f, *std::min_element(t1.voxels.begin(), t1.voxels.end()));
   for (std::size_t q = 0; q < t1.voxels.size(); ++q)
     if (!keep[q]) t1.voxels[q] = fill;
+  if (as_read_out) *as_read_out = std::move(as_read);
   return r;
 }
 

@@ -19,9 +19,10 @@ namespace brainmatch::brainmask::detail {
 
 namespace {
 
-// A fixed number of work units (not the --threads option): ITK sums per work unit, so the
-// bytes depend on this count only, never on the machine or the thread option.
-constexpr itk::ThreadIdType kWorkUnits = 2;
+// One ITK thread and work unit: with two, N4's B-spline fitting gave different fields from run
+// to run (1e-6 relative, a phantom head; its partial sums are merged in thread order), and
+// the bytes must not depend on the run, the machine or --threads.
+constexpr itk::ThreadIdType kWorkUnits = 1;
 using Image = itk::Image<float, 3>;
 using MaskImage = itk::Image<unsigned char, 3>;
 

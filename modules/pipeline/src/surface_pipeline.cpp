@@ -60,8 +60,8 @@ volume::Volume padded(const volume::Volume* v, double iso) {
 // line. The outline picture shows the image as read (with its skull, before N4).
 std::string front_end(volume::Volume& image, const SurfaceOptions& options, brainmask::BrainMask* brain,
                       std::string* picture) {
-  const volume::Volume as_read = image;
-  *brain = brainmask::prepare_brain(image, options.brainmask, options.threads);
+  volume::Volume as_read;
+  *brain = brainmask::prepare_brain(image, options.brainmask, options.threads, &as_read);
   *picture = encode_png(volume::render_contour_check(as_read, brainmask::mask_volume(brain->mask), 0.5, 2));
   char ml[32];
   std::snprintf(ml, sizeof ml, "%.0f ml", brain->brain_ml);

@@ -115,7 +115,9 @@ struct BrainMask {
 //! (for a head, outside the brain less its CSF open to the outside: BrainMask::tissue_ml).
 //! Throws InvalidInputError for an unreadable or empty --brain-mask, or a template that is
 //! missing when a head must be stripped.
-BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads = 0);
+//! `as_read`, when not null, receives the image as it was given (for pictures over it).
+BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads = 0,
+                        volume::Volume* as_read = nullptr);
 
 //! Adult brain volumes the mask may have for the image to be labelled (ml): a crop, a child,
 //! a wrong voxel size or no brain at all falls outside.
