@@ -52,28 +52,72 @@ void edt_line(const float* f, int n, double w, float* d, int* v, double* z) {
   }
 }
 
+// Along axis 0 the input is 0 or +inf: the distance to the nearest site in the line, by two
+// sweeps (the same values as edt_line gives, w^2 dq^2, without its parabolas).
+void binary_line(const std::uint8_t* bits, std::uint8_t target, int n, double w, float* d, int* near) {
+  const double w2 = w * w;
+  int last = -1;
+  for (int q = 0; q < n; ++q) {
+    if (bits[q] == target) last = q;
+    near[q] = last;
+  }
+  last = -1;
+  for (int q = n - 1; q >= 0; --q) {
+    if (bits[q] == target) last = q;
+    int best = near[q];
+    if (last >= 0 && (best < 0 || last - q < q - best)) best = last;
+    if (best < 0) {
+      d[q] = kInf;
+    } else {
+      const double dq = q - best;
+      d[q] = static_cast<float>(w2 * dq * dq);
+    }
+  }
+}
+
+// Lines along axis 1 or 2 are strided in memory: they are processed kBlock at a time, the
+// block's neighbouring lines (consecutive along axis 0) read and written row by row.
+constexpr int kBlock = 16;
+
 }  // namespace
 
 std::vector<float> squared_distance(const Bits& bits, const Grid& g, std::uint8_t target, int threads) {
   const std::size_t n = g.count();
+  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
   std::vector<float> d(n);
-  for (std::size_t q = 0; q < n; ++q) d[q] = bits[q] == target ? 0.0f : kInf;
-  const std::size_t stride[3] = {1, static_cast<std::size_t>(g.size[0]),
-                                 static_cast<std::size_t>(g.size[0]) * g.size[1]};
-  for (int axis = 0; axis < 3; ++axis) {
+  const auto sx = static_cast<std::size_t>(nx), sxy = sx * ny;
+  run_ranges(static_cast<long long>(ny) * nz, 16, threads, [&](long long begin, long long end) {
+    std::vector<int> near(nx);
+    for (long long line = begin; line < end; ++line)
+      binary_line(&bits[line * sx], target, nx, g.spacing[0], &d[line * sx], near.data());
+  });
+  // Axes 1 and 2: blocks of kBlock lines that neighbour along axis 0.
+  for (int axis = 1; axis < 3; ++axis) {
     const int len = g.size[axis];
-    const int a1 = (axis + 1) % 3, a2 = (axis + 2) % 3;
-    const long long lines = static_cast<long long>(g.size[a1]) * g.size[a2];
-    run_ranges(lines, 16, threads, [&](long long begin, long long end) {
-      std::vector<float> f(len), out(len);
+    const std::size_t stride = axis == 1 ? sx : sxy;
+    const int other = axis == 1 ? nz : ny;  // the third axis
+    const std::size_t other_stride = axis == 1 ? sxy : sx;
+    const int blocks_x = (nx + kBlock - 1) / kBlock;
+    run_ranges(static_cast<long long>(blocks_x) * other, 16, threads, [&](long long begin, long long end) {
+      std::vector<float> f(static_cast<std::size_t>(len) * kBlock), out(len);
       std::vector<int> v(len);
       std::vector<double> z(len + 1);
-      for (long long line = begin; line < end; ++line) {
-        const std::size_t base = static_cast<std::size_t>(line % g.size[a1]) * stride[a1] +
-                                 static_cast<std::size_t>(line / g.size[a1]) * stride[a2];
-        for (int t = 0; t < len; ++t) f[t] = d[base + t * stride[axis]];
-        edt_line(f.data(), len, g.spacing[axis], out.data(), v.data(), z.data());
-        for (int t = 0; t < len; ++t) d[base + t * stride[axis]] = out[t];
+      for (long long b = begin; b < end; ++b) {
+        const int i0 = static_cast<int>(b % blocks_x) * kBlock, width = std::min(kBlock, nx - i0);
+        const std::size_t base = static_cast<std::size_t>(i0) + static_cast<std::size_t>(b / blocks_x) * other_stride;
+        for (int t = 0; t < len; ++t) {
+          const float* row = &d[base + t * stride];
+          for (int c = 0; c < width; ++c) f[static_cast<std::size_t>(c) * len + t] = row[c];
+        }
+        for (int c = 0; c < width; ++c) {
+          float* line = &f[static_cast<std::size_t>(c) * len];
+          edt_line(line, len, g.spacing[axis], out.data(), v.data(), z.data());
+          std::copy(out.begin(), out.end(), line);
+        }
+        for (int t = 0; t < len; ++t) {
+          float* row = &d[base + t * stride];
+          for (int c = 0; c < width; ++c) row[c] = f[static_cast<std::size_t>(c) * len + t];
+        }
       }
     });
   }
