@@ -124,20 +124,88 @@ std::vector<float> squared_distance(const Bits& bits, const Grid& g, std::uint8_
   return d;
 }
 
-Bits erode(const Bits& bits, const Grid& g, double r, int threads) {
-  const auto d = squared_distance(bits, g, 0, threads);
-  Bits out(bits.size());
-  const auto r2 = static_cast<float>(r * r);
-  for (std::size_t q = 0; q < bits.size(); ++q) out[q] = bits[q] && d[q] > r2;
+namespace {
+
+// The voxels of `bits` within the bounding box of its set voxels grown by `margin` voxels a
+// side (clamped to the grid), as a grid of their own; `origin` is the box's first voxel.
+struct Crop {
+  std::array<int, 3> origin{0, 0, 0};
+  Grid grid;
+  Bits bits;
+  bool empty = true;
+};
+
+Crop crop_around(const Bits& bits, const Grid& g, const std::array<int, 3>& margin) {
+  Crop c;
+  std::array<int, 3> lo = g.size, hi{-1, -1, -1};
+  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j) {
+      const std::uint8_t* row = &bits[(static_cast<std::size_t>(k) * ny + j) * nx];
+      int first = -1, last = -1;
+      for (int i = 0; i < nx; ++i)
+        if (row[i]) {
+          if (first < 0) first = i;
+          last = i;
+        }
+      if (first < 0) continue;
+      lo = {std::min(lo[0], first), std::min(lo[1], j), std::min(lo[2], k)};
+      hi = {std::max(hi[0], last), std::max(hi[1], j), std::max(hi[2], k)};
+    }
+  if (hi[0] < 0) return c;
+  c.empty = false;
+  for (int a = 0; a < 3; ++a) {
+    c.origin[a] = std::max(0, lo[a] - margin[a]);
+    c.grid.size[a] = std::min(g.size[a] - 1, hi[a] + margin[a]) - c.origin[a] + 1;
+  }
+  c.grid.spacing = g.spacing;
+  c.bits.resize(c.grid.count());
+  for (int k = 0; k < c.grid.size[2]; ++k)
+    for (int j = 0; j < c.grid.size[1]; ++j) {
+      const std::size_t from = ((static_cast<std::size_t>(k) + c.origin[2]) * ny + j + c.origin[1]) * nx + c.origin[0];
+      std::copy_n(&bits[from], c.grid.size[0], &c.bits[(static_cast<std::size_t>(k) * c.grid.size[1] + j) * c.grid.size[0]]);
+    }
+  return c;
+}
+
+// `cropped` (on c's grid) written into a full grid of zeros.
+Bits uncrop(const Crop& c, const Bits& cropped, const Grid& g) {
+  Bits out(g.count(), 0);
+  const int nx = g.size[0], ny = g.size[1];
+  for (int k = 0; k < c.grid.size[2]; ++k)
+    for (int j = 0; j < c.grid.size[1]; ++j) {
+      const std::size_t to = ((static_cast<std::size_t>(k) + c.origin[2]) * ny + j + c.origin[1]) * nx + c.origin[0];
+      std::copy_n(&cropped[(static_cast<std::size_t>(k) * c.grid.size[1] + j) * c.grid.size[0]], c.grid.size[0], &out[to]);
+    }
   return out;
 }
 
-Bits dilate(const Bits& bits, const Grid& g, double r, int threads) {
-  const auto d = squared_distance(bits, g, 1, threads);
-  Bits out(bits.size());
+}  // namespace
+
+// Both work in the bounding box of the set, grown by one voxel (erosion: every voxel of that
+// ring is outside the set, and is nearer to each voxel of the box than anything beyond it) or by
+// r (dilation: nothing farther from the set can be within r), so they give what the whole grid
+// gives.
+Bits erode(const Bits& bits, const Grid& g, double r, int threads) {
+  const Crop c = crop_around(bits, g, {1, 1, 1});
+  if (c.empty) return Bits(bits.size(), 0);
+  const auto d = squared_distance(c.bits, c.grid, 0, threads);
+  Bits out(c.bits.size());
   const auto r2 = static_cast<float>(r * r);
-  for (std::size_t q = 0; q < bits.size(); ++q) out[q] = d[q] <= r2;
-  return out;
+  for (std::size_t q = 0; q < out.size(); ++q) out[q] = c.bits[q] && d[q] > r2;
+  return uncrop(c, out, g);
+}
+
+Bits dilate(const Bits& bits, const Grid& g, double r, int threads) {
+  std::array<int, 3> margin;
+  for (int a = 0; a < 3; ++a) margin[a] = static_cast<int>(std::ceil(r / g.spacing[a])) + 1;
+  const Crop c = crop_around(bits, g, margin);
+  if (c.empty) return Bits(bits.size(), 0);
+  const auto d = squared_distance(c.bits, c.grid, 1, threads);
+  Bits out(c.bits.size());
+  const auto r2 = static_cast<float>(r * r);
+  for (std::size_t q = 0; q < out.size(); ++q) out[q] = d[q] <= r2;
+  return uncrop(c, out, g);
 }
 
 Bits close(const Bits& bits, const Grid& g, double r, int threads) {

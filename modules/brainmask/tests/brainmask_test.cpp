@@ -73,6 +73,45 @@ TEST(Morphology, DistanceInsideABallIsItsDepth) {
   EXPECT_EQ(detail::fill_holes(shell, g), ball);
 }
 
+// Erosion and dilation work in the set's bounding box; they must give what the distances over
+// the whole grid give, also for sets that touch the grid's border, by brute force.
+TEST(Morphology, ErosionAndDilationEqualBruteForceBalls) {
+  detail::Grid g;
+  g.size = {23, 19, 17};
+  g.spacing = Eigen::Vector3d(1.0, 1.2, 1.5);
+  std::mt19937 rng(5);
+  auto pick = [&](int lo) { return static_cast<double>(lo + static_cast<int>(rng() % 10)); };
+  detail::Bits bits(g.count(), 0);
+  auto at = [&](int i, int j, int k) { return i + g.size[0] * (j + static_cast<std::size_t>(g.size[1]) * k); };
+  for (int blob = 0; blob < 3; ++blob) {  // one blob on the border, two inside
+    const Eigen::Vector3d c(blob == 0 ? 0.0 : pick(6), pick(4), pick(3));
+    for (int k = 0; k < g.size[2]; ++k)
+      for (int j = 0; j < g.size[1]; ++j)
+        for (int i = 0; i < g.size[0]; ++i)
+          if ((Eigen::Vector3d(i, j * 1.2, k * 1.5) - Eigen::Vector3d(c[0], c[1] * 1.2, c[2] * 1.5)).norm() < 5.0)
+            bits[at(i, j, k)] = 1;
+  }
+  for (const double r : {1.0, 2.5, 4.0}) {
+    detail::Bits eroded(g.count(), 0), dilated(g.count(), 0);
+    for (int k = 0; k < g.size[2]; ++k)
+      for (int j = 0; j < g.size[1]; ++j)
+        for (int i = 0; i < g.size[0]; ++i) {
+          double to_out = 1e30, to_in = 1e30;  // squared distances to the nearest voxel out / in
+          for (int c = 0; c < g.size[2]; ++c)
+            for (int b = 0; b < g.size[1]; ++b)
+              for (int a = 0; a < g.size[0]; ++a) {
+                const double d2 = (Eigen::Vector3d(a - i, (b - j) * 1.2, (c - k) * 1.5)).squaredNorm();
+                (bits[at(a, b, c)] ? to_in : to_out) = std::min(bits[at(a, b, c)] ? to_in : to_out, d2);
+              }
+          eroded[at(i, j, k)] = bits[at(i, j, k)] && to_out > r * r;
+          dilated[at(i, j, k)] = to_in <= r * r;
+        }
+    EXPECT_EQ(detail::erode(bits, g, r, 2), eroded) << "r " << r;
+    EXPECT_EQ(detail::dilate(bits, g, r, 2), dilated) << "r " << r;
+  }
+  EXPECT_EQ(detail::dilate(detail::Bits(g.count(), 0), g, 2.0, 1), detail::Bits(g.count(), 0));
+}
+
 struct HeadCase {
   std::uint64_t seed;
   double oblique_deg;
