@@ -3,7 +3,9 @@
 #include "brainmatch/brainmask/brainmask.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <functional>
 #include <numeric>
 
 #include "brainmatch/core/error.h"
@@ -124,11 +126,12 @@ Mask make_mask(const volume::VolumeGeometry& g, Bits bits) {
 // The template, read once per process (the first call's paths: one per run in practice).
 struct Template {
   volume::Volume brain_float;  // ch2bet > 0, holes filled, as 0/1 on ch2's grid
+  std::array<int, 3> brain_box_lo{0, 0, 0}, brain_box_hi{0, 0, 0};  // its voxels' bounding box
   Eigen::Vector3d upper_centre = Eigen::Vector3d::Zero();
   volume::Volume head_work;  // ch2 on the registration grid
 };
 
-Template load_template(const BrainMaskOptions& o) {
+Template load_template(const BrainMaskOptions& o, int threads) {
   Template t;
   for (const auto& p : {o.template_head, o.template_brain})
     if (!fs::exists(p))
@@ -139,14 +142,32 @@ Template load_template(const BrainMaskOptions& o) {
   const volume::Volume bet = volume::read_volume(o.template_brain);
   if (bet.geometry.size != head.geometry.size)
     throw InvalidInputError(o.template_brain.string() + ": not on the grid of " + o.template_head.string());
-  Bits b(bet.voxels.size());
-  for (std::size_t q = 0; q < b.size(); ++q) b[q] = bet.voxels[q] > 0;
   const Grid g = grid_of(head.geometry);
-  b = detail::fill_holes(detail::largest_component(b, g), g);
-  t.brain_float.geometry = head.geometry;
-  t.brain_float.voxels.assign(b.begin(), b.end());
-  t.upper_centre = upper_centre(head.geometry, foreground_mask(head, estimate_background(head)).inside);
-  t.head_work = volume::resample_mean(head, volume::working_grid(head.geometry, kWorkSpacingMm));
+  // The brain and the head are independent: one job each.
+  const std::vector<std::function<void()>> jobs = {
+      [&] {
+        Bits b(bet.voxels.size());
+        for (std::size_t q = 0; q < b.size(); ++q) b[q] = bet.voxels[q] > 0;
+        b = detail::fill_holes(detail::largest_component(b, g), g);
+        t.brain_float.geometry = head.geometry;
+        t.brain_float.voxels.assign(b.begin(), b.end());
+        t.brain_box_lo = g.size;
+        t.brain_box_hi = {-1, -1, -1};
+        for (std::size_t q = 0; q < b.size(); ++q)
+          if (b[q]) {
+            const int ijk[3] = {static_cast<int>(q % g.size[0]), static_cast<int>((q / g.size[0]) % g.size[1]),
+                                static_cast<int>(q / (static_cast<std::size_t>(g.size[0]) * g.size[1]))};
+            for (int a = 0; a < 3; ++a) {
+              t.brain_box_lo[a] = std::min(t.brain_box_lo[a], ijk[a]);
+              t.brain_box_hi[a] = std::max(t.brain_box_hi[a], ijk[a]);
+            }
+          }
+      },
+      [&] {
+        t.upper_centre = upper_centre(head.geometry, foreground_mask(head, estimate_background(head)).inside);
+        t.head_work = volume::resample_mean(head, volume::working_grid(head.geometry, kWorkSpacingMm));
+      }};
+  run_jobs(jobs, threads);
   return t;
 }
 
@@ -180,10 +201,24 @@ Bits register_prior(const volume::Volume& t1, const Bits& fg, const Template& tp
   const Eigen::Matrix3d m = to_tpl_voxel.topLeftCorner<3, 3>();
   const Eigen::Vector3d off = to_tpl_voxel.topRightCorner<3, 1>();
   const auto& ts = tpl.brain_float.geometry.size;
-  run_ranges(g.size[2], 16, threads, [&](long long k0, long long k1) {
-    for (long long k = k0; k < k1; ++k)
-      for (int j = 0; j < g.size[1]; ++j)
-        for (int i = 0; i < g.size[0]; ++i) {
+  // Only the patient voxels that map into the template brain's box (grown by a voxel, where
+  // the interpolation still sees it) can be inside: the box's corners mapped back bound them.
+  const Eigen::Matrix4d to_patient = to_tpl_voxel.inverse();
+  std::array<int, 3> lo = g.size, hi{-1, -1, -1};
+  for (int corner = 0; corner < 8; ++corner) {
+    Eigen::Vector4d c(1, 1, 1, 1);
+    for (int a = 0; a < 3; ++a)
+      c[a] = (corner >> a) & 1 ? tpl.brain_box_hi[a] + 1.0 : tpl.brain_box_lo[a] - 1.0;
+    const Eigen::Vector4d p = to_patient * c;
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], std::max(0, static_cast<int>(std::floor(p[a])) - 1));
+      hi[a] = std::max(hi[a], std::min(g.size[a] - 1, static_cast<int>(std::ceil(p[a])) + 1));
+    }
+  }
+  run_ranges(std::max(0, hi[2] - lo[2] + 1), 16, threads, [&](long long k0, long long k1) {
+    for (long long k = lo[2] + k0; k < lo[2] + k1; ++k)
+      for (int j = lo[1]; j <= hi[1]; ++j)
+        for (int i = lo[0]; i <= hi[0]; ++i) {
           const Eigen::Vector3d ijk = m * Eigen::Vector3d(i, j, static_cast<double>(k)) + off;
           bool in = true;
           for (int a = 0; a < 3; ++a) in = in && ijk[a] >= 0 && ijk[a] <= ts[a] - 1;
@@ -605,7 +640,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     brain = fg.inside;
   } else {
     r.decision = "head";
-    static const Template tpl = load_template(options);
+    static const Template tpl = load_template(options, threads);
     lap("template");
     const Bits prior = register_prior(t1, fg.inside, tpl, threads, &r.registration);
     lap("registration");
