@@ -109,6 +109,15 @@ void check_output_folder(const fs::path& dir) {
   }
 }
 
+// Share of the voxels above `iso` that the closed surface encloses (its volume over theirs).
+double enclosed_share(const mesh::TriangleMesh& surface, const volume::Volume& smoothed, double iso) {
+  long long above = 0;
+  for (const float v : smoothed.voxels) above += v > iso;
+  if (above == 0) return 0;
+  const double voxel_mm3 = std::abs(smoothed.geometry.voxel_to_ras.topLeftCorner<3, 3>().determinant());
+  return std::abs(mesh::enclosed_volume(surface)) / (static_cast<double>(above) * voxel_mm3);
+}
+
 SurfaceResult run_surface(
     const fs::path& image, const SurfaceOptions& options, volume::Volume* smoothed_out,
     volume::Volume* original_out,
@@ -138,7 +147,6 @@ SurfaceResult run_surface(
       std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", image.c_str(), problem.c_str());
   }
   timer.end(brain_line);
-  timer.release();
 
   timer.begin("smooth");
   volume::Volume smoothed = volume::smooth(original, options.smooth);
@@ -169,6 +177,22 @@ SurfaceResult run_surface(
   timer.end("kept " + std::to_string(surface.face_count()) + " faces; dropped " +
             std::to_string(r.components.dropped_components) + " components, " +
             std::to_string(r.components.dropped_faces) + " faces");
+  // The kept surface must hold the tissue above the isovalue: a white matter in pieces (a
+  // wrong isovalue, an image that is not a T1) gives a largest piece that holds little of it.
+  r.enclosed_share = enclosed_share(surface, smoothed, r.isovalue.iso);
+  if (r.enclosed_share < kMinEnclosedShare) {
+    char buf[400];
+    std::snprintf(buf, sizeof buf,
+                  "the surface at isovalue %.4g encloses only %.0f %% of the brain's voxels above it (the "
+                  "rest is in %d other pieces): the tissue above the isovalue is not one body; check the "
+                  "isovalue (brainmatch isovalue-check) and that the image is a T1",
+                  r.isovalue.iso, 100 * r.enclosed_share, r.components.dropped_components);
+    if (options.refuse_unlabelable && !options.force)
+      throw InvalidInputError(image.string() + ": " + buf + " (--force goes on anyway)");
+    r.warnings.push_back(buf);
+    if (!options.quiet) std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", image.c_str(), buf);
+  }
+  timer.release();
 
   timer.begin("hierarchy");
   r.hierarchy = hierarchy::build_hierarchy(surface, options.hierarchy, on_level);
@@ -319,6 +343,7 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                  {"dropped_components", r.components.dropped_components},
                  {"dropped_faces", r.components.dropped_faces},
                  {"dropped_vertices", r.components.dropped_vertices},
+                 {"enclosed_share_above_isovalue", r.enclosed_share},
                  {"collapses", r.hierarchy.stats.collapses},
                  {"rejected_topology", r.hierarchy.stats.rejected_topology},
                  {"rejected_flip", r.hierarchy.stats.rejected_flip},

@@ -16,6 +16,10 @@
 
 namespace brainmatch::pipeline {
 
+//! Below this share of the tissue above the isovalue inside the kept surface, an image is unfit
+//! for labelling (SurfaceResult::enclosed_share).
+inline constexpr double kMinEnclosedShare = 0.6;
+
 //! Every option of the surface job.
 struct SurfaceOptions {
   volume::ReadOptions read;
@@ -46,6 +50,9 @@ struct SurfaceResult {
   int marching_cubes_vertices = 0;
   int marching_cubes_faces = 0;
   mesh::ComponentReport components;
+  //! The kept surface's enclosed volume over the volume of the voxels above the isovalue; an
+  //! image under kMinEnclosedShare is unfit for labelling (refused like the front end's).
+  double enclosed_share = 0;
   hierarchy::SurfaceHierarchy hierarchy;
   std::vector<std::pair<std::string, double>> stage_seconds;
   long long peak_rss_bytes = 0;
