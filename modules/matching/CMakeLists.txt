@@ -1,7 +1,7 @@
 find_package(Ceres REQUIRED)
 find_package(nanoflann REQUIRED)
 brainmatch_module(matching
-  SOURCES src/alignment.cpp src/nearest.cpp src/graph_match.cpp src/deformation.cpp
+  SOURCES src/alignment.cpp src/nearest.cpp src/graph_match.cpp src/deformation.cpp src/atlas_map.cpp
   PUBLIC_DEPS brainmatch::segmentation Eigen3::Eigen
   PRIVATE_DEPS brainmatch::core Ceres::ceres nanoflann::nanoflann)
 

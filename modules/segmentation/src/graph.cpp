@@ -6,6 +6,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "brainmatch/core/error.h"
+
 namespace brainmatch::segmentation {
 
 SulcusGraph make_graph(const LevelSegmentation& level) {
@@ -78,6 +80,46 @@ std::string to_json(const SulcusGraph& g, int level) {
   }
   json j = {{"level", level}, {"nodes", nodes}, {"edges", edges}};
   return j.dump(1) + "\n";
+}
+
+SulcusGraphFile from_json(const std::string& text, const std::string& source) {
+  using nlohmann::json;
+  SulcusGraphFile out;
+  try {
+    const json g = json::parse(text);
+    const auto vec = [](const json& v) {
+      return Eigen::Vector3d(v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>());
+    };
+    out.level = g.at("level");
+    for (const auto& n : g.at("nodes")) {
+      SulcusNode node;
+      node.id = n.at("id");
+      node.centroid = vec(n.at("centroid"));
+      node.area_mm2 = n.at("area_mm2");
+      node.vertex_count = n.at("vertex_count");
+      node.mean_normal = vec(n.at("mean_normal"));
+      node.principal_direction = vec(n.at("principal_direction"));
+      node.extent_mm = n.at("extent_mm");
+      node.depth_mm = n.at("depth_mm");
+      node.parent = n.at("parent");
+      if (node.id != static_cast<int>(out.nodes.size()) + 1)
+        throw InvalidInputError(source + ": sulcus ids are not 1..N in order");
+      out.nodes.push_back(node);
+    }
+    for (const auto& e : g.at("edges")) {
+      SulcusEdge edge;
+      edge.a = e.at("source");
+      edge.b = e.at("target");
+      edge.steps = e.at("steps");
+      edge.gap_mm = e.at("gap_mm");
+      edge.contact_length_mm = e.at("contact_length_mm");
+      edge.pass_depth_mm = e.at("pass_depth_mm");
+      out.edges.push_back(edge);
+    }
+  } catch (const json::exception& e) {
+    throw InvalidInputError(source + ": not a brainmatch sulcus graph (" + e.what() + ")");
+  }
+  return out;
 }
 
 }  // namespace brainmatch::segmentation

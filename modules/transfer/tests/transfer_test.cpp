@@ -12,9 +12,8 @@
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/curvature/curvature.h"
-#include "brainmatch/matching/alignment.h"
+#include "brainmatch/matching/atlas_map.h"
 #include "brainmatch/matching/deformation.h"
-#include "brainmatch/matching/graph_match.h"
 #include "brainmatch/phantom/phantom.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
 #include "brainmatch/segmentation/segmentation.h"
@@ -55,20 +54,13 @@ TEST(Transfer, PlantedSulcusLabelsReachTheDeformedPhantom) {
     const phantom::PhantomOptions p = brainmatch::testing::deformed_patient_options(a);
     const Subject atlas = make_subject(a, "atlas" + std::to_string(seed));
     const Subject patient = make_subject(p, "patient" + std::to_string(seed));
-    const int coarse = static_cast<int>(atlas.seg.levels.size()) - 1;
-    const auto alignment = matching::align_surfaces(
-        {patient.surface.hierarchy.levels[coarse].mesh.vertices,
-         patient.seg.levels[coarse].curvature.normals},
-        {atlas.surface.hierarchy.levels[coarse].mesh.vertices, atlas.seg.levels[coarse].curvature.normals});
-    const auto levels = matching::match_hierarchy(patient.seg, atlas.seg, alignment.transform);
-    std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> landmarks;
-    for (const auto& m : levels[0].matches)
-      landmarks.emplace_back(patient.seg.levels[0].nodes[m.patient - 1].centroid,
-                             atlas.seg.levels[0].nodes[m.atlas - 1].centroid);
-    const auto map = matching::fit_deformation(
-        matching::classed_points(patient.surface.hierarchy.levels[2].mesh, patient.seg.levels[2].curvature),
-        matching::classed_points(atlas.surface.hierarchy.levels[2].mesh, atlas.seg.levels[2].curvature),
-        levels.back().transform, landmarks);
+    // The transfer job's recipe (align, match coarse to fine, deformation graph), defaults.
+    const auto meshes = [](const Subject& s) {
+      matching::SegmentedLevels levels{s.seg, {}};
+      for (const auto& l : s.surface.hierarchy.levels) levels.meshes.emplace_back(l.mesh);
+      return levels;
+    };
+    const auto map = matching::map_onto_atlas(meshes(patient), meshes(atlas)).map;
     const auto& am = atlas.surface.hierarchy.levels[0].mesh;
     const auto atlas_labels =
         transfer::sample_vertex_labels(am, atlas.seg.levels[0].curvature.normals, atlas.ph.labels);

@@ -3,6 +3,8 @@
 //! surface through the matching's map with class-consistent voting, and painted into the
 //! patient's own cortical ribbon on exactly the patient's voxel grid.
 #include <functional>
+#include <limits>
+#include <map>
 #include <set>
 #include <vector>
 
@@ -98,5 +100,21 @@ double ribbon_coverage(const volume::Volume& t1, const mesh::TriangleMesh& surfa
 //! Dice per label value (1..max_label) between two label volumes of one grid; labels absent
 //! from both give NaN.
 std::vector<double> dice_per_label(const volume::Volume& a, const volume::Volume& b, int max_label);
+
+//! One label's size on the patient (the columns of the transfer job's stats.tsv).
+struct LabelStatistics {
+  double volume_mm3 = 0;        //!< voxels carrying the label times the voxel volume
+  double surface_area_mm2 = 0;  //!< sum of the (mixed) areas of the vertices carrying it
+  //! Area-weighted mean of the vertices' mean curvature; NaN when the label has no area.
+  double mean_curvature_per_mm = std::numeric_limits<double>::quiet_NaN();
+};
+
+//! Per label found in `labels` (0 skipped) or in `vertex_labels`: its statistics. The three
+//! per-vertex arrays are of one surface (`vertex_area`, `mean_curvature`: curvature::Curvature's
+//! `area` and `mean`).
+std::map<int, LabelStatistics> label_statistics(const volume::Volume& labels,
+                                                const std::vector<int>& vertex_labels,
+                                                const std::vector<double>& vertex_area,
+                                                const std::vector<double>& mean_curvature);
 
 }  // namespace brainmatch::transfer

@@ -1,0 +1,29 @@
+#pragma once
+// Internal to the pipeline module: what the atlas folder, the transfer run and the transfer
+// outputs share (text files, label files, the atlas manifest).
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "brainmatch/mesh/gifti.h"
+#include "brainmatch/pipeline/transfer_pipeline.h"
+#include "brainmatch/volume/io.h"
+
+namespace brainmatch::pipeline {
+
+//! The whole of a text file of the atlas; missing: an InvalidInputError naming `what` and
+//! `brainmatch atlas build`.
+std::string read_text(const std::filesystem::path& p, const std::string& what);
+
+//! A per-vertex label GIFTI with the LUT as its label table (index 0 "unknown").
+mesh::GiftiFile label_gifti(const std::vector<int>& labels, const std::vector<LutEntry>& lut,
+                            const std::string& name);
+
+//! int16 when every label fits, else int32.
+volume::NiftiType label_type(const volume::Volume& v);
+
+//! The manifest of an atlas folder, checked for the format and version.
+nlohmann::json read_atlas_manifest(const std::filesystem::path& dir);
+
+}  // namespace brainmatch::pipeline

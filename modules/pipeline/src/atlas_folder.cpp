@@ -1,0 +1,145 @@
+// The atlas folder: build_atlas() writes it (manifest last), load_atlas() reads it back.
+#include <cmath>
+#include <set>
+
+#include "atlas_files.h"
+#include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/checksum.h"
+#include "brainmatch/core/error.h"
+#include "brainmatch/mesh/gifti.h"
+#include "brainmatch/volume/io.h"
+
+namespace brainmatch::pipeline {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+json file_digest(const fs::path& p) {
+  const FileDigest d = digest_path(p);
+  return {{"path", fs::absolute(p).string()}, {"bytes", d.bytes}, {"crc32", d.hex()}};
+}
+
+bool same_grid(const volume::VolumeGeometry& a, const volume::VolumeGeometry& b) {
+  return a.size == b.size && (a.voxel_to_ras - b.voxel_to_ras).cwiseAbs().maxCoeff() < 1e-3;
+}
+
+}  // namespace
+
+void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path& lut_path,
+                 const fs::path& out, const AtlasBuildOptions& o, const std::string& command_line) {
+  o.segment.validate();
+  check_output_folder(out);
+  const auto lut = read_lut(lut_path);
+  const volume::Volume labels = volume::read_volume(labels_path);
+  // Both read before any work, so that a label map on another grid fails at once.
+  const volume::Volume image = volume::read_volume(t1, o.segment.surface.read);
+  if (!same_grid(labels.geometry, image.geometry)) {
+    throw InvalidInputError(
+        labels_path.string() +
+        ": the label map's grid (size or voxel-to-world matrix) differs from the atlas T1's; "
+        "resample it onto the T1 grid first");
+  }
+  std::set<int> known;
+  for (const auto& e : lut) known.insert(e.index);
+  for (int l : o.volume_labels) {
+    if (!known.count(l))
+      throw InvalidInputError(lut_path.string() + ": volume label " + std::to_string(l) +
+                              " has no entry; list only labels of the LUT");
+  }
+  const SegmentResult seg = run_segment(t1, o.segment);
+  write_segment_outputs(out, seg, o.segment, command_line);
+  const auto& m0 = seg.surface.hierarchy.levels[0].mesh;
+  const auto vertex_labels =
+      transfer::sample_vertex_labels(m0, seg.segmentation.levels[0].curvature.normals, labels, o.sampling);
+  transfer::PaintOptions ribbon;
+  // Coverage is measured on the core of the ribbon (4 mm of the white surface), whatever
+  // width transfer paints: it only tells a whole-cortex parcellation from a partial atlas.
+  ribbon.ribbon_mm = 4.0;
+  ribbon.ribbon_low = 0.5 * seg.surface.isovalue.pial;
+  ribbon.ribbon_high = seg.surface.isovalue.white;
+  const double coverage = transfer::ribbon_coverage(image, m0, labels, ribbon);
+  volume::write_nifti(out / "labels.nii.gz", labels, label_type(labels));
+  write_file_atomically(out / "lut.tsv", lut_to_tsv(lut));
+  mesh::write_gifti(out / "label" / "level-0.atlas.label.gii",
+                    label_gifti(vertex_labels, lut, "atlas label (sampled across the ribbon)"));
+  int unknown = 0;
+  for (float v : labels.voxels) unknown += v != 0 && !known.count(static_cast<int>(std::lround(v))) ? 1 : 0;
+  json manifest = {
+      {"format", "brainmatch-atlas"},
+      {"format_version", kAtlasFormatVersion},
+      {"brainmatch_version", version()},
+      {"command_line", command_line},
+      {"levels", seg.surface.hierarchy.levels.size()},
+      {"inputs",
+       {{"t1", file_digest(t1)}, {"labels", file_digest(labels_path)}, {"lut", file_digest(lut_path)}}},
+      {"options",
+       {{"level_fractions", o.segment.surface.hierarchy.fractions},
+        {"ribbon_sampling_mm", {o.sampling.inner_mm, o.sampling.outer_mm, o.sampling.step_mm}},
+        {"min_sulcus_area_mm2", o.segment.segment.min_sulcus_area_mm2},
+        {"graph_steps", o.segment.segment.graph_steps},
+        {"graph_gap_mm", o.segment.segment.graph_gap_mm},
+        {"merge_touching_mm", o.segment.segment.merge_touching_mm},
+        {"min_sulcus_depth_mm", o.segment.segment.min_sulcus_depth_mm}}},
+      {"label_voxels_without_lut_entry", unknown},
+      {"ribbon_coverage", coverage},
+      {"volume_labels", std::set<int>(o.volume_labels.begin(), o.volume_labels.end())}};
+  // The manifest is written last: an atlas folder without one is incomplete.
+  write_file_atomically(out / "manifest.json", manifest.dump(2) + "\n");
+}
+
+// The manifest of an atlas folder, checked for the format and version.
+json read_atlas_manifest(const fs::path& dir) {
+  const fs::path mpath = dir / "manifest.json";
+  json manifest;
+  try {
+    manifest = json::parse(read_text(mpath, "the atlas manifest"));
+  } catch (const json::exception&) {
+    throw InvalidInputError(mpath.string() +
+                            ": not valid JSON; rebuild the atlas with `brainmatch atlas build`");
+  }
+  if (manifest.value("format", "") != "brainmatch-atlas" ||
+      manifest.value("format_version", -1) != kAtlasFormatVersion) {
+    throw InvalidInputError(mpath.string() + ": atlas format version " +
+                            std::to_string(manifest.value("format_version", -1)) +
+                            ", this brainmatch reads version " + std::to_string(kAtlasFormatVersion) +
+                            "; rebuild the atlas with `brainmatch atlas build`");
+  }
+  return manifest;
+}
+
+Atlas load_atlas(const fs::path& dir) {
+  Atlas a;
+  a.dir = dir;
+  const json manifest = read_atlas_manifest(dir);
+  const int levels = manifest.value("levels", 0);
+  a.ribbon_coverage = manifest.value("ribbon_coverage", 1.0);
+  try {
+    if (manifest.contains("volume_labels"))
+      a.volume_labels = manifest.at("volume_labels").get<std::set<int>>();
+  } catch (const json::exception&) {
+    throw InvalidInputError((dir / "manifest.json").string() +
+                            ": volume_labels is not a list of integers; rebuild the atlas");
+  }
+  a.segmentation.levels.resize(static_cast<std::size_t>(levels));
+  for (int k = 0; k < levels; ++k) {
+    StoredLevel stored = load_stored_level(dir, k, "rebuild the atlas with `brainmatch atlas build`");
+    a.meshes.push_back(std::move(stored.mesh));
+    a.segmentation.levels[k] = std::move(stored.level);
+  }
+  const fs::path vl = dir / "label" / "level-0.atlas.label.gii";
+  if (!fs::exists(vl)) throw InvalidInputError(vl.string() + ": missing from the atlas; rebuild it");
+  const auto vf = mesh::read_gifti(vl);
+  if (vf.arrays.empty() || vf.arrays[0].is_float || vf.arrays[0].ints.size() != a.meshes[0].vertices.size())
+    throw InvalidInputError(vl.string() +
+                            ": does not hold one integer label per level-0 vertex; rebuild the atlas");
+  a.vertex_labels.assign(vf.arrays[0].ints.begin(), vf.arrays[0].ints.end());
+  const fs::path lv = dir / "labels.nii.gz";
+  if (!fs::exists(lv)) throw InvalidInputError(lv.string() + ": missing from the atlas; rebuild it");
+  a.labels = volume::read_volume(lv);
+  a.lut = read_lut(dir / "lut.tsv");
+  return a;
+}
+
+}  // namespace brainmatch::pipeline

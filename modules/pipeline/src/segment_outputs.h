@@ -1,0 +1,54 @@
+#pragma once
+// Internal to the pipeline module: the segment job's output files, as the writers and the
+// overlapped run (segment_run.cpp) share them.
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "brainmatch/curvature/curvature.h"
+#include "brainmatch/hierarchy/hierarchy.h"
+#include "brainmatch/mesh/gifti.h"
+#include "brainmatch/pipeline/segment_pipeline.h"
+#include "brainmatch/render/render.h"
+
+namespace brainmatch::pipeline {
+
+//! qc/level-K-WHAT.png.
+std::filesystem::path picture_path(const std::filesystem::path& dir, std::size_t k, const char* what);
+//! label/level-K.classes.label.gii.
+std::filesystem::path classes_path(const std::filesystem::path& dir, std::size_t k);
+//! shape/level-K.curv.shape.gii.
+std::filesystem::path shape_path(const std::filesystem::path& dir, std::size_t k);
+
+// A level's surface rasterised for its pictures, kept with the level it refers to: the
+// classes picture is drawn from it as soon as the level is built, the sulci picture once the
+// segmentation is done.
+struct LevelRaster {
+  std::shared_ptr<const hierarchy::HierarchyLevel> level;
+  render::Rasterisation raster;
+};
+using LevelRasters = std::vector<std::unique_ptr<LevelRaster>>;  // per level; null: none kept
+
+//! A level's rasterisation for its pictures (the views and size the qc pictures use).
+std::unique_ptr<LevelRaster> rasterise_level(std::shared_ptr<const hierarchy::HierarchyLevel> level);
+
+// qc/level-K-classes.png, encoded: the Table 1 classes.
+std::string encode_classes_picture(const LevelRaster& r, const curvature::Curvature& c);
+
+// Classes with the Table 1 names and colours.
+mesh::GiftiFile classes_gifti(const curvature::Curvature& curvature);
+//! Mean and Gaussian curvature, Kdir . n and the angle deficit, uncompressed.
+mesh::GiftiFile shape_gifti(const curvature::Curvature& curvature);
+
+// Already encoded output files (path -> bytes), written as they are.
+using EncodedFiles = std::map<std::filesystem::path, std::string>;
+
+//! write_segment_outputs(); the files `encoded` (when not null) holds are written as they are,
+//! and the sulci pictures are shaded from `rasters` (when not null) where a level has one.
+void write_segment_files(const std::filesystem::path& dir, const SegmentResult& r,
+                         const SegmentJobOptions& o, const std::string& command_line,
+                         const EncodedFiles* encoded, const LevelRasters* rasters);
+
+}  // namespace brainmatch::pipeline

@@ -1,0 +1,51 @@
+// Reads a stored segment output folder back: stored_levels() and load_stored_level().
+#include <fstream>
+#include <sstream>
+
+#include "brainmatch/core/error.h"
+#include "brainmatch/curvature/curvature.h"
+#include "brainmatch/mesh/gifti.h"
+#include "brainmatch/pipeline/segment_pipeline.h"
+#include "brainmatch/segmentation/graph.h"
+
+namespace brainmatch::pipeline {
+
+namespace fs = std::filesystem;
+
+int stored_levels(const fs::path& dir) {
+  int k = 0;
+  while (fs::exists(dir / "surf" / ("level-" + std::to_string(k) + ".surf.gii"))) ++k;
+  return k;
+}
+
+StoredLevel load_stored_level(const fs::path& dir, int k, const std::string& remedy) {
+  const std::string K = std::to_string(k);
+  StoredLevel out;
+  const fs::path surf = dir / "surf" / ("level-" + K + ".surf.gii");
+  if (!fs::exists(surf)) throw InvalidInputError(surf.string() + ": missing; " + remedy);
+  out.mesh = mesh::gifti_to_surface(mesh::read_gifti(surf), surf);
+  auto& level = out.level;
+  level.curvature = curvature::compute_curvature(out.mesh);
+  const fs::path spath = dir / "label" / ("level-" + K + ".sulci.label.gii");
+  if (!fs::exists(spath)) throw InvalidInputError(spath.string() + ": missing; " + remedy);
+  const auto sf = mesh::read_gifti(spath);
+  if (sf.arrays.empty() || sf.arrays[0].is_float || sf.arrays[0].ints.size() != out.mesh.vertices.size())
+    throw InvalidInputError(spath.string() + ": does not hold one sulcus id per vertex of " + surf.string() +
+                            "; " + remedy);
+  level.sulcus.assign(sf.arrays[0].ints.begin(), sf.arrays[0].ints.end());
+  const fs::path gpath = dir / "graph" / ("level-" + K + ".json");
+  std::ifstream in(gpath, std::ios::binary);
+  if (!in) throw InvalidInputError(gpath.string() + ": the sulcus graph is missing; " + remedy);
+  std::ostringstream text;
+  text << in.rdbuf();
+  try {
+    segmentation::SulcusGraphFile g = segmentation::from_json(text.str(), gpath.string());
+    level.nodes = std::move(g.nodes);
+    level.edges = std::move(g.edges);
+  } catch (const InvalidInputError& e) {
+    throw InvalidInputError(std::string(e.what()) + "; " + remedy);
+  }
+  return out;
+}
+
+}  // namespace brainmatch::pipeline
