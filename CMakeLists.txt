@@ -31,24 +31,50 @@ find_package(GTest REQUIRED)
 
 enable_testing()
 
-#! brainmatch_module(NAME SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+#! brainmatch_module(NAME SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...] [TEST_DEPS ...])
 #! One static library per module, aliased brainmatch::NAME, headers under
-#! modules/NAME/include/brainmatch/NAME/.
+#! modules/NAME/include/brainmatch/NAME/. TEST_DEPS (as ITK's itk_module(... TEST_DEPENDS ...))
+#! names the other modules the module's tests use beyond its own dependencies; the module's
+#! brainmatch_test() links the module and them, and may add only non-module libraries. A
+#! module folder without a README.md (what it takes, returns and must never do) is an error.
 function(brainmatch_module name)
-  cmake_parse_arguments(M "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  cmake_parse_arguments(M "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS;TEST_DEPS" ${ARGN})
+  if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/README.md)
+    message(FATAL_ERROR "module ${name}: ${CMAKE_CURRENT_SOURCE_DIR}/README.md is missing; "
+                        "every module says what it takes, what it returns and what it must never do")
+  endif()
   add_library(brainmatch_${name} STATIC ${M_SOURCES})
   add_library(brainmatch::${name} ALIAS brainmatch_${name})
   target_include_directories(brainmatch_${name} PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
   target_link_libraries(brainmatch_${name} PUBLIC ${M_PUBLIC_DEPS} PRIVATE ${M_PRIVATE_DEPS})
   target_compile_options(brainmatch_${name} PRIVATE ${BRAINMATCH_WARNINGS})
+  set_target_properties(brainmatch_${name} PROPERTIES BRAINMATCH_TEST_DEPS "${M_TEST_DEPS}")
+  # For the brainmatch_test() calls of this folder.
+  set(BRAINMATCH_CURRENT_MODULE ${name} PARENT_SCOPE)
 endfunction()
 
-#! brainmatch_test(NAME SOURCES ... DEPS ...): a GoogleTest executable registered with CTest.
+#! brainmatch_test(NAME SOURCES ... [DEPS ...]): a GoogleTest executable registered with CTest,
+#! linked with the folder's module, its TEST_DEPS and DEPS (test support and third-party
+#! libraries only: another module used by the tests belongs in the module's TEST_DEPS).
 function(brainmatch_test name)
   cmake_parse_arguments(T "" "" "SOURCES;DEPS" ${ARGN})
+  if(NOT BRAINMATCH_CURRENT_MODULE)
+    message(FATAL_ERROR "brainmatch_test(${name}): call it after brainmatch_module() in the module's folder")
+  endif()
+  foreach(dep IN LISTS T_DEPS)
+    if(dep MATCHES "^brainmatch::" AND NOT dep MATCHES "^brainmatch::testing")
+      message(FATAL_ERROR "brainmatch_test(${name}): ${dep} is a module; declare it in "
+                          "brainmatch_module(${BRAINMATCH_CURRENT_MODULE} ... TEST_DEPS ...)")
+    endif()
+  endforeach()
+  get_target_property(test_deps brainmatch_${BRAINMATCH_CURRENT_MODULE} BRAINMATCH_TEST_DEPS)
+  if(NOT test_deps)
+    set(test_deps "")
+  endif()
   add_executable(${name} ${T_SOURCES})
-  target_link_libraries(${name} PRIVATE ${T_DEPS} GTest::gtest GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE brainmatch::${BRAINMATCH_CURRENT_MODULE} ${test_deps} ${T_DEPS}
+                                        GTest::gtest GTest::gtest_main)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/tests/support/include)
   target_compile_options(${name} PRIVATE ${BRAINMATCH_WARNINGS})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)

@@ -5,4 +5,4 @@ brainmatch_module(cohort
   PRIVATE_DEPS brainmatch::pipeline brainmatch::matching brainmatch::segmentation nlohmann_json::nlohmann_json
                Threads::Threads)
 
-brainmatch_test(cohort_tests SOURCES tests/dataset_test.cpp DEPS brainmatch::cohort brainmatch::core)
+brainmatch_test(cohort_tests SOURCES tests/dataset_test.cpp)

@@ -4,4 +4,4 @@ brainmatch_module(core
 target_compile_definitions(brainmatch_core PRIVATE BRAINMATCH_VERSION="${PROJECT_VERSION}")
 
 brainmatch_test(core_tests SOURCES tests/atomic_file_test.cpp tests/png_test.cpp tests/parallel_test.cpp
-  DEPS brainmatch::core ZLIB::ZLIB)
+  DEPS ZLIB::ZLIB)

@@ -4,4 +4,4 @@ brainmatch_module(isosurface
   PRIVATE_DEPS Threads::Threads)
 
 brainmatch_test(isosurface_tests SOURCES tests/marching_cubes_test.cpp
-  DEPS brainmatch::isosurface brainmatch::testing)
+  DEPS brainmatch::testing)

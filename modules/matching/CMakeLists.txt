@@ -3,7 +3,8 @@ find_package(nanoflann REQUIRED)
 brainmatch_module(matching
   SOURCES src/alignment.cpp src/nearest.cpp src/graph_match.cpp src/deformation.cpp src/atlas_map.cpp
   PUBLIC_DEPS brainmatch::segmentation Eigen3::Eigen
-  PRIVATE_DEPS brainmatch::core Ceres::ceres nanoflann::nanoflann)
+  PRIVATE_DEPS brainmatch::core Ceres::ceres nanoflann::nanoflann
+  TEST_DEPS brainmatch::pipeline brainmatch::phantom)
 
 brainmatch_test(matching_tests SOURCES tests/matching_test.cpp
-  DEPS brainmatch::matching brainmatch::pipeline brainmatch::phantom brainmatch::testing brainmatch::testing_phantom)
+  DEPS brainmatch::testing brainmatch::testing_phantom)

@@ -3,5 +3,4 @@ brainmatch_module(mesh
   PUBLIC_DEPS Eigen3::Eigen brainmatch::core
   PRIVATE_DEPS ZLIB::ZLIB)
 
-brainmatch_test(mesh_tests SOURCES tests/topology_test.cpp tests/gifti_test.cpp
-  DEPS brainmatch::mesh)
+brainmatch_test(mesh_tests SOURCES tests/topology_test.cpp tests/gifti_test.cpp)

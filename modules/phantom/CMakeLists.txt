@@ -1,8 +1,8 @@
 brainmatch_module(phantom
   SOURCES src/phantom.cpp
   PUBLIC_DEPS brainmatch::volume brainmatch::mesh
-  PRIVATE_DEPS brainmatch::isosurface brainmatch::core nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS brainmatch::isosurface brainmatch::core nlohmann_json::nlohmann_json
+  TEST_DEPS brainmatch::isosurface brainmatch::core)
 
 brainmatch_test(phantom_tests SOURCES tests/phantom_test.cpp
-  DEPS brainmatch::phantom brainmatch::volume brainmatch::isosurface brainmatch::core
-       nlohmann_json::nlohmann_json)
+  DEPS nlohmann_json::nlohmann_json)

@@ -2,8 +2,7 @@ brainmatch_module(render
   SOURCES src/render.cpp
   PUBLIC_DEPS Eigen3::Eigen brainmatch::mesh brainmatch::core)
 
-brainmatch_test(render_tests SOURCES tests/render_test.cpp
-  DEPS brainmatch::render)
+brainmatch_test(render_tests SOURCES tests/render_test.cpp)
 
 # Benchmark (never a test): prints render times.
 add_executable(bench_render bench/render_bench.cpp)

@@ -3,8 +3,9 @@ find_package(Qhull REQUIRED)
 brainmatch_module(segmentation
   SOURCES src/segmentation.cpp src/segment_hierarchy.cpp src/graph.cpp src/convex_hull.cpp
   PUBLIC_DEPS brainmatch::curvature brainmatch::hierarchy Boost::boost
-  PRIVATE_DEPS brainmatch::core nlohmann_json::nlohmann_json Qhull::qhull_r)
+  PRIVATE_DEPS brainmatch::core nlohmann_json::nlohmann_json Qhull::qhull_r
+  TEST_DEPS brainmatch::isosurface)
 
 brainmatch_test(segmentation_tests SOURCES tests/segmentation_test.cpp tests/graph_json_test.cpp
-  DEPS brainmatch::segmentation brainmatch::isosurface brainmatch::testing)
+  DEPS brainmatch::testing)
 target_compile_definitions(segmentation_tests PRIVATE _USE_MATH_DEFINES)

@@ -9,5 +9,5 @@ target_include_directories(brainmatch_volume SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
 brainmatch_test(volume_tests
   SOURCES tests/nifti_io_test.cpp tests/bad_input_test.cpp tests/itk_io_test.cpp
           tests/isovalue_test.cpp tests/smooth_test.cpp tests/itk_writers.cpp tests/slice_check_test.cpp
-  DEPS brainmatch::volume ${ITK_LIBRARIES} ZLIB::ZLIB)
+  DEPS ${ITK_LIBRARIES} ZLIB::ZLIB)
 target_include_directories(volume_tests SYSTEM PRIVATE ${ITK_INCLUDE_DIRS})
