@@ -10,7 +10,9 @@
 #  - a clean stripped twin (no noise, no field): the noisy, biased twin's agreement with the AAL
 #    truth lies within 0.02 of the clean one's.
 #  - refusals: a label map, a binary mask, noise and a T2-like image given as the T1 get one
-#    line naming the file, exit 2 and no output folder; --force goes on and marks run.json.
+#    line naming the file, exit 2 and no output folder; so does a brain whose header turns it
+#    by 90 degrees (the global alignment fails; after the segmentation's progress lines);
+#    --force goes on and marks run.json.
 # Usage: front_end.sh BRAINMATCH PYTHON3 SCRIPTS_DIR
 set -euo pipefail
 BM=$1
@@ -68,15 +70,22 @@ nib.save(nib.Nifti1Image(np.where(m, b.max() - b + 10, 0).astype(np.float32), t1
 nib.save(nib.Nifti1Image(m.astype(np.uint8), t1.affine), f"{w}/binary.nii.gz")
 rng = np.random.default_rng(3)
 nib.save(nib.Nifti1Image(rng.uniform(0, 100, b.shape).astype(np.float32), t1.affine), f"{w}/noise.nii.gz")
+# A brain whose header turns it by 90 degrees about the left-right axis (a wrong orientation).
+turn = np.array([[1, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]], dtype=float)
+nib.save(nib.Nifti1Image(b, turn @ t1.affine), f"{w}/turned.nii.gz")
 PYEOF
 
-check_refused() {  # FILE PATTERN
+check_refused() {  # FILE PATTERN [--after-progress]
   local out="$work/refused-$(basename "$1" .nii.gz)"
   set +e
   "$BM" transfer "$1" -o "$out" --no-pictures 2>"$out.err"
   local rc=$?
   set -e
   [[ $rc -eq 2 ]] || { echo "FAIL: $1: exit $rc, expected 2"; cat "$out.err"; exit 1; }
+  if [[ ${3:-} == --after-progress ]]; then  # refused after the segmentation: its stage lines, then one error line
+    [[ $(grep -c "error" "$out.err") -eq 1 ]] || { echo "FAIL: $1: not one error line"; cat "$out.err"; exit 1; }
+    tail -1 "$out.err" >"$out.last" && mv "$out.last" "$out.err"
+  fi
   [[ $(wc -l <"$out.err") -eq 1 ]] || { echo "FAIL: $1: not one line"; cat "$out.err"; exit 1; }
   grep -q "^brainmatch: error: $1: .*$2" "$out.err" || { echo "FAIL: $1: message"; cat "$out.err"; exit 1; }
   [[ ! -e $out ]] || { echo "FAIL: $1: $out was written"; exit 1; }
@@ -86,6 +95,9 @@ check_refused "$T/aal.nii.gz" "label map"
 check_refused "$work/binary.nii.gz" "label map or a mask"
 check_refused "$work/noise.nii.gz" "outside the adult range"
 check_refused "$work/t2like.nii.gz" "T2-weighted"
+check_refused "$work/turned.nii.gz" "global alignment onto the atlas failed" --after-progress
+"$BM" transfer "$work/turned.nii.gz" -o "$work/turned-forced" --no-pictures --force 2>/dev/null
+"$PY" -c "import json,sys; w=json.load(open(sys.argv[1]))['warnings']; assert len(w)==1 and 'global alignment' in w[0], w" "$work/turned-forced/run.json"
 # --force goes on and marks the run.
 "$BM" surface "$work/t2like.nii.gz" -o "$work/forced" --levels 100,50 2>/dev/null
 "$PY" -c "import json,sys; w=json.load(open(sys.argv[1]))['warnings']; assert len(w)==1 and 'T2' in w[0], w" "$work/forced/run.json"

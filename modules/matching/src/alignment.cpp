@@ -147,7 +147,41 @@ IcpOutcome run_icp(const std::vector<Eigen::Vector3d>& sample,
   return out;
 }
 
+// Share of `sample` carried by `s` within 2 mm of a fixed point whose normal agrees (dot > 0.8).
+double agreement(const NearestPoints& tree, const std::vector<Eigen::Vector3d>& fixed_normals,
+                 const std::vector<Eigen::Vector3d>& sample, const std::vector<Eigen::Vector3d>& sample_normals,
+                 const Similarity& s) {
+  int good = 0;
+  for (std::size_t i = 0; i < sample.size(); ++i) {
+    const auto [j, d2] = tree.nearest(s.apply(sample[i]));
+    if (d2 <= 4.0 && fixed_normals[j].dot(s.apply_direction(sample_normals[i])) > 0.8) ++good;
+  }
+  return static_cast<double>(good) / static_cast<double>(sample.size());
+}
+
+// Every stride-th point of `from` (at most about `count` of them) and its normal.
+void strided_sample(const OrientedPoints& from, int count, std::vector<Eigen::Vector3d>* points,
+                    std::vector<Eigen::Vector3d>* normals) {
+  const std::size_t stride = std::max<std::size_t>(1, from.points.size() / static_cast<std::size_t>(count));
+  for (std::size_t i = 0; i < from.points.size(); i += stride) {
+    points->push_back(from.points[i]);
+    normals->push_back(from.normals[i]);
+  }
+}
+
 }  // namespace
+
+double surface_agreement(const OrientedPoints& moving, const OrientedPoints& fixed, const Similarity& s,
+                         int samples) {
+  for (const auto* side : {&moving, &fixed}) {
+    if (side->points.empty() || side->normals.size() != side->points.size())
+      throw InvalidInputError("surface agreement: a surface needs points, each with a normal");
+  }
+  const NearestPoints tree(fixed.points);
+  std::vector<Eigen::Vector3d> sample, sample_normals;
+  strided_sample(moving, std::max(1, samples), &sample, &sample_normals);
+  return agreement(tree, fixed.normals, sample, sample_normals, s);
+}
 
 AlignmentResult align_surfaces(const OrientedPoints& moving, const OrientedPoints& fixed,
                                const AlignmentOptions& o) {
@@ -158,12 +192,7 @@ AlignmentResult align_surfaces(const OrientedPoints& moving, const OrientedPoint
   }
   const NearestPoints tree(fixed.points);
   std::vector<Eigen::Vector3d> sample, sample_normals;
-  const std::size_t stride =
-      std::max<std::size_t>(1, moving.points.size() / static_cast<std::size_t>(o.samples));
-  for (std::size_t i = 0; i < moving.points.size(); i += stride) {
-    sample.push_back(moving.points[i]);
-    sample_normals.push_back(moving.normals[i]);
-  }
+  strided_sample(moving, o.samples, &sample, &sample_normals);
   const Eigen::Vector3d cm = mean_of(moving.points), cf = mean_of(fixed.points);
   const double scale0 = o.fit_scale ? rms_radius(fixed.points, cf) / rms_radius(moving.points, cm) : 1.0;
   std::vector<Eigen::Vector3d> starts{Eigen::Vector3d::Zero()};
@@ -175,13 +204,7 @@ AlignmentResult align_surfaces(const OrientedPoints& moving, const OrientedPoint
     }
   }
   const auto default_score = [&](const Similarity& s) {
-    int good = 0;
-    for (std::size_t i = 0; i < sample.size(); ++i) {
-      const Eigen::Vector3d x = s.apply(sample[i]);
-      const auto [j, d2] = tree.nearest(x);
-      if (d2 <= 4.0 && fixed.normals[j].dot(s.apply_direction(sample_normals[i])) > 0.8) ++good;
-    }
-    return static_cast<double>(good) / static_cast<double>(sample.size());
+    return agreement(tree, fixed.normals, sample, sample_normals, s);
   };
   AlignmentResult result;
   double best = -std::numeric_limits<double>::infinity();

@@ -2,6 +2,7 @@
 #include "brainmatch/matching/atlas_map.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <utility>
 
 #include "brainmatch/core/error.h"
@@ -23,13 +24,24 @@ AtlasMap map_onto_atlas(const SegmentedLevels& patient, const SegmentedLevels& a
   begin("align");
   r.alignment = align_surfaces({patient.meshes.back().get().vertices, ps.back().curvature.normals},
                                {atlas.meshes.back().get().vertices, as.back().curvature.normals}, o.alignment);
+  const int dense = std::min(o.dense_level, levels - 1);
+  r.agreement = surface_agreement({patient.meshes[dense].get().vertices, ps[dense].curvature.normals},
+                                  {atlas.meshes[dense].get().vertices, as[dense].curvature.normals},
+                                  r.alignment.transform);
+  if (r.agreement < o.min_agreement) {
+    char buf[300];
+    std::snprintf(buf, sizeof buf,
+                  "the global alignment onto the atlas failed: it carries only %.0f %% of the surface onto "
+                  "the atlas's (a good one: 17-27 %% between different brains, against %.0f %% required)",
+                  100 * r.agreement, 100 * o.min_agreement);
+    throw AlignmentFailedError(buf);
+  }
   begin("match");
   r.levels = match_hierarchy(patient.segmentation, atlas.segmentation, r.alignment.transform, o.match);
   begin("deform");
   std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> landmarks;
   for (const auto& m : r.levels[0].matches)
     landmarks.emplace_back(ps[0].nodes[m.patient - 1].centroid, as[0].nodes[m.atlas - 1].centroid);
-  const int dense = std::min(o.dense_level, levels - 1);
   auto moving = classed_points(patient.meshes[dense], ps[dense].curvature);
   auto fixed = classed_points(atlas.meshes[dense], as[dense].curvature);
   if (o.sulcus_pairs)

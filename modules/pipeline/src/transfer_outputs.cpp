@@ -81,12 +81,20 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   }
   json times = json::object();
   for (const auto& [name, s] : r.stage_seconds) times[name] = s;
+  double runner_up = 0;  // the best score of the other starts
+  for (std::size_t k = 0; k < r.alignment.starts.size(); ++k)
+    if (static_cast<int>(k) != r.alignment.chosen) runner_up = std::max(runner_up, r.alignment.starts[k].score);
   json j = {{"brainmatch_version", version()},
             {"command_line", command_line},
             {"atlas", fs::absolute(atlas.dir).string()},
             {"alignment",
              {{"patient_to_atlas_matrix", matrix(r.alignment.transform.matrix())},
-              {"chosen_start", r.alignment.chosen}}},
+              {"chosen_start", r.alignment.chosen},
+              {"score", r.alignment.starts[r.alignment.chosen].score},
+              {"dense_level_agreement", r.alignment_agreement},
+              {"runner_up_score", runner_up},
+              {"trimmed_rms_mm", r.alignment.starts[r.alignment.chosen].trimmed_rms_mm},
+              {"scale", r.alignment.transform.scale}}},
             {"levels", levels},
             {"ribbon_mm", o.paint.ribbon_mm},
             {"ribbon_painting", r.gated ? "gated by the atlas label extent (atlas ribbon coverage < 0.5)"

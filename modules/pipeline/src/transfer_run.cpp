@@ -49,14 +49,31 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   matching::SegmentedLevels patient_levels{ps, {}};
   for (const auto& l : pm) patient_levels.meshes.emplace_back(l.mesh);
   matching::SegmentedLevels atlas_levels{atlas.segmentation, {atlas.meshes.begin(), atlas.meshes.end()}};
+  const bool refuse = o.segment.surface.refuse_unlabelable && !o.segment.surface.force;
+  recipe.min_agreement = refuse ? kMinAlignmentAgreement : 0.0;
   bool timing = false;
-  matching::AtlasMap mapped =
-      matching::map_onto_atlas(patient_levels, atlas_levels, recipe, [&timer, &timing](const char* stage) {
-        if (timing) timer.end();
-        timer.begin(stage);
-        timing = true;
-      });
+  matching::AtlasMap mapped;
+  try {
+    mapped = matching::map_onto_atlas(patient_levels, atlas_levels, recipe, [&timer, &timing](const char* stage) {
+      if (timing) timer.end();
+      timer.begin(stage);
+      timing = true;
+    });
+  } catch (const matching::AlignmentFailedError& e) {
+    throw InvalidInputError(patient.string() + ": " + e.what() +
+                            "; check the image's orientation header and that it is a whole brain (--force "
+                            "goes on anyway)");
+  }
   timer.end();
+  r.alignment_agreement = mapped.agreement;
+  if (mapped.agreement < kMinAlignmentAgreement) {
+    const std::string problem = "the global alignment onto the atlas looks failed (" +
+                                std::to_string(static_cast<int>(std::lround(100 * mapped.agreement))) +
+                                " % of the surface carried onto the atlas's); the labels are unreliable";
+    r.patient.surface.warnings.push_back(problem);
+    if (!o.segment.surface.quiet)
+      std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", patient.c_str(), problem.c_str());
+  }
   r.alignment = std::move(mapped.alignment);
   r.levels = std::move(mapped.levels);
   r.map = std::move(mapped.map);

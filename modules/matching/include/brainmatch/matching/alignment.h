@@ -74,4 +74,11 @@ struct OrientedPoints {
 AlignmentResult align_surfaces(const OrientedPoints& moving, const OrientedPoints& fixed,
                                const AlignmentOptions& options = {});
 
+//! Share of the `moving` points (every k-th, about `samples` of them) that `s` carries to
+//! within 2 mm of a `fixed` point whose normal agrees with theirs (dot > 0.8): the default
+//! score of align_surfaces(), and on a denser level the transfer's check that an alignment
+//! did not fail. InvalidInputError for an empty surface or mismatched normals.
+double surface_agreement(const OrientedPoints& moving, const OrientedPoints& fixed, const Similarity& s,
+                         int samples = 5000);
+
 }  // namespace brainmatch::matching

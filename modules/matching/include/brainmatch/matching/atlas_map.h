@@ -4,6 +4,7 @@
 #include <functional>
 #include <vector>
 
+#include "brainmatch/core/error.h"
 #include "brainmatch/matching/alignment.h"
 #include "brainmatch/matching/deformation.h"
 #include "brainmatch/matching/graph_match.h"
@@ -30,11 +31,24 @@ struct AtlasMapOptions {
   //! Level index of the dense pairs: 2, the 20 % level with the default fractions
   //! (1, 0.5, 0.2, 0.08); the coarsest level when there are fewer levels.
   int dense_level = 2;
+  //! Refuse (AlignmentFailedError, before matching) when the global alignment carries fewer
+  //! than this share of the dense level's patient vertices onto the atlas surface
+  //! (AtlasMap::agreement); 0: never.
+  double min_agreement = 0;
+};
+
+//! The global alignment onto the atlas failed (AtlasMapOptions::min_agreement).
+class AlignmentFailedError : public InvalidInputError {
+ public:
+  using InvalidInputError::InvalidInputError;
 };
 
 //! What map_onto_atlas() found.
 struct AtlasMap {
   AlignmentResult alignment;       //!< patient coarsest level onto the atlas's
+  //! surface_agreement() of the alignment on the dense level: 0.17-0.27 between different
+  //! brains (OASIS-TRT-20 pairs, Colin27 atlas), 0.07 when it failed (a brain turned 90 degrees).
+  double agreement = 0;
   std::vector<GraphMatch> levels;  //!< match_hierarchy(), finest first
   DeformationGraph map;            //!< patient world -> atlas world
 };

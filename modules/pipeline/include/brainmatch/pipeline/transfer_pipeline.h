@@ -75,9 +75,15 @@ struct TransferOptions {
   transfer::PaintOptions paint;  //!< ribbon bounds are set from the patient's isovalues
 };
 
+//! Below this AtlasMap::agreement the global alignment failed: the transfer is refused (a
+//! warning with --force). Measured: 0.17-0.27 on OASIS-TRT-20 pairs and OASIS onto Colin27,
+//! 0.06-0.08 for a brain whose header turns it by 90 or 180 degrees.
+inline constexpr double kMinAlignmentAgreement = 0.12;
+
 struct TransferResult {
   SegmentResult patient;
   matching::AlignmentResult alignment;
+  double alignment_agreement = 0;  //!< matching::AtlasMap::agreement
   std::vector<matching::GraphMatch> levels;
   matching::DeformationGraph map;
   std::vector<int> vertex_labels;  //!< patient level 0
