@@ -27,9 +27,11 @@ using detail::Grid;
 namespace {
 
 constexpr double kWorkSpacingMm = 3.0;  // registration grid
-// N4 grid: the field is smooth (tens of cm), and 8 mm left as little of a planted field as
-// 4 mm (+-1.6 % of +-7 %, moved noisy Colin27) in a quarter of the time.
-constexpr double kBiasSpacingMm = 8.0;
+// N4 grid: the field is smooth (tens of cm). A planted field left after N4 (p2-p98 spread;
+// Colin27 stripped, noisy, oblique, 14.2 % planted): 2.3 % on 8 mm, 1.7 % on 10 mm, 2.0 % on
+// 12 mm. Restricted Dice over all 20 ordered OASIS-TRT-20 pairs: 0.7380 (8 mm), 0.7411
+// (10 mm), 0.7355 (12 mm). 10 mm fits N4 to 2/3 of 8 mm's points.
+constexpr double kBiasSpacingMm = 10.0;
 // Fields spreading less than this over the brain are not applied: on the planted-sulcus
 // phantoms (bias 0.05) N4 finds 7-8 % and applying it lost 1-3 of their 42 graph edges; on
 // OASIS-TRT-20 it finds 7-24 % (applied from 6 %: bench-transfer restricted 0.741, from 10 %:
@@ -320,7 +322,7 @@ BiasReport correct_bias(volume::Volume& t1, const Bits& brain, int threads) {
     n += m[q];
   }
   if (n < 100) {
-    r.skipped_because = "the brain is too small for N4 on an 8 mm grid";
+    r.skipped_because = "the brain is too small for N4 on a 10 mm grid";
     return r;
   }
   volume::Volume log_field = detail::n4_log_field(work, m);
