@@ -54,7 +54,7 @@ void edt_line(const float* f, int n, double w, float* d, int* v, double* z) {
 
 // Along axis 0 the input is 0 or +inf: the distance to the nearest site in the line, by two
 // sweeps (the same values as edt_line gives, w^2 dq^2, without its parabolas).
-void binary_line(const std::uint8_t* bits, std::uint8_t target, int n, double w, float* d, int* near) {
+void binary_line(const std::uint8_t* bits, std::uint8_t target, int n, double w, float cap, float* d, int* near) {
   const double w2 = w * w;
   int last = -1;
   for (int q = 0; q < n; ++q) {
@@ -70,7 +70,8 @@ void binary_line(const std::uint8_t* bits, std::uint8_t target, int n, double w,
       d[q] = kInf;
     } else {
       const double dq = q - best;
-      d[q] = static_cast<float>(w2 * dq * dq);
+      const auto v = static_cast<float>(w2 * dq * dq);
+      d[q] = v > cap ? kInf : v;
     }
   }
 }
@@ -81,7 +82,8 @@ constexpr int kBlock = 16;
 
 }  // namespace
 
-std::vector<float> squared_distance(const Bits& bits, const Grid& g, std::uint8_t target, int threads) {
+std::vector<float> squared_distance(const Bits& bits, const Grid& g, std::uint8_t target, int threads,
+                                    float cap) {
   const std::size_t n = g.count();
   const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
   std::vector<float> d(n);
@@ -89,7 +91,7 @@ std::vector<float> squared_distance(const Bits& bits, const Grid& g, std::uint8_
   run_ranges(static_cast<long long>(ny) * nz, 16, threads, [&](long long begin, long long end) {
     std::vector<int> near(nx);
     for (long long line = begin; line < end; ++line)
-      binary_line(&bits[line * sx], target, nx, g.spacing[0], &d[line * sx], near.data());
+      binary_line(&bits[line * sx], target, nx, g.spacing[0], cap, &d[line * sx], near.data());
   });
   // Axes 1 and 2: blocks of kBlock lines that neighbour along axis 0.
   for (int axis = 1; axis < 3; ++axis) {
@@ -112,7 +114,7 @@ std::vector<float> squared_distance(const Bits& bits, const Grid& g, std::uint8_
         for (int c = 0; c < width; ++c) {
           float* line = &f[static_cast<std::size_t>(c) * len];
           edt_line(line, len, g.spacing[axis], out.data(), v.data(), z.data());
-          std::copy(out.begin(), out.end(), line);
+          for (int t = 0; t < len; ++t) line[t] = out[t] > cap ? kInf : out[t];
         }
         for (int t = 0; t < len; ++t) {
           float* row = &d[base + t * stride];
@@ -189,9 +191,9 @@ Bits uncrop(const Crop& c, const Bits& cropped, const Grid& g) {
 Bits erode(const Bits& bits, const Grid& g, double r, int threads) {
   const Crop c = crop_around(bits, g, {1, 1, 1});
   if (c.empty) return Bits(bits.size(), 0);
-  const auto d = squared_distance(c.bits, c.grid, 0, threads);
-  Bits out(c.bits.size());
   const auto r2 = static_cast<float>(r * r);
+  const auto d = squared_distance(c.bits, c.grid, 0, threads, r2);
+  Bits out(c.bits.size());
   for (std::size_t q = 0; q < out.size(); ++q) out[q] = c.bits[q] && d[q] > r2;
   return uncrop(c, out, g);
 }
@@ -201,9 +203,9 @@ Bits dilate(const Bits& bits, const Grid& g, double r, int threads) {
   for (int a = 0; a < 3; ++a) margin[a] = static_cast<int>(std::ceil(r / g.spacing[a])) + 1;
   const Crop c = crop_around(bits, g, margin);
   if (c.empty) return Bits(bits.size(), 0);
-  const auto d = squared_distance(c.bits, c.grid, 1, threads);
-  Bits out(c.bits.size());
   const auto r2 = static_cast<float>(r * r);
+  const auto d = squared_distance(c.bits, c.grid, 1, threads, r2);
+  Bits out(c.bits.size());
   for (std::size_t q = 0; q < out.size(); ++q) out[q] = d[q] <= r2;
   return uncrop(c, out, g);
 }

@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace brainmatch::brainmask::detail {
@@ -17,8 +18,10 @@ struct Grid {
 };
 
 //! Squared distance (mm^2) from each voxel centre to the nearest voxel whose bit equals
-//! `target` (Felzenszwalb-Huttenlocher, separable; +inf where there is none).
-std::vector<float> squared_distance(const Bits& bits, const Grid& grid, std::uint8_t target, int threads);
+//! `target` (Felzenszwalb-Huttenlocher, separable; +inf where there is none). Distances above
+//! `cap` may come out as +inf (each pass drops them: faster, and exact up to `cap`).
+std::vector<float> squared_distance(const Bits& bits, const Grid& grid, std::uint8_t target, int threads,
+                                    float cap = std::numeric_limits<float>::infinity());
 
 //! Voxels of `bits` farther than r mm from every voxel outside it.
 Bits erode(const Bits& bits, const Grid& grid, double r_mm, int threads);
