@@ -140,8 +140,9 @@ Template load_template(const BrainMaskOptions& o, int threads) {
       throw InvalidInputError(p.string() +
                               ": the head template is missing; install Debian's mricron-data (scripts/setup) "
                               "or pass --skull-strip no for a skull-stripped image");
-  const volume::Volume head = volume::read_volume(o.template_head);
-  const volume::Volume bet = volume::read_volume(o.template_brain);
+  volume::Volume head, bet;  // read side by side (each inflates its own gzip stream)
+  run_jobs({[&] { head = volume::read_volume(o.template_head); }, [&] { bet = volume::read_volume(o.template_brain); }},
+           threads);
   if (bet.geometry.size != head.geometry.size)
     throw InvalidInputError(o.template_brain.string() + ": not on the grid of " + o.template_head.string());
   const Grid g = grid_of(head.geometry);
@@ -445,13 +446,15 @@ HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground, i
   e.foreground_ml = fg.volume_ml();
   e.foreground_share = static_cast<double>(fg.count()) / static_cast<double>(fg.inside.size());
   const Grid grid = grid_of(t1.geometry);
-  const auto d2 = detail::squared_distance(fg.inside, grid, 0, threads);
+  const double half = 0.5 * grid.spacing.minCoeff();
+  const auto cap = static_cast<float>((40.0 + half) * (40.0 + half));  // deeper than the shells: +inf
+  const auto d2 = detail::squared_distance(fg.inside, grid, 0, threads, cap);
   std::vector<std::vector<float>> shells(40);
   for (std::size_t q = 0; q < d2.size(); ++q) {
     if (!fg.inside[q]) continue;
-    const double d = std::sqrt(d2[q]) - 0.5 * grid.spacing.minCoeff();
-    const int b = static_cast<int>(std::floor(d));
-    if (b >= 0 && b < 40) shells[b].push_back(t1.voxels[q]);
+    const double d = std::sqrt(d2[q]) - half;
+    if (!(d >= 0 && d < 40)) continue;
+    shells[static_cast<int>(std::floor(d))].push_back(t1.voxels[q]);
   }
   // A head's profile inward: bright scalp, dark skull and CSF, then the bright brain again
   // (20-40 mm deep). A T2-like stripped brain is bright at its edge and stays darker inside.
@@ -537,7 +540,7 @@ ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask, int t
   c.neighbour_correlation = va > 0 && vb > 0 ? (sab / n - (sa / n) * (sb / n)) / std::sqrt(va * vb) : 0.0;
   c.flat_share = static_cast<double>(flat) / static_cast<double>(inside);
   const Grid grid = grid_of(t1.geometry);
-  const auto d2 = detail::squared_distance(mask.inside, grid, 0, threads);
+  const auto d2 = detail::squared_distance(mask.inside, grid, 0, threads, 64.0f);  // deeper: +inf
   std::vector<float> edge, core, all;
   for (std::size_t q = 0; q < d2.size(); ++q) {
     if (!mask.inside[q]) continue;
