@@ -20,8 +20,9 @@ namespace brainmatch::brainmask::detail {
 namespace {
 
 // One ITK thread and work unit: with two, N4's B-spline fitting gave different fields from run
-// to run (1e-6 relative, a phantom head; its partial sums are merged in thread order), and
-// the bytes must not depend on the run, the machine or --threads.
+// to run (1e-6 relative, a phantom head; its partial sums are merged in thread order), and so
+// did the affine registration (1e-12 relative in the matrix, Colin27 head, and no faster:
+// 0.77-1.03 s against 0.88 s); the bytes must not depend on the run, the machine or --threads.
 constexpr itk::ThreadIdType kWorkUnits = 1;
 using Image = itk::Image<float, 3>;
 using MaskImage = itk::Image<unsigned char, 3>;
