@@ -241,11 +241,23 @@ Bits register_prior(const volume::Volume& t1, const Bits& fg, const Template& tp
 // (sulcal and basal CSF under the envelope; 4 mm kept 98.8 % of a moved Colin27's brain, 6 mm
 // 99.3 %), holes filled (ventricles), the largest component kept.
 // Nothing dark joins it, so the skull and the CSF around the brain keep it from the scalp.
-Bits refine_prior(const volume::Volume& t1, const Bits& prior, int threads, Bits* tissue_only) {
+// What of the prior the refinement needs before it sees intensities: its core (6 mm in) and
+// the zone it may reach (15 mm out).
+struct PriorZones {
+  Bits core, zone;
+};
+
+PriorZones prior_zones(const volume::VolumeGeometry& g, const Bits& prior, int threads) {
+  const Grid grid = grid_of(g);
+  return {detail::erode(prior, grid, 6.0, threads), detail::dilate(prior, grid, 15.0, threads)};
+}
+
+Bits refine_prior(const volume::Volume& t1, const Bits& prior, const PriorZones& zones, int threads,
+                  Bits* tissue_only) {
   const Grid grid = grid_of(t1.geometry);
   const std::size_t n = prior.size();
-  const Bits core = detail::erode(prior, grid, 6.0, threads);
-  const Bits zone = detail::dilate(prior, grid, 15.0, threads);
+  const Bits& core = zones.core;
+  const Bits& zone = zones.zone;
   std::vector<float> values;
   for (std::size_t q = 0; q < n; ++q)
     if (core[q]) values.push_back(t1.voxels[q]);
@@ -652,12 +664,18 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     // N4 inside the prior (dilated), before the refinement whose thresholds need it. A second
     // N4 on the refined tissue, as a stripped brain gets, changed the OASIS heads' restricted
     // Dice by -0.007..+0.007 (mean +0.001) for 0.5 s more: not kept.
+    // N4 fits on one thread: the prior's zones are made beside it.
+    PriorZones zones;
     if (options.bias_correction) {
-      const Grid grid = grid_of(t1.geometry);
-      r.bias = correct_bias(t1, detail::dilate(prior, grid, 3.0, threads), threads);
+      const Bits n4_mask = detail::dilate(prior, grid_of(t1.geometry), 3.0, threads);
+      run_jobs({[&] { r.bias = correct_bias(t1, n4_mask, threads); },
+                [&] { zones = prior_zones(t1.geometry, prior, 1); }},
+               threads);
       lap("bias_correction");
+    } else {
+      zones = prior_zones(t1.geometry, prior, threads);
     }
-    brain = refine_prior(t1, prior, threads, &tissue);
+    brain = refine_prior(t1, prior, zones, threads, &tissue);
     r.registration.dice_with_prior = dice(make_mask(t1.geometry, prior), make_mask(t1.geometry, brain));
     lap("refinement");
   }
