@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <functional>
+#include <future>
 #include <numeric>
 
 #include "brainmatch/core/error.h"
@@ -125,7 +126,7 @@ Mask make_mask(const volume::VolumeGeometry& g, Bits bits) {
   return m;
 }
 
-// The template, read once per process (the first call's paths: one per run in practice).
+// The head template: Colin27's head and its brain.
 struct Template {
   volume::Volume brain_float;  // ch2bet > 0, holes filled, as 0/1 on ch2's grid
   std::array<int, 3> brain_box_lo{0, 0, 0}, brain_box_hi{0, 0, 0};  // its voxels' bounding box
@@ -172,6 +173,15 @@ Template load_template(const BrainMaskOptions& o, int threads) {
       }};
   run_jobs(jobs, threads);
   return t;
+}
+
+// The template of the process, read once on a thread of its own from the first call's paths
+// (one per run in practice); an error reading it is thrown by get(), so an image that turns out
+// to be a stripped brain never sees it.
+const std::shared_future<Template>& the_template(const BrainMaskOptions& o, int threads) {
+  static const std::shared_future<Template> future =
+      std::async(std::launch::async, [o, threads] { return load_template(o, threads); }).share();
+  return future;
 }
 
 volume::Volume bits_volume(const volume::VolumeGeometry& g, const Bits& bits) {
@@ -451,10 +461,12 @@ Mask foreground_mask(const volume::Volume& t1, double background) {
   return make_mask(g, detail::largest_component(detail::fill_holes(fg, grid), grid));
 }
 
-HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground, int threads) {
+HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground, int threads,
+                                   const std::function<void(const Mask&)>& on_foreground) {
   HeadEvidence e;
   e.background_level = estimate_background(t1);
   Mask fg = foreground_mask(t1, e.background_level);
+  if (on_foreground) on_foreground(fg);
   e.foreground_ml = fg.volume_ml();
   e.foreground_share = static_cast<double>(fg.count()) / static_cast<double>(fg.inside.size());
   const Grid grid = grid_of(t1.geometry);
@@ -638,8 +650,14 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     if (as_read_out) *as_read_out = t1;
     return r;
   }
+  // A foreground larger than any brain (adult brains: 1000-1800 ml; heads from 3000 ml) is
+  // probably a head: the template is then read on its own thread while the profile is measured.
+  // Only the time depends on this guess.
+  const bool may_strip = options.mask_file.empty() && options.skull_strip != SkullStrip::kNo;
   Mask fg;
-  r.evidence = measure_head_evidence(t1, &fg, threads);
+  r.evidence = measure_head_evidence(t1, &fg, threads, [&](const Mask& found) {
+    if (may_strip && (options.skull_strip == SkullStrip::kYes || found.volume_ml() > 2000)) the_template(options, threads);
+  });
   volume::Volume as_read;  // the contrast is judged before N4 smooths away a label map's steps
   as_read.geometry = t1.geometry;
   as_read.voxels = t1.voxels;
@@ -657,7 +675,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     brain = fg.inside;
   } else {
     r.decision = "head";
-    static const Template tpl = load_template(options, threads);
+    const Template& tpl = the_template(options, threads).get();
     lap("template");
     const Bits prior = register_prior(t1, fg.inside, tpl, threads, &r.registration);
     lap("registration");

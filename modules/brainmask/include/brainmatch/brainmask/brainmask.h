@@ -4,6 +4,7 @@
 //! refinement), correct the bias field inside it (N4), and mask the image.
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -129,7 +130,10 @@ std::string labelling_problem(const BrainMask& brain);
 
 //! The evidence alone (what `auto` decides on); the foreground it measured through
 //! `foreground` when not null.
-HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground = nullptr, int threads = 1);
+//! `on_foreground`, when set, is called with the foreground as soon as it is found (before the
+//! profile is measured).
+HeadEvidence measure_head_evidence(const volume::Volume& t1, Mask* foreground = nullptr, int threads = 1,
+                                   const std::function<void(const Mask&)>& on_foreground = {});
 
 //! The foreground of a skull-stripped image: voxels above the background level of the
 //! smoothed image (the image itself for a zero background), holes filled, the largest component.
