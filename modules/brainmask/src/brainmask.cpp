@@ -129,7 +129,7 @@ Mask make_mask(const volume::VolumeGeometry& g, Bits bits) {
 // The head template: Colin27's head and its brain.
 struct Template {
   volume::Volume brain_float;  // ch2bet > 0, holes filled, as 0/1 on ch2's grid
-  std::array<int, 3> brain_box_lo{0, 0, 0}, brain_box_hi{0, 0, 0};  // its voxels' bounding box
+  detail::Box brain_box;  // its voxels' bounding box
   Eigen::Vector3d upper_centre = Eigen::Vector3d::Zero();
   volume::Volume head_work;  // ch2 on the registration grid
 };
@@ -155,17 +155,7 @@ Template load_template(const BrainMaskOptions& o, int threads) {
         b = detail::fill_holes(detail::largest_component(b, g), g);
         t.brain_float.geometry = head.geometry;
         t.brain_float.voxels.assign(b.begin(), b.end());
-        t.brain_box_lo = g.size;
-        t.brain_box_hi = {-1, -1, -1};
-        for (std::size_t q = 0; q < b.size(); ++q)
-          if (b[q]) {
-            const int ijk[3] = {static_cast<int>(q % g.size[0]), static_cast<int>((q / g.size[0]) % g.size[1]),
-                                static_cast<int>(q / (static_cast<std::size_t>(g.size[0]) * g.size[1]))};
-            for (int a = 0; a < 3; ++a) {
-              t.brain_box_lo[a] = std::min(t.brain_box_lo[a], ijk[a]);
-              t.brain_box_hi[a] = std::max(t.brain_box_hi[a], ijk[a]);
-            }
-          }
+        t.brain_box = detail::bounding_box(b, g);
       },
       [&] {
         t.upper_centre = upper_centre(head.geometry, foreground_mask(head, estimate_background(head)).inside);
@@ -195,7 +185,21 @@ volume::Volume bits_volume(const volume::VolumeGeometry& g, const Bits& bits) {
 // template head onto the patient's head.
 Bits register_prior(const volume::Volume& t1, const Bits& fg, const Template& tpl, int threads,
                     RegistrationReport* report) {
-  const auto fixed_grid = volume::working_grid(t1.geometry, kWorkSpacingMm);
+  // The registration sees the head, not the empty corners of an oblique field of view: its
+  // grid covers the foreground's voxel box grown by 15 mm.
+  const auto& gs = t1.geometry.size;
+  const detail::Box fg_box = detail::bounding_box(fg, grid_of(t1.geometry));
+  volume::VolumeGeometry box = t1.geometry;
+  const Eigen::Vector3d spacing = t1.geometry.spacing();
+  Eigen::Vector3d shift;
+  for (int a = 0; a < 3; ++a) {
+    const int margin = static_cast<int>(std::ceil(15.0 / spacing[a]));
+    const int first = std::max(0, fg_box.lo[a] - margin), last = std::min(gs[a] - 1, fg_box.hi[a] + margin);
+    box.size[a] = std::max(1, last - first + 1);
+    shift[a] = first;
+  }
+  box.voxel_to_ras.topRightCorner<3, 1>() = t1.geometry.to_world(shift);
+  const auto fixed_grid = volume::working_grid(box, kWorkSpacingMm);
   const volume::Volume fixed = volume::resample_mean(t1, fixed_grid);
   Eigen::Matrix4d initial = Eigen::Matrix4d::Identity();
   initial.topRightCorner<3, 1>() = tpl.upper_centre - upper_centre(t1.geometry, fg);
@@ -221,7 +225,7 @@ Bits register_prior(const volume::Volume& t1, const Bits& fg, const Template& tp
   for (int corner = 0; corner < 8; ++corner) {
     Eigen::Vector4d c(1, 1, 1, 1);
     for (int a = 0; a < 3; ++a)
-      c[a] = (corner >> a) & 1 ? tpl.brain_box_hi[a] + 1.0 : tpl.brain_box_lo[a] - 1.0;
+      c[a] = (corner >> a) & 1 ? tpl.brain_box.hi[a] + 1.0 : tpl.brain_box.lo[a] - 1.0;
     const Eigen::Vector4d p = to_patient * c;
     for (int a = 0; a < 3; ++a) {
       lo[a] = std::min(lo[a], std::max(0, static_cast<int>(std::floor(p[a])) - 1));

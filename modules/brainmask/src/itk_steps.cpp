@@ -127,7 +127,9 @@ AffineFit register_affine(const volume::Volume& fixed, const volume::Volume& mov
   reg->SetSmoothingSigmasPerLevel(sigmas);
   reg->SetSmoothingSigmasAreSpecifiedInPhysicalUnits(true);
   reg->SetMetricSamplingStrategy(Registration::MetricSamplingStrategyEnum::REGULAR);
-  reg->SetMetricSamplingPercentage(0.25);
+  // 10 % of the 3 mm grid (about 25 k points for a head): 25 % gave the same masks (Colin27's
+  // head, Dice 0.9698 both; moved, 0.9740 / 0.9741) in 1.3-1.6 times the time.
+  reg->SetMetricSamplingPercentage(0.10);
   reg->MetricSamplingReinitializeSeed(20030501);
   int iterations = 0;
   try {

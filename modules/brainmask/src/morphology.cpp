@@ -126,6 +126,27 @@ std::vector<float> squared_distance(const Bits& bits, const Grid& g, std::uint8_
   return d;
 }
 
+Box bounding_box(const Bits& bits, const Grid& g) {
+  Box b;
+  b.lo = g.size;
+  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j) {
+      const std::uint8_t* row = &bits[(static_cast<std::size_t>(k) * ny + j) * nx];
+      int first = -1, last = -1;
+      for (int i = 0; i < nx; ++i)
+        if (row[i]) {
+          if (first < 0) first = i;
+          last = i;
+        }
+      if (first < 0) continue;
+      b.lo = {std::min(b.lo[0], first), std::min(b.lo[1], j), std::min(b.lo[2], k)};
+      b.hi = {std::max(b.hi[0], last), std::max(b.hi[1], j), std::max(b.hi[2], k)};
+    }
+  if (b.hi[0] < 0) b = Box{};
+  return b;
+}
+
 namespace {
 
 // The voxels of `bits` within the bounding box of its set voxels grown by `margin` voxels a
@@ -139,22 +160,10 @@ struct Crop {
 
 Crop crop_around(const Bits& bits, const Grid& g, const std::array<int, 3>& margin) {
   Crop c;
-  std::array<int, 3> lo = g.size, hi{-1, -1, -1};
-  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
-  for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j) {
-      const std::uint8_t* row = &bits[(static_cast<std::size_t>(k) * ny + j) * nx];
-      int first = -1, last = -1;
-      for (int i = 0; i < nx; ++i)
-        if (row[i]) {
-          if (first < 0) first = i;
-          last = i;
-        }
-      if (first < 0) continue;
-      lo = {std::min(lo[0], first), std::min(lo[1], j), std::min(lo[2], k)};
-      hi = {std::max(hi[0], last), std::max(hi[1], j), std::max(hi[2], k)};
-    }
-  if (hi[0] < 0) return c;
+  const Box box = bounding_box(bits, g);
+  const auto &lo = box.lo, &hi = box.hi;
+  const int nx = g.size[0], ny = g.size[1];
+  if (box.empty()) return c;
   c.empty = false;
   for (int a = 0; a < 3; ++a) {
     c.origin[a] = std::max(0, lo[a] - margin[a]);

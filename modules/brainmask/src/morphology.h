@@ -23,6 +23,13 @@ struct Grid {
 std::vector<float> squared_distance(const Bits& bits, const Grid& grid, std::uint8_t target, int threads,
                                     float cap = std::numeric_limits<float>::infinity());
 
+//! The voxel-index box of the set voxels, corners inclusive (empty: hi < lo).
+struct Box {
+  std::array<int, 3> lo{0, 0, 0}, hi{-1, -1, -1};
+  bool empty() const { return hi[0] < lo[0]; }
+};
+Box bounding_box(const Bits& bits, const Grid& grid);
+
 //! Voxels of `bits` farther than r mm from every voxel outside it.
 Bits erode(const Bits& bits, const Grid& grid, double r_mm, int threads);
 //! Voxels within r mm of a voxel of `bits`.
