@@ -316,7 +316,12 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, const PriorZones&
   // (dark voxels connected to the envelope's exterior through dark voxels), as in an image
   // stripped at the pial surface; enclosed CSF (the ventricles) stays.
   Bits outer_dark(n);
-  for (std::size_t q = 0; q < n; ++q) outer_dark[q] = !envelope[q] || t1.voxels[q] <= lo;
+  // Dark = below `lo`. Keeping more of the cortex's darker rim (dark = 0.2 of the way from CSF
+  // to grey) brought OASIS heads closer to their stripped brains (8 pairs, restricted Dice
+  // against the stripped brain's: -0.012 mean against -0.019), but painted the moved Colin27
+  // head's labels outside its brain (96.1 % inside, against >= 97 % required): not kept.
+  const double dark = lo;
+  for (std::size_t q = 0; q < n; ++q) outer_dark[q] = !envelope[q] || t1.voxels[q] <= dark;
   Bits outside(n, 0);
   {
     std::vector<long long> dsz;
@@ -683,23 +688,33 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     lap("template");
     const Bits prior = register_prior(t1, fg.inside, tpl, threads, &r.registration);
     lap("registration");
-    // N4 inside the prior (dilated), before the refinement whose thresholds need it. A second
-    // N4 on the refined tissue, as a stripped brain gets, changed the OASIS heads' restricted
-    // Dice by -0.007..+0.007 (mean +0.001) for 0.5 s more: not kept.
-    // N4 fits on one thread: the prior's zones are made beside it.
+    // The refinement's thresholds need the field gone: N4 inside the prior (dilated by 3 mm) on
+    // a copy, its zones made beside N4's single-threaded fit. The image itself is then
+    // corrected by N4 inside the tissue it keeps, as a stripped brain is: the prior's N4 sees
+    // skull and scalp too. OASIS heads, 8 pairs, restricted Dice against the stripped brain's:
+    // the prior's N4 kept -0.027 mean (worst -0.040), N4 again inside the tissue -0.019
+    // (-0.032), no N4 before the refinement -0.016 (-0.034, with the darker CSF cut below).
     PriorZones zones;
+    volume::Volume for_refinement;
     if (options.bias_correction) {
+      for_refinement = t1;
       const Bits n4_mask = detail::dilate(prior, grid_of(t1.geometry), 3.0, threads);
-      run_jobs({[&] { r.bias = correct_bias(t1, n4_mask, threads); },
+      BiasReport first;
+      run_jobs({[&] { first = correct_bias(for_refinement, n4_mask, threads); },
                 [&] { zones = prior_zones(t1.geometry, prior, 1); }},
                threads);
-      lap("bias_correction");
+      lap("bias_correction_prior");
     } else {
       zones = prior_zones(t1.geometry, prior, threads);
     }
-    brain = refine_prior(t1, prior, zones, threads, &tissue);
+    brain = refine_prior(options.bias_correction ? for_refinement : t1, prior, zones, threads, &tissue);
+    for_refinement = volume::Volume{};
     r.registration.dice_with_prior = dice(make_mask(t1.geometry, prior), make_mask(t1.geometry, brain));
     lap("refinement");
+    if (options.bias_correction) {
+      r.bias = correct_bias(t1, tissue, threads);
+      lap("bias_correction");
+    }
   }
   if (!head) {
     if (options.bias_correction) {
