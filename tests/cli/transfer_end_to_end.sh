@@ -59,6 +59,22 @@ cp -r "$work/atlas" "$work/atlas-nomanifest"; rm "$work/atlas-nomanifest/manifes
 expect_error "no manifest" "manifest.json" "$work/o1" -- "$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas-nomanifest" -o "$work/o1"
 cp -r "$work/atlas" "$work/atlas-v99"; sed -i 's/"format_version": 1/"format_version": 99/' "$work/atlas-v99/manifest.json"
 expect_error "format version" "format version 99" "$work/o2" -- "$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas-v99" -o "$work/o2"
+# Manifests with a field missing or of the wrong type (once a crash and raw library errors).
+for case in nolevels:levels:"is missing" strlevels:levels:"is not an integer" zerolevels:levels:"is not an integer in" strformat:format:"not a brainmatch atlas manifest"; do
+  IFS=: read -r name key pattern <<<"$case"
+  cp -r "$work/atlas" "$work/atlas-$name"
+  "$PY" - "$work/atlas-$name/manifest.json" "$name" <<'PYEOF'
+import json, sys
+p, name = sys.argv[1], sys.argv[2]
+m = json.load(open(p))
+if name == "nolevels": del m["levels"]
+if name == "strlevels": m["levels"] = "four"
+if name == "zerolevels": m["levels"] = 0
+if name == "strformat": m["format"] = 7
+json.dump(m, open(p, "w"))
+PYEOF
+  expect_error "manifest $name" "$pattern" "$work/o-$name" -- "$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas-$name" -o "$work/o-$name"
+done
 expect_error "label grid" "grid" "$work/o3" -- "$BM" atlas build --t1 "$work/a/t1.nii.gz" --labels "$work/b/labels.nii.gz" --lut "$work/lut.tsv" -o "$work/o3"
 expect_error "volume label not in the LUT" "volume label 999" "$work/o6" -- "$BM" atlas build --t1 "$work/a/t1.nii.gz" --labels "$work/a/labels.nii.gz" --lut "$work/lut.tsv" --volume-labels 2,999 -o "$work/o6"
 expect_error "bad volume label list" "--volume-labels" "$work/o7" -- "$BM" atlas build --t1 "$work/a/t1.nii.gz" --labels "$work/a/labels.nii.gz" --lut "$work/lut.tsv" --volume-labels 5-x -o "$work/o7"

@@ -99,22 +99,54 @@ json read_atlas_manifest(const fs::path& dir) {
     throw InvalidInputError(mpath.string() +
                             ": not valid JSON; rebuild the atlas with `brainmatch atlas build`");
   }
-  if (manifest.value("format", "") != "brainmatch-atlas" ||
-      manifest.value("format_version", -1) != kAtlasFormatVersion) {
-    throw InvalidInputError(mpath.string() + ": atlas format version " +
-                            std::to_string(manifest.value("format_version", -1)) +
+  const auto field = [&manifest](const char* key) -> const json* {
+    const auto it = manifest.find(key);  // end() for anything but an object
+    return it == manifest.end() ? nullptr : &*it;
+  };
+  const json* format = field("format");
+  const json* version = field("format_version");
+  const bool is_atlas = format != nullptr && format->is_string() && format->get<std::string>() == "brainmatch-atlas";
+  const bool same_version =
+      version != nullptr && version->is_number_integer() && version->get<long long>() == kAtlasFormatVersion;
+  if (!is_atlas || !same_version) {
+    throw InvalidInputError(mpath.string() + ": " +
+                            (is_atlas ? "atlas format version " + (version ? version->dump() : std::string("missing"))
+                                      : std::string("not a brainmatch atlas manifest")) +
                             ", this brainmatch reads version " + std::to_string(kAtlasFormatVersion) +
                             "; rebuild the atlas with `brainmatch atlas build`");
   }
   return manifest;
 }
 
+namespace {
+
+// The manifest's field `key` as a number in [lo, hi]; InvalidInputError naming the file and
+// the field when it is missing, not a number or out of range.
+double manifest_number(const json& manifest, const fs::path& dir, const char* key, double lo, double hi,
+                       bool integer) {
+  const auto it = manifest.find(key);
+  const bool ok = it != manifest.end() && (integer ? it->is_number_integer() : it->is_number()) &&
+                  it->get<double>() >= lo && it->get<double>() <= hi;
+  if (!ok) {
+    const std::string what = it == manifest.end()
+                                 ? std::string("missing")
+                                 : std::string("not ") + (integer ? "an integer" : "a number") + " in [" +
+                                       json(lo).dump() + ", " + json(hi).dump() + "]: " + it->dump();
+    throw InvalidInputError((dir / "manifest.json").string() + ": `" + key + "` is " + what +
+                            "; rebuild the atlas with `brainmatch atlas build`");
+  }
+  return it->get<double>();
+}
+
+}  // namespace
+
 Atlas load_atlas(const fs::path& dir) {
   Atlas a;
   a.dir = dir;
   const json manifest = read_atlas_manifest(dir);
-  const int levels = manifest.value("levels", 0);
-  a.ribbon_coverage = manifest.value("ribbon_coverage", 1.0);
+  const int levels = static_cast<int>(manifest_number(manifest, dir, "levels", 1, 64, true));
+  a.ribbon_coverage =
+      manifest.contains("ribbon_coverage") ? manifest_number(manifest, dir, "ribbon_coverage", 0, 1, false) : 1.0;
   try {
     if (manifest.contains("volume_labels"))
       a.volume_labels = manifest.at("volume_labels").get<std::set<int>>();
