@@ -2,6 +2,10 @@
 
 #include <zlib.h>
 
+#include <cerrno>
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -105,6 +109,36 @@ std::string attribute(const std::string& tag, const std::string& name) {
     p += key.size();
   }
   return {};
+}
+
+// The attribute `name` of `tag` as an integer in [lo, hi] (the whole value, decimal), or
+// InvalidInputError naming the file, the element and the attribute.
+long long int_attribute(const std::filesystem::path& path, const char* element, const std::string& tag,
+                        const char* name, long long lo, long long hi) {
+  const std::string v = attribute(tag, name);
+  char* end = nullptr;
+  errno = 0;
+  const long long x = v.empty() ? 0 : std::strtoll(v.c_str(), &end, 10);
+  if (v.empty() || errno != 0 || *end != '\0' || x < lo || x > hi) {
+    throw InvalidInputError(path.string() + ": " + element + " " + name + "=\"" + v.substr(0, 40) +
+                            "\" is not an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                            "]; the file is damaged or not written by a GIFTI writer");
+  }
+  return x;
+}
+
+// The attribute `name` of `tag` as a finite number (`fallback` when absent), or InvalidInputError.
+float float_attribute(const std::filesystem::path& path, const char* element, const std::string& tag,
+                      const char* name, float fallback) {
+  const std::string v = attribute(tag, name);
+  if (v.empty()) return fallback;
+  char* end = nullptr;
+  const float x = std::strtof(v.c_str(), &end);
+  if (*end != '\0' || !std::isfinite(x)) {
+    throw InvalidInputError(path.string() + ": " + element + " " + name + "=\"" + v.substr(0, 40) +
+                            "\" is not a number; the file is damaged or not written by a GIFTI writer");
+  }
+  return x;
 }
 
 std::string strip_cdata(const std::string& s) {
@@ -228,12 +262,9 @@ GiftiFile read_gifti(const std::filesystem::path& path) {
     const auto e = table.find("</Label>", close);
     const std::string tag = table.substr(b, close - b);
     GiftiLabel l;
-    l.key = std::stoi(attribute(tag, "Key"));
+    l.key = static_cast<int>(int_attribute(path, "Label", tag, "Key", INT32_MIN, INT32_MAX));
     const char* names[4] = {"Red", "Green", "Blue", "Alpha"};
-    for (int i = 0; i < 4; ++i) {
-      const std::string v = attribute(tag, names[i]);
-      if (!v.empty()) l.rgba[i] = std::stof(v);
-    }
+    for (int i = 0; i < 4; ++i) l.rgba[i] = float_attribute(path, "Label", tag, names[i], l.rgba[i]);
     l.name = strip_cdata(table.substr(close + 1, e - close - 1));
     file.labels.push_back(l);
     p = e;
@@ -250,12 +281,22 @@ GiftiFile read_gifti(const std::filesystem::path& path) {
     a.intent = attribute(tag, "Intent");
     const std::string type = attribute(tag, "DataType");
     const std::string encoding = attribute(tag, "Encoding");
-    const int dims = std::stoi(attribute(tag, "Dimensionality"));
-    a.rows = std::stoi(attribute(tag, "Dim0"));
-    a.columns = dims > 1 ? std::stoi(attribute(tag, "Dim1")) : 1;
+    const auto dims = int_attribute(path, "DataArray", tag, "Dimensionality", 1, 2);
+    a.rows = static_cast<int>(int_attribute(path, "DataArray", tag, "Dim0", 0, INT32_MAX));
+    a.columns = dims > 1 ? static_cast<int>(int_attribute(path, "DataArray", tag, "Dim1", 1, 16)) : 1;
     const std::size_t n = static_cast<std::size_t>(a.rows) * a.columns;
     const int width = type == "NIFTI_TYPE_UINT8" ? 1 : 4;
     const std::string data = strip_cdata(between(body, "<Data>", "</Data>"));
+    // Before anything is allocated: the data must be able to hold n values (ASCII: a digit and
+    // a separator each; base64: 4 characters per 3 bytes; gzip: at most 1032 to 1).
+    const double room = encoding == "ASCII" ? (static_cast<double>(data.size()) + 1) / 2
+                        : encoding == "GZipBase64Binary" ? 1032.0 * 0.75 * static_cast<double>(data.size()) / width
+                                                         : 0.75 * static_cast<double>(data.size()) / width;
+    if (static_cast<double>(n) > room + 1) {
+      throw InvalidInputError(path.string() + ": DataArray claims " + std::to_string(a.rows) + " x " +
+                              std::to_string(a.columns) + " values but holds " + std::to_string(data.size()) +
+                              " characters of data; the file is damaged or truncated");
+    }
     a.metadata = parse_metadata(between(body, "<MetaData>", "</MetaData>"));
     std::string raw;
     try {

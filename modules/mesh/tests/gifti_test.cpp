@@ -4,6 +4,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <vector>
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/testing/scratch.h"
@@ -70,4 +72,48 @@ TEST(Gifti, UncompressedFloatArrayRoundTripsAsBase64Binary) {
   ASSERT_EQ(back.arrays.size(), 1u);
   EXPECT_EQ(back.arrays[0].floats, a.floats);
   fs::remove(p);
+}
+
+// Damaged attributes: one InvalidInputError naming the file and the attribute, never a raw
+// library message (std::stoi's "stoi"), and no allocation for sizes the data cannot hold.
+TEST(Gifti, DamagedAttributesNameTheFileAndTheAttribute) {
+  GiftiFile f;
+  f.labels = {{0, "unknown", {0, 0, 0, 0}}, {7, "seven", {1, 0.5f, 0.25f, 1}}};
+  GiftiArray a;
+  a.intent = "NIFTI_INTENT_LABEL";
+  a.is_float = false;
+  a.rows = 5;
+  a.ints = {0, 7, 7, 0, 7};
+  f.arrays.push_back(a);
+  const std::string good = encode_gifti(f);
+  struct Case {
+    std::string from, to, says;
+  };
+  const std::vector<Case> cases = {
+      {"Dim0=\"5\"", "Dim0=\"abc\"", "Dim0=\"abc\" is not an integer"},
+      {"Dim0=\"5\"", "Dim0=\"\"", "Dim0=\"\" is not an integer"},
+      {"Dim0=\"5\"", "Dim0=\"-3\"", "Dim0=\"-3\" is not an integer"},
+      {"Dim0=\"5\"", "Dim0=\"99999999999999999999\"", "is not an integer"},
+      {"Dim0=\"5\"", "Dim0=\"2000000000\"", "claims 2000000000 x 1 values"},
+      {"Dimensionality=\"1\"", "Dimensionality=\"x\"", "Dimensionality=\"x\" is not an integer"},
+      {"Key=\"7\"", "Key=\"abc\"", "Key=\"abc\" is not an integer"},
+      {"Red=\"1\"", "Red=\"red\"", "Red=\"red\" is not a number"},
+  };
+  for (const auto& c : cases) {
+    std::string xml = good;
+    const auto at = xml.find(c.from);
+    ASSERT_NE(at, std::string::npos) << c.from;
+    xml.replace(at, c.from.size(), c.to);
+    const fs::path p = brainmatch::testing::scratch_path("damaged.label.gii");
+    std::ofstream(p, std::ios::binary) << xml;
+    try {
+      read_gifti(p);
+      ADD_FAILURE() << c.to << " was read";
+    } catch (const InvalidInputError& e) {
+      const std::string what = e.what();
+      EXPECT_EQ(what.rfind(p.string() + ": ", 0), 0u) << what;
+      EXPECT_NE(what.find(c.says), std::string::npos) << what;
+    }
+    fs::remove(p);
+  }
 }
