@@ -32,7 +32,7 @@ AtlasMap map_onto_atlas(const SegmentedLevels& patient, const SegmentedLevels& a
     char buf[300];
     std::snprintf(buf, sizeof buf,
                   "the global alignment onto the atlas failed: it carries only %.0f %% of the surface onto "
-                  "the atlas's (a good one: 17-27 %% between different brains, against %.0f %% required)",
+                  "the atlas's (a good one: 19-26 %% between different brains, against %.0f %% required)",
                   100 * r.agreement, 100 * o.min_agreement);
     throw AlignmentFailedError(buf);
   }

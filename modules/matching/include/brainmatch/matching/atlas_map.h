@@ -46,8 +46,8 @@ class AlignmentFailedError : public InvalidInputError {
 //! What map_onto_atlas() found.
 struct AtlasMap {
   AlignmentResult alignment;       //!< patient coarsest level onto the atlas's
-  //! surface_agreement() of the alignment on the dense level: 0.17-0.27 between different
-  //! brains (OASIS-TRT-20 pairs, Colin27 atlas), 0.07 when it failed (a brain turned 90 degrees).
+  //! surface_agreement() of the alignment on the dense level: 0.19-0.26 between different
+  //! brains (the 20 ordered OASIS-TRT-20 pairs, OASIS onto Colin27), 0.07 when it failed (a brain turned 90 degrees).
   double agreement = 0;
   std::vector<GraphMatch> levels;  //!< match_hierarchy(), finest first
   DeformationGraph map;            //!< patient world -> atlas world

@@ -76,7 +76,7 @@ struct TransferOptions {
 };
 
 //! Below this AtlasMap::agreement the global alignment failed: the transfer is refused (a
-//! warning with --force). Measured: 0.17-0.27 on OASIS-TRT-20 pairs and OASIS onto Colin27,
+//! warning with --force). Measured: 0.195-0.262 on the 20 ordered OASIS-TRT-20 pairs, 0.19-0.22 OASIS onto Colin27,
 //! 0.06-0.08 for a brain whose header turns it by 90 or 180 degrees.
 inline constexpr double kMinAlignmentAgreement = 0.12;
 
