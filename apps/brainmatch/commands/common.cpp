@@ -1,0 +1,113 @@
+// The pieces the command files share: list options, the image options, the default atlas.
+#include "common.h"
+
+#include <cstdio>
+#include <cstdlib>
+
+#include "brainmatch/core/error.h"
+
+namespace brainmatch::app {
+
+namespace {
+
+double parse_number(const std::string& item, const std::string& option, const std::string& example) {
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(item, &used);
+    if (used != item.size()) throw std::invalid_argument(item);
+    return v;
+  } catch (const std::exception&) {
+    throw InvalidInputError(option + ": '" + item + "' is not a number (expected e.g. " + example + ")");
+  }
+}
+
+}  // namespace
+
+CLI::Option* add_number_list(CLI::App* cmd, const std::string& name, std::vector<double>* out,
+                             const std::string& help, const std::string& example) {
+  // The items are converted here (not by CLI11) so that a bad one is the project's one-line error.
+  return cmd
+      ->add_option_function<std::vector<std::string>>(
+          name,
+          [out, name, example](const std::vector<std::string>& items) {
+            out->clear();
+            if (items.size() == 1 && items[0].empty()) return;  // "": the default
+            for (const auto& item : items) out->push_back(parse_number(item, name, example));
+          },
+          help)
+      ->type_name("LIST")
+      ->delimiter(',')
+      ->allow_extra_args(false);
+}
+
+CLI::Option* add_levels(CLI::App* cmd, std::vector<double>* out) {
+  std::string defaults;
+  for (double f : hierarchy::HierarchyOptions{}.fractions) {
+    char v[32];
+    std::snprintf(v, sizeof(v), "%s%g", defaults.empty() ? "" : ",", 100 * f);
+    defaults += v;
+  }
+  return add_number_list(cmd, "--levels", out, "vertex percentages of the levels", "100,50,20,8")
+      ->default_str(defaults);
+}
+
+void apply_levels(const std::vector<double>& percentages, hierarchy::HierarchyOptions* h) {
+  if (percentages.empty()) return;
+  h->fractions.clear();
+  for (double p : percentages) h->fractions.push_back(p / 100.0);
+}
+
+std::filesystem::path default_atlas_dir() {
+  if (const char* env = std::getenv("BRAINMATCH_ATLAS")) return env;
+  // build/bin/brainmatch -> build/atlas/colin27-aal (scripts/setup builds it there).
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::filesystem::path("build/atlas/colin27-aal")
+            : exe.parent_path().parent_path() / "atlas" / "colin27-aal";
+}
+
+void ImageArgs::add(CLI::App* cmd) {
+  cmd->add_option("IMAGE", image, "T1 image: NIfTI, DICOM series folder, NRRD, MHA, MINC")->required();
+  cmd->add_option("-o,--output", out, "output folder")->required();
+  cmd->add_option("--volume", volume, "which volume (0-based) of a 4-D image");
+  cmd->add_option("--series", series, "which DICOM series (UID) when the folder holds several");
+  cmd->add_option("--max-memory-gb", max_memory_gb, "refuse images larger than this")->capture_default_str();
+  cmd->add_option("--smooth-sigma", smooth_sigma, "Gaussian sigma in mm (default: 3x3x3 discrete Gaussian)");
+  cmd->add_flag("--no-smooth", no_smooth, "do not smooth the volume");
+  cmd->add_option("--surface", surface, "white (grey/white boundary) or pial (CSF/grey)")
+      ->check(CLI::IsMember({"white", "pial"}))
+      ->capture_default_str();
+  cmd->add_option("--threads", threads, "worker threads, 0: one per core (outputs do not depend on it)");
+  cmd->add_option("--skull-strip", skull_strip,
+                  "auto (decide from the image), yes (a head: extract the brain) or no (already "
+                  "skull-stripped)")
+      ->check(CLI::IsMember({"auto", "yes", "no"}))
+      ->capture_default_str();
+  cmd->add_option("--brain-mask", brain_mask,
+                  "brain mask from elsewhere (any grid, resampled through its header); wins over "
+                  "--skull-strip");
+  cmd->add_flag("--no-bias-correction", no_bias_correction, "do not correct the bias field (N4)");
+  cmd->add_flag("--force", force,
+                "go on with an image that does not look like a whole-brain T1 (the run is marked in "
+                "run.json)");
+}
+
+pipeline::SurfaceOptions ImageArgs::options() const {
+  pipeline::SurfaceOptions o;
+  o.read.volume_index = volume;
+  o.read.series_uid = series;
+  o.read.max_memory_gb = max_memory_gb;
+  o.smooth.enabled = !no_smooth;
+  o.smooth.sigma_mm = smooth_sigma;
+  o.isovalue.surface = surface == "pial" ? volume::SurfaceKind::kPial : volume::SurfaceKind::kWhite;
+  o.threads = threads;
+  o.brainmask.skull_strip = skull_strip == "yes"  ? brainmask::SkullStrip::kYes
+                            : skull_strip == "no" ? brainmask::SkullStrip::kNo
+                                                  : brainmask::SkullStrip::kAuto;
+  o.brainmask.mask_file = brain_mask;
+  o.brainmask.bias_correction = !no_bias_correction;
+  o.force = force;
+  return o;
+}
+
+}  // namespace brainmatch::app

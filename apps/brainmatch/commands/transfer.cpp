@@ -1,0 +1,62 @@
+// `brainmatch transfer`: segment a patient, match it to the atlas, transfer the atlas labels.
+#include <cstdio>
+#include <memory>
+
+#include "brainmatch/core/error.h"
+#include "brainmatch/pipeline/transfer_pipeline.h"
+#include "common.h"
+
+namespace brainmatch::app {
+
+Command add_transfer(CLI::App& app, const std::string& command_line) {
+  struct Args {
+    ImageArgs image;
+    std::string atlas;
+    bool no_pictures = false;
+    double ribbon_mm = transfer::PaintOptions{}.ribbon_mm;
+    double reverse_weight = matching::DeformationOptions{}.reverse_weight;
+    bool no_sulcus_pairs = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand("transfer",
+                                 "segment a patient, match it to the atlas and transfer the atlas labels");
+  a->image.add(cmd);
+  cmd->add_option("--atlas", a->atlas, "atlas folder (default: the Colin27/AAL atlas scripts/setup builds)");
+  cmd->add_flag("--no-pictures", a->no_pictures, "do not render qc/ pictures");
+  cmd->add_option("--ribbon-mm", a->ribbon_mm,
+                  "paint cortical labels up to this far from the white surface, mm")
+      ->capture_default_str();
+  cmd->add_option("--reverse-pairs", a->reverse_weight,
+                  "weight of dense pairs from the atlas to the patient as well (0: off)")
+      ->capture_default_str();
+  cmd->add_flag("--no-sulcus-pairs", a->no_sulcus_pairs,
+                "pair concave vertices by class alone, not with the atlas sulcus their sulcus matched");
+  return {cmd, [a, command_line] {
+            pipeline::TransferOptions o;
+            o.sulcus_pairs = !a->no_sulcus_pairs;
+            if (!(a->ribbon_mm > 0)) throw InvalidInputError("--ribbon-mm must be positive (millimetres)");
+            o.paint.ribbon_mm = a->ribbon_mm;
+            if (!(a->reverse_weight >= 0))
+              throw InvalidInputError("--reverse-pairs must be a non-negative weight");
+            o.deformation.reverse_weight = a->reverse_weight;
+            o.segment.surface = a->image.options();
+            o.segment.surface.refuse_unlabelable = true;
+            o.segment.pictures = !a->no_pictures;
+            o.segment.validate();
+            const std::string& out = a->image.out;
+            pipeline::check_output_folder(out);
+            const auto dir = a->atlas.empty() ? default_atlas_dir() : std::filesystem::path(a->atlas);
+            pipeline::Atlas atlas;
+            const auto r = pipeline::run_transfer(a->image.image, dir, o, &atlas);
+            pipeline::write_transfer_outputs(out, r, atlas, o, command_line);
+            std::fprintf(stderr,
+                         "[brainmatch] transfer: %zu of %zu coarse patient sulci matched; labels in "
+                         "%s/labels/dseg.nii.gz (+ dseg.tsv), surface labels in "
+                         "%s/label/level-0.atlas.label.gii, stats.tsv, qc/\n",
+                         r.levels.back().matches.size(), r.patient.segmentation.levels.back().nodes.size(),
+                         out.c_str(), out.c_str());
+            return 0;
+          }};
+}
+
+}  // namespace brainmatch::app
