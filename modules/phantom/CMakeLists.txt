@@ -1,5 +1,6 @@
 brainmatch_module(phantom
-  SOURCES src/phantom.cpp
+  SOURCES src/phantom.cpp src/body.cpp src/soup.cpp src/grooves.cpp src/placer.cpp src/deformation.cpp
+    src/output.cpp
   PUBLIC_DEPS brainmatch::volume brainmatch::mesh
   PRIVATE_DEPS brainmatch::isosurface brainmatch::core nlohmann_json::nlohmann_json
   TEST_DEPS brainmatch::isosurface brainmatch::core)
