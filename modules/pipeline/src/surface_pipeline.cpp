@@ -10,6 +10,7 @@
 #include "brainmatch/core/progress.h"
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/mesh/gifti.h"
+#include "brainmatch/volume/pad.h"
 #include "brainmatch/volume/slice_check.h"
 #include "run_json.h"
 
@@ -18,43 +19,6 @@ namespace brainmatch::pipeline {
 namespace fs = std::filesystem;
 
 namespace {
-
-// Tissue reaching the edge of the field of view would give an open isosurface: such a
-// volume gets one voxel of padding below the isovalue on every side, the voxel-to-world map
-// shifted so that every voxel keeps its world position (the surface closes along the edge).
-bool touches_edge(const volume::Volume* v, double iso) {
-  const auto s = v->geometry.size;
-  bool touches = false;
-  for (int k = 0; k < s[2] && !touches; ++k)
-    for (int j = 0; j < s[1] && !touches; ++j)
-      for (int i = 0; i < s[0]; ++i) {
-        const bool border = i == 0 || j == 0 || k == 0 || i == s[0] - 1 || j == s[1] - 1 || k == s[2] - 1;
-        if (!border) {
-          i = s[0] - 2;  // jump to the far face of this row
-          continue;
-        }
-        if (v->at(i, j, k) >= iso) {
-          touches = true;
-          break;
-        }
-      }
-  return touches;
-}
-
-volume::Volume padded(const volume::Volume* v, double iso) {
-  const auto s = v->geometry.size;
-  volume::Volume p;
-  p.geometry = v->geometry;
-  p.geometry.size = {s[0] + 2, s[1] + 2, s[2] + 2};
-  p.geometry.voxel_to_ras.topRightCorner<3, 1>() -=
-      v->geometry.voxel_to_ras.topLeftCorner<3, 3>() * Eigen::Vector3d::Ones();
-  const float low = static_cast<float>(iso) - 1.0f - std::abs(static_cast<float>(iso));
-  p.voxels.assign(p.geometry.voxel_count(), low);
-  for (int k = 0; k < s[2]; ++k)
-    for (int j = 0; j < s[1]; ++j)
-      for (int i = 0; i < s[0]; ++i) p.at(i + 1, j + 1, k + 1) = v->at(i, j, k);
-  return p;
-}
 
 // Finds the brain, corrects the bias field and masks `image` in place; returns the progress
 // line. The outline picture shows the image as read (with its skull, before N4).
@@ -160,8 +124,9 @@ SurfaceResult run_surface(
 
   timer.begin("marching_cubes");
   mesh::TriangleMesh surface =
-      touches_edge(&smoothed, r.isovalue.iso)
-          ? isosurface::marching_cubes(padded(&smoothed, r.isovalue.iso), r.isovalue.iso, options.threads)
+      volume::touches_edge(smoothed, r.isovalue.iso)
+          ? isosurface::marching_cubes(volume::padded_below(smoothed, r.isovalue.iso), r.isovalue.iso,
+                                       options.threads)
           : isosurface::marching_cubes(smoothed, r.isovalue.iso, options.threads);
   r.marching_cubes_vertices = surface.vertex_count();
   r.marching_cubes_faces = surface.face_count();

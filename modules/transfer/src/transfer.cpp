@@ -11,6 +11,7 @@
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/matching/nearest.h"
 #include "brainmatch/mesh/adjacency.h"
+#include "brainmatch/volume/resample.h"
 
 namespace brainmatch::transfer {
 
@@ -23,23 +24,6 @@ int label_at(const volume::Volume& v, const Eigen::Vector3d& world) {
   const auto& s = v.geometry.size;
   if (i < 0 || j < 0 || k < 0 || i >= s[0] || j >= s[1] || k >= s[2]) return 0;
   return static_cast<int>(std::lround(v.voxels[v.index(i, j, k)]));
-}
-
-// Trilinear interpolation of the indicator "labelled" (label != 0) at a world point.
-double labelled_fraction(const volume::Volume& v, const Eigen::Vector3d& world) {
-  const Eigen::Vector3d ijk = v.geometry.to_voxel(world);
-  const int i0 = static_cast<int>(std::floor(ijk[0])), j0 = static_cast<int>(std::floor(ijk[1])),
-            k0 = static_cast<int>(std::floor(ijk[2]));
-  const double fx = ijk[0] - i0, fy = ijk[1] - j0, fz = ijk[2] - k0;
-  const auto& s = v.geometry.size;
-  double sum = 0;
-  for (int c = 0; c < 8; ++c) {
-    const int i = i0 + (c & 1), j = j0 + ((c >> 1) & 1), k = k0 + ((c >> 2) & 1);
-    if (i < 0 || j < 0 || k < 0 || i >= s[0] || j >= s[1] || k >= s[2]) continue;
-    if (v.voxels[v.index(i, j, k)] == 0.0f) continue;
-    sum += ((c & 1) ? fx : 1 - fx) * (((c >> 1) & 1) ? fy : 1 - fy) * (((c >> 2) & 1) ? fz : 1 - fz);
-  }
-  return sum;
 }
 
 }  // namespace
@@ -195,7 +179,7 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
   out.voxels.assign(t1.voxels.size(), 0.0f);
   for_each_ribbon_voxel(t1, patient, o, o.threads, [&](std::size_t q, const Eigen::Vector3d& x, int v) {
     if (vertex_labels[v] == 0) return;
-    if (map && atlas_labels && labelled_fraction(*atlas_labels, map(x)) < o.gate_threshold) return;
+    if (map && atlas_labels && volume::labelled_fraction(*atlas_labels, map(x)) < o.gate_threshold) return;
     out.voxels[q] = static_cast<float>(vertex_labels[v]);
   });
   return out;

@@ -33,6 +33,22 @@ double sample_world(const Volume& v, const Eigen::Vector3d& ras, double outside)
   return interpolate_voxel(v, ijk);
 }
 
+double labelled_fraction(const Volume& v, const Eigen::Vector3d& world) {
+  const Eigen::Vector3d ijk = v.geometry.to_voxel(world);
+  const int i0 = static_cast<int>(std::floor(ijk[0])), j0 = static_cast<int>(std::floor(ijk[1])),
+            k0 = static_cast<int>(std::floor(ijk[2]));
+  const double fx = ijk[0] - i0, fy = ijk[1] - j0, fz = ijk[2] - k0;
+  const auto& s = v.geometry.size;
+  double sum = 0;
+  for (int c = 0; c < 8; ++c) {
+    const int i = i0 + (c & 1), j = j0 + ((c >> 1) & 1), k = k0 + ((c >> 2) & 1);
+    if (i < 0 || j < 0 || k < 0 || i >= s[0] || j >= s[1] || k >= s[2]) continue;
+    if (v.voxels[v.index(i, j, k)] == 0.0f) continue;
+    sum += ((c & 1) ? fx : 1 - fx) * (((c >> 1) & 1) ? fy : 1 - fy) * (((c >> 2) & 1) ? fz : 1 - fz);
+  }
+  return sum;
+}
+
 VolumeGeometry working_grid(const VolumeGeometry& g, double spacing_mm) {
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = Eigen::Vector3d::Constant(-1e300);
   for (int c = 0; c < 8; ++c) {

@@ -14,6 +14,10 @@ double interpolate_voxel(const Volume& volume, const Eigen::Vector3d& ijk);
 //! grid's edge.
 double sample_world(const Volume& volume, const Eigen::Vector3d& ras, double outside = 0.0);
 
+//! Trilinear interpolation of the indicator "labelled" (voxel != 0) of a label map at a world
+//! point (RAS mm); voxels beyond the grid count as unlabelled (not clamped).
+double labelled_fraction(const Volume& labels, const Eigen::Vector3d& ras);
+
 //! An axis-aligned RAS grid of isotropic `spacing_mm` covering the world bounding box of
 //! `geometry` (voxel centres; size at least 2 per axis).
 VolumeGeometry working_grid(const VolumeGeometry& geometry, double spacing_mm);
