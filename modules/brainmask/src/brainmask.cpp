@@ -316,12 +316,11 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, const PriorZones&
   // (dark voxels connected to the envelope's exterior through dark voxels), as in an image
   // stripped at the pial surface; enclosed CSF (the ventricles) stays.
   Bits outer_dark(n);
-  // Dark = below `lo`. Keeping more of the cortex's darker rim (dark = 0.2 of the way from CSF
+  // Dark: at most `lo`. Keeping more of the cortex's darker rim (dark = 0.2 of the way from CSF
   // to grey) brought OASIS heads closer to their stripped brains (8 pairs, restricted Dice
   // against the stripped brain's: -0.012 mean against -0.019), but painted the moved Colin27
   // head's labels outside its brain (96.1 % inside, against >= 97 % required): not kept.
-  const double dark = lo;
-  for (std::size_t q = 0; q < n; ++q) outer_dark[q] = !envelope[q] || t1.voxels[q] <= dark;
+  for (std::size_t q = 0; q < n; ++q) outer_dark[q] = !envelope[q] || t1.voxels[q] <= lo;
   Bits outside(n, 0);
   {
     std::vector<long long> dsz;

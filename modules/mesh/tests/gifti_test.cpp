@@ -27,15 +27,26 @@ TEST(Gifti, SurfaceRoundTripKeepsCoordinatesAndTriangles) {
   fs::remove(p);
 }
 
-TEST(Gifti, LabelTableAndIntArrayRoundTrip) {
+namespace {
+
+// A label file: two labels (0 and 7, the second named `name`) and five vertex labels.
+GiftiFile label_file(const std::string& name) {
   GiftiFile f;
-  f.labels = {{0, "unknown", {0, 0, 0, 0}}, {7, "sulcus <7> & co", {1, 0.5f, 0.25f, 1}}};
+  f.labels = {{0, "unknown", {0, 0, 0, 0}}, {7, name, {1, 0.5f, 0.25f, 1}}};
   GiftiArray a;
   a.intent = "NIFTI_INTENT_LABEL";
   a.is_float = false;
   a.rows = 5;
   a.ints = {0, 7, 7, 0, 7};
   f.arrays.push_back(a);
+  return f;
+}
+
+}  // namespace
+
+TEST(Gifti, LabelTableAndIntArrayRoundTrip) {
+  const GiftiFile f = label_file("sulcus <7> & co");
+  const GiftiArray& a = f.arrays[0];
   const fs::path p = brainmatch::testing::scratch_path("gifti_label.label.gii");
   write_gifti(p, f);
   const GiftiFile back = read_gifti(p);
@@ -77,15 +88,7 @@ TEST(Gifti, UncompressedFloatArrayRoundTripsAsBase64Binary) {
 // Damaged attributes: one InvalidInputError naming the file and the attribute, never a raw
 // library message (std::stoi's "stoi"), and no allocation for sizes the data cannot hold.
 TEST(Gifti, DamagedAttributesNameTheFileAndTheAttribute) {
-  GiftiFile f;
-  f.labels = {{0, "unknown", {0, 0, 0, 0}}, {7, "seven", {1, 0.5f, 0.25f, 1}}};
-  GiftiArray a;
-  a.intent = "NIFTI_INTENT_LABEL";
-  a.is_float = false;
-  a.rows = 5;
-  a.ints = {0, 7, 7, 0, 7};
-  f.arrays.push_back(a);
-  const std::string good = encode_gifti(f);
+  const std::string good = encode_gifti(label_file("seven"));
   struct Case {
     std::string from, to, says;
   };
