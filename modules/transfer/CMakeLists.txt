@@ -1,5 +1,5 @@
 brainmatch_module(transfer
-  SOURCES src/transfer.cpp src/label_statistics.cpp
+  SOURCES src/transfer.cpp src/fusion.cpp src/label_statistics.cpp
   PUBLIC_DEPS brainmatch::matching brainmatch::mesh brainmatch::volume
   PRIVATE_DEPS brainmatch::core
   TEST_DEPS brainmatch::pipeline brainmatch::phantom)

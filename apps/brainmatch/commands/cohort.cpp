@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/pipeline/transfer_pipeline.h"
 #include "common.h"
 
 namespace brainmatch::app {
@@ -13,7 +14,8 @@ namespace fs = std::filesystem;
 
 Command add_cohort(CLI::App& app, const std::string& command_line) {
   struct Args {
-    std::string input, out, collect, atlas, engine = "local", surface = "white";
+    std::string input, out, collect, atlas_list, fusion = "weighted", engine = "local", surface = "white";
+    std::vector<std::string> atlas;
     std::vector<double> levels;
     std::vector<std::string> participants;
     int jobs = 0, threads = 0;
@@ -32,7 +34,12 @@ Command add_cohort(CLI::App& app, const std::string& command_line) {
                   "only build OUT/group/ from the subjects done so far (after a Slurm run)");
   cmd->add_option("--participant-label", a->participants, "subjects to run (01 or sub-01), default all")
       ->delimiter(',');
-  cmd->add_option("--atlas", a->atlas, "atlas folder (default: the Colin27/AAL atlas)");
+  cmd->add_option("--atlas", a->atlas,
+                  "atlas folder; repeat for several atlases, whose labels are fused (default: the Colin27/AAL atlas)");
+  cmd->add_option("--atlas-list", a->atlas_list, "a text file naming atlas folders, one a line");
+  cmd->add_option("--fusion", a->fusion, "weighted or majority (several atlases)")
+      ->check(CLI::IsMember({"weighted", "majority"}))
+      ->capture_default_str();
   cmd->add_option("--engine", a->engine, "local or slurm")
       ->check(CLI::IsMember({"local", "slurm"}))
       ->capture_default_str();
@@ -72,7 +79,12 @@ Command add_cohort(CLI::App& app, const std::string& command_line) {
               throw InvalidInputError(
                   "cohort needs INPUT (a BIDS folder or a TSV list) and -o OUT, or --collect OUT");
             cohort::CohortOptions o;
-            o.atlas = a->atlas.empty() ? default_atlas_dir() : fs::path(a->atlas);
+            o.atlases.assign(a->atlas.begin(), a->atlas.end());
+            if (!a->atlas_list.empty()) {
+              for (const auto& d : pipeline::read_atlas_list(a->atlas_list)) o.atlases.push_back(d);
+            }
+            if (o.atlases.empty()) o.atlases.push_back(default_atlas_dir());
+            o.fusion = a->fusion;
             o.surface = a->surface;
             o.smooth = !a->no_smooth;
             o.smooth_sigma_mm = a->smooth_sigma;

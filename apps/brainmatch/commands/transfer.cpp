@@ -11,7 +11,9 @@ namespace brainmatch::app {
 Command add_transfer(CLI::App& app, const std::string& command_line) {
   struct Args {
     ImageArgs image;
-    std::string atlas;
+    std::vector<std::string> atlases;
+    std::string atlas_list;
+    std::string fusion = "weighted";
     bool no_pictures = false;
     double ribbon_mm = transfer::PaintOptions{}.ribbon_mm;
     double reverse_weight = matching::DeformationOptions{}.reverse_weight;
@@ -21,7 +23,15 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
   auto* cmd = app.add_subcommand("transfer",
                                  "segment a patient, match it to the atlas and transfer the atlas labels");
   a->image.add(cmd);
-  cmd->add_option("--atlas", a->atlas, "atlas folder (default: the Colin27/AAL atlas scripts/setup builds)");
+  cmd->add_option("--atlas", a->atlases,
+                  "atlas folder; repeat for several atlases, whose labels are fused (default: the Colin27/AAL "
+                  "atlas scripts/setup builds)");
+  cmd->add_option("--atlas-list", a->atlas_list, "a text file naming atlas folders, one a line (with or instead of --atlas)");
+  cmd->add_option("--fusion", a->fusion,
+                  "how several atlases' labels are fused: weighted (each atlas's vote weighted by its local fit "
+                  "to the patient) or majority")
+      ->check(CLI::IsMember({"weighted", "majority"}))
+      ->capture_default_str();
   cmd->add_flag("--no-pictures", a->no_pictures, "do not render qc/ pictures");
   cmd->add_option("--ribbon-mm", a->ribbon_mm,
                   "paint cortical labels up to this far from the white surface, mm")
@@ -45,15 +55,21 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
             o.segment.validate();
             const std::string& out = a->image.out;
             pipeline::check_output_folder(out);
-            const auto dir = a->atlas.empty() ? default_atlas_dir() : std::filesystem::path(a->atlas);
-            pipeline::Atlas atlas;
-            const auto r = pipeline::run_transfer(a->image.image, dir, o, &atlas);
-            pipeline::write_transfer_outputs(out, r, atlas, o, command_line);
+            o.fusion.method =
+                a->fusion == "majority" ? transfer::FusionMethod::kMajority : transfer::FusionMethod::kWeighted;
+            std::vector<std::filesystem::path> dirs(a->atlases.begin(), a->atlases.end());
+            if (!a->atlas_list.empty()) {
+              for (const auto& d : pipeline::read_atlas_list(a->atlas_list)) dirs.push_back(d);
+            }
+            if (dirs.empty()) dirs.push_back(default_atlas_dir());
+            std::vector<pipeline::Atlas> atlases;
+            const auto r = pipeline::run_transfer(a->image.image, dirs, o, &atlases);
+            pipeline::write_transfer_outputs(out, r, atlases, o, command_line);
             std::fprintf(stderr,
                          "[brainmatch] transfer: %zu of %zu coarse patient sulci matched; labels in "
                          "%s/labels/dseg.nii.gz (+ dseg.tsv), surface labels in "
                          "%s/label/level-0.atlas.label.gii, stats.tsv, qc/\n",
-                         r.levels.back().matches.size(), r.patient.segmentation.levels.back().nodes.size(),
+                         r.atlases[0].levels.back().matches.size(), r.patient.segmentation.levels.back().nodes.size(),
                          out.c_str(), out.c_str());
             return 0;
           }};

@@ -19,7 +19,7 @@ using nlohmann::json;
 namespace {
 
 json options_json(const CohortOptions& o) {
-  return {{"surface", o.surface},
+  json j = {{"surface", o.surface},
           {"smooth", o.smooth},
           {"smooth_sigma_mm", o.smooth_sigma_mm},
           {"pictures", o.pictures},
@@ -27,6 +27,8 @@ json options_json(const CohortOptions& o) {
           {"skull_strip", o.skull_strip},
           {"bias_correction", o.bias_correction},
           {"force_unfit_images", o.force}};
+  if (o.atlases.size() > 1) j["fusion"] = o.fusion;  // (one atlas: the options hash of before fusion)
+  return j;
 }
 
 // Creates OUT and writes a probe file in it (the last check before work: a folder that
@@ -68,14 +70,20 @@ Plan make_plan(const fs::path& input, const fs::path& out, const std::vector<std
   p.input = fs::absolute(input).lexically_normal();
   p.subjects = find_subjects(input, participant_labels);
   p.options = options;
-  p.options.atlas = fs::absolute(options.atlas).lexically_normal();
+  if (options.atlases.empty()) throw InvalidInputError("cohort: no atlas given; give --atlas");
+  p.options.atlases.clear();
+  for (const auto& a : options.atlases) p.options.atlases.push_back(fs::absolute(a).lexically_normal());
   transfer_options(p.options, 1);  // validates the options before any work
-  const fs::path manifest = p.options.atlas / "manifest.json";
-  if (!fs::exists(manifest))
-    throw InvalidInputError(
-        manifest.string() +
-        ": the atlas manifest is missing; give --atlas a folder from `brainmatch atlas build`");
-  p.atlas_crc32 = digest_path(manifest).hex();
+  std::string crcs;
+  for (const auto& a : p.options.atlases) {
+    const fs::path manifest = a / "manifest.json";
+    if (!fs::exists(manifest))
+      throw InvalidInputError(
+          manifest.string() +
+          ": the atlas manifest is missing; give --atlas a folder from `brainmatch atlas build`");
+    crcs += (crcs.empty() ? "" : " ") + digest_path(manifest).hex();
+  }
+  p.atlas_crc32 = p.options.atlases.size() == 1 ? crcs : crc32_hex(crcs);
   p.options_hash = crc32_hex(
       json({{"options", options_json(p.options)}, {"atlas_crc32", p.atlas_crc32}, {"version", version()}})
           .dump());
@@ -85,6 +93,8 @@ Plan make_plan(const fs::path& input, const fs::path& out, const std::vector<std
 }
 
 void write_plan(const Plan& p) {
+  json atlas_strings = json::array();
+  for (const auto& a : p.options.atlases) atlas_strings.push_back(a.string());
   json subjects = json::array();
   for (const auto& s : p.subjects)
     subjects.push_back({{"id", s.id}, {"input", s.input.string()}, {"folder", s.folder.generic_string()}});
@@ -93,7 +103,8 @@ void write_plan(const Plan& p) {
             {"brainmatch_version", version()},
             {"command_line", p.command_line},
             {"input", p.input.string()},
-            {"atlas", p.options.atlas.string()},
+            {"atlas", p.options.atlases.front().string()},
+            {"atlases", atlas_strings},
             {"atlas_manifest_crc32", p.atlas_crc32},
             {"options", options_json(p.options)},
             {"options_hash", p.options_hash},
@@ -108,7 +119,8 @@ void write_plan(const Plan& p) {
                   {"Description", "brainmatch cohort: sulcus-graph matching of an atlas and label transfer"},
                   {"CommandLine", p.command_line},
                   {"Options", options_json(p.options)},
-                  {"Atlas", p.options.atlas.string()}}}},
+                  {"Atlas", p.options.atlases.size() == 1 ? json(p.options.atlases.front().string())
+                                                          : json(atlas_strings)}}}},
                {"SourceDatasets", {{{"URL", "file://" + p.input.string()}}}}};
   write_file_atomically(p.out / "dataset_description.json", desc.dump(2) + "\n");
   fs::create_directories(p.out / "logs");
@@ -129,7 +141,11 @@ Plan read_plan(const fs::path& out) {
     p.out = fs::absolute(out).lexically_normal();
     p.input = j.at("input").get<std::string>();
     p.command_line = j.at("command_line");
-    p.options.atlas = j.at("atlas").get<std::string>();
+    if (j.contains("atlases")) {
+      for (const auto& a : j.at("atlases")) p.options.atlases.emplace_back(a.get<std::string>());
+    } else {
+      p.options.atlases.emplace_back(j.at("atlas").get<std::string>());
+    }
     p.atlas_crc32 = j.at("atlas_manifest_crc32");
     p.options_hash = j.at("options_hash");
     const json& o = j.at("options");
@@ -141,6 +157,7 @@ Plan read_plan(const fs::path& out) {
     p.options.skull_strip = o.at("skull_strip");
     p.options.bias_correction = o.at("bias_correction");
     p.options.force = o.at("force_unfit_images");
+    if (o.contains("fusion")) p.options.fusion = o.at("fusion");
     for (const auto& s : j.at("subjects"))
       p.subjects.push_back({s.at("id"), fs::path(s.at("input").get<std::string>()),
                             fs::path(s.at("folder").get<std::string>())});

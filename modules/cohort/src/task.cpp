@@ -35,6 +35,7 @@ pipeline::TransferOptions transfer_options(const CohortOptions& c, int threads) 
   s.brainmask.bias_correction = c.bias_correction;
   s.refuse_unlabelable = true;
   s.force = c.force;
+  o.fusion.method = c.fusion == "majority" ? transfer::FusionMethod::kMajority : transfer::FusionMethod::kWeighted;
   if (!c.levels.empty()) {
     s.hierarchy.fractions.clear();
     for (double p : c.levels) s.hierarchy.fractions.push_back(p / 100.0);
@@ -116,10 +117,10 @@ int run_task(const fs::path& out, std::size_t index, int threads, bool force) {
     status["input_crc32"] = d.hex();
     status["input_bytes"] = d.bytes;
     const auto o = transfer_options(plan.options, threads);
-    pipeline::Atlas atlas;
-    const auto r = pipeline::run_transfer(s.input, plan.options.atlas, o, &atlas);
+    std::vector<pipeline::Atlas> atlases;
+    const auto r = pipeline::run_transfer(s.input, plan.options.atlases, o, &atlases);
     pipeline::write_transfer_outputs(
-        tmp, r, atlas, o, "brainmatch cohort-task " + plan.out.string() + " " + std::to_string(index));
+        tmp, r, atlases, o, "brainmatch cohort-task " + plan.out.string() + " " + std::to_string(index));
     ok = true;
   } catch (const std::exception& e) {
     status["error"] = one_line(e.what());

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "atlas_files.h"
+#include "gifti_arrays.h"
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/png.h"
@@ -17,34 +18,123 @@ namespace brainmatch::pipeline {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const Atlas& atlas,
+namespace {
+
+json matrix_json(const Eigen::Matrix4d& m) {
+  json rows = json::array();
+  for (int i = 0; i < 4; ++i) rows.push_back({m(i, 0), m(i, 1), m(i, 2), m(i, 3)});
+  return rows;
+}
+
+// One atlas's alignment, matching and map, as transfer.json reports them.
+json atlas_json(const AtlasTransfer& a, const Atlas& atlas, const TransferOptions& o) {
+  json levels = json::array();
+  for (std::size_t k = 0; k < a.levels.size(); ++k) {
+    const auto& l = a.levels[k];
+    double res = 0;
+    for (const auto& m : l.matches) res += m.residual_mm;
+    levels.push_back(
+        {{"level", k},
+         {"matched", l.matches.size()},
+         {"unmatched_patient", l.unmatched_patient},
+         {"unmatched_atlas", l.unmatched_atlas},
+         {"mean_residual_mm", l.matches.empty() ? 0.0 : res / static_cast<double>(l.matches.size())}});
+  }
+  double runner_up = 0;  // the best score of the other starts
+  for (std::size_t k = 0; k < a.alignment.starts.size(); ++k)
+    if (static_cast<int>(k) != a.alignment.chosen) runner_up = std::max(runner_up, a.alignment.starts[k].score);
+  json times = json::object();
+  for (const auto& [name, s] : a.stage_seconds) times[name] = s;
+  json mean_fit = nullptr;
+  if (!a.fit.empty()) {
+    double sum = 0;
+    for (double w : a.fit) sum += w;
+    mean_fit = sum / static_cast<double>(a.fit.size());
+  }
+  return {{"atlas", fs::absolute(atlas.dir).string()},
+          {"alignment",
+           {{"patient_to_atlas_matrix", matrix_json(a.alignment.transform.matrix())},
+            {"chosen_start", a.alignment.chosen},
+            {"score", a.alignment.starts[a.alignment.chosen].score},
+            {"dense_level_agreement", a.alignment_agreement},
+            {"runner_up_score", runner_up},
+            {"trimmed_rms_mm", a.alignment.starts[a.alignment.chosen].trimmed_rms_mm},
+            {"scale", a.alignment.transform.scale}}},
+          {"levels", levels},
+          {"deformation",
+           {{"nodes", a.map.nodes().size()},
+            {"largest_node_translation_mm", a.map.largest_displacement()},
+            {"reverse_pair_weight", o.deformation.reverse_weight},
+            {"sulcus_consistent_pairs", o.sulcus_pairs},
+            {"function_tolerance", o.deformation.function_tolerance}}},
+          {"mean_local_fit_weight", mean_fit},
+          {"timings_seconds", times}};
+}
+
+void write_matches(const fs::path& dir, const AtlasTransfer& a) {
+  fs::create_directories(dir);
+  for (std::size_t k = 0; k < a.levels.size(); ++k) {
+    std::ostringstream m;
+    m << "patient_node\tatlas_node\tcost\tresidual_mm\n";
+    for (const auto& x : a.levels[k].matches)
+      m << x.patient << '\t' << x.atlas << '\t' << x.cost << '\t' << x.residual_mm << '\n';
+    write_file_atomically(dir / ("level-" + std::to_string(k) + ".tsv"), m.str());
+  }
+}
+
+}  // namespace
+
+void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const std::vector<Atlas>& atlases,
                             const TransferOptions& o, const std::string& command_line) {
+  if (atlases.empty() || atlases.size() != r.atlases.size())
+    throw InvalidInputError("transfer outputs: one loaded atlas per atlas of the result needed");
+  const Atlas& atlas = atlases.front();
   write_segment_outputs(dir, r.patient, o.segment, command_line);
   fs::create_directories(dir / "labels");
   fs::create_directories(dir / "match");
   volume::write_nifti(dir / "labels" / "dseg.nii.gz", r.dseg, label_type(r.dseg));
   write_file_atomically(dir / "labels" / "dseg.tsv", lut_to_tsv(atlas.lut));
+  volume::write_nifti(dir / "labels" / "confidence.nii.gz", r.confidence, volume::NiftiType::kFloat32);
   mesh::write_gifti(dir / "label" / "level-0.atlas.label.gii",
                     label_gifti(r.vertex_labels, atlas.lut, "atlas label (transferred)"));
-  for (std::size_t k = 0; k < r.levels.size(); ++k) {
-    std::ostringstream m;
-    m << "patient_node\tatlas_node\tcost\tresidual_mm\n";
-    for (const auto& x : r.levels[k].matches)
-      m << x.patient << '\t' << x.atlas << '\t' << x.cost << '\t' << x.residual_mm << '\n';
-    write_file_atomically(dir / "match" / ("level-" + std::to_string(k) + ".tsv"), m.str());
+  mesh::GiftiFile confidence_file;
+  confidence_file.metadata["generated_by"] = "brainmatch " + version();
+  confidence_file.arrays.push_back(float_array(
+      std::vector<double>(r.vertex_confidence.begin(), r.vertex_confidence.end()),
+      "label confidence: the share of the (fused) vote that went to the vertex's label"));
+  mesh::write_gifti(dir / "label" / "level-0.confidence.shape.gii", confidence_file);
+  if (r.atlases.size() == 1) {
+    write_matches(dir / "match", r.atlases[0]);
+  } else {
+    for (std::size_t k = 0; k < r.atlases.size(); ++k)
+      write_matches(dir / "match" / ("atlas-" + std::to_string(k + 1)), r.atlases[k]);
   }
   // Per label: voxel volume, surface area and area-weighted mean curvature on level 0.
   const auto& c0 = r.patient.segmentation.levels[0].curvature;
   const auto per_label = transfer::label_statistics(r.dseg, r.vertex_labels, c0.area, c0.mean);
+  std::map<int, std::pair<double, long long>> confidence;  // per label: sum over its voxels, count
+  for (std::size_t q = 0; q < r.dseg.voxels.size(); ++q) {
+    const int l = static_cast<int>(std::lround(r.dseg.voxels[q]));
+    if (l == 0) continue;
+    auto& c = confidence[l];
+    c.first += r.confidence.voxels[q];
+    ++c.second;
+  }
   std::ostringstream stats;
-  stats << "index\tname\tvolume_mm3\tsurface_area_mm2\tmean_curvature_per_mm\n";
+  stats << "index\tname\tvolume_mm3\tsurface_area_mm2\tmean_curvature_per_mm\tmean_confidence\n";
   for (const auto& e : atlas.lut) {
     if (e.index == 0) continue;
     const auto it = per_label.find(e.index);
     const transfer::LabelStatistics l = it == per_label.end() ? transfer::LabelStatistics{} : it->second;
     stats << e.index << '\t' << e.name << '\t' << l.volume_mm3 << '\t' << l.surface_area_mm2 << '\t'
           << (std::isnan(l.mean_curvature_per_mm) ? std::string("n/a") : std::to_string(l.mean_curvature_per_mm))
-          << '\n';
+          << '\t';
+    const auto c = confidence.find(e.index);
+    if (c == confidence.end()) {
+      stats << "n/a\n";
+    } else {
+      stats << std::to_string(c->second.first / static_cast<double>(c->second.second)) << '\n';
+    }
   }
   write_file_atomically(dir / "stats.tsv", stats.str());
   if (o.segment.pictures) {
@@ -62,53 +152,33 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
               render::render_views(r.patient.surface.hierarchy.levels[0].mesh, colours,
                                    {render::View::kLeft, render::View::kRight, render::View::kTop}, ro));
   }
-  const auto matrix = [](const Eigen::Matrix4d& m) {
-    json rows = json::array();
-    for (int i = 0; i < 4; ++i) rows.push_back({m(i, 0), m(i, 1), m(i, 2), m(i, 3)});
-    return rows;
-  };
-  json levels = json::array();
-  for (std::size_t k = 0; k < r.levels.size(); ++k) {
-    const auto& l = r.levels[k];
-    double res = 0;
-    for (const auto& m : l.matches) res += m.residual_mm;
-    levels.push_back(
-        {{"level", k},
-         {"matched", l.matches.size()},
-         {"unmatched_patient", l.unmatched_patient},
-         {"unmatched_atlas", l.unmatched_atlas},
-         {"mean_residual_mm", l.matches.empty() ? 0.0 : res / static_cast<double>(l.matches.size())}});
-  }
   json times = json::object();
   for (const auto& [name, s] : r.stage_seconds) times[name] = s;
-  double runner_up = 0;  // the best score of the other starts
-  for (std::size_t k = 0; k < r.alignment.starts.size(); ++k)
-    if (static_cast<int>(k) != r.alignment.chosen) runner_up = std::max(runner_up, r.alignment.starts[k].score);
-  json j = {{"brainmatch_version", version()},
-            {"command_line", command_line},
-            {"atlas", fs::absolute(atlas.dir).string()},
-            {"alignment",
-             {{"patient_to_atlas_matrix", matrix(r.alignment.transform.matrix())},
-              {"chosen_start", r.alignment.chosen},
-              {"score", r.alignment.starts[r.alignment.chosen].score},
-              {"dense_level_agreement", r.alignment_agreement},
-              {"runner_up_score", runner_up},
-              {"trimmed_rms_mm", r.alignment.starts[r.alignment.chosen].trimmed_rms_mm},
-              {"scale", r.alignment.transform.scale}}},
-            {"levels", levels},
-            {"ribbon_mm", o.paint.ribbon_mm},
-            {"ribbon_painting", r.gated ? "gated by the atlas label extent (atlas ribbon coverage < 0.5)"
-                                        : "whole ribbon (atlas ribbon coverage >= 0.5)"},
-            {"deformation",
-             {{"nodes", r.map.nodes().size()},
-              {"largest_node_translation_mm", r.map.largest_displacement()},
-              {"reverse_pair_weight", o.deformation.reverse_weight},
-              {"sulcus_consistent_pairs", o.sulcus_pairs},
-              {"function_tolerance", o.deformation.function_tolerance}}},
-            {"volume_labels_through_the_map", atlas.volume_labels},
-            {"surface_vote_neighbours", r.gated ? o.surface.neighbours : o.surface.parcellation_neighbours},
-            {"surface_label_smoothing_passes", o.surface.smoothing_passes},
-            {"timings_seconds", times}};
+  json j = {{"brainmatch_version", version()}, {"command_line", command_line}};
+  if (r.atlases.size() == 1) {  // one atlas: its fields at the top level
+    const json one = atlas_json(r.atlases[0], atlas, o);
+    for (auto it = one.begin(); it != one.end(); ++it)
+      if (it.key() != "timings_seconds" && it.key() != "mean_local_fit_weight") j[it.key()] = it.value();
+  } else {
+    json list = json::array();
+    for (std::size_t k = 0; k < r.atlases.size(); ++k) list.push_back(atlas_json(r.atlases[k], atlases[k], o));
+    j["atlases"] = list;
+    j["fusion"] = {{"method", o.fusion.method == transfer::FusionMethod::kMajority ? "majority" : "locally weighted"},
+                   {"fit_normal_weight", o.fit.normal_weight},
+                   {"fit_distance_weight_per_mm", o.fit.distance_weight},
+                   {"fit_patch_passes", o.fit.patch_passes}};
+  }
+  double confidence_sum = 0;
+  for (float c : r.vertex_confidence) confidence_sum += c;
+  j["mean_vertex_confidence"] =
+      r.vertex_confidence.empty() ? 0.0 : confidence_sum / static_cast<double>(r.vertex_confidence.size());
+  j["ribbon_mm"] = o.paint.ribbon_mm;
+  j["ribbon_painting"] = r.gated ? "gated by the atlas label extent (atlas ribbon coverage < 0.5)"
+                                 : "whole ribbon (atlas ribbon coverage >= 0.5)";
+  j["volume_labels_through_the_map"] = atlas.volume_labels;
+  j["surface_vote_neighbours"] = r.gated ? o.surface.neighbours : o.surface.parcellation_neighbours;
+  j["surface_label_smoothing_passes"] = o.surface.smoothing_passes;
+  j["timings_seconds"] = times;
   write_file_atomically(dir / "transfer.json", j.dump(2) + "\n");
 }
 

@@ -1,5 +1,7 @@
-// The transfer run: the patient segmented (while the atlas loads), then the patient-to-atlas
-// map and the labels carried across.
+// The transfer run: the patient segmented (while the atlases load), then each atlas's
+// patient-to-atlas map and vote, their fusion and the labels painted on the patient's grid.
+#include <cstdio>
+#include <fstream>
 #include <future>
 #include <map>
 #include <utility>
@@ -18,11 +20,34 @@ using nlohmann::json;
 
 namespace {
 
-// Everything after the patient's segmentation: alignment, matching, map and labels.
-void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const Atlas& atlas,
-                        const TransferOptions& o, TransferResult* result) {
-  TransferResult& r = *result;
-  const auto& ps = r.patient.segmentation;
+// Atlases fused in one transfer must share their label table and levels.
+void check_compatible(const std::vector<const Atlas*>& atlases) {
+  const Atlas& first = *atlases.front();
+  for (std::size_t k = 1; k < atlases.size(); ++k) {
+    const Atlas& a = *atlases[k];
+    bool same = a.lut.size() == first.lut.size();
+    for (std::size_t i = 0; same && i < a.lut.size(); ++i)
+      same = a.lut[i].index == first.lut[i].index && a.lut[i].name == first.lut[i].name;
+    if (!same) {
+      throw InvalidInputError((a.dir / "lut.tsv").string() + ": its label table differs from " +
+                              (first.dir / "lut.tsv").string() +
+                              "; atlases fused in one transfer must share one label table (use atlases of one "
+                              "labelling protocol)");
+    }
+    if (a.segmentation.levels.size() != first.segmentation.levels.size()) {
+      throw InvalidInputError(a.dir.string() + ": the atlas has " + std::to_string(a.segmentation.levels.size()) +
+                              " levels, " + first.dir.string() + " has " +
+                              std::to_string(first.segmentation.levels.size()) +
+                              "; build the atlases with the same --levels");
+    }
+  }
+}
+
+// One atlas: alignment, matching, map and its vote on the patient's level 0. `threads` are
+// this atlas's (1 when several atlases run side by side).
+AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p, const Atlas& atlas,
+                            const TransferOptions& o, int threads, bool whole_ribbon) {
+  const auto& ps = p.segmentation;
   const int levels = static_cast<int>(ps.levels.size());
   if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
     throw InvalidInputError(atlas.dir.string() + ": the atlas has " +
@@ -38,11 +63,12 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
                             std::to_string(atlas_sulci) +
                             "; this does not look like a brain T1 (check the image, or --iso)");
   }
-  StageTimer timer(o.segment.surface.quiet);
-  const auto& pm = r.patient.surface.hierarchy.levels;
+  AtlasTransfer r;
+  StageTimer timer(true);
+  const auto& pm = p.surface.hierarchy.levels;
   matching::AtlasMapOptions recipe;
   recipe.alignment = o.alignment;
-  recipe.alignment.threads = o.segment.surface.threads;
+  recipe.alignment.threads = threads;
   recipe.match = o.match;
   recipe.deformation = o.deformation;
   recipe.sulcus_pairs = o.sulcus_pairs;
@@ -60,46 +86,116 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
       timing = true;
     });
   } catch (const matching::AlignmentFailedError& e) {
-    throw InvalidInputError(patient.string() + ": " + e.what() +
-                            "; check the image's orientation header and that it is a whole brain (--force "
+    throw InvalidInputError(patient.string() + ": " + e.what() + " (atlas " + atlas.dir.string() +
+                            "); check the image's orientation header and that it is a whole brain (--force "
                             "goes on anyway)");
   }
   timer.end();
   r.alignment_agreement = mapped.agreement;
-  if (mapped.agreement < kMinAlignmentAgreement) {
-    const std::string problem = "the global alignment onto the atlas looks failed (" +
-                                std::to_string(static_cast<int>(std::lround(100 * mapped.agreement))) +
+  r.alignment = std::move(mapped.alignment);
+  r.levels = std::move(mapped.levels);
+  r.map = std::move(mapped.map);
+  timer.begin("vote");
+  transfer::SurfaceTransferOptions surface = o.surface;
+  surface.threads = threads;
+  if (whole_ribbon) surface.neighbours = o.surface.parcellation_neighbours;
+  const auto patient_concave = matching::concave_flags(ps.levels[0].curvature);
+  const auto atlas_concave = matching::concave_flags(atlas.segmentation.levels[0].curvature);
+  r.votes = transfer::surface_label_votes(pm[0].mesh, patient_concave, r.map, atlas.meshes[0], atlas_concave,
+                                          atlas.vertex_labels, surface);
+  timer.end();
+  r.stage_seconds = timer.stages();
+  return r;
+}
+
+// Everything after the patient's segmentation: each atlas's map and vote, then the labels.
+void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const std::vector<const Atlas*>& atlases,
+                        const TransferOptions& o, TransferResult* result) {
+  TransferResult& r = *result;
+  check_compatible(atlases);
+  StageTimer timer(o.segment.surface.quiet);
+  const int threads = o.segment.surface.threads;
+  const std::size_t count = atlases.size();
+  // A parcellation of the whole cortex paints the whole ribbon; an atlas that labels only
+  // some of it (coverage below one half) also decides how far its labels reach, and keeps
+  // the narrow vote that does not erode thin labels.
+  r.gated = false;
+  for (const Atlas* a : atlases) r.gated = r.gated || a->ribbon_coverage < 0.5;
+  r.atlases.resize(count);
+  timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");
+  if (count == 1) {
+    r.atlases[0] = map_one_atlas(patient, r.patient, *atlases[0], o, threads, !r.gated);
+  } else {
+    std::vector<std::function<void()>> jobs;
+    for (std::size_t k = 0; k < count; ++k)
+      jobs.emplace_back([&, k] { r.atlases[k] = map_one_atlas(patient, r.patient, *atlases[k], o, 1, !r.gated); });
+    run_jobs(jobs, threads);
+  }
+  timer.end();
+  for (std::size_t k = 0; k < count; ++k) {
+    if (r.atlases[k].alignment_agreement >= kMinAlignmentAgreement) continue;
+    const std::string problem = "the global alignment onto the atlas " + atlases[k]->dir.string() +
+                                " looks failed (" +
+                                std::to_string(static_cast<int>(std::lround(100 * r.atlases[k].alignment_agreement))) +
                                 " % of the surface carried onto the atlas's); the labels are unreliable";
     r.patient.surface.warnings.push_back(problem);
     if (!o.segment.surface.quiet)
       std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", patient.c_str(), problem.c_str());
   }
-  r.alignment = std::move(mapped.alignment);
-  r.levels = std::move(mapped.levels);
-  r.map = std::move(mapped.map);
-  timer.begin("transfer");
-  // A parcellation of the whole cortex paints the whole ribbon; an atlas that labels only
-  // some of it (coverage below one half) also decides how far its labels reach, and keeps
-  // the narrow vote that does not erode thin labels.
-  r.gated = atlas.ribbon_coverage < 0.5;
-  transfer::SurfaceTransferOptions surface = o.surface;
-  surface.threads = o.segment.surface.threads;
-  if (!r.gated) surface.neighbours = o.surface.parcellation_neighbours;
-  r.vertex_labels = transfer::transfer_surface_labels(
-      pm[0].mesh, matching::concave_flags(ps.levels[0].curvature), r.map, atlas.meshes[0],
-      matching::concave_flags(atlas.segmentation.levels[0].curvature), atlas.vertex_labels, surface);
+  const auto& pm = r.patient.surface.hierarchy.levels;
+  const auto& pc = r.patient.segmentation.levels[0].curvature;
+  timer.begin("fuse");
+  std::vector<const transfer::LabelVotes*> votes;
+  for (const auto& a : r.atlases) votes.push_back(&a.votes);
+  transfer::FusionOptions fusion = o.fusion;
+  fusion.smoothing_passes = o.surface.smoothing_passes;
+  std::vector<std::vector<double>> weights;
+  if (count > 1 && fusion.method == transfer::FusionMethod::kWeighted) {
+    std::vector<std::function<void()>> jobs;
+    for (std::size_t k = 0; k < count; ++k) {
+      jobs.emplace_back([&, k] {
+        const Atlas& a = *atlases[k];
+        const auto& ac = a.segmentation.levels[0].curvature;
+        transfer::FitOptions fit = o.fit;
+        fit.threads = 1;
+        r.atlases[k].fit = transfer::local_fit({pm[0].mesh, pc.normals}, r.atlases[k].map, {a.meshes[0], ac.normals}, fit);
+      });
+    }
+    run_jobs(jobs, threads);
+    for (const auto& a : r.atlases) weights.push_back(a.fit);
+  }
+  if (count == 1) {
+    // One atlas: its own labels (the same as before fusion existed), its vote share as the confidence.
+    r.vertex_labels = transfer::smooth_vertex_labels(pm[0].mesh, r.atlases[0].votes.best, fusion.smoothing_passes);
+    const auto& v0 = r.atlases[0].votes;
+    r.vertex_confidence.assign(r.vertex_labels.size(), 0.0f);
+    for (std::size_t v = 0; v < r.vertex_labels.size(); ++v)
+      for (int i = v0.offsets[v]; i < v0.offsets[v + 1]; ++i)
+        if (v0.labels[i] == r.vertex_labels[v]) r.vertex_confidence[v] = static_cast<float>(v0.shares[i]);
+  } else {
+    auto fused = transfer::fuse_surface_labels(pm[0].mesh, votes, weights, fusion);
+    r.vertex_labels = std::move(fused.labels);
+    r.vertex_confidence = std::move(fused.confidence);
+  }
+  timer.end();
+  timer.begin("paint");
   transfer::PaintOptions paint = o.paint;
-  paint.threads = o.segment.surface.threads;
-  paint.ribbon_low =
-      0.5 * r.patient.surface.isovalue.pial;  // inside the brain; the atlas gate decides about CSF
+  paint.threads = threads;
+  paint.ribbon_low = 0.5 * r.patient.surface.isovalue.pial;  // inside the brain; the atlas gate decides about CSF
   paint.ribbon_high = r.patient.surface.isovalue.white;
-  const auto carry = [&r](const Eigen::Vector3d& x) { return r.map.apply(x); };
-  r.dseg = r.gated ? transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint, carry, &atlas.labels)
-                   : transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint);
-  transfer::paint_volume_labels(t1, paint, carry, atlas.labels, atlas.volume_labels, &r.dseg);
+  std::vector<transfer::AtlasView> views;
+  for (std::size_t k = 0; k < count; ++k) {
+    const auto* map = &r.atlases[k].map;
+    views.push_back({[map](const Eigen::Vector3d& x) { return map->apply(x); }, &atlases[k]->labels});
+  }
+  r.dseg = transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint,
+                                  r.gated ? views : std::vector<transfer::AtlasView>{}, &r.vertex_confidence,
+                                  &r.confidence);
+  const std::set<int>& volume_labels = atlases[0]->volume_labels;
+  transfer::paint_volume_labels(t1, paint, views, volume_labels, &r.dseg, &r.confidence);
   if (o.segment.pictures) {
     std::map<int, std::array<std::uint8_t, 3>> colour;
-    for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
+    for (const auto& e : atlases[0]->lut) colour[e.index] = e.rgb;
     r.label_slices = volume::render_label_slices(t1, r.dseg, [&colour](int l) {
       const auto it = colour.find(l);
       return it == colour.end() ? std::array<std::uint8_t, 3>{255, 255, 255} : it->second;
@@ -107,38 +203,76 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   }
   timer.end();
   r.stage_seconds = timer.stages();
+  if (count == 1) {  // one atlas: its own stages in place of "map"
+    auto stages = r.atlases[0].stage_seconds;
+    for (const auto& st : r.stage_seconds)
+      if (st.first != "map") stages.push_back(st);
+    r.stage_seconds = std::move(stages);
+  }
 }
 
 }  // namespace
 
-TransferResult run_transfer(const fs::path& patient, const Atlas& atlas, const TransferOptions& o) {
+TransferResult run_transfer(const fs::path& patient, const std::vector<const Atlas*>& atlases,
+                            const TransferOptions& o) {
+  if (atlases.empty()) throw InvalidInputError("transfer: no atlas given");
   TransferResult r;
   volume::Volume t1;  // the patient image as read, for the ribbon painting
   r.patient = run_segment(patient, o.segment, &t1);
-  match_and_transfer(patient, t1, atlas, o, &r);
+  match_and_transfer(patient, t1, atlases, o, &r);
   return r;
 }
 
-TransferResult run_transfer(const fs::path& patient, const fs::path& atlas_dir, const TransferOptions& o,
-                            Atlas* atlas) {
-  read_atlas_manifest(atlas_dir);  // a wrong atlas fails before any work
+TransferResult run_transfer(const fs::path& patient, const std::vector<fs::path>& atlas_dirs,
+                            const TransferOptions& o, std::vector<Atlas>* atlases) {
+  if (atlas_dirs.empty()) throw InvalidInputError("transfer: no atlas given");
+  for (const auto& d : atlas_dirs) read_atlas_manifest(d);  // a wrong atlas fails before any work
   TransferResult r;
   volume::Volume t1;
+  atlases->clear();
+  const auto load_all = [&atlas_dirs] {
+    std::vector<Atlas> loaded;
+    for (const auto& d : atlas_dirs) loaded.push_back(load_atlas(d));
+    return loaded;
+  };
   if (worker_count(o.segment.surface.threads) < 2) {
-    *atlas = load_atlas(atlas_dir);
+    *atlases = load_all();
     r.patient = run_segment(patient, o.segment, &t1);
   } else {
-    auto loading = std::async(std::launch::async, [&atlas_dir] { return load_atlas(atlas_dir); });
+    auto loading = std::async(std::launch::async, load_all);
     try {
       r.patient = run_segment(patient, o.segment, &t1);
     } catch (...) {
       loading.wait();
       throw;
     }
-    *atlas = loading.get();
+    *atlases = loading.get();
   }
-  match_and_transfer(patient, t1, *atlas, o, &r);
+  std::vector<const Atlas*> view;
+  for (const auto& a : *atlases) view.push_back(&a);
+  match_and_transfer(patient, t1, view, o, &r);
   return r;
+}
+
+std::vector<fs::path> read_atlas_list(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InvalidInputError(file.string() + ": cannot read the atlas list; give a text file, one atlas folder a line");
+  std::vector<fs::path> dirs;
+  std::string line;
+  bool first = true;
+  while (std::getline(in, line)) {
+    if (first && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // a UTF-8 byte-order mark
+    first = false;
+    while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.pop_back();
+    std::size_t b = 0;
+    while (b < line.size() && (line[b] == ' ' || line[b] == '\t')) ++b;
+    line = line.substr(b);
+    if (line.empty() || line[0] == '#') continue;
+    fs::path d(line);
+    dirs.push_back(d.is_relative() ? file.parent_path() / d : d);
+  }
+  if (dirs.empty()) throw InvalidInputError(file.string() + ": the atlas list names no atlas folder; one folder a line");
+  return dirs;
 }
 
 }  // namespace brainmatch::pipeline

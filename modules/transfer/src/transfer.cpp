@@ -89,6 +89,70 @@ std::vector<int> smooth_vertex_labels(const mesh::TriangleMesh& mesh, std::vecto
   return labels;
 }
 
+LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vector<int>& patient_concave,
+                               const matching::DeformationGraph& map, const mesh::TriangleMesh& atlas,
+                               const std::vector<int>& atlas_concave, const std::vector<int>& atlas_labels,
+                               const SurfaceTransferOptions& o) {
+  if (patient_concave.size() != patient.vertices.size() || atlas_concave.size() != atlas.vertices.size() ||
+      atlas_labels.size() != atlas.vertices.size()) {
+    throw InvalidInputError("label transfer: per-vertex arrays do not match their surfaces");
+  }
+  const matching::NearestPoints tree(atlas.vertices);
+  const std::size_t n = patient.vertices.size();
+  LabelVotes out;
+  out.best.assign(n, 0);
+  // Each vertex's vote depends on that vertex alone: chunks of vertices on the threads, each
+  // writing its own rows (gathered in chunk order below, so the layout does not depend on
+  // the thread count).
+  constexpr int kPieces = 32;
+  std::vector<std::vector<std::pair<int, double>>> rows(kPieces);
+  std::vector<std::vector<int>> counts(kPieces);
+  std::vector<long long> first(kPieces + 1, 0);
+  for (int c = 0; c <= kPieces; ++c) first[c] = static_cast<long long>(n) * c / kPieces;
+  run_jobs(
+      [&] {
+        std::vector<std::function<void()>> jobs;
+        for (int c = 0; c < kPieces; ++c) {
+          jobs.emplace_back([&, c] {
+            std::map<int, double> votes;
+            for (long long v = first[c]; v < first[c + 1]; ++v) {
+              const Eigen::Vector3d x = map.apply(patient.vertices[v]);
+              votes.clear();
+              for (const auto& [j, d2] : tree.nearest(x, o.neighbours)) {
+                const double w = (1.0 / (std::sqrt(d2) + 0.5)) *
+                                 (atlas_concave[j] == patient_concave[v] ? 1.0 : o.other_class_weight);
+                votes[atlas_labels[j]] += w;
+              }
+              int best = 0;
+              double weight = -1, total = 0;
+              for (const auto& [l, w] : votes) {
+                total += w;
+                if (w > weight) {
+                  best = l;
+                  weight = w;
+                }
+              }
+              out.best[v] = best;
+              counts[c].push_back(static_cast<int>(votes.size()));
+              for (const auto& [l, w] : votes) rows[c].emplace_back(l, w / total);
+            }
+          });
+        }
+        return jobs;
+      }(),
+      o.threads);
+  out.offsets.reserve(n + 1);
+  out.offsets.push_back(0);
+  for (int c = 0; c < kPieces; ++c) {
+    for (int k : counts[c]) out.offsets.push_back(out.offsets.back() + k);
+    for (const auto& [l, s] : rows[c]) {
+      out.labels.push_back(l);
+      out.shares.push_back(s);
+    }
+  }
+  return out;
+}
+
 std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
                                          const std::vector<int>& patient_concave,
                                          const matching::DeformationGraph& map,
@@ -96,40 +160,8 @@ std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
                                          const std::vector<int>& atlas_concave,
                                          const std::vector<int>& atlas_labels,
                                          const SurfaceTransferOptions& o) {
-  if (patient_concave.size() != patient.vertices.size() || atlas_concave.size() != atlas.vertices.size() ||
-      atlas_labels.size() != atlas.vertices.size()) {
-    throw InvalidInputError("label transfer: per-vertex arrays do not match their surfaces");
-  }
-  const matching::NearestPoints tree(atlas.vertices);
-  std::vector<int> out(patient.vertices.size(), 0);
-  // Each vertex's vote depends on that vertex alone: chunks of vertices on the threads,
-  // each writing only its own entries.
-  const auto vote = [&](std::size_t v0, std::size_t v1) {
-    std::map<int, double> votes;
-    for (std::size_t v = v0; v < v1; ++v) {
-      const Eigen::Vector3d x = map.apply(patient.vertices[v]);
-      votes.clear();
-      for (const auto& [j, d2] : tree.nearest(x, o.neighbours)) {
-        const double w = (1.0 / (std::sqrt(d2) + 0.5)) *
-                         (atlas_concave[j] == patient_concave[v] ? 1.0 : o.other_class_weight);
-        votes[atlas_labels[j]] += w;
-      }
-      int best = 0;
-      double weight = -1;
-      for (const auto& [l, w] : votes) {
-        if (w > weight) {
-          best = l;
-          weight = w;
-        }
-      }
-      out[v] = best;
-    }
-  };
-  run_ranges(static_cast<long long>(patient.vertices.size()), 32, o.threads,
-             [&vote](long long v0, long long v1) {
-               vote(static_cast<std::size_t>(v0), static_cast<std::size_t>(v1));
-             });
-  return smooth_vertex_labels(patient, std::move(out), o.smoothing_passes);
+  auto votes = surface_label_votes(patient, patient_concave, map, atlas, atlas_concave, atlas_labels, o);
+  return smooth_vertex_labels(patient, std::move(votes.best), o.smoothing_passes);
 }
 
 namespace {
@@ -172,15 +204,35 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
                             const std::vector<int>& vertex_labels, const PaintOptions& o,
                             const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map,
                             const volume::Volume* atlas_labels) {
+  std::vector<AtlasView> gate;
+  if (map && atlas_labels) gate.push_back({map, atlas_labels});
+  return paint_ribbon(t1, patient, vertex_labels, o, gate);
+}
+
+volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
+                            const std::vector<int>& vertex_labels, const PaintOptions& o,
+                            const std::vector<AtlasView>& gate, const std::vector<float>* vertex_confidence,
+                            volume::Volume* confidence) {
   if (vertex_labels.size() != patient.vertices.size())
     throw InvalidInputError("ribbon painting: one label per surface vertex needed");
+  if (confidence && (!vertex_confidence || vertex_confidence->size() != patient.vertices.size()))
+    throw InvalidInputError("ribbon painting: one confidence per surface vertex needed");
   volume::Volume out;
   out.geometry = t1.geometry;
   out.voxels.assign(t1.voxels.size(), 0.0f);
+  if (confidence) {
+    confidence->geometry = t1.geometry;
+    confidence->voxels.assign(t1.voxels.size(), 0.0f);
+  }
   for_each_ribbon_voxel(t1, patient, o, o.threads, [&](std::size_t q, const Eigen::Vector3d& x, int v) {
     if (vertex_labels[v] == 0) return;
-    if (map && atlas_labels && volume::labelled_fraction(*atlas_labels, map(x)) < o.gate_threshold) return;
+    if (!gate.empty()) {
+      double labelled = 0;
+      for (const auto& a : gate) labelled += volume::labelled_fraction(*a.labels, a.map(x));
+      if (labelled / static_cast<double>(gate.size()) < o.gate_threshold) return;
+    }
     out.voxels[q] = static_cast<float>(vertex_labels[v]);
+    if (confidence) confidence->voxels[q] = (*vertex_confidence)[v];
   });
   return out;
 }
@@ -189,18 +241,45 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
                          const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map,
                          const volume::Volume& atlas_labels, const std::set<int>& volume_labels,
                          volume::Volume* dseg) {
-  if (dseg->voxels.size() != t1.voxels.size())
+  paint_volume_labels(t1, o, {{map, &atlas_labels}}, volume_labels, dseg);
+}
+
+void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o, const std::vector<AtlasView>& atlases,
+                         const std::set<int>& volume_labels, volume::Volume* dseg, volume::Volume* confidence) {
+  if (dseg->voxels.size() != t1.voxels.size() || (confidence && confidence->voxels.size() != t1.voxels.size()))
     throw InvalidInputError("painting through the map: the label map and the T1 grids differ");
-  if (volume_labels.empty()) return;
+  if (volume_labels.empty() || atlases.empty()) return;
   const auto& s = t1.geometry.size;
   const auto slab = [&](int k0, int k1) {
+    std::vector<std::pair<int, int>> count;  // (label, atlases), few
     for (int k = k0; k < k1; ++k) {
       for (int j = 0; j < s[1]; ++j) {
         for (int i = 0; i < s[0]; ++i) {
           const std::size_t q = t1.index(i, j, k);
           if (!(t1.voxels[q] >= o.ribbon_low)) continue;
-          const int l = label_at(atlas_labels, map(t1.geometry.to_world(Eigen::Vector3d(i, j, k))));
-          if (l != 0 && volume_labels.count(l) != 0) dseg->voxels[q] = static_cast<float>(l);
+          const Eigen::Vector3d x = t1.geometry.to_world(Eigen::Vector3d(i, j, k));
+          count.clear();
+          for (const auto& a : atlases) {
+            const int l = label_at(*a.labels, a.map(x));
+            if (l == 0 || volume_labels.count(l) == 0) continue;
+            auto it = std::find_if(count.begin(), count.end(), [l](const auto& c) { return c.first == l; });
+            if (it == count.end()) {
+              count.emplace_back(l, 1);
+            } else {
+              ++it->second;
+            }
+          }
+          // The most frequent of the volume labels (ties: the smaller), painted when at least
+          // half of the atlases carry it here.
+          int best = 0, most = 0;
+          for (const auto& [l, c] : count)
+            if (c > most || (c == most && l < best)) {
+              best = l;
+              most = c;
+            }
+          if (best == 0 || 2 * most < static_cast<int>(atlases.size())) continue;
+          dseg->voxels[q] = static_cast<float>(best);
+          if (confidence) confidence->voxels[q] = static_cast<float>(most) / static_cast<float>(atlases.size());
         }
       }
     }

@@ -23,7 +23,9 @@ namespace brainmatch::cohort {
 //! What every subject is run with. All of it but the atlas path enters the options hash;
 //! the atlas enters through the CRC-32 of its manifest. Threads never change outputs.
 struct CohortOptions {
-  std::filesystem::path atlas;  //!< atlas folder (absolute)
+  //! Atlas folders (absolute); several are fused (`fusion`: "weighted" or "majority").
+  std::vector<std::filesystem::path> atlases;
+  std::string fusion = "weighted";
   std::string surface = "white";
   double smooth_sigma_mm = 0;  //!< 0: the 3x3x3 discrete Gaussian
   bool smooth = true;
@@ -39,7 +41,7 @@ struct Plan {
   std::filesystem::path input;  //!< the BIDS folder or TSV list
   std::vector<Subject> subjects;
   CohortOptions options;
-  std::string atlas_crc32;   //!< of the atlas manifest
+  std::string atlas_crc32;   //!< of the atlas manifest (several atlases: of their manifests' CRCs)
   std::string options_hash;  //!< CRC-32 of the canonical options, atlas CRC and version
   std::string command_line;
 };

@@ -12,6 +12,7 @@
 #include "brainmatch/matching/deformation.h"
 #include "brainmatch/matching/graph_match.h"
 #include "brainmatch/pipeline/segment_pipeline.h"
+#include "brainmatch/transfer/fusion.h"
 #include "brainmatch/transfer/transfer.h"
 
 namespace brainmatch::pipeline {
@@ -73,6 +74,9 @@ struct TransferOptions {
   bool sulcus_pairs = true;
   transfer::SurfaceTransferOptions surface;
   transfer::PaintOptions paint;  //!< ribbon bounds are set from the patient's isovalues
+  //! Several atlases: how their votes are fused (smoothing_passes comes from `surface`).
+  transfer::FusionOptions fusion;
+  transfer::FitOptions fit;  //!< the local fit weights of kWeighted fusion
 };
 
 //! Below this AtlasMap::agreement the global alignment failed: the transfer is refused (a
@@ -80,31 +84,52 @@ struct TransferOptions {
 //! 0.06-0.08 for a brain whose header turns it by 90 or 180 degrees.
 inline constexpr double kMinAlignmentAgreement = 0.12;
 
-struct TransferResult {
-  SegmentResult patient;
+//! One atlas's part of a transfer.
+struct AtlasTransfer {
   matching::AlignmentResult alignment;
   double alignment_agreement = 0;  //!< matching::AtlasMap::agreement
   std::vector<matching::GraphMatch> levels;
   matching::DeformationGraph map;
-  std::vector<int> vertex_labels;  //!< patient level 0
-  volume::Volume dseg;             //!< on the patient's grid
-  RgbImage label_slices;           //!< dseg over three slices of the T1 (when pictures are on)
-  bool gated = false;              //!< painting limited to the atlas label extent
+  transfer::LabelVotes votes;  //!< its vote on the patient's level 0
+  std::vector<double> fit;     //!< its local fit weight per patient level-0 vertex (fusion)
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
 
-TransferResult run_transfer(const std::filesystem::path& patient, const Atlas& atlas,
+struct TransferResult {
+  SegmentResult patient;
+  std::vector<AtlasTransfer> atlases;  //!< in the order given
+  std::vector<int> vertex_labels;      //!< patient level 0 (fused when several atlases)
+  std::vector<float> vertex_confidence;  //!< transfer::FusedLabels::confidence
+  volume::Volume dseg;                 //!< on the patient's grid
+  volume::Volume confidence;           //!< per voxel of dseg: the confidence of its label (0 unlabelled)
+  RgbImage label_slices;               //!< dseg over three slices of the T1 (when pictures are on)
+  bool gated = false;                  //!< painting limited to the atlas label extent
+  std::vector<std::pair<std::string, double>> stage_seconds;
+};
+
+//! The transfer onto `patient` of one or several loaded atlases (same label table and levels;
+//! InvalidInputError otherwise). Each atlas is aligned, matched and deformed on its own (one
+//! atlas per job on the threads); with several, their votes are fused per vertex
+//! (TransferOptions::fusion). The output does not depend on the thread count.
+TransferResult run_transfer(const std::filesystem::path& patient, const std::vector<const Atlas*>& atlases,
                             const TransferOptions& o);
-//! The same, the atlas loaded from `atlas_dir` into *atlas (for write_transfer_outputs) on
-//! a second thread while the patient is segmented when two or more threads are allowed. The
-//! manifest is checked first, so an atlas of another format fails before any work.
-TransferResult run_transfer(const std::filesystem::path& patient, const std::filesystem::path& atlas_dir,
-                            const TransferOptions& o, Atlas* atlas);
+//! The same, the atlases loaded from `atlas_dirs` into *atlases (for write_transfer_outputs)
+//! on a second thread while the patient is segmented when two or more threads are allowed.
+//! The manifests are checked first, so an atlas of another format fails before any work.
+TransferResult run_transfer(const std::filesystem::path& patient, const std::vector<std::filesystem::path>& atlas_dirs,
+                            const TransferOptions& o, std::vector<Atlas>* atlases);
+
+//! The atlas folders of `--atlas-list FILE`: one folder a line (blank lines and lines starting
+//! with # skipped; relative paths are relative to the list's folder). InvalidInputError naming
+//! the file when it is unreadable or empty.
+std::vector<std::filesystem::path> read_atlas_list(const std::filesystem::path& file);
 
 //! Writes everything write_segment_outputs() writes, plus labels/dseg.nii.gz, labels/dseg.tsv,
-//! label/level-0.atlas.label.gii, match/level-K.tsv, stats.tsv, qc/level-0-atlas-labels.png
-//! and transfer.json.
-void write_transfer_outputs(const std::filesystem::path& dir, const TransferResult& r, const Atlas& atlas,
-                            const TransferOptions& o, const std::string& command_line);
+//! labels/confidence.nii.gz, label/level-0.atlas.label.gii, label/level-0.confidence.shape.gii,
+//! match/level-K.tsv (several atlases: match/atlas-N/level-K.tsv), stats.tsv,
+//! qc/level-0-atlas-labels.png and transfer.json.
+void write_transfer_outputs(const std::filesystem::path& dir, const TransferResult& r,
+                            const std::vector<Atlas>& atlases, const TransferOptions& o,
+                            const std::string& command_line);
 
 }  // namespace brainmatch::pipeline

@@ -47,6 +47,20 @@ struct SurfaceTransferOptions {
   int smoothing_passes = 3;  //!< then smooth_vertex_labels() passes on the patient surface
   int threads = 1;           //!< vertices voted in parallel (0: one per core); labels do not depend on it
 };
+//! The vote of transfer_surface_labels() before its smoothing: per patient vertex v, the
+//! atlas labels that voted, ascending, with their share of the vertex's vote (summing to 1)
+//! in labels/shares[offsets[v], offsets[v + 1]), and the winner `best` (ties: the smaller).
+struct LabelVotes {
+  std::vector<int> offsets;
+  std::vector<int> labels;
+  std::vector<double> shares;
+  std::vector<int> best;
+};
+LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vector<int>& patient_concave,
+                               const matching::DeformationGraph& map, const mesh::TriangleMesh& atlas,
+                               const std::vector<int>& atlas_concave, const std::vector<int>& atlas_labels,
+                               const SurfaceTransferOptions& options = {});
+//! smooth_vertex_labels() of surface_label_votes()' winners.
 std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
                                          const std::vector<int>& patient_concave,
                                          const matching::DeformationGraph& map,
@@ -81,6 +95,20 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
                             const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map = nullptr,
                             const volume::Volume* atlas_labels = nullptr);
 
+//! One atlas as the painting sees it: its patient-to-atlas map and its label volume.
+struct AtlasView {
+  std::function<Eigen::Vector3d(const Eigen::Vector3d&)> map;
+  const volume::Volume* labels = nullptr;
+};
+//! paint_ribbon() for fused labels: with `gate` non-empty, a ribbon voxel is painted only
+//! where the mean over those atlases of the labelled indicator at map_k(x) reaches
+//! gate_threshold (one atlas: the gate above). With `confidence`, it gets the
+//! `vertex_confidence` of the vertex that painted each voxel (0 elsewhere).
+volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
+                            const std::vector<int>& vertex_labels, const PaintOptions& options,
+                            const std::vector<AtlasView>& gate, const std::vector<float>* vertex_confidence = nullptr,
+                            volume::Volume* confidence = nullptr);
+
 //! Labels that are not cortical (deep nuclei, declared by the atlas: `volume_labels`) go
 //! through the dense map, not the surface: every voxel of the patient's brain (intensity at
 //! least ribbon_low, whatever the tissue) whose image map(x) lands on an atlas voxel of one
@@ -89,6 +117,11 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options,
                          const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map,
                          const volume::Volume& atlas_labels, const std::set<int>& volume_labels,
                          volume::Volume* dseg);
+//! Several atlases: a voxel takes the volume label most of them carry there (ties: the
+//! smaller), when at least half of the atlases do; *confidence (when given) gets that share.
+void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options, const std::vector<AtlasView>& atlases,
+                         const std::set<int>& volume_labels, volume::Volume* dseg,
+                         volume::Volume* confidence = nullptr);
 
 //! The fraction of the ribbon voxels (as paint_ribbon selects them) that `labels`, on the
 //! T1's grid, labels: near 1 for a parcellation of the whole cortex (DKT, AAL), small for

@@ -1,0 +1,125 @@
+// Multi-atlas fusion of per-vertex label votes.
+#include "brainmatch/transfer/fusion.h"
+
+#include <algorithm>
+#include <utility>
+
+#include "brainmatch/core/error.h"
+#include "brainmatch/core/parallel.h"
+#include "brainmatch/matching/nearest.h"
+#include "brainmatch/mesh/adjacency.h"
+#include <cmath>
+
+namespace brainmatch::transfer {
+
+std::vector<double> local_fit(const FitSurface& p, const matching::DeformationGraph& map, const FitSurface& a,
+                              const FitOptions& o) {
+  const std::size_t n = p.mesh.vertices.size();
+  if (p.normals.size() != n || a.normals.size() != a.mesh.vertices.size())
+    throw InvalidInputError("local fit: one normal per vertex needed");
+  if (a.mesh.vertices.empty()) throw InvalidInputError("local fit: the atlas surface is empty");
+  const matching::NearestPoints tree(a.mesh.vertices);
+  std::vector<double> z(n, 0.0);
+  run_ranges(static_cast<long long>(n), 32, o.threads, [&](long long v0, long long v1) {
+    for (long long v = v0; v < v1; ++v) {
+      const Eigen::Vector3d x = map.apply(p.mesh.vertices[v]);
+      const auto [j, d2] = tree.nearest(x);
+      const Eigen::Vector3d carried = map.apply(p.mesh.vertices[v] + p.normals[v]) - x;
+      const double norm = carried.norm();
+      const double along = norm > 0 ? carried.dot(a.normals[j]) / norm : 0.0;
+      z[v] = o.normal_weight * along - o.distance_weight * std::sqrt(d2);
+    }
+  });
+  // The patch: 1-ring means, each round reading the previous one's values only.
+  const auto adj = mesh::build_adjacency(p.mesh);
+  std::vector<double> next(n);
+  for (int r = 0; r < o.patch_passes; ++r) {
+    for (std::size_t v = 0; v < n; ++v) {
+      double sum = z[v];
+      const int b = adj.begin(static_cast<int>(v)), e = adj.end(static_cast<int>(v));
+      for (int i = b; i < e; ++i) sum += z[adj.indices[i]];
+      next[v] = sum / static_cast<double>(1 + e - b);
+    }
+    std::swap(z, next);
+  }
+  for (double& w : z) w = std::exp(w);
+  return z;
+}
+
+FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient, const std::vector<const LabelVotes*>& votes,
+                                const std::vector<std::vector<double>>& weights, const FusionOptions& o) {
+  const std::size_t n = patient.vertices.size();
+  if (votes.empty()) throw InvalidInputError("label fusion: no atlas given");
+  if (!weights.empty() && weights.size() != votes.size())
+    throw InvalidInputError("label fusion: one weight array per atlas needed");
+  for (std::size_t k = 0; k < votes.size(); ++k) {
+    if (votes[k]->best.size() != n || votes[k]->offsets.size() != n + 1)
+      throw InvalidInputError("label fusion: an atlas's vote does not match the patient surface");
+    if (!weights.empty() && !weights[k].empty() && weights[k].size() != n)
+      throw InvalidInputError("label fusion: an atlas's weights do not match the patient surface");
+  }
+  const auto weight = [&weights](std::size_t k, std::size_t v) {
+    return weights.empty() || weights[k].empty() ? 1.0 : weights[k][v];
+  };
+  // The fused vote of one vertex: per label, its weighted share (kWeighted) or its count
+  // of atlas winners (kMajority, with the summed shares as the tie-break); `total` its sum.
+  const auto tally = [&](std::size_t v, std::vector<std::pair<int, double>>* f, std::vector<double>* share,
+                         double* total) {
+    f->clear();
+    share->clear();
+    *total = 0;
+    const auto add = [](std::vector<std::pair<int, double>>* to, int l, double x) {
+      auto it = std::lower_bound(to->begin(), to->end(), std::make_pair(l, -1e300));
+      if (it == to->end() || it->first != l) it = to->insert(it, {l, 0.0});
+      it->second += x;
+    };
+    if (o.method == FusionMethod::kMajority) {
+      std::vector<std::pair<int, double>> s;
+      for (std::size_t k = 0; k < votes.size(); ++k) {
+        add(f, votes[k]->best[v], 1.0);
+        for (int i = votes[k]->offsets[v]; i < votes[k]->offsets[v + 1]; ++i)
+          add(&s, votes[k]->labels[i], votes[k]->shares[i]);
+      }
+      *total = static_cast<double>(votes.size());
+      for (const auto& [l, c] : *f) {
+        const auto it = std::lower_bound(s.begin(), s.end(), std::make_pair(l, -1e300));
+        share->push_back(it != s.end() && it->first == l ? it->second : 0.0);
+      }
+    } else {
+      for (std::size_t k = 0; k < votes.size(); ++k) {
+        const double w = weight(k, v);
+        *total += w;
+        for (int i = votes[k]->offsets[v]; i < votes[k]->offsets[v + 1]; ++i)
+          add(f, votes[k]->labels[i], w * votes[k]->shares[i]);
+      }
+      share->assign(f->size(), 0.0);
+    }
+  };
+  std::vector<int> winner(n, 0);
+  std::vector<std::pair<int, double>> f;
+  std::vector<double> share;
+  double total = 0;
+  for (std::size_t v = 0; v < n; ++v) {
+    tally(v, &f, &share, &total);
+    double most = -1, tie = -1;
+    for (std::size_t i = 0; i < f.size(); ++i) {  // ascending labels: full ties keep the smaller
+      if (f[i].second > most || (f[i].second == most && share[i] > tie)) {
+        winner[v] = f[i].first;
+        most = f[i].second;
+        tie = share[i];
+      }
+    }
+  }
+  FusedLabels out;
+  out.labels = smooth_vertex_labels(patient, std::move(winner), o.smoothing_passes);
+  out.confidence.assign(n, 0.0f);
+  for (std::size_t v = 0; v < n; ++v) {
+    tally(v, &f, &share, &total);
+    const auto it = std::lower_bound(f.begin(), f.end(), std::make_pair(out.labels[v], -1e300));
+    if (it != f.end() && it->first == out.labels[v] && total > 0)
+      out.confidence[v] = static_cast<float>(std::min(1.0, it->second / total));
+  }
+  return out;
+}
+
+}  // namespace brainmatch::transfer
