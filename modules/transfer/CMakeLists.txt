@@ -4,5 +4,5 @@ brainmatch_module(transfer
   PRIVATE_DEPS brainmatch::core
   TEST_DEPS brainmatch::pipeline brainmatch::phantom)
 
-brainmatch_test(transfer_tests SOURCES tests/transfer_test.cpp
+brainmatch_test(transfer_tests SOURCES tests/transfer_test.cpp tests/fusion_test.cpp
   DEPS brainmatch::testing brainmatch::testing_phantom)

@@ -20,20 +20,26 @@ using nlohmann::json;
 
 namespace {
 
-// Atlases fused in one transfer must share their label table and levels.
+// Atlases fused in one transfer must share their label table.
+void check_same_lut(const std::vector<LutEntry>& lut, const fs::path& dir, const std::vector<LutEntry>& first_lut,
+                    const fs::path& first_dir) {
+  bool same = lut.size() == first_lut.size();
+  for (std::size_t i = 0; same && i < lut.size(); ++i)
+    same = lut[i].index == first_lut[i].index && lut[i].name == first_lut[i].name;
+  if (!same) {
+    throw InvalidInputError((dir / "lut.tsv").string() + ": its label table differs from " +
+                            (first_dir / "lut.tsv").string() +
+                            "; atlases fused in one transfer must share one label table (use atlases of one "
+                            "labelling protocol)");
+  }
+}
+
+// ... and their levels.
 void check_compatible(const std::vector<const Atlas*>& atlases) {
   const Atlas& first = *atlases.front();
   for (std::size_t k = 1; k < atlases.size(); ++k) {
     const Atlas& a = *atlases[k];
-    bool same = a.lut.size() == first.lut.size();
-    for (std::size_t i = 0; same && i < a.lut.size(); ++i)
-      same = a.lut[i].index == first.lut[i].index && a.lut[i].name == first.lut[i].name;
-    if (!same) {
-      throw InvalidInputError((a.dir / "lut.tsv").string() + ": its label table differs from " +
-                              (first.dir / "lut.tsv").string() +
-                              "; atlases fused in one transfer must share one label table (use atlases of one "
-                              "labelling protocol)");
-    }
+    check_same_lut(a.lut, a.dir, first.lut, first.dir);
     if (a.segmentation.levels.size() != first.segmentation.levels.size()) {
       throw InvalidInputError(a.dir.string() + ": the atlas has " + std::to_string(a.segmentation.levels.size()) +
                               " levels, " + first.dir.string() + " has " +
@@ -226,7 +232,17 @@ TransferResult run_transfer(const fs::path& patient, const std::vector<const Atl
 TransferResult run_transfer(const fs::path& patient, const std::vector<fs::path>& atlas_dirs,
                             const TransferOptions& o, std::vector<Atlas>* atlases) {
   if (atlas_dirs.empty()) throw InvalidInputError("transfer: no atlas given");
-  for (const auto& d : atlas_dirs) read_atlas_manifest(d);  // a wrong atlas fails before any work
+  // A wrong atlas, or atlases of different label tables, fail before any work.
+  std::vector<LutEntry> first_lut;
+  for (const auto& d : atlas_dirs) {
+    read_atlas_manifest(d);
+    const auto lut = read_lut(d / "lut.tsv");
+    if (d == atlas_dirs.front()) {
+      first_lut = lut;
+    } else {
+      check_same_lut(lut, d, first_lut, atlas_dirs.front());
+    }
+  }
   TransferResult r;
   volume::Volume t1;
   atlases->clear();
