@@ -2,7 +2,7 @@
 add_library(brainmatch_testing STATIC support/src/shapes.cpp)
 add_library(brainmatch::testing ALIAS brainmatch_testing)
 target_include_directories(brainmatch_testing PUBLIC support/include)
-target_link_libraries(brainmatch_testing PUBLIC brainmatch::volume)
+target_link_libraries(brainmatch_testing PUBLIC brainmatch::volume brainmatch::mesh)
 target_compile_definitions(brainmatch_testing PRIVATE _USE_MATH_DEFINES)
 
 # Phantom subjects (surface job + segmentation) for the matching and transfer tests.

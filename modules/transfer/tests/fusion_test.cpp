@@ -4,25 +4,13 @@
 #include <gtest/gtest.h>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/testing/shapes.h"
 
 using namespace brainmatch;
 
 namespace {
 
-// An n x n grid of unit squares, two triangles each.
-mesh::TriangleMesh grid(int n) {
-  mesh::TriangleMesh m;
-  for (int y = 0; y < n; ++y)
-    for (int x = 0; x < n; ++x) m.vertices.emplace_back(x, y, 0.0);
-  for (int y = 0; y + 1 < n; ++y) {
-    for (int x = 0; x + 1 < n; ++x) {
-      const int a = y * n + x;
-      m.faces.push_back({a, a + 1, a + n + 1});
-      m.faces.push_back({a, a + n + 1, a + n});
-    }
-  }
-  return m;
-}
+mesh::TriangleMesh grid(int n) { return shapes::grid_mesh(n); }
 
 // One atlas's vote: per vertex, `label(v)` with share `main` and (when main < 1) label 9 with
 // the rest.

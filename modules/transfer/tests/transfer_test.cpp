@@ -107,16 +107,7 @@ TEST(Transfer, PlantedSulcusLabelsReachTheDeformedPhantom) {
 // the isolated labels and leaves every vertex two or more columns from the boundary alone.
 TEST(Transfer, LabelSmoothingRemovesIsolatedLabelsAndKeepsRegions) {
   const int n = 20;
-  mesh::TriangleMesh m;
-  for (int y = 0; y < n; ++y)
-    for (int x = 0; x < n; ++x) m.vertices.emplace_back(x, y, 0.0);
-  for (int y = 0; y + 1 < n; ++y) {
-    for (int x = 0; x + 1 < n; ++x) {
-      const int a = y * n + x;
-      m.faces.push_back({a, a + 1, a + n + 1});
-      m.faces.push_back({a, a + n + 1, a + n});
-    }
-  }
+  const mesh::TriangleMesh m = brainmatch::shapes::grid_mesh(n);
   std::vector<int> labels(m.vertices.size());
   for (int v = 0; v < n * n; ++v) labels[v] = v % n < n / 2 ? 1 : 2;
   labels[5 * n + 4] = 3;

@@ -45,4 +45,18 @@ double torus_field(const Eigen::Vector3d& p, const Eigen::Vector3d& centre, cons
   return r - std::hypot(rho - R, h);
 }
 
+mesh::TriangleMesh grid_mesh(int n) {
+  mesh::TriangleMesh m;
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) m.vertices.emplace_back(x, y, 0.0);
+  for (int y = 0; y + 1 < n; ++y) {
+    for (int x = 0; x + 1 < n; ++x) {
+      const int a = y * n + x;
+      m.faces.push_back({a, a + 1, a + n + 1});
+      m.faces.push_back({a, a + n + 1, a + n});
+    }
+  }
+  return m;
+}
+
 }  // namespace brainmatch::shapes

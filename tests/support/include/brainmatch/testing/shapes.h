@@ -4,9 +4,13 @@
 #include <Eigen/Core>
 #include <functional>
 
+#include "brainmatch/mesh/triangle_mesh.h"
 #include "brainmatch/volume/volume.h"
 
 namespace brainmatch::shapes {
+
+//! An n x n grid of unit squares in the plane z = 0, two triangles each; vertex x + n y is at (x, y, 0).
+mesh::TriangleMesh grid_mesh(int n);
 
 //! A voxel grid of `size` voxels with edge lengths `spacing` (mm), rotated by `rotation`
 //! (applied to the voxel axes) and centred on `centre` (world RAS mm).
