@@ -1,5 +1,5 @@
 brainmatch_module(core
-  SOURCES src/error.cpp src/atomic_file.cpp src/png.cpp src/progress.cpp src/checksum.cpp src/parallel.cpp
+  SOURCES src/error.cpp src/atomic_file.cpp src/output_folder.cpp src/png.cpp src/progress.cpp src/checksum.cpp src/parallel.cpp
   PRIVATE_DEPS ZLIB::ZLIB Threads::Threads)
 target_compile_definitions(brainmatch_core PRIVATE BRAINMATCH_VERSION="${PROJECT_VERSION}")
 

@@ -15,13 +15,18 @@ Command add_brainmask(CLI::App& app, const std::string& command_line) {
   return {cmd, [a, command_line] {
             pipeline::SurfaceOptions o = a->options();
             o.validate();
-            pipeline::check_output_folder(a->out);
-            const auto r = pipeline::run_brain_mask(a->image, o);
-            pipeline::write_brain_mask_job(a->out, r, o, command_line);
+            std::string decision;
+            double ml = 0;
+            write_as_unit(a->out, a->inputs(), [&](const std::filesystem::path& dir) {
+              const auto r = pipeline::run_brain_mask(a->image, o);
+              pipeline::write_brain_mask_job(dir, r, o, command_line);
+              decision = r.brain.decision;
+              ml = r.brain.brain_ml;
+            });
             std::fprintf(stderr,
                          "[brainmatch] brainmask: %s, %.0f ml; wrote %s/mask/brainmask.nii.gz, "
                          "mask/brain.nii.gz, qc/brainmask.png and run.json\n",
-                         r.brain.decision.c_str(), r.brain.brain_ml, a->out.c_str());
+                         decision.c_str(), ml, a->out.c_str());
             return 0;
           }};
 }

@@ -5,6 +5,7 @@
 #include <cstdlib>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/output_folder.h"
 
 namespace brainmatch::app {
 
@@ -26,18 +27,26 @@ double parse_number(const std::string& item, const std::string& option, const st
 CLI::Option* add_number_list(CLI::App* cmd, const std::string& name, std::vector<double>* out,
                              const std::string& help, const std::string& example) {
   // The items are converted here (not by CLI11) so that a bad one is the project's one-line error.
+  // The list is split here, not by CLI11's delimiter, which drops empty items ("100,,50").
   return cmd
-      ->add_option_function<std::vector<std::string>>(
+      ->add_option_function<std::string>(
           name,
-          [out, name, example](const std::vector<std::string>& items) {
+          [out, name, example](const std::string& list) {
             out->clear();
-            if (items.size() == 1 && items[0].empty()) return;  // "": the default
-            for (const auto& item : items) out->push_back(parse_number(item, name, example));
+            if (list.empty()) return;  // "": the default
+            std::size_t begin = 0;
+            while (true) {
+              const std::size_t comma = list.find(',', begin);
+              const std::string item = list.substr(begin, comma == std::string::npos ? std::string::npos : comma - begin);
+              if (item.empty())
+                throw InvalidInputError(name + ": an empty item in '" + list + "' (expected e.g. " + example + ")");
+              out->push_back(parse_number(item, name, example));
+              if (comma == std::string::npos) break;
+              begin = comma + 1;
+            }
           },
           help)
-      ->type_name("LIST")
-      ->delimiter(',')
-      ->allow_extra_args(false);
+      ->type_name("LIST");
 }
 
 CLI::Option* add_levels(CLI::App* cmd, std::vector<double>* out) {
@@ -57,6 +66,49 @@ void apply_levels(const std::vector<double>& percentages, hierarchy::HierarchyOp
   for (double p : percentages) h->fractions.push_back(p / 100.0);
 }
 
+namespace {
+
+// Whether `dir` holds the output of an earlier brainmatch run (which a new run may replace).
+bool is_brainmatch_output(const std::filesystem::path& dir) {
+  for (const char* marker : {"run.json", "similarity.json", "isovalues.tsv", "sulci.json", "manifest.json"})
+    if (std::filesystem::exists(dir / marker)) return true;
+  return false;
+}
+
+// Whether `inner` is `outer` or lies inside it (both made absolute and normal).
+bool is_within(const std::filesystem::path& inner, const std::filesystem::path& outer) {
+  const auto a = std::filesystem::weakly_canonical(std::filesystem::absolute(inner));
+  const auto b = std::filesystem::weakly_canonical(std::filesystem::absolute(outer));
+  auto i = a.begin(), j = b.begin();
+  for (; j != b.end() && !j->empty(); ++i, ++j)
+    if (i == a.end() || *i != *j) return false;
+  return true;
+}
+
+}  // namespace
+
+int write_as_unit(const std::string& out, const std::vector<std::filesystem::path>& inputs,
+                  const std::function<void(const std::filesystem::path&)>& write) {
+  namespace fs = std::filesystem;
+  if (out.empty()) throw InvalidInputError("-o: empty output folder name; give a folder");
+  pipeline::check_output_folder(out);
+  std::error_code ec;
+  for (const auto& in : inputs) {
+    if (in.empty()) continue;
+    if (is_within(out, in) || is_within(in, out))
+      throw InvalidInputError(out + ": the output folder " +
+                              std::string(is_within(out, in) ? "is or lies inside the input " : "holds the input ") +
+                              in.string() + "; choose another -o");
+  }
+  if (fs::is_directory(out, ec) && !fs::is_empty(out, ec) && !is_brainmatch_output(out))
+    throw InvalidInputError(out + ": the folder exists and holds files that are not a brainmatch output; "
+                            "choose a new or empty folder for -o (brainmatch replaces its -o as a whole)");
+  OutputFolder folder(out);
+  write(folder.path());
+  folder.commit();
+  return 0;
+}
+
 std::filesystem::path default_atlas_dir() {
   if (const char* env = std::getenv("BRAINMATCH_ATLAS")) return env;
   // build/bin/brainmatch -> build/atlas/colin27-aal (scripts/setup builds it there).
@@ -64,6 +116,12 @@ std::filesystem::path default_atlas_dir() {
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   return ec ? std::filesystem::path("build/atlas/colin27-aal")
             : exe.parent_path().parent_path() / "atlas" / "colin27-aal";
+}
+
+std::vector<std::filesystem::path> ImageArgs::inputs() const {
+  std::vector<std::filesystem::path> in{image};
+  if (!brain_mask.empty()) in.emplace_back(brain_mask);
+  return in;
 }
 
 void ImageArgs::add(CLI::App* cmd) {

@@ -32,6 +32,13 @@ void apply_levels(const std::vector<double>& percentages, hierarchy::HierarchyOp
 //! scripts/setup builds beside the executable.
 std::filesystem::path default_atlas_dir();
 
+//! Runs `write` on a fresh temporary sibling of `out` and then puts it at `out` as a unit
+//! (OutputFolder): a failure leaves an earlier `out` as it was. Refused before any work, one
+//! line: an empty or unusable `out`, one that is or lies inside an input (or holds one), and
+//! an existing folder with files that are not a brainmatch output (it would be replaced).
+int write_as_unit(const std::string& out, const std::vector<std::filesystem::path>& inputs,
+                  const std::function<void(const std::filesystem::path&)>& write);
+
 // Options shared by every command that reads an image.
 struct ImageArgs {
   std::string image;
@@ -50,6 +57,8 @@ struct ImageArgs {
 
   void add(CLI::App* cmd);
   pipeline::SurfaceOptions options() const;
+  //! The files and folders the command reads (the image, --brain-mask), which -o must not touch.
+  std::vector<std::filesystem::path> inputs() const;
 };
 
 // One function per command file; `command_line` is recorded in the outputs.

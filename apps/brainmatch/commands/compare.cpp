@@ -25,9 +25,11 @@ Command add_compare(CLI::App& app, const std::string& command_line) {
             o.segment.pictures = false;
             o.segment.surface.quiet = true;
             apply_levels(a->levels, &o.segment.surface.hierarchy);
-            pipeline::check_output_folder(a->out);
-            const auto r = pipeline::run_compare(a->a, a->b, o);
-            pipeline::write_compare_outputs(a->out, r, command_line);
+            pipeline::CompareResult r;
+            write_as_unit(a->out, {a->a, a->b}, [&](const std::filesystem::path& dir) {
+              r = pipeline::run_compare(a->a, a->b, o);
+              pipeline::write_compare_outputs(dir, r, command_line);
+            });
             const auto& coarse = r.similarity.back();
             std::fprintf(stderr,
                          "[brainmatch] compare: coarsest level %d/%d sulci, %d matched (%.0f %%), mean "

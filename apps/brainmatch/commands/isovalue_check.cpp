@@ -27,7 +27,7 @@ Command add_isovalue_check(CLI::App& app) {
             pipeline::SurfaceOptions o = a->image.options();
             o.validate();
             const std::string& out = a->image.out;
-            pipeline::check_output_folder(out);
+            return write_as_unit(out, a->image.inputs(), [&](const std::filesystem::path& dir) {
             const auto job = pipeline::run_brain_mask(a->image.image, o);
             const volume::Volume& original = job.image;
             const volume::Volume smoothed = volume::smooth(original, o.smooth);
@@ -38,7 +38,7 @@ Command add_isovalue_check(CLI::App& app) {
             for (double v : values) {
               char name[64];
               std::snprintf(name, sizeof(name), "iso-%g.png", v);
-              write_png(fs::path(out) / name, volume::render_isovalue_check(smoothed, v));
+              write_png(dir / name, volume::render_isovalue_check(smoothed, v));
               std::string note;
               if (v == choice.white) note = "automatic white (grey/white)";
               if (v == choice.pial) note = "automatic pial (CSF/grey)";
@@ -46,8 +46,8 @@ Command add_isovalue_check(CLI::App& app) {
               std::fprintf(stderr, "[brainmatch] %s/%s: isovalue %g %s\n", out.c_str(), name, v,
                            note.c_str());
             }
-            write_file_atomically(fs::path(out) / "isovalues.tsv", table);
-            return 0;
+            write_file_atomically(dir / "isovalues.tsv", table);
+            });
           }};
 }
 

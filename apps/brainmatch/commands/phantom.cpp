@@ -42,13 +42,16 @@ Command add_phantom(CLI::App& app) {
               o.spacing = Eigen::Vector3d(v[0], v[1], v[2]);
             }
             o.validate();
-            pipeline::check_output_folder(a->out);
-            const auto p = phantom::make_phantom(o);
-            phantom::write_phantom(a->out, p, o);
+            std::size_t sulci = 0;
+            write_as_unit(a->out, {}, [&](const std::filesystem::path& dir) {
+              const auto p = phantom::make_phantom(o);
+              phantom::write_phantom(dir, p, o);
+              sulci = p.sulci.size();
+            });
             std::fprintf(stderr,
                          "[brainmatch] phantom with %zu planted sulci written to %s/ (t1.nii.gz, "
                          "labels.nii.gz, sulci.json, deformation.json)\n",
-                         p.sulci.size(), a->out.c_str());
+                         sulci, a->out.c_str());
             return 0;
           }};
 }

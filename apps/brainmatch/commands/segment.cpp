@@ -63,8 +63,9 @@ Command add_segment(CLI::App& app, const std::string& command_line) {
             apply_levels(a->levels, &o.surface.hierarchy);
             o.validate();
             const std::string& out = a->image.out;
-            pipeline::check_output_folder(out);
-            pipeline::run_and_write_segment(a->image.image, out, o, command_line);
+            write_as_unit(out, a->image.inputs(), [&](const std::filesystem::path& dir) {
+              pipeline::run_and_write_segment(a->image.image, dir, o, command_line);
+            });
             std::fprintf(stderr,
                          "[brainmatch] wrote surfaces, labels, curvature, graphs and pictures to %s/ (see "
                          "run.json)\n",

@@ -29,11 +29,14 @@ Command add_surface(CLI::App& app, const std::string& command_line) {
             apply_levels(a->levels, &o.hierarchy);
             o.validate();
             const std::string& out = a->image.out;
-            pipeline::check_output_folder(out);
-            const auto result = pipeline::run_surface(a->image.image, o);
-            pipeline::write_surface_outputs(out, result, o, command_line);
-            std::fprintf(stderr, "[brainmatch] wrote %zu surface levels to %s/surf/ and %s/run.json\n",
-                         result.hierarchy.levels.size(), out.c_str(), out.c_str());
+            std::size_t levels = 0;
+            write_as_unit(out, a->image.inputs(), [&](const std::filesystem::path& dir) {
+              const auto result = pipeline::run_surface(a->image.image, o);
+              pipeline::write_surface_outputs(dir, result, o, command_line);
+              levels = result.hierarchy.levels.size();
+            });
+            std::fprintf(stderr, "[brainmatch] wrote %zu surface levels to %s/surf/ and %s/run.json\n", levels,
+                         out.c_str(), out.c_str());
             return 0;
           }};
 }

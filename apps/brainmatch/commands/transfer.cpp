@@ -54,7 +54,6 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
             o.segment.pictures = !a->no_pictures;
             o.segment.validate();
             const std::string& out = a->image.out;
-            pipeline::check_output_folder(out);
             o.fusion.method =
                 a->fusion == "majority" ? transfer::FusionMethod::kMajority : transfer::FusionMethod::kWeighted;
             std::vector<std::filesystem::path> dirs(a->atlases.begin(), a->atlases.end());
@@ -62,15 +61,21 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
               for (const auto& d : pipeline::read_atlas_list(a->atlas_list)) dirs.push_back(d);
             }
             if (dirs.empty()) dirs.push_back(default_atlas_dir());
-            std::vector<pipeline::Atlas> atlases;
-            const auto r = pipeline::run_transfer(a->image.image, dirs, o, &atlases);
-            pipeline::write_transfer_outputs(out, r, atlases, o, command_line);
+            std::vector<std::filesystem::path> inputs = a->image.inputs();
+            inputs.insert(inputs.end(), dirs.begin(), dirs.end());
+            std::size_t matched = 0, sulci = 0;
+            write_as_unit(out, inputs, [&](const std::filesystem::path& dir) {
+              std::vector<pipeline::Atlas> atlases;
+              const auto r = pipeline::run_transfer(a->image.image, dirs, o, &atlases);
+              pipeline::write_transfer_outputs(dir, r, atlases, o, command_line);
+              matched = r.atlases[0].levels.back().matches.size();
+              sulci = r.patient.segmentation.levels.back().nodes.size();
+            });
             std::fprintf(stderr,
                          "[brainmatch] transfer: %zu of %zu coarse patient sulci matched; labels in "
                          "%s/labels/dseg.nii.gz (+ dseg.tsv), surface labels in "
                          "%s/label/level-0.atlas.label.gii, stats.tsv, qc/\n",
-                         r.atlases[0].levels.back().matches.size(), r.patient.segmentation.levels.back().nodes.size(),
-                         out.c_str(), out.c_str());
+                         matched, sulci, out.c_str(), out.c_str());
             return 0;
           }};
 }

@@ -12,6 +12,7 @@
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/checksum.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/output_folder.h"
 #include "brainmatch/core/progress.h"
 #include "brainmatch/pipeline/transfer_pipeline.h"
 #include "status_file.h"
@@ -70,21 +71,6 @@ json file_list(const fs::path& dir) {
   return out;
 }
 
-// Puts the finished folder `tmp` at `final` in one step (exchanging it with an older one,
-// which is then removed), so a reader sees either the old or the new result, never a mix.
-void install(const fs::path& tmp, const fs::path& final) {
-  fs::create_directories(final.parent_path());
-  std::error_code ec;
-  if (fs::exists(final, ec)) {
-    if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, final.c_str(), RENAME_EXCHANGE) != 0)
-      throw IoError(final.string() + ": cannot replace the previous result (" + std::strerror(errno) + ")");
-    fs::remove_all(tmp, ec);
-    return;
-  }
-  if (std::rename(tmp.c_str(), final.c_str()) != 0)
-    throw IoError(final.string() + ": cannot move the result into place (" + std::strerror(errno) + ")");
-}
-
 }  // namespace
 
 int run_task(const fs::path& out, std::size_t index, int threads, bool force) {
@@ -131,7 +117,7 @@ int run_task(const fs::path& out, std::size_t index, int threads, bool force) {
   status["peak_rss_bytes"] = peak_rss_bytes();
   status["files"] = file_list(tmp);
   write_file_atomically(tmp / kStatusFile, status.dump(2) + "\n");
-  install(tmp, plan.out / s.folder);
+  install_folder(tmp, plan.out / s.folder);
   std::fprintf(stderr, "[cohort] %s: %s in %.1f s, peak %.0f MB\n", s.id.c_str(), ok ? "complete" : "failed",
                clock.seconds(), static_cast<double>(peak_rss_bytes()) / 1e6);
   return ok ? 0 : 1;
