@@ -22,6 +22,9 @@ add_test(NAME cli.bad_input
 add_test(NAME cli.segment_end_to_end
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/segment_end_to_end.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+add_test(NAME cli.segment_threads
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/segment_threads.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 add_test(NAME cli.compare_end_to_end
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/compare_end_to_end.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})

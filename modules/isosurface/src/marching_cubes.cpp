@@ -2,10 +2,11 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <cstdint>
-#include <thread>
+#include <functional>
 #include <vector>
+
+#include "brainmatch/core/parallel.h"
 
 namespace brainmatch::isosurface {
 
@@ -273,18 +274,13 @@ mesh::TriangleMesh marching_cubes(const volume::Volume& volume, double iso, int 
   table();  // build the table before the threads start
   const int chunks = (nz - 1 + kSlabsPerChunk - 1) / kSlabsPerChunk;
   std::vector<Chunk> parts(static_cast<std::size_t>(chunks));
-  std::atomic<int> next{0};
-  auto work = [&]() {
-    for (int c = next++; c < chunks; c = next++) {
+  std::vector<std::function<void()>> jobs;
+  for (int c = 0; c < chunks; ++c) {
+    jobs.emplace_back([&, c] {
       extract_chunk(volume, iso, c * kSlabsPerChunk, std::min(nz - 1, (c + 1) * kSlabsPerChunk), parts[c]);
-    }
-  };
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::min(threads, chunks);
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+    });
+  }
+  run_jobs(jobs, threads);
 
   // Stitch: a chunk's first-plane vertices are the previous chunk's last-plane vertices.
   std::size_t nv = 0, nf = 0;

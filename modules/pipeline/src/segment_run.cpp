@@ -1,15 +1,9 @@
 // The segment job's runs: run_segment() and run_and_write_segment(), which overlaps the
 // per-level work (curvature, encoded files, rasterisations) with building the hierarchy.
-#include <chrono>
-#include <condition_variable>
 #include <exception>
-#include <functional>
 #include <future>
-#include <limits>
-#include <map>
 #include <memory>
 #include <mutex>
-#include <thread>
 #include <utility>
 
 #include "brainmatch/core/parallel.h"
@@ -58,98 +52,6 @@ SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& option
   return r;
 }
 
-namespace {
-
-// One background thread that runs submitted jobs, the lowest priority value first, then in
-// submission order. The owner's thread helps rather than wait: help_until() runs the queued
-// jobs of the most urgent priorities while a result it needs is not ready, and close() runs
-// what is left alongside the background thread, then rethrows the first error. Every job
-// writes only its own slots, so which thread runs it does not change a byte.
-class Background {
- public:
-  Background() : thread_([this] { loop(); }) {}
-  Background(const Background&) = delete;
-  Background& operator=(const Background&) = delete;
-  ~Background() {
-    try {
-      close();
-    } catch (...) {  // reported by close() when the owner calls it; here only joined
-    }
-  }
-  void submit(int priority, std::function<void()> job) {
-    {
-      const std::lock_guard<std::mutex> lock(mutex_);
-      queue_.emplace(std::make_pair(priority, next_++), std::move(job));
-    }
-    wake_.notify_one();
-  }
-  //! Runs queued jobs of priority <= `max_priority` on this thread until `result` is ready;
-  //! when none is queued, the job `result` waits for is running on the background thread.
-  void help_until(const std::shared_future<void>& result, int max_priority) {
-    while (result.wait_for(std::chrono::seconds(0)) != std::future_status::ready) {
-      std::function<void()> job = take(max_priority);
-      if (!job) {
-        result.wait();
-        return;
-      }
-      run(job);
-    }
-  }
-  void close() {
-    while (std::function<void()> job = take(std::numeric_limits<int>::max())) run(job);
-    {
-      const std::lock_guard<std::mutex> lock(mutex_);
-      closed_ = true;
-    }
-    wake_.notify_one();
-    if (thread_.joinable()) thread_.join();
-    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
-  }
-
- private:
-  // The first queued job of priority <= max_priority, removed from the queue; empty if none.
-  std::function<void()> take(int max_priority) {
-    const std::lock_guard<std::mutex> lock(mutex_);
-    if (queue_.empty() || queue_.begin()->first.first > max_priority) return {};
-    return pop_first();
-  }
-  // The first queued job, removed from the queue (mutex_ held, queue not empty).
-  std::function<void()> pop_first() {
-    std::function<void()> job = std::move(queue_.begin()->second);
-    queue_.erase(queue_.begin());
-    return job;
-  }
-  void run(const std::function<void()>& job) {
-    try {
-      job();  // every job runs, also after an error: a job may own a promise
-    } catch (...) {
-      const std::lock_guard<std::mutex> lock(mutex_);
-      if (!error_) error_ = std::current_exception();
-    }
-  }
-  void loop() {
-    for (;;) {
-      std::function<void()> job;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        wake_.wait(lock, [this] { return closed_ || !queue_.empty(); });
-        if (queue_.empty()) return;
-        job = pop_first();
-      }
-      run(job);
-    }
-  }
-  std::mutex mutex_;
-  std::condition_variable wake_;
-  std::map<std::pair<int, long>, std::function<void()>> queue_;
-  long next_ = 0;
-  bool closed_ = false;
-  std::exception_ptr error_;  // under mutex_ while jobs run; read after the join
-  std::thread thread_;        // last: starts once the members above exist
-};
-
-}  // namespace
-
 SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
                                     const SegmentJobOptions& options, const std::string& command_line) {
   options.validate();
@@ -167,7 +69,7 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
   // nothing it reads can go away under it, and writes only its own slots.
   const std::size_t levels = options.surface.hierarchy.fractions.size();
   // Filled by the jobs, read after the background is closed. Jobs may run on both threads
-  // (Background::close), so the map is guarded; each job fills only its own raster slot.
+  // (JobQueue::close), so the map is guarded; each job fills only its own raster slot.
   EncodedFiles encoded;
   std::mutex encoded_mutex;
   LevelRasters rasters(levels);
@@ -181,7 +83,7 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
   curvature_done.reserve(levels);
   for (auto& p : ready) curvature_done.push_back(p.get_future().share());
   const bool pictures = options.pictures;
-  Background background;
+  JobQueue background(1);
   const auto on_level = [&](std::size_t k, const hierarchy::HierarchyLevel& built) {
     const auto level = std::make_shared<const hierarchy::HierarchyLevel>(built);
     const auto c = std::make_shared<curvature::Curvature>();
@@ -196,7 +98,7 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
       }
     });
     background.submit(1, [&, k, level, c] {
-      // Its curvature may still be computed on the main thread (Background::help_until).
+      // Its curvature may still be computed on the main thread (JobQueue::help_until).
       curvature_done[k].get();
       store(surface_level_path(dir, k),
             mesh::encode_gifti(surface_level_gifti(level->mesh, level->fraction, k, image)));
