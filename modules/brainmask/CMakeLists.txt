@@ -1,5 +1,5 @@
 brainmatch_module(brainmask
-  SOURCES src/brainmask.cpp src/morphology.cpp src/itk_steps.cpp
+  SOURCES src/brainmask.cpp src/head.cpp src/morphology.cpp src/itk_steps.cpp
   PUBLIC_DEPS brainmatch::volume
   PRIVATE_DEPS brainmatch::core ${ITK_LIBRARIES}
   TEST_DEPS brainmatch::phantom)
