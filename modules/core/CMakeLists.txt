@@ -1,8 +1,8 @@
 brainmatch_module(core
-  SOURCES src/error.cpp src/atomic_file.cpp src/png.cpp src/progress.cpp src/checksum.cpp src/parallel.cpp
+  SOURCES src/error.cpp src/atomic_file.cpp src/png.cpp src/progress.cpp src/checksum.cpp src/parallel.cpp src/colour.cpp
   PUBLIC_DEPS Threads::Threads
   PRIVATE_DEPS ZLIB::ZLIB)
 target_compile_definitions(brainmatch_core PRIVATE BRAINMATCH_VERSION="${PROJECT_VERSION}")
 
-brainmatch_test(core_tests SOURCES tests/atomic_file_test.cpp tests/png_test.cpp tests/parallel_test.cpp
+brainmatch_test(core_tests SOURCES tests/atomic_file_test.cpp tests/png_test.cpp tests/parallel_test.cpp tests/colour_test.cpp
   DEPS ZLIB::ZLIB)

@@ -5,7 +5,7 @@
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
-#include "brainmatch/volume/slice_check.h"
+#include "brainmatch/render/slices.h"
 #include "common.h"
 
 namespace brainmatch::app {
@@ -38,7 +38,7 @@ Command add_isovalue_check(CLI::App& app) {
             for (double v : values) {
               char name[64];
               std::snprintf(name, sizeof(name), "iso-%g.png", v);
-              write_png(fs::path(out) / name, volume::render_isovalue_check(smoothed, v));
+              write_png(fs::path(out) / name, render::render_isovalue_check(smoothed, v));
               std::string note;
               if (v == choice.white) note = "automatic white (grey/white)";
               if (v == choice.pial) note = "automatic pial (CSF/grey)";

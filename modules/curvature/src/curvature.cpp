@@ -20,7 +20,7 @@ std::string class_name(SurfaceClass c) {
   return "unknown";
 }
 
-std::array<std::uint8_t, 3> class_colour(SurfaceClass c) {
+Rgb class_colour(SurfaceClass c) {
   switch (c) {
     case SurfaceClass::kConvexHyperbolic:
       return {0, 170, 0};  // green

@@ -17,9 +17,9 @@ using nlohmann::json;
 
 namespace {
 
-std::string hex_colour(const std::array<std::uint8_t, 3>& c) {
+std::string hex_colour(const Rgb& c) {
   char s[8];
-  std::snprintf(s, sizeof s, "#%02x%02x%02x", c[0], c[1], c[2]);
+  std::snprintf(s, sizeof s, "#%02x%02x%02x", c.r, c.g, c.b);
   return s;
 }
 
@@ -42,7 +42,7 @@ mesh::GiftiFile label_gifti(const std::vector<int>& labels, const std::vector<Lu
   f.labels.push_back({0, "unknown", {0, 0, 0, 0}});
   for (const auto& e : lut) {
     if (e.index == 0) continue;
-    f.labels.push_back({e.index, e.name, {e.rgb[0] / 255.0f, e.rgb[1] / 255.0f, e.rgb[2] / 255.0f, 1.0f}});
+    f.labels.push_back({e.index, e.name, {e.rgb.r / 255.0f, e.rgb.g / 255.0f, e.rgb.b / 255.0f, 1.0f}});
   }
   f.arrays.push_back(int_array(labels, "NIFTI_INTENT_LABEL", name));
   return f;
@@ -99,8 +99,7 @@ std::vector<LutEntry> read_lut(const fs::path& path) {
                               cols[index_col] + "' is not an integer");
     }
     e.name = cols[name_col];
-    const auto c = render::label_colour(e.index);
-    e.rgb = {c.r, c.g, c.b};
+    e.rgb = label_colour(e.index);
     if (tsv && colour_col >= 0 && colour_col < static_cast<int>(cols.size()) &&
         cols[colour_col].size() == 7 && cols[colour_col][0] == '#') {
       const unsigned long v = std::stoul(cols[colour_col].substr(1), nullptr, 16);

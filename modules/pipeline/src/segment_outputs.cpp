@@ -31,20 +31,17 @@ void write_region_labels(const fs::path& path, const std::vector<int>& region, i
   f.metadata["generated_by"] = "brainmatch " + version();
   f.labels.push_back({0, "none", {0.8f, 0.8f, 0.8f, 0.0f}});
   for (int i = 1; i <= count; ++i) {
-    const auto c = render::label_colour(i);
+    const auto c = label_colour(i);
     f.labels.push_back({i, prefix + "-" + std::to_string(i), rgba(c.r, c.g, c.b)});
   }
   f.arrays.push_back(int_array(region, "NIFTI_INTENT_LABEL", name));
   mesh::write_gifti(path, f);
 }
 
-std::vector<render::Rgb> class_colours(const curvature::Curvature& c) {
-  std::vector<render::Rgb> out;
+std::vector<Rgb> class_colours(const curvature::Curvature& c) {
+  std::vector<Rgb> out;
   out.reserve(c.classes.size());
-  for (auto cls : c.classes) {
-    const auto col = curvature::class_colour(cls);
-    out.push_back({col[0], col[1], col[2]});
-  }
+  for (auto cls : c.classes) out.push_back(curvature::class_colour(cls));
   return out;
 }
 
@@ -70,9 +67,9 @@ void write_pictures(const fs::path& dir, std::size_t k, const mesh::TriangleMesh
                     const render::Rasterisation* raster) {
   const render::RenderOptions o = picture_options(m);
   // Sulci coloured by id on grey, gyri in a light tone; the graph on top.
-  std::vector<render::Rgb> colours(static_cast<std::size_t>(m.vertex_count()));
+  std::vector<Rgb> colours(static_cast<std::size_t>(m.vertex_count()));
   for (int v = 0; v < m.vertex_count(); ++v) {
-    colours[v] = seg.sulcus[v] > 0 ? render::label_colour(seg.sulcus[v]) : render::Rgb{225, 225, 225};
+    colours[v] = seg.sulcus[v] > 0 ? label_colour(seg.sulcus[v]) : Rgb{225, 225, 225};
   }
   // Nodes are drawn at the sulcus vertex nearest to the centroid (the centroid of a fold
   // lies inside the brain), so the surface hides the nodes of the far side.
@@ -163,7 +160,7 @@ mesh::GiftiFile classes_gifti(const curvature::Curvature& curvature) {
   for (int c = 1; c <= 4; ++c) {
     const auto cls = static_cast<curvature::SurfaceClass>(c);
     const auto col = curvature::class_colour(cls);
-    classes.labels.push_back({c, curvature::class_name(cls), rgba(col[0], col[1], col[2])});
+    classes.labels.push_back({c, curvature::class_name(cls), rgba(col.r, col.g, col.b)});
   }
   std::vector<int> class_ids;
   class_ids.reserve(curvature.classes.size());

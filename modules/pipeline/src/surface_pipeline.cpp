@@ -10,8 +10,8 @@
 #include "brainmatch/core/progress.h"
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/mesh/gifti.h"
+#include "brainmatch/render/slices.h"
 #include "brainmatch/volume/pad.h"
-#include "brainmatch/volume/slice_check.h"
 #include "run_json.h"
 
 namespace brainmatch::pipeline {
@@ -26,7 +26,7 @@ std::string front_end(volume::Volume& image, const SurfaceOptions& options, brai
                       std::string* picture) {
   volume::Volume as_read;
   *brain = brainmask::prepare_brain(image, options.brainmask, options.threads, &as_read);
-  *picture = encode_png(volume::render_contour_check(as_read, brainmask::mask_volume(brain->mask), 0.5, 2));
+  *picture = encode_png(render::render_contour_check(as_read, brainmask::mask_volume(brain->mask), 0.5, 2));
   char ml[32];
   std::snprintf(ml, sizeof ml, "%.0f ml", brain->brain_ml);
   return brain->decision + ", " + ml + "; " + brain->evidence.reason +

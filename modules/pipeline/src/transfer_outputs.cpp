@@ -48,11 +48,11 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   }
   write_file_atomically(dir / "stats.tsv", stats.str());
   if (o.segment.pictures) {
-    std::map<int, render::Rgb> colour;
-    for (const auto& e : atlas.lut) colour[e.index] = {e.rgb[0], e.rgb[1], e.rgb[2]};
-    std::vector<render::Rgb> colours;
+    std::map<int, Rgb> colour;
+    for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
+    std::vector<Rgb> colours;
     for (int l : r.vertex_labels)
-      colours.push_back(l == 0 || !colour.count(l) ? render::Rgb{200, 200, 200} : colour[l]);
+      colours.push_back(l == 0 || !colour.count(l) ? Rgb{200, 200, 200} : colour[l]);
     render::RenderOptions ro;
     ro.width = 640;
     ro.height = 520;

@@ -9,7 +9,7 @@
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/core/progress.h"
 #include "brainmatch/matching/atlas_map.h"
-#include "brainmatch/volume/slice_check.h"
+#include "brainmatch/render/slices.h"
 
 namespace brainmatch::pipeline {
 
@@ -98,11 +98,11 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
                    : transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint);
   transfer::paint_volume_labels(t1, paint, carry, atlas.labels, atlas.volume_labels, &r.dseg);
   if (o.segment.pictures) {
-    std::map<int, std::array<std::uint8_t, 3>> colour;
+    std::map<int, Rgb> colour;
     for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
-    r.label_slices = volume::render_label_slices(t1, r.dseg, [&colour](int l) {
+    r.label_slices = render::render_label_slices(t1, r.dseg, [&colour](int l) {
       const auto it = colour.find(l);
-      return it == colour.end() ? std::array<std::uint8_t, 3>{255, 255, 255} : it->second;
+      return it == colour.end() ? Rgb{255, 255, 255} : it->second;
     });
   }
   timer.end();

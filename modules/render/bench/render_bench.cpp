@@ -49,9 +49,9 @@ int main(int argc, char** argv) {
       argc > 1 ? brainmatch::mesh::gifti_to_surface(brainmatch::mesh::read_gifti(argv[1]), argv[1])
                : bumpy_ellipsoid(448, 894);
   const int repeats = argc > 2 ? std::atoi(argv[2]) : 5;
-  std::vector<brainmatch::render::Rgb> colours;
+  std::vector<brainmatch::Rgb> colours;
   for (const auto& v : mesh.vertices)
-    colours.push_back(brainmatch::render::label_colour(1 + static_cast<int>(std::abs(v.y()) / 10)));
+    colours.push_back(brainmatch::label_colour(1 + static_cast<int>(std::abs(v.y()) / 10)));
   brainmatch::render::GraphOverlay graph;
   for (int i = 0; i < 40; ++i)
     graph.nodes.push_back(mesh.vertices[static_cast<std::size_t>(i) * mesh.vertices.size() / 40]);

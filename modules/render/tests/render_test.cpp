@@ -4,98 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
-#include <map>
-#include <utility>
 
 #include "brainmatch/core/error.h"
+#include "render_test_util.h"
 
 namespace brainmatch::render {
 namespace {
 
-const double kPi = std::acos(-1.0);
-
-// Icosahedron subdivided `levels` times, projected to a sphere; faces CCW seen from outside.
-mesh::TriangleMesh icosphere(int levels, double radius) {
-  const double t = (1 + std::sqrt(5.0)) / 2;
-  mesh::TriangleMesh m;
-  m.vertices = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
-                {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
-  m.faces = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-             {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-             {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    const auto midpoint = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      const auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      m.vertices.push_back(0.5 * (m.vertices[a] + m.vertices[b]));
-      return mid[key] = m.vertex_count() - 1;
-    };
-    std::vector<std::array<int, 3>> faces;
-    for (const auto& f : m.faces) {
-      const int ab = midpoint(f[0], f[1]), bc = midpoint(f[1], f[2]), ca = midpoint(f[2], f[0]);
-      faces.push_back({f[0], ab, ca});
-      faces.push_back({f[1], bc, ab});
-      faces.push_back({f[2], ca, bc});
-      faces.push_back({ab, bc, ca});
-    }
-    m.faces = std::move(faces);
-  }
-  for (auto& v : m.vertices) v = radius * v.normalized();
-  return m;
-}
-
-// Torus around the z axis, CCW seen from outside.
-mesh::TriangleMesh torus(double big_r, double small_r, int nu, int nv, const Eigen::Vector3d& centre) {
-  mesh::TriangleMesh m;
-  for (int i = 0; i < nu; ++i) {
-    const double u = 2 * kPi * i / nu;
-    for (int j = 0; j < nv; ++j) {
-      const double v = 2 * kPi * j / nv;
-      const double rr = big_r + small_r * std::cos(v);
-      m.vertices.push_back(centre +
-                           Eigen::Vector3d(rr * std::cos(u), rr * std::sin(u), small_r * std::sin(v)));
-    }
-  }
-  const auto id = [&](int i, int j) { return ((i + nu) % nu) * nv + (j + nv) % nv; };
-  for (int i = 0; i < nu; ++i) {
-    for (int j = 0; j < nv; ++j) {
-      m.faces.push_back({id(i, j), id(i + 1, j), id(i + 1, j + 1)});
-      m.faces.push_back({id(i, j), id(i + 1, j + 1), id(i, j + 1)});
-    }
-  }
-  return m;
-}
-
-Rgb pixel(const RgbImage& im, int x, int y) {
-  const std::size_t i = (static_cast<std::size_t>(y) * im.width + x) * 3;
-  return {im.pixels[i], im.pixels[i + 1], im.pixels[i + 2]};
-}
-
-Rgb pixel_at(const RgbImage& im, const Eigen::Vector2d& p) {
-  return pixel(im, static_cast<int>(std::floor(p.x())), static_cast<int>(std::floor(p.y())));
-}
-
-int count_not(const RgbImage& im, Rgb bg) {
-  int n = 0;
-  for (int y = 0; y < im.height; ++y) {
-    for (int x = 0; x < im.width; ++x) n += pixel(im, x, y) != bg;
-  }
-  return n;
-}
-
-int brightness(Rgb c) { return c.r + c.g + c.b; }
-
-const std::vector<View> kAllViews = {View::kLeft,   View::kRight, View::kTop,
-                                     View::kBottom, View::kFront, View::kBack};
-
-std::vector<Rgb> colour_by(const mesh::TriangleMesh& m, Rgb (*f)(const Eigen::Vector3d&)) {
-  std::vector<Rgb> c;
-  for (const auto& v : m.vertices) c.push_back(f(v));
-  return c;
-}
+using namespace test;
 
 Rgb red_left_blue_right(const Eigen::Vector3d& p) { return p.x() < 0 ? Rgb{255, 0, 0} : Rgb{0, 0, 255}; }
 
@@ -473,90 +389,6 @@ TEST(RenderSurface, FlatShadingPaintsEachFaceTheMajorityVertexColour) {
   }
 }
 
-TEST(RenderValidate, RejectsNonPositiveWidth) {
-  RenderOptions o;
-  o.width = 0;
-  EXPECT_THROW(o.validate(), InvalidInputError);
-  o.width = -5;
-  EXPECT_THROW(render_view(icosphere(1, 1.0), {}, View::kLeft, o), InvalidInputError);
-}
-
-TEST(RenderValidate, RejectsNonPositiveHeight) {
-  RenderOptions o;
-  o.height = 0;
-  EXPECT_THROW(o.validate(), InvalidInputError);
-}
-
-TEST(RenderValidate, RejectsSupersampleOutsideOneToEight) {
-  RenderOptions o;
-  o.supersample = 0;
-  EXPECT_THROW(o.validate(), InvalidInputError);
-  o.supersample = 9;
-  EXPECT_THROW(o.validate(), InvalidInputError);
-}
-
-TEST(RenderValidate, RejectsAmbientOutsideZeroToOne) {
-  RenderOptions o;
-  o.ambient = 1.5;
-  EXPECT_THROW(o.validate(), InvalidInputError);
-  o.ambient = std::nan("");
-  EXPECT_THROW(o.validate(), InvalidInputError);
-}
-
-TEST(RenderValidate, RejectsNegativeSizesAndOpacityAboveOne) {
-  RenderOptions o;
-  o.edge_width_px = -1;
-  EXPECT_THROW(o.validate(), InvalidInputError);
-  o = {};
-  o.node_radius_px = -1;
-  EXPECT_THROW(o.validate(), InvalidInputError);
-  o = {};
-  o.occlusion_tolerance_mm = -1;
-  EXPECT_THROW(o.validate(), InvalidInputError);
-  o = {};
-  o.occluded_graph_opacity = 1.5;
-  EXPECT_THROW(o.validate(), InvalidInputError);
-  o = {};
-  o.margin_fraction = 0.5;
-  EXPECT_THROW(o.validate(), InvalidInputError);
-}
-
-TEST(RenderValidate, RejectsVertexColourCountMismatch) {
-  const auto sphere = icosphere(1, 1.0);
-  EXPECT_THROW(render_view(sphere, {Rgb{1, 2, 3}}, View::kLeft), InvalidInputError);
-}
-
-TEST(RenderValidate, RejectsFaceIndexOutOfRange) {
-  auto sphere = icosphere(1, 1.0);
-  sphere.faces.push_back({0, 1, sphere.vertex_count()});
-  EXPECT_THROW(render_view(sphere, {}, View::kLeft), InvalidInputError);
-}
-
-TEST(RenderValidate, RejectsNonFiniteVertex) {
-  auto sphere = icosphere(1, 1.0);
-  sphere.vertices[3].x() = std::nan("");
-  EXPECT_THROW(render_view(sphere, {}, View::kLeft), InvalidInputError);
-}
-
-TEST(RenderValidate, RejectsGraphEdgeOutOfRange) {
-  GraphOverlay g;
-  g.nodes = {{0, 0, 0}};
-  g.edges = {{0, 1}};
-  EXPECT_THROW(g.validate(), InvalidInputError);
-  EXPECT_THROW(render_view(icosphere(1, 1.0), {}, View::kLeft, {}, &g), InvalidInputError);
-}
-
-TEST(RenderValidate, RejectsGraphNodeColourCountMismatch) {
-  GraphOverlay g;
-  g.nodes = {{0, 0, 0}, {1, 0, 0}};
-  g.node_colours = {Rgb{1, 2, 3}};
-  EXPECT_THROW(g.validate(), InvalidInputError);
-}
-
-TEST(RenderValidate, RejectsEmptyViewList) {
-  EXPECT_THROW(render_views(icosphere(1, 1.0), {}, {}), InvalidInputError);
-}
-
 TEST(RenderEdgeCases, EmptyMeshGivesTheBackground) {
   RenderOptions o;
   o.width = 40;
@@ -565,38 +397,6 @@ TEST(RenderEdgeCases, EmptyMeshGivesTheBackground) {
   EXPECT_EQ(im.width, 40);
   EXPECT_EQ(count_not(im, o.background), 0);
 }
-
-TEST(LabelColour, ZeroIsLightGreyAndIdsAreStable) {
-  const Rgb zero = label_colour(0);
-  EXPECT_EQ(zero.r, zero.g);
-  EXPECT_EQ(zero.g, zero.b);
-  EXPECT_GT(zero.r, 180);
-  EXPECT_EQ(label_colour(17), label_colour(17));
-  EXPECT_EQ(label_colour(1), label_colour(129));  // cycles after 128
-}
-
-TEST(LabelColour, FirstSixtyLabelsAreWellSeparatedAndNotGrey) {
-  const auto dist = [](Rgb a, Rgb b) {
-    return std::sqrt(std::pow(a.r - b.r, 2) + std::pow(a.g - b.g, 2) + std::pow(a.b - b.b, 2));
-  };
-  double closest = 1e9;
-  for (int a = 1; a <= 60; ++a) {
-    const Rgb ca = label_colour(a);
-    EXPECT_GE(std::max({ca.r, ca.g, ca.b}) - std::min({ca.r, ca.g, ca.b}), 60) << a;
-    EXPECT_GT(dist(ca, label_colour(0)), 60) << a;
-    for (int b = 1; b < a; ++b) closest = std::min(closest, dist(ca, label_colour(b)));
-  }
-  EXPECT_GT(closest, 40);
-}
-
-TEST(Lerp, HitsEndpointsAndRoundsTheMiddle) {
-  const Rgb a{0, 100, 255}, b{255, 100, 0};
-  EXPECT_EQ(lerp(a, b, 0), a);
-  EXPECT_EQ(lerp(a, b, 1), b);
-  EXPECT_EQ(lerp(a, b, 2), b);
-  EXPECT_EQ(lerp(a, b, 0.5), (Rgb{128, 100, 128}));
-}
-
 TEST(Hstack, PlacesPicturesSideBySideAndPadsShortOnesWhite) {
   RgbImage a(2, 3), b(4, 1);
   std::fill(b.pixels.begin(), b.pixels.end(), std::uint8_t{7});

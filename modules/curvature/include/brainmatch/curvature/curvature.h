@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "brainmatch/core/colour.h"
 #include "brainmatch/mesh/triangle_mesh.h"
 
 namespace brainmatch::curvature {
@@ -19,8 +20,8 @@ enum class SurfaceClass : std::uint8_t {
 
 //! Name of a class as written in GIFTI label tables ("convex-hyperbolic", ...).
 std::string class_name(SurfaceClass c);
-//! Table 1 colour of a class (RGB, 0-255).
-std::array<std::uint8_t, 3> class_colour(SurfaceClass c);
+//! Table 1 colour of a class.
+Rgb class_colour(SurfaceClass c);
 inline bool is_concave(SurfaceClass c) {
   return c == SurfaceClass::kConcaveHyperbolic || c == SurfaceClass::kConcaveElliptic;
 }

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "brainmatch/core/colour.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/matching/alignment.h"
 #include "brainmatch/matching/deformation.h"
@@ -22,7 +23,7 @@ constexpr int kAtlasFormatVersion = 1;
 struct LutEntry {
   int index = 0;
   std::string name;
-  std::array<std::uint8_t, 3> rgb{0, 0, 0};
+  Rgb rgb{0, 0, 0};
 };
 
 //! Reads a TSV look-up table with columns `index` and `name` (and optionally `color` as

@@ -1,34 +1,18 @@
 #pragma once
 //! \file Deterministic headless software rasteriser for quality-control pictures of a surface
 //! coloured per vertex, with a graph (nodes and edges, e.g. the sulcus topology graph) drawn
-//! over it, like Fig. 13 and Fig. 15 of Vivodtzev et al. 2003.
+//! over it, like Fig. 13 and Fig. 15 of Vivodtzev et al. 2003. Colours are core's `Rgb`, labels
+//! without a colour of their own `label_colour()` (core/colour.h).
 #include <Eigen/Core>
-#include <cstdint>
 #include <memory>
 #include <utility>
 #include <vector>
 
+#include "brainmatch/core/colour.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/mesh/triangle_mesh.h"
 
 namespace brainmatch::render {
-
-//! An 8-bit RGB colour.
-struct Rgb {
-  std::uint8_t r = 0;
-  std::uint8_t g = 0;
-  std::uint8_t b = 0;
-  friend bool operator==(const Rgb& a, const Rgb& c) { return a.r == c.r && a.g == c.g && a.b == c.b; }
-  friend bool operator!=(const Rgb& a, const Rgb& c) { return !(a == c); }
-};
-
-//! Linear blend a + t (b - a), t clamped to [0, 1], each channel rounded to nearest.
-Rgb lerp(Rgb a, Rgb b, double t);
-
-//! Deterministic categorical palette: label 0 is light grey (unlabelled), negative labels
-//! mid grey, labels 1..128 get 128 well-separated colours (greedy max-min colour distance, away
-//! from white, black and grey), larger labels repeat them cyclically. Same id, same colour.
-Rgb label_colour(int label);
 
 //! Where the camera sits, in world RAS. Orthographic; every view keeps a right-handed frame.
 enum class View {

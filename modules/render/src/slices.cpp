@@ -1,4 +1,6 @@
-#include "brainmatch/volume/slice_check.h"
+// Quality-control slices through the brain centre: the isovalue check, a contour over an
+// image, a label map over an image.
+#include "brainmatch/render/slices.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +9,11 @@
 
 #include "brainmatch/volume/resample.h"
 
-namespace brainmatch::volume {
+namespace brainmatch::render {
+
+using volume::interpolate_voxel;
+using volume::Volume;
+using volume::VolumeGeometry;
 
 namespace {
 
@@ -165,8 +171,7 @@ RgbImage render_contour_check(const Volume& volume, const Volume& field, double 
 }
 
 RgbImage render_label_slices(const Volume& image, const Volume& labels,
-                             const std::function<std::array<std::uint8_t, 3>(int)>& colour_of, int zoom,
-                             double opacity) {
+                             const std::function<Rgb(int)>& colour_of, int zoom, double opacity) {
   const auto& g = image.geometry;
   int centre[3];  // of the labelled voxels
   centre_of(
@@ -185,8 +190,9 @@ RgbImage render_label_slices(const Volume& image, const Volume& labels,
                                                              static_cast<int>(std::lround(ijk[2])))));
         std::array<double, 3> rgb{grey, grey, grey};
         if (l != 0) {
-          const auto c = colour_of(l);
-          for (int a = 0; a < 3; ++a) rgb[a] = (1 - opacity) * grey + opacity * c[a];
+          const Rgb c = colour_of(l);
+          const std::uint8_t channel[3] = {c.r, c.g, c.b};
+          for (int a = 0; a < 3; ++a) rgb[a] = (1 - opacity) * grey + opacity * channel[a];
         }
         img.set(view.x0 + px, py, static_cast<std::uint8_t>(std::lround(rgb[0])),
                 static_cast<std::uint8_t>(std::lround(rgb[1])),
@@ -197,4 +203,4 @@ RgbImage render_label_slices(const Volume& image, const Volume& labels,
   return img;
 }
 
-}  // namespace brainmatch::volume
+}  // namespace brainmatch::render
