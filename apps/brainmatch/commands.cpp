@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/version.h"
 #include "commands/common.h"
 
 namespace brainmatch::app {

@@ -73,7 +73,7 @@ Command add_cohort(CLI::App& app, const std::string& command_line) {
                   "cohort needs INPUT (a BIDS folder or a TSV list) and -o OUT, or --collect OUT");
             cohort::CohortOptions o;
             o.atlas = a->atlas.empty() ? default_atlas_dir() : fs::path(a->atlas);
-            o.surface = a->surface;
+            o.surface = volume::surface_kind_from_name(a->surface);
             o.smooth = !a->no_smooth;
             o.smooth_sigma_mm = a->smooth_sigma;
             o.pictures = !a->no_pictures;

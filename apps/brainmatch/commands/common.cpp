@@ -99,7 +99,7 @@ pipeline::SurfaceOptions ImageArgs::options() const {
   o.read.max_memory_gb = max_memory_gb;
   o.smooth.enabled = !no_smooth;
   o.smooth.sigma_mm = smooth_sigma;
-  o.isovalue.surface = surface == "pial" ? volume::SurfaceKind::kPial : volume::SurfaceKind::kWhite;
+  o.isovalue.surface = volume::surface_kind_from_name(surface);
   o.threads = threads;
   o.brainmask.skull_strip = skull_strip == "yes"  ? brainmask::SkullStrip::kYes
                             : skull_strip == "no" ? brainmask::SkullStrip::kNo

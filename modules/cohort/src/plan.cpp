@@ -8,6 +8,7 @@
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/checksum.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/version.h"
 #include "status_file.h"
 #include "task_options.h"
 
@@ -19,7 +20,7 @@ using nlohmann::json;
 namespace {
 
 json options_json(const CohortOptions& o) {
-  return {{"surface", o.surface},
+  return {{"surface", volume::surface_kind_name(o.surface)},
           {"smooth", o.smooth},
           {"smooth_sigma_mm", o.smooth_sigma_mm},
           {"pictures", o.pictures},
@@ -133,7 +134,11 @@ Plan read_plan(const fs::path& out) {
     p.atlas_crc32 = j.at("atlas_manifest_crc32");
     p.options_hash = j.at("options_hash");
     const json& o = j.at("options");
-    p.options.surface = o.at("surface");
+    const std::string surface = o.at("surface");
+    if (surface != "white" && surface != "pial")
+      throw InvalidInputError(path.string() + ": options.surface '" + surface +
+                              "' is neither white nor pial; rerun the cohort");
+    p.options.surface = volume::surface_kind_from_name(surface);
     p.options.smooth = o.at("smooth");
     p.options.smooth_sigma_mm = o.at("smooth_sigma_mm");
     p.options.pictures = o.at("pictures");

@@ -13,6 +13,7 @@
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/progress.h"
+#include "brainmatch/core/version.h"
 #include "engine_support.h"
 
 namespace brainmatch::cohort {

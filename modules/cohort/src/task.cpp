@@ -13,6 +13,7 @@
 #include "brainmatch/core/checksum.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/progress.h"
+#include "brainmatch/core/version.h"
 #include "brainmatch/pipeline/transfer_pipeline.h"
 #include "status_file.h"
 #include "task_options.h"
@@ -27,7 +28,7 @@ pipeline::TransferOptions transfer_options(const CohortOptions& c, int threads) 
   auto& s = o.segment.surface;
   s.smooth.enabled = c.smooth;
   s.smooth.sigma_mm = c.smooth_sigma_mm;
-  s.isovalue.surface = c.surface == "pial" ? volume::SurfaceKind::kPial : volume::SurfaceKind::kWhite;
+  s.isovalue.surface = c.surface;
   s.threads = threads;
   s.brainmask.skull_strip = c.skull_strip == "yes"  ? brainmask::SkullStrip::kYes
                             : c.skull_strip == "no" ? brainmask::SkullStrip::kNo

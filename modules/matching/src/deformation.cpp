@@ -220,6 +220,14 @@ std::vector<Eigen::Vector3d> spaced_sample(const std::vector<Eigen::Vector3d>& p
   return nodes;
 }
 
+// The classes as keys of KeyedTrees (0 convex, 1 concave).
+std::vector<int> class_keys(const std::vector<PointClass>& cls) {
+  std::vector<int> keys;
+  keys.reserve(cls.size());
+  for (const PointClass c : cls) keys.push_back(static_cast<int>(c));
+  return keys;
+}
+
 }  // namespace
 
 std::vector<int> concave_flags(const curvature::Curvature& c) {
@@ -230,7 +238,11 @@ std::vector<int> concave_flags(const curvature::Curvature& c) {
 }
 
 ClassedPoints classed_points(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
-  return {m.vertices, c.normals, concave_flags(c), {}};
+  std::vector<PointClass> cls;
+  cls.reserve(c.classes.size());
+  for (auto k : c.classes)
+    cls.push_back(curvature::is_concave(k) ? PointClass::kConcave : PointClass::kConvex);
+  return {m.vertices, c.normals, std::move(cls), {}};
 }
 
 void assign_sulcus_groups(const std::vector<int>& patient_sulcus, const std::vector<int>& atlas_sulcus,
@@ -242,11 +254,11 @@ void assign_sulcus_groups(const std::vector<int>& patient_sulcus, const std::vec
   moving->group.assign(moving->points.size(), -1);
   for (std::size_t v = 0; v < moving->points.size(); ++v) {
     const auto it = to_atlas.find(patient_sulcus[v]);
-    if (moving->cls[v] && it != to_atlas.end()) moving->group[v] = it->second;
+    if (moving->cls[v] == PointClass::kConcave && it != to_atlas.end()) moving->group[v] = it->second;
   }
   fixed->group.assign(fixed->points.size(), -1);
   for (std::size_t v = 0; v < fixed->points.size(); ++v)
-    if (fixed->cls[v] && atlas_sulcus[v] > 0) fixed->group[v] = atlas_sulcus[v];
+    if (fixed->cls[v] == PointClass::kConcave && atlas_sulcus[v] > 0) fixed->group[v] = atlas_sulcus[v];
 }
 
 DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoints& fixed,
@@ -276,7 +288,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     }
   }
   // The fixed points by class and by group, and the pairing rule shared by both directions.
-  const KeyedTrees fixed_by_class(fixed.points, fixed.cls);
+  const KeyedTrees fixed_by_class(fixed.points, class_keys(fixed.cls));
   const bool grouped = !moving.group.empty() && !fixed.group.empty();
   const KeyedTrees fixed_by_group(fixed.points, grouped ? fixed.group : std::vector<int>{});
   const double max2 = o.max_pair_mm * o.max_pair_mm;
@@ -355,7 +367,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     for (std::size_t s = 0; s < sampled.size(); ++s) {
       const std::size_t i = sampled[s];
       const int f = partner(fixed_by_group, fixed_by_class, grouped ? moving.group[i] : -1,
-                            moving.cls[i] ? 1 : 0, image[s]);
+                            static_cast<int>(moving.cls[i]), image[s]);
       if (f < 0) continue;
       add_carried(problem, y[i], sample_influence[s], fixed.points[f], fixed.normals[f], true,
                   o.dense_weight);
@@ -365,7 +377,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
       // Reverse pairs: from strided fixed points to the moving samples' current images.
       std::vector<int> sample_cls(sampled.size()), sample_group(grouped ? sampled.size() : 0);
       for (std::size_t s = 0; s < sampled.size(); ++s) {
-        sample_cls[s] = moving.cls[sampled[s]] ? 1 : 0;
+        sample_cls[s] = static_cast<int>(moving.cls[sampled[s]]);
         if (grouped) sample_group[s] = moving.group[sampled[s]];
       }
       const KeyedTrees images_by_class(image, sample_cls), images_by_group(image, sample_group);
@@ -373,7 +385,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
           std::max<std::size_t>(1, fixed.points.size() / static_cast<std::size_t>(o.samples));
       for (std::size_t f = 0; f < fixed.points.size(); f += fixed_stride) {
         const int m = partner(images_by_group, images_by_class, grouped ? fixed.group[f] : -1,
-                              fixed.cls[f] ? 1 : 0, fixed.points[f]);
+                              static_cast<int>(fixed.cls[f]), fixed.points[f]);
         if (m < 0) continue;
         add_carried(problem, y[sampled[m]], sample_influence[m], fixed.points[f], fixed.normals[f], true,
                     o.reverse_weight);

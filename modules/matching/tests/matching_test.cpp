@@ -293,7 +293,7 @@ matching::ClassedPoints two_spheres(double dx, bool groups) {
       const Eigen::Vector3d n(r * std::cos(phi), r * std::sin(phi), z);
       p.points.push_back(c + 3.0 * n);
       p.normals.push_back(n);
-      p.cls.push_back(1);
+      p.cls.push_back(matching::PointClass::kConcave);
       if (groups) p.group.push_back(s + 1);
     }
   }
@@ -328,9 +328,11 @@ TEST(Deformation, SulcusGroupsPairPointsWithTheirMatchedCounterparts) {
 TEST(Deformation, SulcusGroupsComeFromTheMatchedSulci) {
   matching::ClassedPoints moving, fixed;
   moving.points.assign(5, Eigen::Vector3d::Zero());
-  moving.cls = {1, 1, 0, 1, 1};
+  using matching::PointClass;
+  const PointClass cc = PointClass::kConcave, cv = PointClass::kConvex;
+  moving.cls = {cc, cc, cv, cc, cc};
   fixed.points.assign(4, Eigen::Vector3d::Zero());
-  fixed.cls = {1, 0, 1, 1};
+  fixed.cls = {cc, cv, cc, cc};
   matching::GraphMatch match;
   match.matches = {{1, 7, 0, 0}, {3, 2, 0, 0}};  // patient sulcus 2 stays unmatched
   matching::assign_sulcus_groups({1, 2, 1, 3, 0}, {7, 7, 2, 0}, match, &moving, &fixed);

@@ -4,6 +4,7 @@
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/version.h"
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/volume/io.h"
 #include "detail.h"

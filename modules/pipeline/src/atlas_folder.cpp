@@ -6,6 +6,7 @@
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/checksum.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/version.h"
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/volume/io.h"
 

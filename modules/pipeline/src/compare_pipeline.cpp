@@ -7,6 +7,7 @@
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/version.h"
 #include "brainmatch/volume/io.h"
 
 namespace brainmatch::pipeline {

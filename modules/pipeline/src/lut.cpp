@@ -7,6 +7,7 @@
 
 #include "atlas_files.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/version.h"
 #include "brainmatch/render/render.h"
 #include "gifti_arrays.h"
 

@@ -9,6 +9,7 @@
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
+#include "brainmatch/core/version.h"
 #include "brainmatch/segmentation/graph.h"
 #include "gifti_arrays.h"
 #include "run_json.h"

@@ -8,6 +8,7 @@
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
+#include "brainmatch/core/version.h"
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/render/slices.h"
@@ -251,7 +252,7 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                   {"smooth_sigma_mm", o.smooth.sigma_mm},
                   {"smooth_kernel", o.smooth.sigma_mm == 0 ? "3x3x3 discrete Gaussian, variance 1 voxel^2"
                                                            : "discrete Gaussian in mm"},
-                  {"surface", o.isovalue.surface == volume::SurfaceKind::kWhite ? "white" : "pial"},
+                  {"surface", volume::surface_kind_name(o.isovalue.surface)},
                   {"iso", o.isovalue.iso ? json(*o.isovalue.iso) : json(nullptr)},
                   {"levels_percent", percent},
                   {"max_normal_change_deg", o.hierarchy.max_normal_change_deg}};

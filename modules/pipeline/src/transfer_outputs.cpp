@@ -8,6 +8,7 @@
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/png.h"
+#include "brainmatch/core/version.h"
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/render/render.h"
 #include "brainmatch/volume/io.h"

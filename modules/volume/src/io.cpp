@@ -100,9 +100,4 @@ void write_nifti(const fs::path& path, const Volume& volume, NiftiType type) {
   detail::write_nifti_impl(path, volume, type, NiftiHeaderOptions{});
 }
 
-void write_nifti_with_header(const fs::path& path, const Volume& volume, NiftiType type,
-                             const NiftiHeaderOptions& header) {
-  detail::write_nifti_impl(path, volume, type, header);
-}
-
 }  // namespace brainmatch::volume

@@ -7,6 +7,14 @@
 
 namespace brainmatch::volume {
 
+const char* surface_kind_name(SurfaceKind kind) { return kind == SurfaceKind::kPial ? "pial" : "white"; }
+
+SurfaceKind surface_kind_from_name(const std::string& name) {
+  if (name == "white") return SurfaceKind::kWhite;
+  if (name == "pial") return SurfaceKind::kPial;
+  throw InvalidInputError("surface '" + name + "': give white or pial");
+}
+
 void IsovalueOptions::validate() const {
   if (iso && !std::isfinite(*iso)) throw InvalidInputError("--iso must be a finite number");
   if (bins < 16) throw InvalidInputError("isovalue histogram needs at least 16 bins");

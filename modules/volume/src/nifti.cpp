@@ -14,6 +14,7 @@
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/version.h"
 
 namespace brainmatch::volume::detail {
 

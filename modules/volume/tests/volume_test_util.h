@@ -1,5 +1,5 @@
 #pragma once
-// Small helpers shared by the volume tests: scratch folders, raw file bytes, volumes.
+// Small helpers shared by the volume tests: scratch folders, raw file bytes, volumes, header writers.
 #include <gtest/gtest.h>
 #include <unistd.h>
 #include <zlib.h>
@@ -16,6 +16,7 @@
 #include "brainmatch/core/error.h"
 #include "brainmatch/volume/io.h"
 #include "brainmatch/volume/volume.h"
+#include "nifti_header_writer.h"
 
 namespace brainmatch::volume::test {
 

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "brainmatch/cohort/dataset.h"
+#include "brainmatch/volume/isovalue.h"
 
 namespace brainmatch::cohort {
 
@@ -24,7 +25,7 @@ namespace brainmatch::cohort {
 //! the atlas enters through the CRC-32 of its manifest. Threads never change outputs.
 struct CohortOptions {
   std::filesystem::path atlas;  //!< atlas folder (absolute)
-  std::string surface = "white";
+  volume::SurfaceKind surface = volume::SurfaceKind::kWhite;
   double smooth_sigma_mm = 0;  //!< 0: the 3x3x3 discrete Gaussian
   bool smooth = true;
   bool pictures = true;

@@ -29,7 +29,4 @@ class SolverError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-//! The brainmatch version string ("0.1.0").
-std::string version();
-
 }  // namespace brainmatch

@@ -77,11 +77,14 @@ struct DeformationOptions {
   void validate() const;
 };
 
-//! A surface with a class per point (0 convex, 1 concave), for class-consistent pairs.
+//! The class a point pairs within: convex (Kdir . n <= 0) or concave.
+enum class PointClass { kConvex = 0, kConcave = 1 };
+
+//! A surface with a class per point, for class-consistent pairs.
 struct ClassedPoints {
   std::vector<Eigen::Vector3d> points;
   std::vector<Eigen::Vector3d> normals;
-  std::vector<int> cls;
+  std::vector<PointClass> cls;
   //! Optional (empty, or one per point on both sides): a correspondence group, -1 none (see
   //! assign_sulcus_groups). A point of a group pairs with the nearest point of the same group
   //! on the other side when one lies within max_pair_mm, else with the nearest of its class.

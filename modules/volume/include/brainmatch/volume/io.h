@@ -54,16 +54,4 @@ enum class NiftiType { kUint8, kInt16, kInt32, kFloat32 };
 void write_nifti(const std::filesystem::path& path, const Volume& volume,
                  NiftiType type = NiftiType::kFloat32);
 
-//! Options for the low-level NIfTI writer used by tests to make headers of every kind.
-struct NiftiHeaderOptions {
-  int sform_code = 1;
-  int qform_code = 1;
-  bool fill_sform = true;  //!< write srow_* even when sform_code is 0
-  bool fill_qform = true;
-  std::array<float, 3> pixdim_override{0, 0, 0};  //!< non-zero entries replace pixdim[1..3]
-  int extra_volumes = 1;                          //!< dim[4]; voxels are repeated per volume
-};
-void write_nifti_with_header(const std::filesystem::path& path, const Volume& volume, NiftiType type,
-                             const NiftiHeaderOptions& header);
-
 }  // namespace brainmatch::volume

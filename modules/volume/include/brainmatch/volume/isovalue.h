@@ -11,6 +11,11 @@ namespace brainmatch::volume {
 //! Which tissue boundary the surface follows.
 enum class SurfaceKind { kWhite, kPial };
 
+//! "white" or "pial", as the command line, run.json and cohort plans spell it.
+const char* surface_kind_name(SurfaceKind kind);
+//! The kind named "white" or "pial"; InvalidInputError for any other name.
+SurfaceKind surface_kind_from_name(const std::string& name);
+
 //! Options for choose_isovalue().
 struct IsovalueOptions {
   SurfaceKind surface = SurfaceKind::kWhite;

@@ -1,4 +1,4 @@
-#include "brainmatch/core/error.h"
+#include "brainmatch/core/version.h"
 
 namespace brainmatch {
 
