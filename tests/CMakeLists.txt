@@ -2,14 +2,14 @@
 add_library(brainmatch_testing STATIC support/src/shapes.cpp)
 add_library(brainmatch::testing ALIAS brainmatch_testing)
 target_include_directories(brainmatch_testing PUBLIC support/include)
-target_link_libraries(brainmatch_testing PUBLIC brainmatch::volume)
+target_link_libraries(brainmatch_testing PUBLIC brainmatch::volume brainmatch::mesh)
 target_compile_definitions(brainmatch_testing PRIVATE _USE_MATH_DEFINES)
 
 # Phantom subjects (surface job + segmentation) for the matching and transfer tests.
 add_library(brainmatch_testing_phantom STATIC support/src/phantom_subject.cpp)
 add_library(brainmatch::testing_phantom ALIAS brainmatch_testing_phantom)
 target_include_directories(brainmatch_testing_phantom PUBLIC support/include)
-target_link_libraries(brainmatch_testing_phantom PUBLIC brainmatch::pipeline brainmatch::phantom)
+target_link_libraries(brainmatch_testing_phantom PUBLIC brainmatch::pipeline brainmatch::phantom GTest::gtest)
 target_compile_options(brainmatch_testing_phantom PRIVATE ${BRAINMATCH_WARNINGS})
 
 find_program(SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)

@@ -5,4 +5,5 @@ brainmatch_module(cohort
   PRIVATE_DEPS brainmatch::pipeline brainmatch::matching brainmatch::segmentation nlohmann_json::nlohmann_json
                Threads::Threads)
 
-brainmatch_test(cohort_tests SOURCES tests/dataset_test.cpp)
+brainmatch_test(cohort_tests SOURCES tests/dataset_test.cpp tests/plan_test.cpp
+  DEPS nlohmann_json::nlohmann_json)

@@ -2,7 +2,8 @@ brainmatch_module(render
   SOURCES src/render.cpp src/camera.cpp src/raster.cpp src/graph_overlay.cpp src/slices.cpp
   PUBLIC_DEPS Eigen3::Eigen brainmatch::mesh brainmatch::volume brainmatch::core)
 
-brainmatch_test(render_tests SOURCES tests/render_test.cpp tests/render_validate_test.cpp tests/slices_test.cpp)
+brainmatch_test(render_tests SOURCES tests/render_test.cpp tests/render_validate_test.cpp tests/slices_test.cpp
+  DEPS brainmatch::testing)
 
 # Benchmark (never a test): prints render times.
 add_executable(bench_render bench/render_bench.cpp)

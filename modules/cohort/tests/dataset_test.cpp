@@ -16,13 +16,6 @@ namespace {
 
 class Dataset : public ::testing::Test {
  protected:
-  void SetUp() override {
-    root_ = brainmatch::testing::scratch_path(
-        std::string("cohort_dataset_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(root_);
-    fs::create_directories(root_);
-  }
-  void TearDown() override { fs::remove_all(root_); }
   fs::path touch(const fs::path& rel) {
     fs::path p = root_ / rel;
     fs::create_directories(p.parent_path());
@@ -39,7 +32,8 @@ class Dataset : public ::testing::Test {
     }
     return "";
   }
-  fs::path root_;
+  brainmatch::testing::ScratchDir scratch_;  // named after the running test, removed after it
+  const fs::path root_ = scratch_.path();
 };
 
 }  // namespace

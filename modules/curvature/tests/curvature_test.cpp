@@ -14,37 +14,7 @@ using curvature::SurfaceClass;
 
 namespace {
 
-// Icosahedron subdivided `levels` times, projected onto the sphere of radius r.
-mesh::TriangleMesh icosphere(int levels, double r) {
-  const double t = (1 + std::sqrt(5.0)) / 2;
-  mesh::TriangleMesh m;
-  m.vertices = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
-                {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
-  m.faces = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-             {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-             {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
-  for (int l = 0; l < levels; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      const std::pair<int, int> key = std::minmax(a, b);
-      const auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      m.vertices.push_back(0.5 * (m.vertices[a] + m.vertices[b]));
-      return mid[key] = m.vertex_count() - 1;
-    };
-    std::vector<std::array<int, 3>> faces;
-    for (const auto& f : m.faces) {
-      const int a = midpoint(f[0], f[1]), b = midpoint(f[1], f[2]), c = midpoint(f[2], f[0]);
-      faces.push_back({f[0], a, c});
-      faces.push_back({f[1], b, a});
-      faces.push_back({f[2], c, b});
-      faces.push_back({a, b, c});
-    }
-    m.faces = faces;
-  }
-  for (auto& v : m.vertices) v = r * v.normalized();
-  return m;
-}
+using shapes::icosphere;
 
 // A grid over (u, v) in [0, 2pi)^2, periodic in both: a torus of ring radius R, tube r.
 mesh::TriangleMesh torus(double R, double r, int nu, int nv) {

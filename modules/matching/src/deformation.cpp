@@ -11,6 +11,7 @@
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/matching/nearest.h"
+#include "carried_cost.h"
 
 namespace brainmatch::matching {
 
@@ -114,68 +115,7 @@ struct Smoothness {
   Eigen::Vector3d gj_, gk_;
 };
 
-// A point y (pre-aligned) carried by its nodes, compared with a target: point-to-point (3
-// residuals) or, with a normal, point-to-plane (1 residual). The residual is linear in the
-// node parameters (x = sum_k w_k (A_k (y - g_k) + g_k + t_k)), so its Jacobian is written
-// out: d x_i / d A_k[i + 3 c] = w_k (y - g_k)_c and d x_i / d t_k[i] = w_k (A column-major).
-class CarriedCost : public ceres::CostFunction {
- public:
-  CarriedCost(const Eigen::Vector3d& y, const std::vector<Eigen::Vector3d>& g, const std::vector<double>& w,
-              const Eigen::Vector3d& q, const Eigen::Vector3d& n, bool plane)
-      : y_(y), g_(g), w_(w), q_(q), n_(n), plane_(plane) {
-    for (std::size_t k = 0; k < g_.size(); ++k) {
-      mutable_parameter_block_sizes()->push_back(9);
-      mutable_parameter_block_sizes()->push_back(3);
-    }
-    set_num_residuals(plane ? 1 : 3);
-  }
-  bool Evaluate(double const* const* p, double* r, double** jacobians) const override {
-    Eigen::Vector3d x = Eigen::Vector3d::Zero();
-    for (std::size_t k = 0; k < g_.size(); ++k) {
-      const Eigen::Map<const Eigen::Matrix3d> a(p[2 * k]);
-      const Eigen::Map<const Eigen::Vector3d> t(p[2 * k + 1]);
-      x += w_[k] * (a * (y_ - g_[k]) + g_[k] + t);
-    }
-    if (plane_) {
-      r[0] = (x - q_).dot(n_);
-    } else {
-      for (int i = 0; i < 3; ++i) r[i] = x[i] - q_[i];
-    }
-    if (jacobians == nullptr) return true;
-    for (std::size_t k = 0; k < g_.size(); ++k) {
-      const Eigen::Vector3d d = y_ - g_[k];
-      double* ja = jacobians[2 * k];
-      double* jt = jacobians[2 * k + 1];
-      if (plane_) {  // one row: d r / d A[i + 3 c] = n_i w d_c, d r / d t_i = n_i w
-        if (ja != nullptr) {
-          for (int c = 0; c < 3; ++c)
-            for (int i = 0; i < 3; ++i) ja[i + 3 * c] = n_[i] * w_[k] * d[c];
-        }
-        if (jt != nullptr) {
-          for (int i = 0; i < 3; ++i) jt[i] = n_[i] * w_[k];
-        }
-      } else {  // rows i (row-major): d r_i / d A[i + 3 c] = w d_c, d r_i / d t_i = w
-        if (ja != nullptr) {
-          std::fill(ja, ja + 27, 0.0);
-          for (int i = 0; i < 3; ++i)
-            for (int c = 0; c < 3; ++c) ja[9 * i + i + 3 * c] = w_[k] * d[c];
-        }
-        if (jt != nullptr) {
-          std::fill(jt, jt + 9, 0.0);
-          for (int i = 0; i < 3; ++i) jt[3 * i + i] = w_[k];
-        }
-      }
-    }
-    return true;
-  }
-
- private:
-  Eigen::Vector3d y_;
-  std::vector<Eigen::Vector3d> g_;
-  std::vector<double> w_;
-  Eigen::Vector3d q_, n_;
-  bool plane_;
-};
+using detail::CarriedCost;
 
 // Points split by an integer key (keys below 0 left out), a k-d tree per key.
 class KeyedTrees {

@@ -57,7 +57,9 @@ TEST(Similarity, InverseUndoesApply) {
   s.translation = {4, -7, 12};
   const Eigen::Vector3d x(10, 20, -5);
   EXPECT_LT((s.inverse().apply(s.apply(x)) - x).norm(), 1e-12);
-  EXPECT_LT((s.matrix() * x.homogeneous()).head<3>().isApprox(s.apply(x)) ? 0 : 1, 1);
+  const Eigen::Vector3d by_matrix = (s.matrix() * x.homogeneous()).head<3>();
+  EXPECT_LT((by_matrix - s.apply(x)).norm(), 1e-9)
+      << "matrix() maps x to " << by_matrix.transpose() << ", apply() to " << s.apply(x).transpose();
   const matching::Similarity back = matching::Similarity::from_matrix(s.matrix());
   EXPECT_NEAR(back.scale, 1.13, 1e-12);
   EXPECT_LT((back.apply(x) - s.apply(x)).norm(), 1e-9);

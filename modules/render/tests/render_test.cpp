@@ -4,8 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <iterator>
+#include <string>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/testing/scratch.h"
 #include "render_test_util.h"
 
 namespace brainmatch::render {
@@ -408,8 +412,11 @@ TEST(Hstack, PlacesPicturesSideBySideAndPadsShortOnesWhite) {
   EXPECT_EQ(pixel(s, 2, 1), (Rgb{255, 255, 255}));
 }
 
-// Writes pictures for a person to look at; asserts only that they were written.
-TEST(RenderDemo, WritesTorusAndSpheresWithGraph) {
+// Draws the demo scene (a torus in 8 label sectors, two spheres, a graph over them) into a
+// scratch folder and checks what a person would look for: every sector colour and the
+// left sphere's colour are shown, the nodes sit where the camera puts them, those on the far
+// side are faint, and the files hold the pictures' PNG bytes.
+TEST(RenderDemo, DrawsTorusSectorsSpheresAndGraphWhereTheCameraPutsThem) {
   mesh::TriangleMesh scene = torus(40, 12, 160, 60, {0, 0, 0});
   const int torus_vertices = scene.vertex_count();
   for (const double cx : {-25.0, 25.0}) {
@@ -445,14 +452,46 @@ TEST(RenderDemo, WritesTorusAndSpheresWithGraph) {
   o.width = 480;
   o.height = 360;
   o.occluded_graph_opacity = 0.25;
-  const RgbImage im = render_views(scene, colours, {View::kLeft, View::kTop, View::kFront}, o, &g);
-  write_png("/tmp/render_test_demo.png", im);
+  const std::vector<View> views = {View::kLeft, View::kTop, View::kFront};
+  const RgbImage im = render_views(scene, colours, views, o, &g);
+  ASSERT_EQ(im.width, 3 * o.width);
+  ASSERT_EQ(im.height, o.height);
+
+  // Every sector's colour and the left sphere's (label 9) appear, as the views' lit shades:
+  // count pixels whose hue (channel order and ratios) is that of the label colour.
+  const auto shade_of = [](Rgb p, Rgb c) {
+    const double s = static_cast<double>(p.r + p.g + p.b) / std::max(1, c.r + c.g + c.b);
+    return s > 0.3 && std::abs(p.r - s * c.r) < 6 && std::abs(p.g - s * c.g) < 6 &&
+           std::abs(p.b - s * c.b) < 6;
+  };
+  for (int label = 1; label <= 9; ++label) {
+    int n = 0;
+    for (int y = 0; y < im.height; ++y)
+      for (int x = 0; x < im.width; ++x) n += shade_of(pixel(im, x, y), label_colour(label));
+    EXPECT_GT(n, 200) << "label " << label << " is not shown";
+  }
+  // In the left view node 3 (white, x = +48) lies straight behind node 0 (red, x = -48), hidden
+  // by the torus: node 0 is drawn opaque, node 3 over it at occluded_graph_opacity. Node 7
+  // (white, facing the camera) is drawn opaque over the hidden node 4 behind it.
+  const Projection left = fit_projection(scene, views, View::kLeft, o);
+  EXPECT_EQ(pixel_at(im, left.to_pixel(g.nodes[0])), lerp(Rgb{255, 0, 0}, Rgb{255, 255, 255}, 0.25));
+  EXPECT_EQ(pixel_at(im, left.to_pixel(g.nodes[7])), (Rgb{255, 255, 255}));
+  EXPECT_LT((left.to_pixel(g.nodes[0]) - left.to_pixel(g.nodes[3])).norm(), 1e-9);
+
+  // For a person to look at while the test runs; the bytes are the picture's own.
+  brainmatch::testing::ScratchDir dir;
+  write_png(dir / "demo.png", im);
   const auto sphere = icosphere(5, 1.0);
   RenderOptions small;
   small.width = small.height = 300;
-  write_png("/tmp/render_test_sphere.png",
-            render_views(sphere, colour_by(sphere, anatomical_caps), kAllViews, small));
-  EXPECT_EQ(im.width, 3 * o.width);
+  const RgbImage caps = render_views(sphere, colour_by(sphere, anatomical_caps), kAllViews, small);
+  write_png(dir / "sphere.png", caps);
+  for (const auto& [name, picture] :
+       {std::pair<const char*, const RgbImage*>{"demo.png", &im}, {"sphere.png", &caps}}) {
+    std::ifstream in(dir / name, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(bytes, encode_png(*picture)) << name;
+  }
 }
 
 }  // namespace

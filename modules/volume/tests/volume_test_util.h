@@ -1,7 +1,6 @@
 #pragma once
-// Small helpers shared by the volume tests: scratch folders, raw file bytes, volumes, header writers.
+// Small helpers shared by the volume tests: raw file bytes, volumes, header writers.
 #include <gtest/gtest.h>
-#include <unistd.h>
 #include <zlib.h>
 
 #include <cmath>
@@ -14,6 +13,7 @@
 #include <vector>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/testing/scratch.h"
 #include "brainmatch/volume/io.h"
 #include "brainmatch/volume/volume.h"
 #include "nifti_header_writer.h"
@@ -22,28 +22,8 @@ namespace brainmatch::volume::test {
 
 namespace fs = std::filesystem;
 
-//! A fresh folder per test, removed at the end of the test.
-class ScratchDir {
- public:
-  ScratchDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() / ("brainmatch_volume_" + std::string(info->test_suite_name()) + "_" +
-                                         info->name() + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~ScratchDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  ScratchDir(const ScratchDir&) = delete;
-  ScratchDir& operator=(const ScratchDir&) = delete;
-  fs::path operator/(const std::string& name) const { return path_ / name; }
-  const fs::path& path() const { return path_; }
-
- private:
-  fs::path path_;
-};
+//! A fresh folder per test, removed at the end of the test (the tests' one helper).
+using brainmatch::testing::ScratchDir;
 
 inline std::string read_bytes(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);

@@ -1,7 +1,11 @@
 #include "brainmatch/testing/shapes.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <map>
+#include <utility>
+#include <vector>
 
 namespace brainmatch::shapes {
 
@@ -43,6 +47,37 @@ double torus_field(const Eigen::Vector3d& p, const Eigen::Vector3d& centre, cons
   const double h = d.dot(a);
   const double rho = (d - h * a).norm();
   return r - std::hypot(rho - R, h);
+}
+
+mesh::TriangleMesh icosphere(int levels, double radius) {
+  const double t = (1 + std::sqrt(5.0)) / 2;
+  mesh::TriangleMesh m;
+  m.vertices = {{-1, t, 0},  {1, t, 0},  {-1, -t, 0}, {1, -t, 0}, {0, -1, t},  {0, 1, t},
+                {0, -1, -t}, {0, 1, -t}, {t, 0, -1},  {t, 0, 1},  {-t, 0, -1}, {-t, 0, 1}};
+  m.faces = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+             {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+             {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+  for (int l = 0; l < levels; ++l) {
+    std::map<std::pair<int, int>, int> mid;
+    const auto midpoint = [&](int a, int b) {
+      const auto key = std::minmax(a, b);
+      const auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      m.vertices.push_back(0.5 * (m.vertices[a] + m.vertices[b]));
+      return mid[key] = m.vertex_count() - 1;
+    };
+    std::vector<std::array<int, 3>> faces;
+    for (const auto& f : m.faces) {
+      const int ab = midpoint(f[0], f[1]), bc = midpoint(f[1], f[2]), ca = midpoint(f[2], f[0]);
+      faces.push_back({f[0], ab, ca});
+      faces.push_back({f[1], bc, ab});
+      faces.push_back({f[2], ca, bc});
+      faces.push_back({ab, bc, ca});
+    }
+    m.faces = std::move(faces);
+  }
+  for (auto& v : m.vertices) v = radius * v.normalized();
+  return m;
 }
 
 }  // namespace brainmatch::shapes

@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <functional>
 
+#include "brainmatch/mesh/triangle_mesh.h"
 #include "brainmatch/volume/volume.h"
 
 namespace brainmatch::shapes {
@@ -25,5 +26,9 @@ double sphere_field(const Eigen::Vector3d& p, const Eigen::Vector3d& centre, dou
 //! Torus around the axis `axis` through `centre`, ring radius R, tube radius r.
 double torus_field(const Eigen::Vector3d& p, const Eigen::Vector3d& centre, const Eigen::Vector3d& axis,
                    double R, double r);
+
+//! An icosahedron subdivided `levels` times (each face into four), projected onto the sphere
+//! of `radius` around the origin; faces counter-clockwise seen from outside.
+mesh::TriangleMesh icosphere(int levels, double radius);
 
 }  // namespace brainmatch::shapes
