@@ -10,7 +10,8 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 "$BM" phantom -o "$work/p" --seed 11 --sulci 8 --voxel-mm 2 2>/dev/null
 for t in 1 2 4; do
-  "$BM" segment "$work/p/t1.nii.gz" -o "$work/t$t" --threads "$t" 2>/dev/null
+  # N4 runs on one ITK thread whatever --threads says; skipping it keeps the test short.
+  "$BM" segment "$work/p/t1.nii.gz" -o "$work/t$t" --threads "$t" --no-bias-correction 2>/dev/null
 done
 (cd "$work/t1" && find . -type f | sort) > "$work/files1"
 [ "$(wc -l < "$work/files1")" -ge 20 ] || { echo "too few outputs:"; cat "$work/files1"; exit 1; }
