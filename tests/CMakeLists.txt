@@ -9,7 +9,7 @@ target_compile_definitions(brainmatch_testing PRIVATE _USE_MATH_DEFINES)
 add_library(brainmatch_testing_phantom STATIC support/src/phantom_subject.cpp)
 add_library(brainmatch::testing_phantom ALIAS brainmatch_testing_phantom)
 target_include_directories(brainmatch_testing_phantom PUBLIC support/include)
-target_link_libraries(brainmatch_testing_phantom PUBLIC brainmatch::pipeline brainmatch::phantom)
+target_link_libraries(brainmatch_testing_phantom PUBLIC brainmatch::pipeline brainmatch::phantom GTest::gtest)
 target_compile_options(brainmatch_testing_phantom PRIVATE ${BRAINMATCH_WARNINGS})
 
 find_program(SYSTEM_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
@@ -21,6 +21,9 @@ add_test(NAME cli.bad_input
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 add_test(NAME cli.segment_end_to_end
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/segment_end_to_end.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+add_test(NAME cli.segment_threads
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/segment_threads.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 add_test(NAME cli.compare_end_to_end
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/compare_end_to_end.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}

@@ -85,7 +85,7 @@ Command add_cohort(CLI::App& app, const std::string& command_line) {
             }
             if (o.atlases.empty()) o.atlases.push_back(default_atlas_dir());
             o.fusion = a->fusion;
-            o.surface = a->surface;
+            o.surface = volume::surface_kind_from_name(a->surface);
             o.smooth = !a->no_smooth;
             o.smooth_sigma_mm = a->smooth_sigma;
             o.pictures = !a->no_pictures;

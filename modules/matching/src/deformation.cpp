@@ -11,6 +11,7 @@
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/matching/nearest.h"
+#include "carried_cost.h"
 
 namespace brainmatch::matching {
 
@@ -114,68 +115,7 @@ struct Smoothness {
   Eigen::Vector3d gj_, gk_;
 };
 
-// A point y (pre-aligned) carried by its nodes, compared with a target: point-to-point (3
-// residuals) or, with a normal, point-to-plane (1 residual). The residual is linear in the
-// node parameters (x = sum_k w_k (A_k (y - g_k) + g_k + t_k)), so its Jacobian is written
-// out: d x_i / d A_k[i + 3 c] = w_k (y - g_k)_c and d x_i / d t_k[i] = w_k (A column-major).
-class CarriedCost : public ceres::CostFunction {
- public:
-  CarriedCost(const Eigen::Vector3d& y, const std::vector<Eigen::Vector3d>& g, const std::vector<double>& w,
-              const Eigen::Vector3d& q, const Eigen::Vector3d& n, bool plane)
-      : y_(y), g_(g), w_(w), q_(q), n_(n), plane_(plane) {
-    for (std::size_t k = 0; k < g_.size(); ++k) {
-      mutable_parameter_block_sizes()->push_back(9);
-      mutable_parameter_block_sizes()->push_back(3);
-    }
-    set_num_residuals(plane ? 1 : 3);
-  }
-  bool Evaluate(double const* const* p, double* r, double** jacobians) const override {
-    Eigen::Vector3d x = Eigen::Vector3d::Zero();
-    for (std::size_t k = 0; k < g_.size(); ++k) {
-      const Eigen::Map<const Eigen::Matrix3d> a(p[2 * k]);
-      const Eigen::Map<const Eigen::Vector3d> t(p[2 * k + 1]);
-      x += w_[k] * (a * (y_ - g_[k]) + g_[k] + t);
-    }
-    if (plane_) {
-      r[0] = (x - q_).dot(n_);
-    } else {
-      for (int i = 0; i < 3; ++i) r[i] = x[i] - q_[i];
-    }
-    if (jacobians == nullptr) return true;
-    for (std::size_t k = 0; k < g_.size(); ++k) {
-      const Eigen::Vector3d d = y_ - g_[k];
-      double* ja = jacobians[2 * k];
-      double* jt = jacobians[2 * k + 1];
-      if (plane_) {  // one row: d r / d A[i + 3 c] = n_i w d_c, d r / d t_i = n_i w
-        if (ja != nullptr) {
-          for (int c = 0; c < 3; ++c)
-            for (int i = 0; i < 3; ++i) ja[i + 3 * c] = n_[i] * w_[k] * d[c];
-        }
-        if (jt != nullptr) {
-          for (int i = 0; i < 3; ++i) jt[i] = n_[i] * w_[k];
-        }
-      } else {  // rows i (row-major): d r_i / d A[i + 3 c] = w d_c, d r_i / d t_i = w
-        if (ja != nullptr) {
-          std::fill(ja, ja + 27, 0.0);
-          for (int i = 0; i < 3; ++i)
-            for (int c = 0; c < 3; ++c) ja[9 * i + i + 3 * c] = w_[k] * d[c];
-        }
-        if (jt != nullptr) {
-          std::fill(jt, jt + 9, 0.0);
-          for (int i = 0; i < 3; ++i) jt[3 * i + i] = w_[k];
-        }
-      }
-    }
-    return true;
-  }
-
- private:
-  Eigen::Vector3d y_;
-  std::vector<Eigen::Vector3d> g_;
-  std::vector<double> w_;
-  Eigen::Vector3d q_, n_;
-  bool plane_;
-};
+using detail::CarriedCost;
 
 // Points split by an integer key (keys below 0 left out), a k-d tree per key.
 class KeyedTrees {
@@ -220,6 +160,14 @@ std::vector<Eigen::Vector3d> spaced_sample(const std::vector<Eigen::Vector3d>& p
   return nodes;
 }
 
+// The classes as keys of KeyedTrees (0 convex, 1 concave).
+std::vector<int> class_keys(const std::vector<PointClass>& cls) {
+  std::vector<int> keys;
+  keys.reserve(cls.size());
+  for (const PointClass c : cls) keys.push_back(static_cast<int>(c));
+  return keys;
+}
+
 }  // namespace
 
 std::vector<int> concave_flags(const curvature::Curvature& c) {
@@ -230,7 +178,11 @@ std::vector<int> concave_flags(const curvature::Curvature& c) {
 }
 
 ClassedPoints classed_points(const mesh::TriangleMesh& m, const curvature::Curvature& c) {
-  return {m.vertices, c.normals, concave_flags(c), {}};
+  std::vector<PointClass> cls;
+  cls.reserve(c.classes.size());
+  for (auto k : c.classes)
+    cls.push_back(curvature::is_concave(k) ? PointClass::kConcave : PointClass::kConvex);
+  return {m.vertices, c.normals, std::move(cls), {}};
 }
 
 void assign_sulcus_groups(const std::vector<int>& patient_sulcus, const std::vector<int>& atlas_sulcus,
@@ -242,11 +194,11 @@ void assign_sulcus_groups(const std::vector<int>& patient_sulcus, const std::vec
   moving->group.assign(moving->points.size(), -1);
   for (std::size_t v = 0; v < moving->points.size(); ++v) {
     const auto it = to_atlas.find(patient_sulcus[v]);
-    if (moving->cls[v] && it != to_atlas.end()) moving->group[v] = it->second;
+    if (moving->cls[v] == PointClass::kConcave && it != to_atlas.end()) moving->group[v] = it->second;
   }
   fixed->group.assign(fixed->points.size(), -1);
   for (std::size_t v = 0; v < fixed->points.size(); ++v)
-    if (fixed->cls[v] && atlas_sulcus[v] > 0) fixed->group[v] = atlas_sulcus[v];
+    if (fixed->cls[v] == PointClass::kConcave && atlas_sulcus[v] > 0) fixed->group[v] = atlas_sulcus[v];
 }
 
 DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoints& fixed,
@@ -276,7 +228,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     }
   }
   // The fixed points by class and by group, and the pairing rule shared by both directions.
-  const KeyedTrees fixed_by_class(fixed.points, fixed.cls);
+  const KeyedTrees fixed_by_class(fixed.points, class_keys(fixed.cls));
   const bool grouped = !moving.group.empty() && !fixed.group.empty();
   const KeyedTrees fixed_by_group(fixed.points, grouped ? fixed.group : std::vector<int>{});
   const double max2 = o.max_pair_mm * o.max_pair_mm;
@@ -355,7 +307,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     for (std::size_t s = 0; s < sampled.size(); ++s) {
       const std::size_t i = sampled[s];
       const int f = partner(fixed_by_group, fixed_by_class, grouped ? moving.group[i] : -1,
-                            moving.cls[i] ? 1 : 0, image[s]);
+                            static_cast<int>(moving.cls[i]), image[s]);
       if (f < 0) continue;
       add_carried(problem, y[i], sample_influence[s], fixed.points[f], fixed.normals[f], true,
                   o.dense_weight);
@@ -365,7 +317,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
       // Reverse pairs: from strided fixed points to the moving samples' current images.
       std::vector<int> sample_cls(sampled.size()), sample_group(grouped ? sampled.size() : 0);
       for (std::size_t s = 0; s < sampled.size(); ++s) {
-        sample_cls[s] = moving.cls[sampled[s]] ? 1 : 0;
+        sample_cls[s] = static_cast<int>(moving.cls[sampled[s]]);
         if (grouped) sample_group[s] = moving.group[sampled[s]];
       }
       const KeyedTrees images_by_class(image, sample_cls), images_by_group(image, sample_group);
@@ -373,7 +325,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
           std::max<std::size_t>(1, fixed.points.size() / static_cast<std::size_t>(o.samples));
       for (std::size_t f = 0; f < fixed.points.size(); f += fixed_stride) {
         const int m = partner(images_by_group, images_by_class, grouped ? fixed.group[f] : -1,
-                              fixed.cls[f] ? 1 : 0, fixed.points[f]);
+                              static_cast<int>(fixed.cls[f]), fixed.points[f]);
         if (m < 0) continue;
         add_carried(problem, y[sampled[m]], sample_influence[m], fixed.points[f], fixed.normals[f], true,
                     o.reverse_weight);

@@ -8,10 +8,11 @@
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
+#include "brainmatch/core/version.h"
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/mesh/gifti.h"
+#include "brainmatch/render/slices.h"
 #include "brainmatch/volume/pad.h"
-#include "brainmatch/volume/slice_check.h"
 #include "run_json.h"
 
 namespace brainmatch::pipeline {
@@ -26,7 +27,7 @@ std::string front_end(volume::Volume& image, const SurfaceOptions& options, brai
                       std::string* picture) {
   volume::Volume as_read;
   *brain = brainmask::prepare_brain(image, options.brainmask, options.threads, &as_read);
-  *picture = encode_png(volume::render_contour_check(as_read, brainmask::mask_volume(brain->mask), 0.5, 2));
+  *picture = encode_png(render::render_contour_check(as_read, brainmask::mask_volume(brain->mask), 0.5, 2));
   char ml[32];
   std::snprintf(ml, sizeof ml, "%.0f ml", brain->brain_ml);
   return brain->decision + ", " + ml + "; " + brain->evidence.reason +
@@ -251,7 +252,7 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                   {"smooth_sigma_mm", o.smooth.sigma_mm},
                   {"smooth_kernel", o.smooth.sigma_mm == 0 ? "3x3x3 discrete Gaussian, variance 1 voxel^2"
                                                            : "discrete Gaussian in mm"},
-                  {"surface", o.isovalue.surface == volume::SurfaceKind::kWhite ? "white" : "pial"},
+                  {"surface", volume::surface_kind_name(o.isovalue.surface)},
                   {"iso", o.isovalue.iso ? json(*o.isovalue.iso) : json(nullptr)},
                   {"levels_percent", percent},
                   {"max_normal_change_deg", o.hierarchy.max_normal_change_deg}};

@@ -11,7 +11,7 @@
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/core/progress.h"
 #include "brainmatch/matching/atlas_map.h"
-#include "brainmatch/volume/slice_check.h"
+#include "brainmatch/render/slices.h"
 
 namespace brainmatch::pipeline {
 
@@ -200,11 +200,11 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   const std::set<int>& volume_labels = atlases[0]->volume_labels;
   transfer::paint_volume_labels(t1, paint, views, volume_labels, &r.dseg, &r.confidence);
   if (o.segment.pictures) {
-    std::map<int, std::array<std::uint8_t, 3>> colour;
+    std::map<int, Rgb> colour;
     for (const auto& e : atlases[0]->lut) colour[e.index] = e.rgb;
-    r.label_slices = volume::render_label_slices(t1, r.dseg, [&colour](int l) {
+    r.label_slices = render::render_label_slices(t1, r.dseg, [&colour](int l) {
       const auto it = colour.find(l);
-      return it == colour.end() ? std::array<std::uint8_t, 3>{255, 255, 255} : it->second;
+      return it == colour.end() ? Rgb{255, 255, 255} : it->second;
     });
   }
   timer.end();

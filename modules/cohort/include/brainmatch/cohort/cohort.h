@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "brainmatch/cohort/dataset.h"
+#include "brainmatch/volume/isovalue.h"
 
 namespace brainmatch::cohort {
 
@@ -26,7 +27,7 @@ struct CohortOptions {
   //! Atlas folders (absolute); several are fused (`fusion`: "weighted" or "majority").
   std::vector<std::filesystem::path> atlases;
   std::string fusion = "weighted";
-  std::string surface = "white";
+  volume::SurfaceKind surface = volume::SurfaceKind::kWhite;
   double smooth_sigma_mm = 0;  //!< 0: the 3x3x3 discrete Gaussian
   bool smooth = true;
   bool pictures = true;

@@ -30,4 +30,8 @@ double sphere_field(const Eigen::Vector3d& p, const Eigen::Vector3d& centre, dou
 double torus_field(const Eigen::Vector3d& p, const Eigen::Vector3d& centre, const Eigen::Vector3d& axis,
                    double R, double r);
 
+//! An icosahedron subdivided `levels` times (each face into four), projected onto the sphere
+//! of `radius` around the origin; faces counter-clockwise seen from outside.
+mesh::TriangleMesh icosphere(int levels, double radius);
+
 }  // namespace brainmatch::shapes
