@@ -103,7 +103,11 @@ std::vector<LutEntry> read_lut(const fs::path& path) {
     e.rgb = label_colour(e.index);
     if (tsv && colour_col >= 0 && colour_col < static_cast<int>(cols.size()) &&
         cols[colour_col].size() == 7 && cols[colour_col][0] == '#') {
-      const unsigned long v = std::stoul(cols[colour_col].substr(1), nullptr, 16);
+      const std::string hex = cols[colour_col].substr(1);
+      if (hex.find_first_not_of("0123456789abcdefABCDEF") != std::string::npos)
+        throw InvalidInputError(path.string() + ": the color '" + cols[colour_col] + "' of index " +
+                                std::to_string(e.index) + " is not #rrggbb hexadecimal");
+      const unsigned long v = std::stoul(hex, nullptr, 16);
       e.rgb = {static_cast<std::uint8_t>(v >> 16), static_cast<std::uint8_t>(v >> 8),
                static_cast<std::uint8_t>(v)};
     }

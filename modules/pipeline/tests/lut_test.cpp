@@ -84,6 +84,10 @@ TEST(ReadLut, RefusesANonIntegerIndex) { expect_refused("1 a\n2x b\n", "index '2
 
 TEST(ReadLut, RefusesARepeatedIndex) { expect_refused("1 a\n1 b\n", "index 1 appears twice"); }
 
+TEST(ReadLut, RefusesAColourThatIsNotHexadecimal) {
+  expect_refused("index\tname\tcolor\n1\ta\t#zzzzzz\n", "'#zzzzzz' of index 1 is not #rrggbb");
+}
+
 TEST(ReadLut, RefusesAnEmptyTable) { expect_refused("# nothing\n\n", "no entries"); }
 
 TEST(ReadLut, RefusesAMissingFile) {
