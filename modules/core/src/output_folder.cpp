@@ -119,12 +119,11 @@ void remove_stale_temporaries(const fs::path& target) {
   }
 }
 
-OutputFolder::OutputFolder(const fs::path& out) : out_(out) {
-  const fs::path name = out.filename().empty() ? out.parent_path() : out;
-  const fs::path target = name.has_parent_path() ? name : fs::path(".") / name;
-  out_ = target;
-  remove_stale_temporaries(target);
-  tmp_ = temporary_sibling(target);
+OutputFolder::OutputFolder(const fs::path& out) {
+  const fs::path name = out.filename().empty() ? out.parent_path() : out;  // "OUT/" names OUT
+  out_ = name.has_parent_path() ? name : fs::path(".") / name;
+  remove_stale_temporaries(out_);
+  tmp_ = temporary_sibling(out_);
   std::error_code ec;
   fs::create_directories(tmp_, ec);
   if (ec)

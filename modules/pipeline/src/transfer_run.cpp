@@ -51,8 +51,8 @@ void check_compatible(const std::vector<const Atlas*>& atlases) {
 
 // One atlas: alignment, matching, map and its vote on the patient's level 0. `threads` are
 // this atlas's (1 when several atlases run side by side).
-AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p, const Atlas& atlas,
-                            const TransferOptions& o, int threads, bool whole_ribbon) {
+AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p, const std::vector<int>& patient_concave,
+                            const Atlas& atlas, const TransferOptions& o, int threads, bool whole_ribbon) {
   const auto& ps = p.segmentation;
   const int levels = static_cast<int>(ps.levels.size());
   if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
@@ -105,7 +105,6 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p, con
   transfer::SurfaceTransferOptions surface = o.surface;
   surface.threads = threads;
   if (whole_ribbon) surface.neighbours = o.surface.parcellation_neighbours;
-  const auto patient_concave = matching::concave_flags(ps.levels[0].curvature);
   const auto atlas_concave = matching::concave_flags(atlas.segmentation.levels[0].curvature);
   r.votes = transfer::surface_label_votes(pm[0].mesh, patient_concave, r.map, atlas.meshes[0], atlas_concave,
                                           atlas.vertex_labels, surface);
@@ -128,13 +127,14 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   r.gated = false;
   for (const Atlas* a : atlases) r.gated = r.gated || a->ribbon_coverage < 0.5;
   r.atlases.resize(count);
+  const auto patient_concave = matching::concave_flags(r.patient.segmentation.levels[0].curvature);
   timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");
   if (count == 1) {
-    r.atlases[0] = map_one_atlas(patient, r.patient, *atlases[0], o, threads, !r.gated);
+    r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, *atlases[0], o, threads, !r.gated);
   } else {
     std::vector<std::function<void()>> jobs;
     for (std::size_t k = 0; k < count; ++k)
-      jobs.emplace_back([&, k] { r.atlases[k] = map_one_atlas(patient, r.patient, *atlases[k], o, 1, !r.gated); });
+      jobs.emplace_back([&, k] { r.atlases[k] = map_one_atlas(patient, r.patient, patient_concave, *atlases[k], o, 1, !r.gated); });
     run_jobs(jobs, threads);
   }
   timer.end();
@@ -157,6 +157,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   fusion.smoothing_passes = o.surface.smoothing_passes;
   std::vector<std::vector<double>> weights;
   if (count > 1 && fusion.method == transfer::FusionMethod::kWeighted) {
+    const auto adjacency = mesh::build_adjacency(pm[0].mesh);
     std::vector<std::function<void()>> jobs;
     for (std::size_t k = 0; k < count; ++k) {
       jobs.emplace_back([&, k] {
@@ -164,7 +165,8 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
         const auto& ac = a.segmentation.levels[0].curvature;
         transfer::FitOptions fit = o.fit;
         fit.threads = 1;
-        r.atlases[k].fit = transfer::local_fit({pm[0].mesh, pc.normals}, r.atlases[k].map, {a.meshes[0], ac.normals}, fit);
+        r.atlases[k].fit = transfer::local_fit({pm[0].mesh, pc.normals, &adjacency}, r.atlases[k].map,
+                                               {a.meshes[0], ac.normals}, fit);
       });
     }
     run_jobs(jobs, threads);

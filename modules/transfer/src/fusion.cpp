@@ -2,13 +2,12 @@
 #include "brainmatch/transfer/fusion.h"
 
 #include <algorithm>
+#include <cmath>
 #include <utility>
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/matching/nearest.h"
-#include "brainmatch/mesh/adjacency.h"
-#include <cmath>
 
 namespace brainmatch::transfer {
 
@@ -31,7 +30,8 @@ std::vector<double> local_fit(const FitSurface& p, const matching::DeformationGr
     }
   });
   // The patch: 1-ring means, each round reading the previous one's values only.
-  const auto adj = mesh::build_adjacency(p.mesh);
+  const mesh::VertexAdjacency built = p.adjacency ? mesh::VertexAdjacency{} : mesh::build_adjacency(p.mesh);
+  const mesh::VertexAdjacency& adj = p.adjacency ? *p.adjacency : built;
   std::vector<double> next(n);
   for (int r = 0; r < o.patch_passes; ++r) {
     for (std::size_t v = 0; v < n; ++v) {
@@ -95,7 +95,11 @@ FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient, const std::ve
       share->assign(f->size(), 0.0);
     }
   };
+  // One pass: each vertex's winner, and its fused vote (label, share of the total) kept for
+  // the confidence of the label the smoothing leaves there.
   std::vector<int> winner(n, 0);
+  std::vector<int> offsets(n + 1, 0);
+  std::vector<std::pair<int, double>> fused;
   std::vector<std::pair<int, double>> f;
   std::vector<double> share;
   double total = 0;
@@ -109,15 +113,16 @@ FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient, const std::ve
         tie = share[i];
       }
     }
+    for (const auto& [l, x] : f) fused.emplace_back(l, total > 0 ? std::min(1.0, x / total) : 0.0);
+    offsets[v + 1] = static_cast<int>(fused.size());
   }
   FusedLabels out;
   out.labels = smooth_vertex_labels(patient, std::move(winner), o.smoothing_passes);
   out.confidence.assign(n, 0.0f);
   for (std::size_t v = 0; v < n; ++v) {
-    tally(v, &f, &share, &total);
-    const auto it = std::lower_bound(f.begin(), f.end(), std::make_pair(out.labels[v], -1e300));
-    if (it != f.end() && it->first == out.labels[v] && total > 0)
-      out.confidence[v] = static_cast<float>(std::min(1.0, it->second / total));
+    const auto b = fused.begin() + offsets[v], e = fused.begin() + offsets[v + 1];
+    const auto it = std::lower_bound(b, e, std::make_pair(out.labels[v], -1e300));
+    if (it != e && it->first == out.labels[v]) out.confidence[v] = static_cast<float>(it->second);
   }
   return out;
 }

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "brainmatch/matching/deformation.h"
+#include "brainmatch/mesh/adjacency.h"
 #include "brainmatch/mesh/triangle_mesh.h"
 #include "brainmatch/transfer/transfer.h"
 
@@ -48,6 +49,9 @@ struct FitOptions {
 struct FitSurface {
   const mesh::TriangleMesh& mesh;
   const std::vector<Eigen::Vector3d>& normals;
+  //! The patient mesh's adjacency when the caller has it (several atlases on one patient);
+  //! null: built here.
+  const mesh::VertexAdjacency* adjacency = nullptr;
 };
 std::vector<double> local_fit(const FitSurface& patient, const matching::DeformationGraph& map,
                               const FitSurface& atlas, const FitOptions& options = {});
