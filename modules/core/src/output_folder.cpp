@@ -1,20 +1,21 @@
 // Output folders written as a unit, and their clean-up on SIGINT / SIGTERM.
 #include "brainmatch/core/output_folder.h"
 
-#include <dirent.h>
+#include <pthread.h>
 #include <fcntl.h>
 #include <linux/fs.h>
 #include <sys/stat.h>
 #include <signal.h>
 #include <unistd.h>
 
-#include <array>
-#include <atomic>
+#include <map>
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <mutex>
+#include <string>
+#include <thread>
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
@@ -25,59 +26,51 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// The temporaries alive now, as fixed buffers the signal handler can read without allocating.
-constexpr int kSlots = 16;
-constexpr std::size_t kPathMax = 4096;
-std::array<std::array<char, kPathMax>, kSlots> g_paths{};
-std::array<std::atomic<bool>, kSlots> g_used{};
-std::once_flag g_handlers;
+// The temporaries alive now. SIGINT and SIGTERM are blocked in the thread that makes the
+// first OutputFolder (and so in every thread it starts later) and taken by one thread of our
+// own with sigwait(), which removes the temporaries in an ordinary context (a handler may not
+// call the allocator: one that did deadlocked against a worker inside malloc) and then ends
+// the process by the signal's default action.
+std::mutex g_mutex;
+std::map<int, std::string> g_live;
+int g_next = 0;
+std::once_flag g_watch;
 
-// Removes a folder tree with system calls only (used from the signal handler too).
-void remove_tree(const char* path) {
-  DIR* d = ::opendir(path);
-  if (d != nullptr) {
-    while (const dirent* e = ::readdir(d)) {
-      if (std::strcmp(e->d_name, ".") == 0 || std::strcmp(e->d_name, "..") == 0) continue;
-      std::array<char, kPathMax> child{};
-      const int n = std::snprintf(child.data(), child.size(), "%s/%s", path, e->d_name);
-      if (n <= 0 || static_cast<std::size_t>(n) >= child.size()) continue;
-      struct stat st {};
-      if (::lstat(child.data(), &st) == 0 && S_ISDIR(st.st_mode)) {
-        remove_tree(child.data());
-      } else {
-        ::unlink(child.data());
-      }
+void watch_signals(sigset_t set) {
+  int sig = 0;
+  if (::sigwait(&set, &sig) != 0) return;
+  {
+    std::lock_guard<std::mutex> lock(g_mutex);
+    for (const auto& [slot, path] : g_live) {
+      std::error_code ec;
+      fs::remove_all(path, ec);
     }
-    ::closedir(d);
   }
-  ::rmdir(path);
-}
-
-extern "C" void on_signal(int sig) {
-  for (int i = 0; i < kSlots; ++i)
-    if (g_used[i].load()) remove_tree(g_paths[i].data());
   ::signal(sig, SIG_DFL);
+  sigset_t one;
+  sigemptyset(&one);
+  sigaddset(&one, sig);
+  ::pthread_sigmask(SIG_UNBLOCK, &one, nullptr);
   ::raise(sig);
 }
 
 int register_path(const fs::path& p) {
-  std::call_once(g_handlers, [] {
-    for (int sig : {SIGINT, SIGTERM}) {
-      struct sigaction sa {};
-      sa.sa_handler = on_signal;
-      sigemptyset(&sa.sa_mask);
-      ::sigaction(sig, &sa, nullptr);
-    }
+  std::call_once(g_watch, [] {
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGTERM);
+    ::pthread_sigmask(SIG_BLOCK, &set, nullptr);
+    std::thread(watch_signals, set).detach();
   });
-  const std::string s = p.string();
-  if (s.size() >= kPathMax) return -1;
-  for (int i = 0; i < kSlots; ++i) {
-    bool expected = false;
-    if (g_used[i].load() || !g_used[i].compare_exchange_strong(expected, true)) continue;
-    std::memcpy(g_paths[i].data(), s.c_str(), s.size() + 1);
-    return i;
-  }
-  return -1;
+  std::lock_guard<std::mutex> lock(g_mutex);
+  g_live[g_next] = p.string();
+  return g_next++;
+}
+
+void unregister_path(int slot) {
+  std::lock_guard<std::mutex> lock(g_mutex);
+  g_live.erase(slot);
 }
 
 }  // namespace
@@ -132,7 +125,7 @@ OutputFolder::OutputFolder(const fs::path& out) {
 }
 
 OutputFolder::~OutputFolder() {
-  if (slot_ >= 0) g_used[slot_].store(false);
+  if (slot_ >= 0) unregister_path(slot_);
   if (!committed_) {
     std::error_code ec;
     fs::remove_all(tmp_, ec);
