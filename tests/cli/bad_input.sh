@@ -117,6 +117,33 @@ elif [[ -e $out ]]; then
 fi
 report bad_levels_option "$problem" "$err"
 
+# Command-line mistakes: exit 2, one 'brainmatch: error:' line naming what is wrong.
+# cli_check NAME PATTERN ARGS...
+cli_check() {
+  local name=$1 pattern=$2
+  shift 2
+  local err="$WORK/$name.stderr" problem=""
+  "$BM" "$@" >/dev/null 2>"$err"
+  local rc=$?
+  if [[ $rc -ne 2 ]]; then
+    problem="exit code $rc, expected 2"
+  elif [[ $(wc -l <"$err") -ne 1 ]]; then
+    problem="stderr has $(wc -l <"$err") lines, not 1"
+  elif ! grep -qE -- "^brainmatch: error: $pattern" "$err"; then
+    problem="stderr does not match '$pattern'"
+  fi
+  report "$name" "$problem" "$err"
+}
+cli_check no_command        'no command given'
+cli_check unknown_command   "unknown command 'frobnicate'" frobnicate
+cli_check missing_argument  'transfer: IMAGE is required' transfer
+cli_check unknown_option    'transfer: unknown option --bogus' transfer "$WORK/valid.nii.gz" --bogus 1
+cli_check unconvertible     'surface: .*--threads' surface "$WORK/valid.nii.gz" -o "$WORK/out_cli" --threads abc
+cli_check extra_arguments   'cohort: unexpected arguments: b c' cohort a b c
+cli_check nested_missing    'atlas build: --t1 is required' atlas build
+cli_check nested_unknown    "atlas: unknown command 'frob'" atlas frob
+[[ -e $WORK/out_cli ]] && report cli_no_output "the output folder was created" /dev/null
+
 if [[ $failures -gt 0 ]]; then
   echo "$failures case(s) failed"
   exit 1
