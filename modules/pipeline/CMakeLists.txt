@@ -6,5 +6,5 @@ brainmatch_module(pipeline
   TEST_DEPS brainmatch::phantom)
 
 brainmatch_test(pipeline_tests SOURCES tests/segment_phantom_test.cpp tests/surface_edge_test.cpp
-  tests/surface_enclosed_test.cpp tests/lut_test.cpp tests/stored_output_test.cpp
+  tests/surface_enclosed_test.cpp tests/lut_test.cpp tests/stored_output_test.cpp tests/label_kind_test.cpp
   DEPS brainmatch::testing)

@@ -48,6 +48,7 @@ Command add_atlas_build(CLI::App& app, const std::string& command_line) {
     std::string t1, labels, lut, out;
     std::vector<double> levels;
     std::vector<int> volume_labels;
+    std::string label_kind = "auto";
   };
   auto a = std::make_shared<Args>();
   auto* atlas = app.add_subcommand("atlas", "atlas tools");
@@ -65,11 +66,21 @@ Command add_atlas_build(CLI::App& app, const std::string& command_line) {
         if (!text.empty()) a->volume_labels = parse_label_list(text, "--volume-labels");
       },
       "labels that are not cortical (deep nuclei), carried through the dense map, e.g. 71-78");
+  cmd->add_option("--label-kind", a->label_kind,
+                  "volume (labels fill the cortex and white matter, as AAL: all carried through the dense map), "
+                  "surface (labels on the cortical ribbon, as DKT: painted into the patient's ribbon) or auto "
+                  "(decided from the label map, recorded in manifest.json)")
+      ->check(CLI::IsMember({"auto", "volume", "surface"}))
+      ->capture_default_str();
   return {cmd, [a, command_line] {
             pipeline::AtlasBuildOptions o;
             o.segment.surface.quiet = false;
             o.segment.surface.refuse_unlabelable = true;
             if (!a->volume_labels.empty()) o.volume_labels = a->volume_labels;
+            using Kind = pipeline::AtlasBuildOptions::LabelKind;
+            o.label_kind = a->label_kind == "volume"    ? Kind::kVolume
+                           : a->label_kind == "surface" ? Kind::kSurface
+                                                        : Kind::kAuto;
             apply_levels(a->levels, &o.segment.surface.hierarchy);
             pipeline::build_atlas(a->t1, a->labels, a->lut, a->out, o, command_line);
             std::fprintf(stderr,

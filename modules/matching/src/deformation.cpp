@@ -136,6 +136,18 @@ class KeyedTrees {
     const auto [j, d2] = it->second->nearest(q);
     return {index_.at(key)[j], d2};
   }
+  //! The nearest of the `k` nearest points of this key whose normal (`normals`, indexed as
+  //! the constructor's points) makes a cosine of at least `min_cos` with `n`; (-1, infinity)
+  //! when none does.
+  std::pair<int, double> nearest_facing(int key, const Eigen::Vector3d& q, const Eigen::Vector3d& n,
+                                        const std::vector<Eigen::Vector3d>& normals, double min_cos, int k) const {
+    const auto it = trees_.find(key);
+    if (it == trees_.end()) return {-1, std::numeric_limits<double>::infinity()};
+    const auto& index = index_.at(key);
+    for (const auto& [j, d2] : it->second->nearest(q, k))
+      if (normals[index[j]].dot(n) >= min_cos) return {index[j], d2};
+    return {-1, std::numeric_limits<double>::infinity()};
+  }
 
  private:
   std::map<int, std::vector<Eigen::Vector3d>> points_;  // the trees refer to these
@@ -232,13 +244,19 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
   const bool grouped = !moving.group.empty() && !fixed.group.empty();
   const KeyedTrees fixed_by_group(fixed.points, grouped ? fixed.group : std::vector<int>{});
   const double max2 = o.max_pair_mm * o.max_pair_mm;
-  const auto partner = [max2](const KeyedTrees& by_group, const KeyedTrees& by_class, int group, int cls,
-                              const Eigen::Vector3d& q) {
+  const bool facing = o.min_normal_cos > -1;
+  const auto partner = [max2, facing, &o](const KeyedTrees& by_group, const KeyedTrees& by_class, int group,
+                                          int cls, const Eigen::Vector3d& q, const Eigen::Vector3d& n,
+                                          const std::vector<Eigen::Vector3d>& normals) {
+    const auto find = [&](const KeyedTrees& trees, int key) {
+      return facing ? trees.nearest_facing(key, q, n, normals, o.min_normal_cos, o.facing_candidates)
+                    : trees.nearest(key, q);
+    };
     if (group >= 0) {
-      const auto [j, d2] = by_group.nearest(group, q);
+      const auto [j, d2] = find(by_group, group);
       if (j >= 0 && d2 <= max2) return j;
     }
-    const auto [j, d2] = by_class.nearest(cls, q);
+    const auto [j, d2] = find(by_class, cls);
     return j >= 0 && d2 <= max2 ? j : -1;
   };
   const std::size_t stride =
@@ -307,7 +325,8 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     for (std::size_t s = 0; s < sampled.size(); ++s) {
       const std::size_t i = sampled[s];
       const int f = partner(fixed_by_group, fixed_by_class, grouped ? moving.group[i] : -1,
-                            static_cast<int>(moving.cls[i]), image[s]);
+                            static_cast<int>(moving.cls[i]), image[s], pre.apply_direction(moving.normals[i]),
+                            fixed.normals);
       if (f < 0) continue;
       add_carried(problem, y[i], sample_influence[s], fixed.points[f], fixed.normals[f], true,
                   o.dense_weight);
@@ -316,16 +335,18 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     if (o.reverse_weight > 0) {
       // Reverse pairs: from strided fixed points to the moving samples' current images.
       std::vector<int> sample_cls(sampled.size()), sample_group(grouped ? sampled.size() : 0);
+      std::vector<Eigen::Vector3d> sample_normal(facing ? sampled.size() : 0);
       for (std::size_t s = 0; s < sampled.size(); ++s) {
         sample_cls[s] = static_cast<int>(moving.cls[sampled[s]]);
         if (grouped) sample_group[s] = moving.group[sampled[s]];
+        if (facing) sample_normal[s] = pre.apply_direction(moving.normals[sampled[s]]);
       }
       const KeyedTrees images_by_class(image, sample_cls), images_by_group(image, sample_group);
       const std::size_t fixed_stride =
           std::max<std::size_t>(1, fixed.points.size() / static_cast<std::size_t>(o.samples));
       for (std::size_t f = 0; f < fixed.points.size(); f += fixed_stride) {
         const int m = partner(images_by_group, images_by_class, grouped ? fixed.group[f] : -1,
-                              static_cast<int>(fixed.cls[f]), fixed.points[f]);
+                              static_cast<int>(fixed.cls[f]), fixed.points[f], fixed.normals[f], sample_normal);
         if (m < 0) continue;
         add_carried(problem, y[sampled[m]], sample_influence[m], fixed.points[f], fixed.normals[f], true,
                     o.reverse_weight);

@@ -1,4 +1,5 @@
 // The atlas folder: build_atlas() writes it (manifest last), load_atlas() reads it back.
+#include <array>
 #include <cmath>
 #include <set>
 
@@ -26,7 +27,47 @@ bool same_grid(const volume::VolumeGeometry& a, const volume::VolumeGeometry& b)
   return a.size == b.size && (a.voxel_to_ras - b.voxel_to_ras).cwiseAbs().maxCoeff() < 1e-3;
 }
 
+// Erodes `in` (0/1) along one axis by `r` voxels: a voxel stays when all within r do.
+std::vector<std::uint8_t> erode_axis(const std::vector<std::uint8_t>& in, const std::array<int, 3>& n, int axis,
+                                     int r) {
+  std::vector<std::uint8_t> out(in.size(), 0);
+  const std::size_t stride[3] = {1, static_cast<std::size_t>(n[0]), static_cast<std::size_t>(n[0]) * n[1]};
+  const int len = n[axis];
+  const int o1 = (axis + 1) % 3, o2 = (axis + 2) % 3;
+  for (int b = 0; b < n[o2]; ++b)
+    for (int a = 0; a < n[o1]; ++a) {
+      const std::size_t base = a * stride[o1] + b * stride[o2];
+      int run = 0;  // labelled voxels in a row ending at i
+      std::vector<int> runs(len);
+      for (int i = 0; i < len; ++i) {
+        run = in[base + i * stride[axis]] ? run + 1 : 0;
+        runs[i] = run;
+      }
+      for (int i = r; i + r < len; ++i)
+        if (runs[i + r] >= 2 * r + 1) out[base + i * stride[axis]] = 1;
+    }
+  return out;
+}
+
 }  // namespace
+
+double label_interior_share(const volume::Volume& labels) {
+  const auto& n = labels.geometry.size;
+  std::vector<std::uint8_t> in(labels.voxels.size());
+  std::size_t count = 0;
+  for (std::size_t q = 0; q < in.size(); ++q) {
+    in[q] = labels.voxels[q] != 0 ? 1 : 0;
+    count += in[q];
+  }
+  if (count == 0) return 0;
+  const Eigen::Vector3d sp = labels.geometry.spacing();
+  std::vector<std::uint8_t> e = in;
+  for (int axis = 0; axis < 3; ++axis)
+    e = erode_axis(e, n, axis, std::max(1, static_cast<int>(std::lround(2.0 / sp[axis]))));
+  std::size_t interior = 0;
+  for (auto v : e) interior += v;
+  return static_cast<double>(interior) / static_cast<double>(count);
+}
 
 void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path& lut_path,
                  const fs::path& out, const AtlasBuildOptions& o, const std::string& command_line) {
@@ -48,6 +89,15 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
     if (!known.count(l))
       throw InvalidInputError(lut_path.string() + ": volume label " + std::to_string(l) +
                               " has no entry; list only labels of the LUT");
+  }
+  const double interior = label_interior_share(labels);
+  using Kind = AtlasBuildOptions::LabelKind;
+  const bool volume_atlas =
+      o.label_kind == Kind::kVolume || (o.label_kind == Kind::kAuto && interior >= kVolumeAtlasInteriorShare);
+  std::set<int> volume_labels(o.volume_labels.begin(), o.volume_labels.end());
+  if (volume_atlas) {
+    for (const auto& e : lut)
+      if (e.index != 0) volume_labels.insert(e.index);
   }
   const SegmentResult seg = run_segment(t1, o.segment);
   write_segment_outputs(out, seg, o.segment, command_line);
@@ -85,7 +135,10 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
         {"min_sulcus_depth_mm", o.segment.segment.min_sulcus_depth_mm}}},
       {"label_voxels_without_lut_entry", unknown},
       {"ribbon_coverage", coverage},
-      {"volume_labels", std::set<int>(o.volume_labels.begin(), o.volume_labels.end())}};
+      {"label_kind", volume_atlas ? "volume" : "surface"},
+      {"label_kind_decision", o.label_kind == Kind::kAuto ? "auto" : "given"},
+      {"label_interior_share", interior},
+      {"volume_labels", volume_labels}};
   // The manifest is written last: an atlas folder without one is incomplete.
   write_file_atomically(out / "manifest.json", manifest.dump(2) + "\n");
 }
@@ -149,6 +202,8 @@ Atlas load_atlas(const fs::path& dir) {
   a.ribbon_coverage =
       manifest.contains("ribbon_coverage") ? manifest_number(manifest, dir, "ribbon_coverage", 0, 1, false) : 1.0;
   try {
+    if (manifest.contains("label_kind") && manifest.at("label_kind").is_string())
+      a.label_kind = manifest.at("label_kind").get<std::string>();
     if (manifest.contains("volume_labels"))
       a.volume_labels = manifest.at("volume_labels").get<std::set<int>>();
   } catch (const json::exception&) {

@@ -300,7 +300,7 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
   j["options"]["bias_correction"] = o.brainmask.bias_correction;
   j["isovalue"] = {{"value", iv.iso},           {"method", iv.method},
                    {"white", iv.white},         {"pial", iv.pial},
-                   {"csf_class", iv.csf_class}, {"otsu2", iv.otsu2},
+                   {"csf_class", iv.csf_class}, {"otsu2", iv.otsu2}, {"tissue_floor", iv.tissue_floor},
                    {"otsu3", iv.otsu3},         {"otsu3_fractions", iv.fractions3},
                    {"grey_mean", iv.grey_mean}, {"brain_voxels", iv.brain_voxels}};
   j["counts"] = {{"marching_cubes_vertices", r.marching_cubes_vertices},

@@ -176,6 +176,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   j["ribbon_mm"] = o.paint.ribbon_mm;
   j["ribbon_painting"] = r.gated ? "gated by the atlas label extent (atlas ribbon coverage < 0.5)"
                                  : "whole ribbon (atlas ribbon coverage >= 0.5)";
+  j["atlas_label_kind"] = atlas.label_kind;
   j["volume_labels_through_the_map"] = atlas.volume_labels;
   j["surface_vote_neighbours"] = r.gated ? o.surface.neighbours : o.surface.parcellation_neighbours;
   j["surface_label_smoothing_passes"] = o.surface.smoothing_passes;

@@ -22,6 +22,7 @@ void IsovalueOptions::validate() const {
     throw InvalidInputError("csf_fraction_max must lie in (0, 1)");
   }
   if (!(pial_fraction > 0 && pial_fraction < 1)) throw InvalidInputError("pial_fraction must lie in (0, 1)");
+  if (!(tissue_floor >= 0 && tissue_floor < 1)) throw InvalidInputError("tissue_floor must lie in [0, 1)");
 }
 
 std::vector<int> otsu_split(const std::vector<double>& counts, const std::vector<double>& centres,
@@ -112,6 +113,7 @@ IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
   };
   const double lo = percentile(0.5);
   const double hi = percentile(99.5);
+  const double floor = options.tissue_floor * percentile(90.0);
   if (!(hi > lo)) {
     if (options.iso) return c;
     throw InvalidInputError(
@@ -142,14 +144,21 @@ IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
   for (int b = 0; b < two[0]; ++b) grey_count += counts[b];
   c.fractions3 = {n0 / total, n1 / total, (total - n0 - n1) / total};
   c.grey_mean = s0 / grey_count;
-  c.white = c.otsu2;
+  // The grey/white split among the voxels above the tissue floor: the CSF, partial-volume
+  // and background voxels below it (whose share depends on how far the mask reaches) do not
+  // move it.
+  std::vector<double> tissue = counts;
+  for (int b = 0; b < nb; ++b)
+    if (centres[b] < floor) tissue[b] = 0;
+  c.tissue_floor = floor;
+  c.white = lo + otsu_split(tissue, centres, 2)[0] * w;
   c.csf_class = c.fractions3[0] < options.csf_fraction_max;
   c.pial = c.csf_class ? c.otsu3[0] : options.pial_fraction * c.grey_mean;
   if (!options.iso) {
     const bool white = options.surface == SurfaceKind::kWhite;
     c.iso = white ? c.white : c.pial;
     if (white) {
-      c.method = "white: 2-class Otsu threshold of brain voxels";
+      c.method = "white: 2-class Otsu threshold of the brain voxels above the tissue floor";
     } else if (c.csf_class) {
       c.method = "pial: lower 3-class Otsu threshold (CSF class present)";
     } else {

@@ -72,6 +72,39 @@ TEST(Isovalue, ThreeTissuesFindCsfClass) {
   EXPECT_NE(cp.method.find("CSF class present"), std::string::npos) << cp.method;
 }
 
+// A mask that reaches too far (a noisy background taken in, partial volume at its edge) adds
+// dark voxels: the white isovalue, the split among the voxels above the tissue floor, stays
+// where it was, while the plain 2-class Otsu threshold of all brain voxels falls.
+TEST(Isovalue, WhiteDoesNotMoveWithDarkVoxelsTheMaskTookIn) {
+  Phantom tight;
+  tight.csf_outer = tight.grey_outer;  // a stripped brain
+  const Volume a = tight.make();
+  // The same brain with 4 voxels of faint background (value 3) around it inside the mask: 37 %
+  // more brain voxels, all dark.
+  Volume b = a;
+  const double c = (tight.n - 1) / 2.0;
+  long long added = 0, brain = 0;
+  for (int k = 0; k < tight.n; ++k)
+    for (int j = 0; j < tight.n; ++j)
+      for (int i = 0; i < tight.n; ++i) {
+        const double r = std::sqrt((i - c) * (i - c) + (j - c) * (j - c) + (k - c) * (k - c));
+        brain += r < tight.grey_outer ? 1 : 0;
+        if (r >= tight.grey_outer && r < tight.grey_outer + 4) {
+          b.at(i, j, k) = 3.0f + noise(i, j, k, 1.0f);
+          ++added;
+        }
+      }
+  ASSERT_GT(static_cast<double>(added) / static_cast<double>(brain), 0.25);
+  const IsovalueChoice ca = choose_isovalue(a, smooth(a));
+  const IsovalueChoice cb = choose_isovalue(b, smooth(b));
+  EXPECT_NEAR(cb.white, ca.white, 0.01 * ca.white) << "the white isovalue moved with the mask";
+  EXPECT_LT(cb.otsu2, ca.otsu2 - 0.05 * ca.otsu2) << "the plain Otsu threshold should fall (else the case tests nothing)";
+  EXPECT_GT(ca.tissue_floor, 0.0);
+  IsovalueOptions plain;
+  plain.tissue_floor = 0;
+  EXPECT_EQ(choose_isovalue(b, smooth(b), plain).white, cb.otsu2) << "tissue_floor 0 is the plain split";
+}
+
 TEST(Isovalue, TwoTissuesHaveNoCsfClassAndPialAtHalfGreyMean) {
   Phantom p;
   p.csf_outer = p.grey_outer;  // skull-stripped: grey matter meets the background

@@ -70,6 +70,12 @@ struct DeformationOptions {
   //! 0.7245 -> 0.7275 and mean Dice 0.632 -> 0.640 with 0.2 (0.7265 when the reverse pairs
   //! ignore the groups); without groups 0.719 -> 0.724 earlier.
   double reverse_weight = 0.2;
+  //! Pairs only between points whose normals (the moving one turned by the pre-alignment)
+  //! make a cosine of at least this: the nearest of the `facing_candidates` nearest points
+  //! that faces the same way, so a point does not pair across a sulcus with the opposite
+  //! bank (-1: off, the nearest point of the class).
+  double min_normal_cos = -1;
+  int facing_candidates = 8;
   double huber_mm = 1.5;
   double max_pair_mm = 10.0;  //!< dense pairs farther than this are dropped
   //! A Ceres solve stops when an iteration lowers the cost by less than this fraction.

@@ -39,7 +39,22 @@ struct AtlasBuildOptions {
   //! Labels that are not cortical (deep nuclei): `transfer` carries them through the dense
   //! map (transfer::paint_volume_labels) instead of the surface. Each must be in the LUT.
   std::vector<int> volume_labels;
+  //! What the labels are. kVolume: a volume atlas (AAL: its cortical labels fill the cortex
+  //! and reach into the white matter), every label goes through the dense map. kSurface: a
+  //! surface-protocol atlas (DKT: labels on the cortical ribbon only), painted into the
+  //! patient's ribbon, only `volume_labels` through the map. kAuto: kVolume when at least
+  //! kVolumeAtlasInteriorShare of the labelled voxels are interior (every voxel within 2 mm
+  //! along each axis labelled too), which a ribbon 2-4 mm thick never is.
+  enum class LabelKind { kAuto, kVolume, kSurface };
+  LabelKind label_kind = LabelKind::kAuto;
 };
+
+//! Measured: AAL on Colin27 0.659, the five OASIS-TRT-20 DKT31 maps 0.000.
+inline constexpr double kVolumeAtlasInteriorShare = 0.2;
+
+//! The share of the labelled voxels of `labels` whose box of +-2 mm (per axis, at least one
+//! voxel) is labelled throughout.
+double label_interior_share(const volume::Volume& labels);
 
 //! Builds ATLASDIR: the segment outputs of the atlas T1, labels.nii.gz (the label volume on
 //! its own grid), lut.tsv, label/level-0.atlas.label.gii (per-vertex labels sampled across
@@ -59,6 +74,7 @@ struct Atlas {
   std::vector<LutEntry> lut;
   double ribbon_coverage = 1.0;  //!< manifest: share of the atlas ribbon its labels cover
   std::set<int> volume_labels;   //!< manifest: labels painted through the dense map
+  std::string label_kind = "surface";  //!< manifest: "volume" or "surface" (AtlasBuildOptions::LabelKind)
 };
 
 //! Loads ATLASDIR; a missing file or another format version is an InvalidInputError naming

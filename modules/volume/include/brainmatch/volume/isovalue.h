@@ -23,6 +23,9 @@ struct IsovalueOptions {
   int bins = 256;                  //!< histogram bins between the 0.5th and 99.5th percentile
   double csf_fraction_max = 0.20;  //!< a 3-class lowest class below this share is CSF
   double pial_fraction = 0.5;      //!< without CSF, pial iso = this x grey-matter mean
+  //! The white split ignores voxels below this x the 90th percentile of the brain voxels
+  //! (white matter): CSF, partial volume at the mask's edge and background the mask took in.
+  double tissue_floor = 0.4;
   void validate() const;
 };
 
@@ -33,7 +36,8 @@ struct IsovalueChoice {
   double pial = 0;                 //!< CSF/grey (or brain/background) boundary
   bool csf_class = false;          //!< whether a CSF class was found
   std::string method;              //!< how iso was chosen, in words
-  double otsu2 = 0;                //!< 2-class Otsu threshold of brain voxels
+  double otsu2 = 0;                //!< 2-class Otsu threshold of all brain voxels
+  double tissue_floor = 0;         //!< IsovalueOptions::tissue_floor x the 90th percentile
   std::vector<double> otsu3;       //!< 3-class Otsu thresholds (t1 < t2)
   std::vector<double> fractions3;  //!< voxel fraction of each 3-class class
   double grey_mean = 0;            //!< mean of the lower 2-class class
