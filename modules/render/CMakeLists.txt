@@ -1,5 +1,5 @@
 brainmatch_module(render
-  SOURCES src/render.cpp src/camera.cpp src/raster.cpp src/graph_overlay.cpp src/slices.cpp
+  SOURCES src/render.cpp src/camera.cpp src/raster.cpp src/graph_overlay.cpp src/slices.cpp src/text.cpp
   PUBLIC_DEPS Eigen3::Eigen brainmatch::mesh brainmatch::volume brainmatch::core)
 
 brainmatch_test(render_tests SOURCES tests/render_test.cpp tests/render_validate_test.cpp tests/slices_test.cpp

@@ -66,4 +66,16 @@ Rgb label_colour(int label) {
   return palette[static_cast<std::size_t>(label - 1) % palette.size()];
 }
 
+Rgb viridis(double t) {
+  static const double k[9][3] = {{68, 1, 84},    {71, 44, 122},  {59, 81, 139},
+                                 {44, 113, 142}, {33, 144, 141}, {39, 173, 129},
+                                 {92, 200, 99},  {170, 220, 50}, {253, 231, 37}};
+  t = std::isnan(t) ? 0.0 : std::clamp(t, 0.0, 1.0) * 8;
+  const int i = std::min(7, static_cast<int>(t));
+  const double f = t - i;
+  std::uint8_t c[3];
+  for (int a = 0; a < 3; ++a) c[a] = static_cast<std::uint8_t>(std::lround(k[i][a] * (1 - f) + k[i + 1][a] * f));
+  return {c[0], c[1], c[2]};
+}
+
 }  // namespace brainmatch

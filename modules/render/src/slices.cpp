@@ -3,10 +3,14 @@
 #include "brainmatch/render/slices.h"
 
 #include <algorithm>
+#include <array>
+#include <cstdio>
 #include <cmath>
 #include <utility>
 #include <vector>
 
+#include "brainmatch/core/error.h"
+#include "brainmatch/render/text.h"
 #include "brainmatch/volume/resample.h"
 
 namespace brainmatch::render {
@@ -51,46 +55,72 @@ struct SliceView {
   std::vector<Eigen::Vector3d> ijk;
 };
 
-// Axial, coronal and sagittal views through voxel `centre` (see render_isovalue_check for
-// the orientation), each voxel `zoom` x `zoom` pixels, side by side with a gap; *width and
-// *height receive the picture's size.
-std::vector<SliceView> slice_views(const VolumeGeometry& g, const int centre[3], int zoom, int* width,
-                                   int* height) {
+// Views: (horizontal world axis, vertical world axis, fixed world axis).
+constexpr int kViews[3][3] = {{0, 1, 2}, {0, 2, 1}, {1, 2, 0}};
+constexpr const char* kViewNames[3] = {"axial", "coronal", "sagittal"};
+
+// View v (0 axial, 1 coronal, 2 sagittal; see render_isovalue_check for the orientation)
+// through voxel index `fixed` along the view's through-plane voxel axis, each voxel `zoom` x
+// `zoom` pixels, placed at x0.
+SliceView one_view(const VolumeGeometry& g, int v, int fixed, int zoom, int x0) {
   int axis_of_world[3] = {-1, -1, -1}, sign_of_world[3] = {1, 1, 1};
   dominant_axes(g, axis_of_world, sign_of_world);
-  // Views: (horizontal world axis, vertical world axis, fixed world axis).
-  const int views[3][3] = {{0, 1, 2}, {0, 2, 1}, {1, 2, 0}};
-  std::vector<SliceView> out(3);
+  const int ha = axis_of_world[kViews[v][0]], va = axis_of_world[kViews[v][1]], fa = axis_of_world[kViews[v][2]];
+  const int hs = sign_of_world[kViews[v][0]], vs = sign_of_world[kViews[v][1]];
+  SliceView s;
+  s.x0 = x0;
+  s.width = g.size[ha] * zoom;
+  s.height = g.size[va] * zoom;
+  s.ijk.resize(static_cast<std::size_t>(s.width) * s.height);
+  const int nu = g.size[ha], nw = g.size[va];
+  for (int py = 0; py < s.height; ++py) {
+    for (int px = 0; px < s.width; ++px) {
+      // Continuous voxel coordinates along the two in-plane axes (pixel centres).
+      double u = (px + 0.5) / zoom - 0.5, w = (py + 0.5) / zoom - 0.5;
+      if (hs < 0) u = nu - 1 - u;  // world axis increases to the right
+      if (vs > 0) w = nw - 1 - w;  // world axis increases upwards
+      Eigen::Vector3d ijk;
+      ijk[ha] = std::clamp(u, 0.0, nu - 1.0);
+      ijk[va] = std::clamp(w, 0.0, nw - 1.0);
+      ijk[fa] = std::clamp(fixed, 0, g.size[fa] - 1);
+      s.ijk[static_cast<std::size_t>(py) * s.width + px] = ijk;
+    }
+  }
+  return s;
+}
+
+// The voxel axis view v looks through.
+int through_axis(const VolumeGeometry& g, int v) {
+  int axis_of_world[3] = {-1, -1, -1}, sign_of_world[3] = {1, 1, 1};
+  dominant_axes(g, axis_of_world, sign_of_world);
+  return axis_of_world[kViews[v][2]];
+}
+
+// Axial, coronal and sagittal views through voxel `centre`, side by side with a gap of 2
+// zoom pixels; *width and *height receive the picture's size.
+std::vector<SliceView> slice_views(const VolumeGeometry& g, const int centre[3], int zoom, int* width,
+                                   int* height) {
+  std::vector<SliceView> out;
   int x0 = 0;
   *height = 0;
   for (int v = 0; v < 3; ++v) {
-    const int ha = axis_of_world[views[v][0]], va = axis_of_world[views[v][1]],
-              fa = axis_of_world[views[v][2]];
-    const int hs = sign_of_world[views[v][0]], vs = sign_of_world[views[v][1]];
-    SliceView& s = out[v];
-    s.x0 = x0;
-    s.width = g.size[ha] * zoom;
-    s.height = g.size[va] * zoom;
-    s.ijk.resize(static_cast<std::size_t>(s.width) * s.height);
-    const int nu = g.size[ha], nw = g.size[va];
-    for (int py = 0; py < s.height; ++py) {
-      for (int px = 0; px < s.width; ++px) {
-        // Continuous voxel coordinates along the two in-plane axes (pixel centres).
-        double u = (px + 0.5) / zoom - 0.5, w = (py + 0.5) / zoom - 0.5;
-        if (hs < 0) u = nu - 1 - u;  // world axis increases to the right
-        if (vs > 0) w = nw - 1 - w;  // world axis increases upwards
-        Eigen::Vector3d ijk;
-        ijk[ha] = std::clamp(u, 0.0, nu - 1.0);
-        ijk[va] = std::clamp(w, 0.0, nw - 1.0);
-        ijk[fa] = std::clamp(centre[fa], 0, g.size[fa] - 1);
-        s.ijk[static_cast<std::size_t>(py) * s.width + px] = ijk;
-      }
-    }
-    x0 += s.width + 2 * zoom;
-    *height = std::max(*height, s.height);
+    out.push_back(one_view(g, v, centre[through_axis(g, v)], zoom, x0));
+    x0 += out.back().width + 2 * zoom;
+    *height = std::max(*height, out.back().height);
   }
   *width = out[2].x0 + out[2].width;
   return out;
+}
+
+// Orientation markers on one view at (x0, y0) of width x height: L/R on the axial and
+// coronal views (patient right on the right), P/A on the sagittal view.
+void mark_view(RgbImage& img, int v, int x0, int y0, int width, int height) {
+  const char* left = v == 2 ? "P" : "L";
+  const char* right = v == 2 ? "A" : "R";
+  const int h = line_height(Font::kSmall) + 2;
+  const Rgb ink{255, 255, 90}, box{0, 0, 0};
+  draw_tag(img, x0 + 1, y0 + (height - h) / 2, left, ink, box);
+  draw_tag(img, x0 + width - text_width(right, Font::kSmall) - 7, y0 + (height - h) / 2, right, ink, box);
 }
 
 // The grey window: the minimum to the 99.5th percentile of the voxels above it (the
@@ -170,6 +200,39 @@ RgbImage render_contour_check(const Volume& volume, const Volume& field, double 
   return img;
 }
 
+namespace {
+
+// The label map over the image on one view, its top-left at (view.x0, y0).
+void draw_label_view(RgbImage& img, int y0, const SliceView& view, const Volume& image, const Volume& labels,
+                     std::pair<float, float> window, const std::function<Rgb(int)>& colour_of, double opacity) {
+  for (int py = 0; py < view.height; ++py) {
+    for (int px = 0; px < view.width; ++px) {
+      const Eigen::Vector3d& ijk = view.ijk[static_cast<std::size_t>(py) * view.width + px];
+      const double grey = grey_of(interpolate_voxel(image, ijk), window);
+      const int l = static_cast<int>(std::lround(labels.at(static_cast<int>(std::lround(ijk[0])),
+                                                           static_cast<int>(std::lround(ijk[1])),
+                                                           static_cast<int>(std::lround(ijk[2])))));
+      std::array<double, 3> rgb{grey, grey, grey};
+      if (l != 0) {
+        const Rgb c = colour_of(l);
+        const std::uint8_t channel[3] = {c.r, c.g, c.b};
+        for (int a = 0; a < 3; ++a) rgb[a] = (1 - opacity) * grey + opacity * channel[a];
+      }
+      img.set(view.x0 + px, y0 + py, static_cast<std::uint8_t>(std::lround(rgb[0])),
+              static_cast<std::uint8_t>(std::lround(rgb[1])), static_cast<std::uint8_t>(std::lround(rgb[2])));
+    }
+  }
+}
+
+// Copies `from` into `to` with its top-left at (x, y).
+void blit(RgbImage& to, const RgbImage& from, int x, int y) {
+  for (int r = 0; r < from.height && y + r < to.height; ++r)
+    std::copy_n(&from.pixels[static_cast<std::size_t>(r) * from.width * 3], std::min(from.width, to.width - x) * 3,
+                &to.pixels[(static_cast<std::size_t>(y + r) * to.width + x) * 3]);
+}
+
+}  // namespace
+
 RgbImage render_label_slices(const Volume& image, const Volume& labels,
                              const std::function<Rgb(int)>& colour_of, int zoom, double opacity) {
   const auto& g = image.geometry;
@@ -180,27 +243,87 @@ RgbImage render_label_slices(const Volume& image, const Volume& labels,
   int width = 0, height = 0;
   const auto views = slice_views(g, centre, zoom, &width, &height);
   RgbImage img(width, height);
-  for (const auto& view : views) {
-    for (int py = 0; py < view.height; ++py) {
-      for (int px = 0; px < view.width; ++px) {
-        const Eigen::Vector3d& ijk = view.ijk[static_cast<std::size_t>(py) * view.width + px];
-        const double grey = grey_of(interpolate_voxel(image, ijk), window);
-        const int l = static_cast<int>(std::lround(labels.at(static_cast<int>(std::lround(ijk[0])),
-                                                             static_cast<int>(std::lround(ijk[1])),
-                                                             static_cast<int>(std::lround(ijk[2])))));
-        std::array<double, 3> rgb{grey, grey, grey};
-        if (l != 0) {
-          const Rgb c = colour_of(l);
-          const std::uint8_t channel[3] = {c.r, c.g, c.b};
-          for (int a = 0; a < 3; ++a) rgb[a] = (1 - opacity) * grey + opacity * channel[a];
-        }
-        img.set(view.x0 + px, py, static_cast<std::uint8_t>(std::lround(rgb[0])),
-                static_cast<std::uint8_t>(std::lround(rgb[1])),
-                static_cast<std::uint8_t>(std::lround(rgb[2])));
-      }
-    }
-  }
+  for (const auto& view : views) draw_label_view(img, 0, view, image, labels, window, colour_of, opacity);
   return img;
+}
+
+RgbImage with_slice_labels(const RgbImage& slices, const VolumeGeometry& g, int zoom) {
+  const int band = line_height(Font::kSmall) + 4;
+  RgbImage out(slices.width, slices.height + band);
+  blit(out, slices, 0, band);
+  int x0 = 0;
+  for (int v = 0; v < 3; ++v) {
+    // The layout of slice_views(): each view g.size[in-plane axes] * zoom, gaps of 2 zoom.
+    int axis_of_world[3] = {-1, -1, -1}, sign_of_world[3] = {1, 1, 1};
+    dominant_axes(g, axis_of_world, sign_of_world);
+    const int vw = g.size[axis_of_world[kViews[v][0]]] * zoom, vh = g.size[axis_of_world[kViews[v][1]]] * zoom;
+    draw_text(out, x0 + (vw - text_width(kViewNames[v], Font::kSmall)) / 2, 2, kViewNames[v], Rgb{235, 235, 235});
+    mark_view(out, v, x0, band, vw, vh);
+    x0 += vw + 2 * zoom;
+  }
+  return out;
+}
+
+RgbImage render_label_mosaic(const Volume& image, const Volume& labels, const std::function<Rgb(int)>& colour_of,
+                             int per_axis, double opacity) {
+  if (per_axis < 1) throw InvalidInputError("render_label_mosaic: per_axis must be at least 1");
+  const auto& g = image.geometry;
+  const int largest = std::max({g.size[0], g.size[1], g.size[2]});
+  const int zoom = std::max(1, (180 + largest - 1) / largest);  // views of at least ~180 pixels
+  const auto window = grey_window(image);
+  // The labelled extent along each voxel axis (the whole grid when nothing is labelled).
+  int lo[3] = {g.size[0], g.size[1], g.size[2]}, hi[3] = {-1, -1, -1};
+  for (int k = 0; k < g.size[2]; ++k)
+    for (int j = 0; j < g.size[1]; ++j)
+      for (int i = 0; i < g.size[0]; ++i)
+        if (labels.at(i, j, k) != 0.0f) {
+          const int ijk[3] = {i, j, k};
+          for (int a = 0; a < 3; ++a) {
+            lo[a] = std::min(lo[a], ijk[a]);
+            hi[a] = std::max(hi[a], ijk[a]);
+          }
+        }
+  for (int a = 0; a < 3; ++a)
+    if (hi[a] < 0) {
+      lo[a] = 0;
+      hi[a] = g.size[a] - 1;
+    }
+  const int gap = 4;
+  std::vector<RgbImage> rows;
+  for (int v = 0; v < 3; ++v) {
+    const int fa = through_axis(g, v);
+    std::vector<RgbImage> cells;
+    std::vector<std::string> names;
+    for (int s = 0; s < per_axis; ++s) {
+      const int fixed = lo[fa] + static_cast<int>(std::lround((hi[fa] - lo[fa]) * (s + 1.0) / (per_axis + 1.0)));
+      const SliceView view = one_view(g, v, fixed, zoom, 0);
+      RgbImage cell(view.width, view.height);
+      draw_label_view(cell, 0, view, image, labels, window, colour_of, opacity);
+      mark_view(cell, v, 0, 0, view.width, view.height);
+      // The slice's world position along its axis, at the grid centre.
+      Eigen::Vector3d ijk(0.5 * (g.size[0] - 1), 0.5 * (g.size[1] - 1), 0.5 * (g.size[2] - 1));
+      ijk[fa] = fixed;
+      const int world_axis = kViews[v][2];
+      const double mm = g.to_world(ijk)[world_axis];
+      char name[64];
+      std::snprintf(name, sizeof name, "%s %c = %.0f mm", kViewNames[v], "xyz"[world_axis], mm);
+      names.emplace_back(name);
+      cells.push_back(std::move(cell));
+    }
+    rows.push_back(labelled_row(cells, names, Rgb{0, 0, 0}, gap));
+  }
+  int width = 0, height = 0;
+  for (const auto& r : rows) {
+    width = std::max(width, r.width);
+    height += r.height + (height > 0 ? gap : 0);
+  }
+  RgbImage out(width, height);
+  int y = 0;
+  for (const auto& r : rows) {
+    blit(out, r, 0, y);
+    y += r.height + gap;
+  }
+  return out;
 }
 
 }  // namespace brainmatch::render

@@ -96,6 +96,11 @@ std::vector<DicomSeries> list_dicom_series(const fs::path& folder) {
   return out;
 }
 
+std::string encode_nifti(const Volume& volume, NiftiType type, int gzip_level) {
+  if (gzip_level < 0 || gzip_level > 9) throw InvalidInputError("encode_nifti: gzip_level must lie in 0..9");
+  return detail::encode_nifti_impl(volume, type, NiftiHeaderOptions{}, gzip_level, "NIfTI in memory");
+}
+
 void write_nifti(const fs::path& path, const Volume& volume, NiftiType type) {
   detail::write_nifti_impl(path, volume, type, NiftiHeaderOptions{});
 }

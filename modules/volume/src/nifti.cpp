@@ -425,11 +425,11 @@ bool to_quaternion(const Eigen::Matrix3d& linear, double& b, double& c, double& 
 
 }  // namespace
 
-void write_nifti_impl(const fs::path& path, const Volume& volume, NiftiType type,
-                      const NiftiHeaderOptions& opt) {
+std::string encode_nifti_impl(const Volume& volume, NiftiType type, const NiftiHeaderOptions& opt,
+                              int gzip_level, const std::string& name) {
   const auto& g = volume.geometry;
   if (volume.voxels.size() != g.voxel_count()) {
-    throw InvalidInputError(path.string() + ": volume size and voxel buffer disagree");
+    throw InvalidInputError(name + ": volume size and voxel buffer disagree");
   }
   unsigned char h[352] = {};
   put<int>(h, 0, kNifti1HeaderSize);
@@ -516,16 +516,11 @@ void write_nifti_impl(const fs::path& path, const Volume& volume, NiftiType type
   }
   for (int k = 0; k < volumes; ++k) bytes += data;
 
-  const std::string name = path.filename().string();
-  const bool gz = name.size() > 3 && name.compare(name.size() - 3, 3, ".gz") == 0;
-  if (!gz) {
-    write_file_atomically(path, bytes);
-    return;
-  }
+  if (gzip_level == 0) return bytes;
   // gzip container (deflate with a gzip header), written through zlib's deflate.
   z_stream zs{};
-  if (::deflateInit2(&zs, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) {
-    throw IoError(path.string() + ": zlib initialisation failed");
+  if (::deflateInit2(&zs, gzip_level, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) {
+    throw IoError(name + ": zlib initialisation failed");
   }
   std::string out(::deflateBound(&zs, static_cast<uLong>(bytes.size())), '\0');
   zs.next_in = reinterpret_cast<Bytef*>(bytes.data());
@@ -535,8 +530,15 @@ void write_nifti_impl(const fs::path& path, const Volume& volume, NiftiType type
   const int rc = ::deflate(&zs, Z_FINISH);
   out.resize(zs.total_out);
   ::deflateEnd(&zs);
-  if (rc != Z_STREAM_END) throw IoError(path.string() + ": gzip compression failed");
-  write_file_atomically(path, out);
+  if (rc != Z_STREAM_END) throw IoError(name + ": gzip compression failed");
+  return out;
+}
+
+void write_nifti_impl(const fs::path& path, const Volume& volume, NiftiType type,
+                      const NiftiHeaderOptions& opt) {
+  const std::string name = path.filename().string();
+  const bool gz = name.size() > 3 && name.compare(name.size() - 3, 3, ".gz") == 0;
+  write_file_atomically(path, encode_nifti_impl(volume, type, opt, gz ? 6 : 0, path.string()));
 }
 
 }  // namespace brainmatch::volume::detail

@@ -24,6 +24,10 @@ namespace brainmatch::volume::detail {
 
 bool looks_like_nifti(const std::filesystem::path& path);
 Volume read_nifti(const std::filesystem::path& path, const ReadOptions& options, VolumeInfo* info);
+// The file's bytes (gzip_level 0: plain .nii, else a gzip stream at that zlib level); `name`
+// names the file in errors.
+std::string encode_nifti_impl(const Volume& volume, NiftiType type, const NiftiHeaderOptions& opt,
+                              int gzip_level, const std::string& name);
 void write_nifti_impl(const std::filesystem::path& path, const Volume& volume, NiftiType type,
                       const NiftiHeaderOptions& opt);
 

@@ -32,6 +32,10 @@ inline std::uint8_t colour_channel(double v) {
 //! Linear blend a + t (b - a), t clamped to [0, 1], each channel rounded to nearest.
 Rgb lerp(Rgb a, Rgb b, double t);
 
+//! Viridis (from its published control points, linear between them), t clamped to [0, 1]: 0
+//! dark violet, 1 yellow. The colour scale of continuous QC figures (similarity, confidence).
+Rgb viridis(double t);
+
 //! Deterministic categorical palette: label 0 is light grey (unlabelled), negative labels
 //! mid grey, labels 1..128 get 128 well-separated colours (greedy max-min colour distance, away
 //! from white, black and grey), larger labels repeat them cyclically. Same id, same colour.

@@ -29,4 +29,16 @@ RgbImage render_contour_check(const volume::Volume& image, const volume::Volume&
 RgbImage render_label_slices(const volume::Volume& image, const volume::Volume& labels,
                              const std::function<Rgb(int)>& colour_of, int zoom = 2, double opacity = 0.6);
 
+//! `slices` (one of the pictures above, drawn from a volume on `geometry` at `zoom`) with a
+//! band naming the views above them and orientation markers on them: L and R on the axial and
+//! coronal views (patient right on the right), P and A on the sagittal view.
+RgbImage with_slice_labels(const RgbImage& slices, const volume::VolumeGeometry& geometry, int zoom);
+
+//! The label map over the image on `per_axis` slices per axis, evenly spread over the
+//! labelled extent: one row per axis (axial, coronal, sagittal; orientation as above), each
+//! slice named by its world position in mm and marked L/R (P/A). Voxels are drawn large
+//! enough that a view is at least about 180 pixels. Transfer's labels-slices picture.
+RgbImage render_label_mosaic(const volume::Volume& image, const volume::Volume& labels,
+                             const std::function<Rgb(int)>& colour_of, int per_axis = 5, double opacity = 0.6);
+
 }  // namespace brainmatch::render

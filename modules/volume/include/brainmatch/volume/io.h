@@ -54,4 +54,8 @@ enum class NiftiType { kUint8, kInt16, kInt32, kFloat32 };
 void write_nifti(const std::filesystem::path& path, const Volume& volume,
                  NiftiType type = NiftiType::kFloat32);
 
+//! The bytes write_nifti() would write: a plain .nii (gzip_level 0) or a .nii.gz stream at
+//! zlib level 1..9 (write_nifti uses 6).
+std::string encode_nifti(const Volume& volume, NiftiType type, int gzip_level);
+
 }  // namespace brainmatch::volume

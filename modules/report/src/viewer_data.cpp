@@ -1,0 +1,168 @@
+// The viewer's data: the T1 copy the run writes (qc/report-t1.js) and the label map, look-up
+// table and coarse labelled surface the report writes (qc/report-data.js), each base64 in a
+// <script> so that a page opened from file:// can read them.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <map>
+
+#include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/colour.h"
+#include "brainmatch/mesh/gifti.h"
+#include "brainmatch/report/report.h"
+#include "brainmatch/volume/io.h"
+#include "folder.h"
+#include "viewer_data.h"
+
+namespace brainmatch::report {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace detail;
+
+std::string encode_viewer_t1(const volume::Volume& t1) {
+  // The grey window of the QC slices: the minimum to the 99.5th percentile above it, on a
+  // subsample of the voxels (every 7th) to keep this step short.
+  float lo = t1.voxels.empty() ? 0.0f : *std::min_element(t1.voxels.begin(), t1.voxels.end());
+  std::vector<float> above;
+  for (std::size_t i = 0; i < t1.voxels.size(); i += 7)
+    if (t1.voxels[i] > lo) above.push_back(t1.voxels[i]);
+  float hi = lo + 1.0f;
+  if (!above.empty()) {
+    const auto p = static_cast<std::ptrdiff_t>(0.995 * static_cast<double>(above.size() - 1));
+    std::nth_element(above.begin(), above.begin() + p, above.end());
+    hi = std::max(above[static_cast<std::size_t>(p)], lo + 1e-6f);
+  }
+  volume::Volume grey;
+  grey.geometry = t1.geometry;
+  grey.voxels.resize(t1.voxels.size());
+  const float scale = 255.0f / (hi - lo);
+  for (std::size_t i = 0; i < t1.voxels.size(); ++i)
+    grey.voxels[i] = std::clamp((t1.voxels[i] - lo) * scale, 0.0f, 255.0f);
+  return "window.BRAINMATCH_T1 = \"" + base64(volume::encode_nifti(grey, volume::NiftiType::kUint8, 1)) +
+         "\";\n";
+}
+
+void write_viewer_t1(const fs::path& dir, const volume::Volume& t1) {
+  fs::create_directories(dir / "qc");
+  write_file_atomically(dir / "qc" / "report-t1.js", encode_viewer_t1(t1));
+}
+
+namespace detail {
+
+namespace {
+
+int coarsest_level(const fs::path& dir) {
+  int k = 0;
+  while (fs::exists(dir / "surf" / ("level-" + std::to_string(k) + ".surf.gii"))) ++k;
+  return k - 1;
+}
+
+const mesh::GiftiArray* first_int_array(const mesh::GiftiFile& f) {
+  for (const auto& a : f.arrays)
+    if (!a.is_float) return &a;
+  return nullptr;
+}
+
+std::string bytes_of(const void* data, std::size_t n) {
+  return std::string(static_cast<const char*>(data), n);
+}
+
+}  // namespace
+
+ViewerData viewer_data(const fs::path& dir, const std::vector<LutRow>& lut, std::vector<std::string>* notes) {
+  ViewerData v;
+  json data = json::object();
+  if (const auto dseg = read_file(dir / "labels" / "dseg.nii.gz")) {
+    json table = json::array();
+    for (const auto& e : lut) table.push_back({e.index, e.colour, e.name});
+    data["labels"] = {{"base64", base64(*dseg)}, {"lut", table}};
+    v.has_labels = true;
+  }
+  const int k = coarsest_level(dir);
+  if (k >= 0) {
+    try {
+      const fs::path surf = dir / "surf" / ("level-" + std::to_string(k) + ".surf.gii");
+      const mesh::TriangleMesh m = mesh::gifti_to_surface(mesh::read_gifti(surf), surf);
+      const std::size_t n = m.vertices.size();
+      std::vector<std::uint8_t> rgba(4 * n, 255);
+      for (std::size_t i = 0; i < n; ++i) rgba[4 * i] = rgba[4 * i + 1] = rgba[4 * i + 2] = kUnlabelledColour.r;
+      const fs::path atlas_labels = dir / "label" / "level-0.atlas.label.gii";
+      const fs::path ancestors = dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii");
+      const fs::path sulci = dir / "label" / ("level-" + std::to_string(k) + ".sulci.label.gii");
+      std::map<int, Rgb> colour;
+      if (fs::exists(atlas_labels) && fs::exists(ancestors)) {
+        // Each coarse vertex takes the label most of its level-0 descendants carry.
+        const auto labels = mesh::read_gifti(atlas_labels);
+        const auto anc = mesh::read_gifti(ancestors);
+        const auto* l = first_int_array(labels);
+        const auto* a = first_int_array(anc);
+        if (l != nullptr && a != nullptr && l->ints.size() == a->ints.size()) {
+          for (const auto& e : lut) {
+            unsigned r = 0, g = 0, b = 0;
+            if (std::sscanf(e.colour.c_str(), "#%02x%02x%02x", &r, &g, &b) == 3)
+              colour[e.index] = Rgb{static_cast<std::uint8_t>(r), static_cast<std::uint8_t>(g),
+                                    static_cast<std::uint8_t>(b)};
+          }
+          std::vector<std::map<int, int>> votes(n);
+          for (std::size_t i = 0; i < a->ints.size(); ++i) {
+            const int u = a->ints[i];
+            if (u >= 0 && static_cast<std::size_t>(u) < n) ++votes[static_cast<std::size_t>(u)][l->ints[i]];
+          }
+          for (std::size_t i = 0; i < n; ++i) {
+            int best = 0, count = 0;
+            for (const auto& [label, c] : votes[i])
+              if (c > count) {
+                best = label;
+                count = c;
+              }
+            const auto it = colour.find(best);
+            if (best != 0 && it != colour.end()) {
+              rgba[4 * i] = it->second.r;
+              rgba[4 * i + 1] = it->second.g;
+              rgba[4 * i + 2] = it->second.b;
+            }
+          }
+          v.surface_colouring = "atlas labels";
+        }
+      } else if (fs::exists(sulci)) {
+        const auto s = mesh::read_gifti(sulci);
+        const auto* l = first_int_array(s);
+        if (l != nullptr && l->ints.size() == n) {
+          for (std::size_t i = 0; i < n; ++i) {
+            if (l->ints[i] <= 0) continue;
+            const Rgb c = label_colour(l->ints[i]);
+            rgba[4 * i] = c.r;
+            rgba[4 * i + 1] = c.g;
+            rgba[4 * i + 2] = c.b;
+          }
+          v.surface_colouring = "sulci";
+        }
+      }
+      std::vector<float> points;
+      points.reserve(3 * n);
+      for (const auto& p : m.vertices)
+        for (int c = 0; c < 3; ++c) points.push_back(static_cast<float>(p[c]));
+      std::vector<std::uint32_t> triangles;
+      triangles.reserve(3 * m.faces.size());
+      for (const auto& f : m.faces)
+        for (int c = 0; c < 3; ++c) triangles.push_back(static_cast<std::uint32_t>(f[c]));
+      data["surface"] = {{"level", k},
+                         {"vertices", n},
+                         {"colouring", v.surface_colouring.empty() ? "none" : v.surface_colouring},
+                         {"points", base64(bytes_of(points.data(), points.size() * 4))},
+                         {"triangles", base64(bytes_of(triangles.data(), triangles.size() * 4))},
+                         {"colours", base64(bytes_of(rgba.data(), rgba.size()))}};
+      v.surface_level = k;
+      v.surface_vertices = static_cast<long long>(n);
+    } catch (const std::exception& e) {
+      notes->push_back(std::string("the viewer shows no surface: ") + e.what());
+    }
+  }
+  v.script = "window.BRAINMATCH_DATA = " + data.dump() + ";\n";
+  return v;
+}
+
+}  // namespace detail
+
+}  // namespace brainmatch::report
