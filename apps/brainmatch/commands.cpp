@@ -34,7 +34,8 @@ int run(const std::vector<std::string>& args) {
                                          add_atlas_build(app, command_line),
                                          add_transfer(app, command_line),
                                          add_cohort(app, command_line),
-                                         add_cohort_task(app)};
+                                         add_cohort_task(app),
+                                         add_report(app)};
 
   std::vector<std::string> reversed(args.rbegin(), args.rend());
   try {

@@ -124,7 +124,7 @@ Command add_cohort_task(CLI::App& app) {
   cmd->add_option("INDEX", a->index, "subject index in OUT/code/cohort.json")->required();
   cmd->add_option("--threads", a->threads, "threads");
   cmd->add_flag("--force", a->force, "redo a complete subject");
-  return {cmd, [a] { return cohort::run_task(a->out, a->index, a->threads, a->force); }};
+  return {cmd, [a] { return cohort::run_task(a->out, a->index, a->threads, a->force, default_viewer_script()); }};
 }
 
 }  // namespace brainmatch::app

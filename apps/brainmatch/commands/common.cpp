@@ -6,6 +6,7 @@
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/output_folder.h"
+#include "brainmatch/report/report.h"
 
 namespace brainmatch::app {
 
@@ -116,6 +117,23 @@ std::filesystem::path default_atlas_dir() {
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   return ec ? std::filesystem::path("build/atlas/colin27-aal")
             : exe.parent_path().parent_path() / "atlas" / "colin27-aal";
+}
+
+std::filesystem::path default_viewer_script() {
+  if (const char* env = std::getenv("BRAINMATCH_NIIVUE")) return env;
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? std::filesystem::path("build/share/niivue.umd.js")
+            : exe.parent_path().parent_path() / "share" / "niivue.umd.js";
+}
+
+void write_report(const std::filesystem::path& dir) {
+  try {
+    const auto r = report::write_subject_report(dir, {default_viewer_script()});
+    for (const auto& n : r.notes) std::fprintf(stderr, "[brainmatch] report: without %s\n", n.c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "[brainmatch] warning: no qc/report.html: %s\n", e.what());
+  }
 }
 
 std::vector<std::filesystem::path> ImageArgs::inputs() const {

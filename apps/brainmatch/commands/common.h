@@ -32,6 +32,15 @@ void apply_levels(const std::vector<double>& percentages, hierarchy::HierarchyOp
 //! scripts/setup builds beside the executable.
 std::filesystem::path default_atlas_dir();
 
+//! niivue's bundle that the reports copy for their viewer: $BRAINMATCH_NIIVUE, else
+//! share/niivue.umd.js beside the executable's folder (the build copies it there from
+//! tools/web/node_modules, which scripts/setup installs).
+std::filesystem::path default_viewer_script();
+
+//! Writes DIR/qc/report.html (report::write_subject_report with the default viewer) and says
+//! where on stderr; a report that cannot be written is a warning, never a failed job.
+void write_report(const std::filesystem::path& dir);
+
 //! Runs `write` on a fresh temporary sibling of `out` and then puts it at `out` as a unit
 //! (OutputFolder): a failure leaves an earlier `out` as it was. Refused before any work, one
 //! line: an empty or unusable `out`, one that is or lies inside an input (or holds one), and
@@ -72,5 +81,6 @@ Command add_atlas_build(CLI::App& app, const std::string& command_line);
 Command add_transfer(CLI::App& app, const std::string& command_line);
 Command add_cohort(CLI::App& app, const std::string& command_line);
 Command add_cohort_task(CLI::App& app);
+Command add_report(CLI::App& app);
 
 }  // namespace brainmatch::app

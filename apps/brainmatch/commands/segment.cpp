@@ -65,10 +65,11 @@ Command add_segment(CLI::App& app, const std::string& command_line) {
             const std::string& out = a->image.out;
             write_as_unit(out, a->image.inputs(), [&](const std::filesystem::path& dir) {
               pipeline::run_and_write_segment(a->image.image, dir, o, command_line);
+              write_report(dir);
             });
             std::fprintf(stderr,
                          "[brainmatch] wrote surfaces, labels, curvature, graphs and pictures to %s/ (see "
-                         "run.json)\n",
+                         "run.json and qc/report.html)\n",
                          out.c_str());
             return 0;
           }};

@@ -68,13 +68,14 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
               std::vector<pipeline::Atlas> atlases;
               const auto r = pipeline::run_transfer(a->image.image, dirs, o, &atlases);
               pipeline::write_transfer_outputs(dir, r, atlases, o, command_line);
+              write_report(dir);
               matched = r.atlases[0].levels.back().matches.size();
               sulci = r.patient.segmentation.levels.back().nodes.size();
             });
             std::fprintf(stderr,
                          "[brainmatch] transfer: %zu of %zu coarse patient sulci matched; labels in "
                          "%s/labels/dseg.nii.gz (+ dseg.tsv), surface labels in "
-                         "%s/label/level-0.atlas.label.gii, stats.tsv, qc/\n",
+                         "%s/label/level-0.atlas.label.gii, stats.tsv, qc/ (open qc/report.html)\n",
                          matched, sulci, out.c_str(), out.c_str());
             return 0;
           }};

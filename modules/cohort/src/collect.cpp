@@ -18,6 +18,9 @@
 #include "brainmatch/matching/graph_match.h"
 #include "brainmatch/pipeline/segment_pipeline.h"
 #include "brainmatch/pipeline/transfer_pipeline.h"
+#include "brainmatch/render/text.h"
+#include "brainmatch/report/report.h"
+#include "brainmatch/core/colour.h"
 #include "status_file.h"
 
 namespace brainmatch::cohort {
@@ -97,39 +100,42 @@ Coarse load_coarse(const fs::path& dir) {
   return c;
 }
 
-// Viridis, from its published control points, t in [0, 1].
-void viridis(double t, std::uint8_t rgb[3]) {
-  static const double k[9][3] = {{68, 1, 84},    {71, 44, 122},  {59, 81, 139},
-                                 {44, 113, 142}, {33, 144, 141}, {39, 173, 129},
-                                 {92, 200, 99},  {170, 220, 50}, {253, 231, 37}};
-  t = std::clamp(t, 0.0, 1.0) * 8;
-  const int i = std::min(7, static_cast<int>(t));
-  const double f = t - i;
-  for (int c = 0; c < 3; ++c)
-    rgb[c] = static_cast<std::uint8_t>(std::lround(k[i][c] * (1 - f) + k[i + 1][c] * f));
-}
-
 // Heat map: cell (i, j) coloured by similarity (viridis, 0 dark to 1 yellow), subjects in
-// the tables' order top to bottom and left to right; a colour bar on the right.
-RgbImage heat_map(const std::vector<double>& m, int n) {
-  const int cell = std::clamp(640 / std::max(1, n), 2, 48);
-  const int margin = 8, bar = 24;
-  RgbImage img(margin * 3 + n * cell + bar, margin * 2 + n * cell);
-  std::fill(img.pixels.begin(), img.pixels.end(), std::uint8_t{255});
-  std::uint8_t rgb[3];
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) {
-      viridis(m[static_cast<std::size_t>(i) * n + j], rgb);
-      for (int y = 0; y < cell; ++y)
-        for (int x = 0; x < cell; ++x)
-          img.set(margin + j * cell + x, margin + i * cell + y, rgb[0], rgb[1], rgb[2]);
-    }
+// the tables' order top to bottom and left to right, their ids on both axes; a colour bar
+// with its scale on the right, a title above.
+RgbImage heat_map(const std::vector<double>& m, const std::vector<std::string>& ids) {
+  const int n = static_cast<int>(ids.size());
+  const int cell = std::clamp(640 / std::max(1, n), 12, 48);
+  const auto font = render::Font::kSmall;
+  int label = 0;
+  for (const auto& id : ids) label = std::max(label, render::text_width(id, font));
+  const int margin = 8, bar = 24, left = margin + label + 6, top = margin + label + 6;
   const int h = n * cell;
-  for (int y = 0; y < h; ++y) {
-    viridis(1.0 - static_cast<double>(y) / std::max(1, h - 1), rgb);
-    for (int x = 0; x < bar; ++x) img.set(margin * 2 + h + x, margin + y, rgb[0], rgb[1], rgb[2]);
+  const int width = left + h + margin * 2 + bar + 6 + render::text_width("0.75", font) + margin;
+  RgbImage img(width, top + h + margin);
+  std::fill(img.pixels.begin(), img.pixels.end(), std::uint8_t{255});
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      render::fill_rect(img, left + j * cell, top + i * cell, cell, cell, viridis(m[static_cast<std::size_t>(i) * n + j]));
+  const Rgb ink{30, 30, 30};
+  const int line = render::line_height(font);
+  for (int i = 0; i < n; ++i) {
+    // Rows: ids right-aligned on the left; columns: ids reading upwards above.
+    render::draw_text(img, left - 4 - render::text_width(ids[i], font), top + i * cell + (cell - line) / 2, ids[i], ink);
+    render::draw_text_up(img, left + i * cell + (cell - line) / 2, top - 4, ids[i], ink);
   }
-  return img;
+  const int bx = left + h + margin * 2;
+  for (int y = 0; y < h; ++y)
+    render::fill_rect(img, bx, top + y, bar, 1, viridis(1.0 - static_cast<double>(y) / std::max(1, h - 1)));
+  for (int t = 0; t <= 4; ++t) {
+    const int y = top + static_cast<int>(std::lround((h - 1) * (1.0 - t / 4.0)));
+    render::fill_rect(img, bx + bar, y, 4, 1, ink);
+    char text[16];
+    std::snprintf(text, sizeof text, "%.2f", t / 4.0);
+    render::draw_text(img, bx + bar + 6, std::clamp(y - line / 2, 0, img.height - line), text, ink);
+  }
+  return render::with_header(img, "Graph similarity of the coarse sulcus graphs",
+                             "1 - edit distance (unitless, 0 to 1); subjects in the order of graph_similarity.tsv");
 }
 
 }  // namespace
@@ -242,7 +248,18 @@ CollectSummary collect(const Plan& plan, int threads) {
   }
   write_file_atomically(group / "graph_similarity.tsv", square.str());
   write_file_atomically(group / "graph_similarity_pairs.tsv", long_table.str());
-  write_png(group / "graph_similarity.png", heat_map(m, static_cast<int>(n)));
+  std::vector<std::string> ids;
+  for (std::size_t i : done) ids.push_back(plan.subjects[i].id);
+  write_png(group / "graph_similarity.png", heat_map(m, ids));
+
+  std::vector<::brainmatch::report::CohortRow> rows;
+  for (std::size_t i = 0; i < plan.subjects.size(); ++i) {
+    const auto& st = status[i];
+    const bool ran = st.state == State::kComplete || st.state == State::kFailed;
+    rows.push_back({plan.subjects[i].id, plan.subjects[i].folder, state_name(st.state), ran ? st.seconds : -1.0,
+                    ran ? static_cast<double>(st.peak_rss_bytes) / 1e6 : -1.0, st.error});
+  }
+  ::brainmatch::report::write_cohort_index(plan.out, rows);
   return sum;
 }
 

@@ -16,6 +16,7 @@
 #include "brainmatch/core/progress.h"
 #include "brainmatch/core/version.h"
 #include "brainmatch/pipeline/transfer_pipeline.h"
+#include "brainmatch/report/report.h"
 #include "status_file.h"
 #include "task_options.h"
 
@@ -74,7 +75,7 @@ json file_list(const fs::path& dir) {
 
 }  // namespace
 
-int run_task(const fs::path& out, std::size_t index, int threads, bool force) {
+int run_task(const fs::path& out, std::size_t index, int threads, bool force, const fs::path& viewer_script) {
   const Plan plan = read_plan(out);
   if (index >= plan.subjects.size())
     throw InvalidInputError("cohort-task: index " + std::to_string(index) + " is beyond the " +
@@ -103,7 +104,8 @@ int run_task(const fs::path& out, std::size_t index, int threads, bool force) {
     const FileDigest d = digest_path(s.input);
     status["input_crc32"] = d.hex();
     status["input_bytes"] = d.bytes;
-    const auto o = transfer_options(plan.options, threads);
+    auto o = transfer_options(plan.options, threads);
+    o.segment.surface.subject = s.id;
     std::vector<pipeline::Atlas> atlases;
     const auto r = pipeline::run_transfer(s.input, plan.options.atlases, o, &atlases);
     pipeline::write_transfer_outputs(
@@ -118,6 +120,13 @@ int run_task(const fs::path& out, std::size_t index, int threads, bool force) {
   status["peak_rss_bytes"] = peak_rss_bytes();
   status["files"] = file_list(tmp);
   write_file_atomically(tmp / kStatusFile, status.dump(2) + "\n");
+  // The report reads the status (a failed subject's error goes at its top); it is not in the
+  // status's file list: `brainmatch report` rebuilds it from the folder at any time.
+  try {
+    ::brainmatch::report::write_subject_report(tmp, {viewer_script});
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "[cohort] %s: no qc/report.html: %s\n", s.id.c_str(), e.what());
+  }
   install_folder(tmp, plan.out / s.folder);
   std::fprintf(stderr, "[cohort] %s: %s in %.1f s, peak %.0f MB\n", s.id.c_str(), ok ? "complete" : "failed",
                clock.seconds(), static_cast<double>(peak_rss_bytes()) / 1e6);

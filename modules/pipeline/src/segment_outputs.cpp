@@ -51,9 +51,28 @@ const std::vector<render::View>& picture_views() {
   return views;
 }
 
+constexpr int kPictureWidth = 640;
+
+std::vector<render::LegendEntry> classes_legend() {
+  std::vector<render::LegendEntry> legend;
+  for (int c = 1; c <= 4; ++c) {
+    const auto cls = static_cast<curvature::SurfaceClass>(c);
+    legend.push_back({curvature::class_colour(cls), curvature::class_name(cls)});
+  }
+  return legend;
+}
+
+std::string classes_title(const std::string& subject, std::size_t k) {
+  return subject + ": level " + std::to_string(k) + ", curvature classes (Table 1)";
+}
+
+std::string level_subtitle(const mesh::TriangleMesh& m) {
+  return std::to_string(m.vertex_count()) + " vertices, " + std::to_string(m.face_count()) + " faces";
+}
+
 render::RenderOptions picture_options(const mesh::TriangleMesh& m) {
   render::RenderOptions o;
-  o.width = 640;
+  o.width = kPictureWidth;
   o.height = 520;
   // Dense levels have sub-pixel triangles already; supersampling them only costs time.
   o.supersample = m.vertex_count() > 100000 ? 1 : 2;
@@ -65,7 +84,7 @@ render::RenderOptions picture_options(const mesh::TriangleMesh& m) {
 // same bytes as rendering each alone).
 void write_pictures(const fs::path& dir, std::size_t k, const mesh::TriangleMesh& m,
                     const segmentation::LevelSegmentation& seg, bool classes_too,
-                    const render::Rasterisation* raster) {
+                    const render::Rasterisation* raster, const std::string& subject) {
   const render::RenderOptions o = picture_options(m);
   // Sulci coloured by id on grey, gyri in a light tone; the graph on top.
   std::vector<Rgb> colours(static_cast<std::size_t>(m.vertex_count()));
@@ -95,8 +114,14 @@ void write_pictures(const fs::path& dir, std::size_t k, const mesh::TriangleMesh
   if (classes_too) wanted.push_back(render::Picture{class_colours(seg.curvature), o, nullptr});
   const auto pictures =
       raster != nullptr ? raster->render(wanted) : render::render_pictures(m, picture_views(), wanted);
-  write_png(picture_path(dir, k, "sulci"), pictures[0]);
-  if (classes_too) write_png(picture_path(dir, k, "classes"), pictures[1]);
+  write_png(picture_path(dir, k, "sulci"),
+            framed_views(pictures[0], subject + ": level " + std::to_string(k) + ", sulci and the sulcus graph",
+                         level_subtitle(m) + "; " + std::to_string(seg.nodes.size()) + " sulci (one colour each), " +
+                             std::to_string(seg.edges.size()) + " graph edges; gyri light grey",
+                         {}));
+  if (classes_too)
+    write_png(picture_path(dir, k, "classes"),
+              framed_views(pictures[1], classes_title(subject, k), level_subtitle(m), classes_legend()));
 }
 
 // Writes `path` from `encoded` when it holds it, else the GIFTI `make()` returns.
@@ -129,6 +154,11 @@ void write_graph_files(const fs::path& dir, std::size_t k, const segmentation::L
 
 }  // namespace
 
+RgbImage framed_views(const RgbImage& views, const std::string& title, const std::string& subtitle,
+                      const std::vector<render::LegendEntry>& legend) {
+  return render::with_header(render::with_view_names(views, picture_views(), kPictureWidth), title, subtitle, legend);
+}
+
 fs::path picture_path(const fs::path& dir, std::size_t k, const char* what) {
   return dir / "qc" / ("level-" + std::to_string(k) + "-" + what + ".png");
 }
@@ -140,9 +170,11 @@ std::unique_ptr<LevelRaster> rasterise_level(std::shared_ptr<const hierarchy::Hi
 }
 
 // qc/level-K-classes.png, encoded: the Table 1 classes.
-std::string encode_classes_picture(const LevelRaster& r, const curvature::Curvature& c) {
+std::string encode_classes_picture(const LevelRaster& r, const curvature::Curvature& c, std::size_t k,
+                                   const std::string& subject) {
   const render::Picture classes{class_colours(c), picture_options(r.level->mesh), nullptr};
-  return encode_png(r.raster.render({classes}).front());
+  return encode_png(framed_views(r.raster.render({classes}).front(), classes_title(subject, k),
+                                 level_subtitle(r.level->mesh), classes_legend()));
 }
 
 fs::path classes_path(const fs::path& dir, std::size_t k) {
@@ -203,7 +235,7 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
         if (classes_done) write_file_atomically(it->first, it->second);
         const LevelRaster* kept = rasters != nullptr && k < rasters->size() ? (*rasters)[k].get() : nullptr;
         write_pictures(dir, k, surface.hierarchy.levels[k].mesh, levels[k], !classes_done,
-                       kept != nullptr ? &kept->raster : nullptr);
+                       kept != nullptr ? &kept->raster : nullptr, surface.subject);
       } catch (const std::exception& e) {
         throw IoError(std::string("qc pictures: ") + e.what());
       }

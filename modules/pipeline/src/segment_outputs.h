@@ -12,6 +12,7 @@
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/pipeline/segment_pipeline.h"
 #include "brainmatch/render/render.h"
+#include "brainmatch/render/text.h"
 
 namespace brainmatch::pipeline {
 
@@ -35,7 +36,13 @@ using LevelRasters = std::vector<std::unique_ptr<LevelRaster>>;  // per level; n
 std::unique_ptr<LevelRaster> rasterise_level(std::shared_ptr<const hierarchy::HierarchyLevel> level);
 
 // qc/level-K-classes.png, encoded: the Table 1 classes.
-std::string encode_classes_picture(const LevelRaster& r, const curvature::Curvature& c);
+std::string encode_classes_picture(const LevelRaster& r, const curvature::Curvature& c, std::size_t k,
+                                   const std::string& subject);
+
+//! A picture of render_views(picture_views()) with the view names, orientation markers and a
+//! title band (and legend) above: every surface picture of the qc/ folder.
+RgbImage framed_views(const RgbImage& views, const std::string& title, const std::string& subtitle,
+                      const std::vector<render::LegendEntry>& legend = {});
 
 // Classes with the Table 1 names and colours.
 mesh::GiftiFile classes_gifti(const curvature::Curvature& curvature);

@@ -47,7 +47,9 @@ void segment_surfaces(SegmentResult& r, const SegmentJobOptions& options,
 SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& options, volume::Volume* original) {
   options.validate();
   SegmentResult r;
-  r.surface = run_surface(image, options.surface, nullptr, original);
+  SurfaceOptions surface = options.surface;
+  surface.pictures = options.pictures;
+  r.surface = run_surface(image, surface, nullptr, original);
   segment_surfaces(r, options);
   return r;
 }
@@ -83,6 +85,7 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
   curvature_done.reserve(levels);
   for (auto& p : ready) curvature_done.push_back(p.get_future().share());
   const bool pictures = options.pictures;
+  const std::string subject = options.surface.subject.empty() ? subject_label(image) : options.surface.subject;
   JobQueue background(1);
   const auto on_level = [&](std::size_t k, const hierarchy::HierarchyLevel& built) {
     const auto level = std::make_shared<const hierarchy::HierarchyLevel>(built);
@@ -107,11 +110,13 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
       store(shape_path(dir, k), mesh::encode_gifti(shape_gifti(*c)));
       if (pictures) {
         rasters[k] = rasterise_level(level);
-        store(picture_path(dir, k, "classes"), encode_classes_picture(*rasters[k], *c));
+        store(picture_path(dir, k, "classes"), encode_classes_picture(*rasters[k], *c, k, subject));
       }
     });
   };
-  r.surface = run_surface(image, options.surface, nullptr, nullptr, on_level);
+  SurfaceOptions surface = options.surface;
+  surface.pictures = options.pictures;
+  r.surface = run_surface(image, surface, nullptr, nullptr, on_level);
   for (auto& done : curvature_done) {
     background.help_until(done, 0);  // priority 0: the curvatures
     done.get();

@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <cstring>
+
 #include <nlohmann/json.hpp>
 
 #include "brainmatch/core/atomic_file.h"
@@ -12,6 +14,8 @@
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/render/slices.h"
+#include "brainmatch/render/text.h"
+#include "brainmatch/report/report.h"
 #include "brainmatch/volume/pad.h"
 #include "run_json.h"
 
@@ -22,12 +26,22 @@ namespace fs = std::filesystem;
 namespace {
 
 // Finds the brain, corrects the bias field and masks `image` in place; returns the progress
-// line. The outline picture shows the image as read (with its skull, before N4).
-std::string front_end(volume::Volume& image, const SurfaceOptions& options, brainmask::BrainMask* brain,
-                      std::string* picture) {
+// line. The outline picture shows the image as read (with its skull, before N4), and so does
+// the report viewer's copy of the T1 (when `viewer_t1` is not null).
+std::string front_end(volume::Volume& image, const SurfaceOptions& options, const std::string& subject,
+                      brainmask::BrainMask* brain, std::string* picture, std::string* viewer_t1 = nullptr) {
   volume::Volume as_read;
   *brain = brainmask::prepare_brain(image, options.brainmask, options.threads, &as_read);
-  *picture = encode_png(render::render_contour_check(as_read, brainmask::mask_volume(brain->mask), 0.5, 2));
+  if (options.pictures) {
+    constexpr int kZoom = 2;
+    const RgbImage slices = render::with_slice_labels(
+        render::render_contour_check(as_read, brainmask::mask_volume(brain->mask), 0.5, kZoom), as_read.geometry, kZoom);
+    char line[160];
+    std::snprintf(line, sizeof line, "%s, %.0f ml: the mask's outline (red) over the image as read", brain->decision.c_str(),
+                  brain->brain_ml);
+    *picture = encode_png(render::with_header(slices, subject + ": brain mask", line));
+    if (viewer_t1 != nullptr) *viewer_t1 = report::encode_viewer_t1(as_read);
+  }
   char ml[32];
   std::snprintf(ml, sizeof ml, "%.0f ml", brain->brain_ml);
   return brain->decision + ", " + ml + "; " + brain->evidence.reason +
@@ -47,7 +61,8 @@ BrainMaskJob run_brain_mask(const fs::path& image, const SurfaceOptions& options
   j.image = volume::read_volume(image, options.read, &j.info);
   timer.end();
   timer.begin("brain_mask");
-  timer.end(front_end(j.image, options, &j.brain, &j.brain_picture_png));
+  timer.end(front_end(j.image, options, options.subject.empty() ? subject_label(image) : options.subject, &j.brain,
+                      &j.brain_picture_png));
   return j;
 }
 
@@ -58,6 +73,24 @@ void SurfaceOptions::validate() const {
   isovalue.validate();
   hierarchy.validate();
   if (threads < 0 || threads > 256) throw InvalidInputError("--threads must lie in 0..256 (0: one per core)");
+}
+
+std::string subject_label(const fs::path& input) {
+  std::string name = input.filename().string();
+  for (const char* ext : {".nii.gz", ".nii", ".mha", ".mhd", ".nrrd", ".mnc"})
+    if (name.size() > std::strlen(ext) && name.compare(name.size() - std::strlen(ext), std::strlen(ext), ext) == 0) {
+      name.resize(name.size() - std::strlen(ext));
+      break;
+    }
+  // BIDS: sub-<label>[_ses-<label>] anywhere in the name.
+  if (const auto at = name.find("sub-"); at != std::string::npos && (at == 0 || name[at - 1] == '_')) {
+    std::string id = name.substr(at);
+    auto end = id.find('_');
+    if (end != std::string::npos && id.compare(end + 1, 4, "ses-") == 0) end = id.find('_', end + 1);
+    return id.substr(0, end);
+  }
+  const std::string folder = fs::absolute(input).lexically_normal().parent_path().filename().string();
+  return folder.empty() ? name : folder + "/" + name;
 }
 
 void check_output_folder(const fs::path& dir) {
@@ -91,6 +124,7 @@ SurfaceResult run_surface(
   StageTimer timer(options.quiet);
   SurfaceResult r;
   r.input = image;
+  r.subject = options.subject.empty() ? subject_label(image) : options.subject;
 
   timer.hold();
   timer.begin("read", false);
@@ -102,7 +136,8 @@ SurfaceResult run_surface(
 
   // Silent until checked, so that a refused image gets exactly one line.
   timer.begin("brain_mask", false);
-  const std::string brain_line = front_end(original, options, &r.brain, &r.brain_picture_png);
+  const std::string brain_line =
+      front_end(original, options, r.subject, &r.brain, &r.brain_picture_png, &r.viewer_t1_js);
   if (const std::string problem = brainmask::labelling_problem(r.brain); !problem.empty()) {
     if (options.refuse_unlabelable && !options.force)
       throw InvalidInputError(image.string() + ": " + problem +
@@ -119,6 +154,16 @@ SurfaceResult run_surface(
 
   timer.begin("isovalue");
   r.isovalue = volume::choose_isovalue(original, smoothed, options.isovalue);
+  if (options.pictures) {
+    // The paper's Fig. 4 check: the smoothed image's contour at the isovalue over the image.
+    constexpr int kZoom = 2;
+    const RgbImage slices = render::with_slice_labels(
+        render::render_contour_check(original, smoothed, r.isovalue.iso, kZoom), original.geometry, kZoom);
+    char line[200];
+    std::snprintf(line, sizeof line, "isovalue %.2f (%s): the isosurface's cross-section (red) over the image",
+                  r.isovalue.iso, r.isovalue.method.c_str());
+    r.isovalue_picture_png = encode_png(render::with_header(slices, r.subject + ": isovalue (Fig. 4 check)", line));
+  }
   timer.end("iso " + std::to_string(r.isovalue.iso) + " (" + r.isovalue.method + ")");
   if (original_out) *original_out = std::move(original);
   original = volume::Volume{};  // release memory early
@@ -232,6 +277,7 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
   json j;
   j["brainmatch_version"] = version();
   j["command"] = command_line;
+  j["subject"] = r.subject;
   j["input"] = {{"path", fs::absolute(r.input).string()},
                 {"format", r.info.format},
                 {"world_transform", r.info.world_transform},
@@ -341,6 +387,8 @@ void write_brain_mask_outputs(const fs::path& dir, const SurfaceResult& r) {
   volume::write_nifti(dir / "mask" / "brainmask.nii.gz", brainmask::mask_volume(r.brain.mask),
                       volume::NiftiType::kUint8);
   if (!r.brain_picture_png.empty()) write_file_atomically(dir / "qc" / "brainmask.png", r.brain_picture_png);
+  if (!r.isovalue_picture_png.empty()) write_file_atomically(dir / "qc" / "isovalue.png", r.isovalue_picture_png);
+  if (!r.viewer_t1_js.empty()) write_file_atomically(dir / "qc" / "report-t1.js", r.viewer_t1_js);
 }
 
 void write_brain_mask_job(const fs::path& dir, const BrainMaskJob& job, const SurfaceOptions& o,
@@ -351,6 +399,7 @@ void write_brain_mask_job(const fs::path& dir, const BrainMaskJob& job, const Su
   r.geometry = job.image.geometry;
   r.brain = job.brain;
   r.brain_picture_png = job.brain_picture_png;
+  r.subject = o.subject.empty() ? subject_label(job.input) : o.subject;
   r.peak_rss_bytes = peak_rss_bytes();
   json j = surface_run_json(r, o, command_line);
   for (const char* key : {"isovalue", "counts", "levels"}) j.erase(key);

@@ -9,9 +9,12 @@
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/png.h"
+#include "brainmatch/core/progress.h"
 #include "brainmatch/core/version.h"
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/render/render.h"
+#include "brainmatch/render/text.h"
+#include "segment_outputs.h"
 #include "brainmatch/volume/io.h"
 
 namespace brainmatch::pipeline {
@@ -83,6 +86,72 @@ void write_matches(const fs::path& dir, const AtlasTransfer& a) {
   }
 }
 
+// The coarsest level of patient and atlas, each matched pair of sulci in one colour on both,
+// unmatched sulci dark grey: qc/matched-sulci.png.
+RgbImage matched_sulci_picture(const TransferResult& r, const Atlas& atlas) {
+  const auto& pm = r.patient.surface.hierarchy.levels.back().mesh;
+  const auto& ps = r.patient.segmentation.levels.back().sulcus;
+  const auto& am = atlas.meshes.back();
+  const auto& as = atlas.segmentation.levels.back().sulcus;
+  const auto& matches = r.atlases[0].levels.back().matches;
+  std::map<int, int> patient_pair, atlas_pair;  // sulcus id -> pair number (1-based)
+  for (std::size_t i = 0; i < matches.size(); ++i) {
+    patient_pair[matches[i].patient] = static_cast<int>(i) + 1;
+    atlas_pair[matches[i].atlas] = static_cast<int>(i) + 1;
+  }
+  const auto colours = [](const std::vector<int>& sulcus, const std::map<int, int>& pair) {
+    std::vector<Rgb> c(sulcus.size(), Rgb{228, 228, 228});
+    for (std::size_t v = 0; v < sulcus.size(); ++v) {
+      if (sulcus[v] <= 0) continue;
+      const auto it = pair.find(sulcus[v]);
+      c[v] = it == pair.end() ? Rgb{110, 110, 110} : label_colour(it->second);
+    }
+    return c;
+  };
+  render::RenderOptions ro;
+  ro.width = 420;
+  ro.height = 340;
+  const std::vector<render::View> views{render::View::kLeft, render::View::kRight, render::View::kTop};
+  const auto row = [&](const mesh::TriangleMesh& m, const std::vector<Rgb>& c, const std::string& name) {
+    RgbImage named = render::with_view_names(render::render_views(m, c, views, ro), views, ro.width);
+    RgbImage band(named.width, render::line_height(render::Font::kLarge) + 6);
+    std::fill(band.pixels.begin(), band.pixels.end(), std::uint8_t{255});
+    render::draw_text(band, 6, 3, name, Rgb{20, 20, 20}, render::Font::kLarge);
+    return render::vstack({band, named});
+  };
+  const RgbImage both = render::vstack({row(pm, colours(ps, patient_pair), "patient"),
+                                        row(am, colours(as, atlas_pair), "atlas (" + atlas.dir.filename().string() + ")")});
+  const std::size_t sulci = r.patient.segmentation.levels.back().nodes.size();
+  return render::with_header(both, r.patient.surface.subject + ": matched sulci, coarsest level",
+                             std::to_string(matches.size()) + " of " + std::to_string(sulci) +
+                                 " patient sulci matched; one colour per matched pair on both brains, unmatched "
+                                 "sulci dark grey");
+}
+
+// qc/thumbnail.png: the coarsest level from the left, coloured by label (the cohort index).
+RgbImage thumbnail(const TransferResult& r, const std::map<int, Rgb>& colour) {
+  const auto& level = r.patient.surface.hierarchy.levels.back();
+  const auto& ancestor = level.ancestor;
+  std::vector<std::map<int, int>> votes(level.mesh.vertices.size());
+  for (std::size_t v = 0; v < ancestor.size() && v < r.vertex_labels.size(); ++v)
+    ++votes[static_cast<std::size_t>(ancestor[v])][r.vertex_labels[v]];
+  std::vector<Rgb> c(votes.size(), kUnlabelledColour);
+  for (std::size_t v = 0; v < votes.size(); ++v) {
+    int best = 0, n = 0;
+    for (const auto& [l, k] : votes[v])
+      if (k > n) {
+        best = l;
+        n = k;
+      }
+    const auto it = colour.find(best);
+    if (best != 0 && it != colour.end()) c[v] = it->second;
+  }
+  render::RenderOptions ro;
+  ro.width = 200;
+  ro.height = 160;
+  return render::render_view(level.mesh, c, render::View::kLeft, ro);
+}
+
 }  // namespace
 
 void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const std::vector<Atlas>& atlases,
@@ -149,13 +218,19 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
     ro.height = 520;
     ro.supersample = 1;
     if (r.label_slices.width > 0) write_png(dir / "qc" / "labels-slices.png", r.label_slices);
+    if (r.confidence_slices.width > 0) write_png(dir / "qc" / "confidence-slices.png", r.confidence_slices);
+    const auto& m0 = r.patient.surface.hierarchy.levels[0].mesh;
     write_png(dir / "qc" / "level-0-atlas-labels.png",
-              render::render_views(r.patient.surface.hierarchy.levels[0].mesh, colours,
-                                   {render::View::kLeft, render::View::kRight, render::View::kTop}, ro));
+              framed_views(render::render_views(m0, colours, {render::View::kLeft, render::View::kRight, render::View::kTop}, ro),
+                           r.patient.surface.subject + ": transferred labels on the surface",
+                           std::to_string(m0.vertex_count()) + " vertices (level 0); unlabelled vertices grey; label "
+                           "legend in qc/labels-slices.png"));
+    write_png(dir / "qc" / "matched-sulci.png", matched_sulci_picture(r, atlas));
+    write_png(dir / "qc" / "thumbnail.png", thumbnail(r, colour));
   }
   json times = json::object();
   for (const auto& [name, s] : r.stage_seconds) times[name] = s;
-  json j = {{"brainmatch_version", version()}, {"command_line", command_line}};
+  json j = {{"brainmatch_version", version()}, {"command_line", command_line}, {"subject", r.patient.surface.subject}};
   if (r.atlases.size() == 1) {  // one atlas: its fields at the top level
     const json one = atlas_json(r.atlases[0], atlas, o);
     for (auto it = one.begin(); it != one.end(); ++it)
@@ -180,6 +255,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   j["surface_vote_neighbours"] = r.gated ? o.surface.neighbours : o.surface.parcellation_neighbours;
   j["surface_label_smoothing_passes"] = o.surface.smoothing_passes;
   j["timings_seconds"] = times;
+  j["peak_rss_bytes"] = peak_rss_bytes();
   write_file_atomically(dir / "transfer.json", j.dump(2) + "\n");
 }
 

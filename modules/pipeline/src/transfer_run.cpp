@@ -4,6 +4,7 @@
 #include <fstream>
 #include <future>
 #include <map>
+#include <set>
 #include <utility>
 
 #include "atlas_files.h"
@@ -12,6 +13,7 @@
 #include "brainmatch/core/progress.h"
 #include "brainmatch/matching/atlas_map.h"
 #include "brainmatch/render/slices.h"
+#include "brainmatch/render/text.h"
 
 namespace brainmatch::pipeline {
 
@@ -19,6 +21,49 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
+
+// qc/labels-slices.png: the labels over five slices per axis of the T1 with the legend of the
+// labels present; with several atlases also qc/confidence-slices.png, the fused vote's
+// confidence in ten steps over the same slices.
+void draw_label_pictures(const volume::Volume& t1, const std::vector<LutEntry>& lut, std::size_t atlases,
+                         TransferResult* r) {
+  std::map<int, Rgb> colour;
+  for (const auto& e : lut) colour[e.index] = e.rgb;
+  std::set<int> present;
+  for (float v : r->dseg.voxels)
+    if (v != 0.0f) present.insert(static_cast<int>(std::lround(v)));
+  std::vector<render::LegendEntry> legend;
+  for (const auto& e : lut)
+    if (present.count(e.index)) legend.push_back({e.rgb, std::to_string(e.index) + " " + e.name});
+  const std::string& subject = r->patient.surface.subject;
+  const RgbImage labels = render::render_label_mosaic(t1, r->dseg, [&colour](int l) {
+    const auto it = colour.find(l);
+    return it == colour.end() ? Rgb{255, 255, 255} : it->second;
+  });
+  r->label_slices = render::with_header(labels, subject + ": transferred labels",
+                                        std::to_string(present.size()) +
+                                            " labels over the T1, five slices per axis (neurological: patient right "
+                                            "on the right)",
+                                        legend);
+  if (atlases < 2) return;
+  volume::Volume steps = r->dseg;  // confidence in ten steps, 1..10, where a voxel is labelled
+  for (std::size_t q = 0; q < steps.voxels.size(); ++q)
+    steps.voxels[q] =
+        r->dseg.voxels[q] == 0.0f
+            ? 0.0f
+            : static_cast<float>(1 + std::clamp(static_cast<int>(10 * r->confidence.voxels[q]), 0, 9));
+  std::vector<render::LegendEntry> scale;
+  for (int b = 1; b <= 10; ++b) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.1f-%.1f", (b - 1) / 10.0, b / 10.0);
+    scale.push_back({viridis((b - 0.5) / 10.0), text});
+  }
+  const RgbImage confidence =
+      render::render_label_mosaic(t1, steps, [](int l) { return viridis((l - 0.5) / 10.0); }, 5, 0.85);
+  r->confidence_slices = render::with_header(
+      confidence, subject + ": label confidence",
+      "share of the fused vote of " + std::to_string(atlases) + " atlases that went to each voxel's label", scale);
+}
 
 // Atlases fused in one transfer must share their label table.
 void check_same_lut(const std::vector<LutEntry>& lut, const fs::path& dir, const std::vector<LutEntry>& first_lut,
@@ -201,14 +246,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
                                   &r.confidence);
   const std::set<int>& volume_labels = atlases[0]->volume_labels;
   transfer::paint_volume_labels(t1, paint, views, volume_labels, &r.dseg, &r.confidence);
-  if (o.segment.pictures) {
-    std::map<int, Rgb> colour;
-    for (const auto& e : atlases[0]->lut) colour[e.index] = e.rgb;
-    r.label_slices = render::render_label_slices(t1, r.dseg, [&colour](int l) {
-      const auto it = colour.find(l);
-      return it == colour.end() ? Rgb{255, 255, 255} : it->second;
-    });
-  }
+  if (o.segment.pictures) draw_label_pictures(t1, atlases[0]->lut, count, &r);
   timer.end();
   r.stage_seconds = timer.stages();
   if (count == 1) {  // one atlas: its own stages in place of "map"

@@ -204,4 +204,26 @@ RgbImage hstack(const std::vector<RgbImage>& images) {
   return out;
 }
 
+RgbImage vstack(const std::vector<RgbImage>& images) {
+  int width = 0, height = 0;
+  for (const auto& im : images) {
+    if (im.width < 0 || im.height < 0 ||
+        im.pixels.size() != static_cast<std::size_t>(im.width) * static_cast<std::size_t>(im.height) * 3) {
+      throw InvalidInputError("vstack: an image's pixel buffer does not match its width and height");
+    }
+    width = std::max(width, im.width);
+    height += im.height;
+  }
+  RgbImage out(width, height);
+  std::fill(out.pixels.begin(), out.pixels.end(), std::uint8_t{255});
+  int y0 = 0;
+  for (const auto& im : images) {
+    for (int y = 0; y < im.height; ++y)
+      std::copy_n(&im.pixels[static_cast<std::size_t>(y) * im.width * 3], static_cast<std::size_t>(im.width) * 3,
+                  &out.pixels[(static_cast<std::size_t>(y0 + y) * width) * 3]);
+    y0 += im.height;
+  }
+  return out;
+}
+
 }  // namespace brainmatch::render

@@ -80,15 +80,26 @@ int text_width(const std::string& text, Font font) {
   return w;
 }
 
-void draw_text(RgbImage& image, int x, int y, const std::string& text, Rgb colour, Font font) {
+// Calls put(along, across, coverage) for every pixel of the text: `along` from the start of
+// the line, `across` from its top.
+template <typename Put>
+void each_pixel(const std::string& text, Font font, Put put) {
   const GlyphTable& t = table(font);
+  int x = 0;
   for (int cp : code_points(text)) {
     const Glyph& g = glyph(t, cp);
     for (int r = 0; r < g.h; ++r)
-      for (int c = 0; c < g.w; ++c)
-        blend(image, x + g.x + c, y + g.y + r, colour, hex(t.coverage[g.offset + r * g.w + c]));
+      for (int c = 0; c < g.w; ++c) put(x + g.x + c, g.y + r, hex(t.coverage[g.offset + r * g.w + c]));
     x += g.advance;
   }
+}
+
+void draw_text(RgbImage& image, int x, int y, const std::string& text, Rgb colour, Font font) {
+  each_pixel(text, font, [&](int along, int across, int c) { blend(image, x + along, y + across, colour, c); });
+}
+
+void draw_text_up(RgbImage& image, int x, int y, const std::string& text, Rgb colour, Font font) {
+  each_pixel(text, font, [&](int along, int across, int c) { blend(image, x + across, y - along, colour, c); });
 }
 
 void fill_rect(RgbImage& image, int x, int y, int width, int height, Rgb colour) {
@@ -157,6 +168,26 @@ RgbImage labelled_row(const std::vector<RgbImage>& pictures, const std::vector<s
       std::copy_n(&p.pixels[static_cast<std::size_t>(y) * p.width * 3], p.width * 3,
                   &out.pixels[(static_cast<std::size_t>(band + y) * width + x) * 3]);
     x += p.width + gap;
+  }
+  return out;
+}
+
+RgbImage with_view_names(const RgbImage& picture, const std::vector<View>& views, int view_width) {
+  const int band = line_height(Font::kSmall) + 4;
+  RgbImage out(picture.width, picture.height + band);
+  std::fill(out.pixels.begin(), out.pixels.end(), std::uint8_t{255});
+  std::copy(picture.pixels.begin(), picture.pixels.end(), out.pixels.begin() + static_cast<std::ptrdiff_t>(band) * out.width * 3);
+  const Rgb ink{40, 40, 40}, tag_ink{255, 255, 255}, tag_box{60, 60, 60};
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const int x0 = static_cast<int>(i) * view_width;
+    const std::string name = std::string("from the ") + view_name(views[i]);
+    draw_text(out, x0 + (view_width - text_width(name, Font::kSmall)) / 2, 2, name, ink);
+    // What lies at the picture's left and right edge of this view.
+    const char* sides[6][2] = {{"A", "P"}, {"P", "A"}, {"L", "R"}, {"R", "L"}, {"R", "L"}, {"L", "R"}};
+    const auto* s = sides[static_cast<int>(views[i])];
+    const int y = band + picture.height / 2 - line_height(Font::kSmall) / 2;
+    draw_tag(out, x0 + 4, y, s[0], tag_ink, tag_box);
+    draw_tag(out, x0 + view_width - text_width(s[1], Font::kSmall) - 10, y, s[1], tag_ink, tag_box);
   }
   return out;
 }

@@ -79,9 +79,12 @@ SubjectStatus subject_status(const Plan& plan, std::size_t index, bool verify_in
 
 //! One subject (`brainmatch cohort-task OUT INDEX`): skips it when complete (unless
 //! `force`), else runs transfer into OUT/.work/ and renames the folder into place with its
-//! status (complete or failed). stdout/stderr go to OUT/logs/<id>.log. Returns 0 when the
-//! subject is complete, 1 when it failed.
-int run_task(const std::filesystem::path& out, std::size_t index, int threads, bool force);
+//! status (complete or failed) and its qc/report.html (a failed subject's shows the error at
+//! the top; `viewer_script` is niivue's bundle for the report's viewer, see
+//! report::ReportOptions). stdout/stderr go to OUT/logs/<id>.log. Returns 0 when the subject
+//! is complete, 1 when it failed.
+int run_task(const std::filesystem::path& out, std::size_t index, int threads, bool force,
+             const std::filesystem::path& viewer_script = {});
 
 //! Indices of the subjects to run: all with `force`, else those not complete.
 std::vector<std::size_t> pending_subjects(const Plan& plan, bool force);
@@ -128,7 +131,8 @@ struct CollectSummary {
 //! label_stats.tsv (one row per subject: volume and area of every label),
 //! graph_similarity.tsv (subject x subject, 1 - edit distance of the coarse sulcus graphs,
 //! from the compare job's matching), graph_similarity_pairs.tsv (every measure per pair)
-//! and graph_similarity.png (heat map). Pairs run on `threads` threads; outputs do not
+//! graph_similarity.png (heat map, subject ids on both axes, a colour bar with its scale) and
+//! index.html (report::write_cohort_index: every subject's status, figures and report). Pairs run on `threads` threads; outputs do not
 //! depend on it.
 CollectSummary collect(const Plan& plan, int threads);
 

@@ -35,8 +35,18 @@ struct SurfaceOptions {
   bool force = false;
   int threads =
       0;  //!< worker threads (marching cubes, pictures); 0: one per core. Outputs never depend on it.
+  //! The subject's name on the QC pictures, in run.json and in the report; empty:
+  //! subject_label(input).
+  std::string subject;
+  //! Make the QC pictures of the front end (qc/brainmask.png, qc/isovalue.png) and the report
+  //! viewer's copy of the T1 (qc/report-t1.js).
+  bool pictures = true;
   void validate() const;
 };
+
+//! A subject's name from its image path: the BIDS entities sub-X[_ses-Y] when the file name
+//! holds them, else "<folder>/<file name without .nii[.gz]>" (e.g. "oasis-02/t1").
+std::string subject_label(const std::filesystem::path& input);
 
 //! What the surface job computed, ready to be written or used by later stages.
 struct SurfaceResult {
@@ -45,6 +55,9 @@ struct SurfaceResult {
   volume::VolumeGeometry geometry;
   brainmask::BrainMask brain;         //!< the front end's mask, decision and evidence
   std::string brain_picture_png;      //!< qc/brainmask.png, encoded: the mask outline over the input
+  std::string isovalue_picture_png;   //!< qc/isovalue.png, encoded: the Fig. 4 check at the isovalue
+  std::string viewer_t1_js;           //!< qc/report-t1.js: the report viewer's copy of the input
+  std::string subject;                //!< SurfaceOptions::subject or subject_label(input)
   std::vector<std::string> warnings;  //!< for run.json (an unfit image let through by --force)
   volume::IsovalueChoice isovalue;
   int marching_cubes_vertices = 0;

@@ -103,7 +103,8 @@ struct TransferResult {
   std::vector<float> vertex_confidence;  //!< transfer::FusedLabels::confidence
   volume::Volume dseg;                 //!< on the patient's grid
   volume::Volume confidence;           //!< per voxel of dseg: the confidence of its label (0 unlabelled)
-  RgbImage label_slices;               //!< dseg over three slices of the T1 (when pictures are on)
+  RgbImage label_slices;               //!< dseg over five slices per axis of the T1 (when pictures are on)
+  RgbImage confidence_slices;          //!< several atlases: the confidence over the same slices
   bool gated = false;                  //!< painting limited to the atlas label extent
   std::vector<std::pair<std::string, double>> stage_seconds;
 };

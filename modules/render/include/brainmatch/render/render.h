@@ -140,4 +140,7 @@ class Rasterisation {
 //! Pictures side by side, top-aligned; shorter ones padded with white.
 RgbImage hstack(const std::vector<RgbImage>& images);
 
+//! Pictures one above the other, left-aligned; narrower ones padded with white.
+RgbImage vstack(const std::vector<RgbImage>& images);
+
 }  // namespace brainmatch::render

@@ -8,6 +8,7 @@
 
 #include "brainmatch/core/colour.h"
 #include "brainmatch/core/png.h"
+#include "brainmatch/render/render.h"
 
 namespace brainmatch::render {
 
@@ -25,6 +26,10 @@ int text_width(const std::string& text, Font font);
 //! Draws UTF-8 `text` with the top of its line at (x, y), its coverage blended over the
 //! picture in `colour`; clipped to the picture.
 void draw_text(RgbImage& image, int x, int y, const std::string& text, Rgb colour, Font font = Font::kSmall);
+
+//! Draws UTF-8 `text` turned a quarter turn anticlockwise (reading upwards): it starts at y
+//! and runs towards the top, the top of its line at column x (axis labels of columns).
+void draw_text_up(RgbImage& image, int x, int y, const std::string& text, Rgb colour, Font font = Font::kSmall);
 
 //! A filled rectangle, clipped to the picture.
 void fill_rect(RgbImage& image, int x, int y, int width, int height, Rgb colour);
@@ -49,5 +54,10 @@ RgbImage with_header(const RgbImage& picture, const std::string& title, const st
 //! draws none); shorter ones padded with `background`, `gap` pixels between them.
 RgbImage labelled_row(const std::vector<RgbImage>& pictures, const std::vector<std::string>& names,
                       Rgb background = {255, 255, 255}, int gap = 0);
+
+//! A render_views() picture (`views` side by side, each `view_width` pixels wide) with a band
+//! naming each view above it and orientation markers at its sides: A/P on the lateral views,
+//! L/R on the others (where the patient's left and right are on that view).
+RgbImage with_view_names(const RgbImage& picture, const std::vector<View>& views, int view_width);
 
 }  // namespace brainmatch::render
