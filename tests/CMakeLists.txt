@@ -53,3 +53,8 @@ add_test(NAME cli.oasis_heads
           ${CMAKE_SOURCE_DIR}/scripts
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 set_tests_properties(cli.oasis_heads PROPERTIES COST 800 SKIP_RETURN_CODE 77)
+add_test(NAME cli.report_pages
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/report_pages.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
+          ${CMAKE_SOURCE_DIR}/tools/web
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(cli.report_pages PROPERTIES COST 700)

@@ -40,8 +40,13 @@
     for (var i = 0; i < s.length; ++i) u[i] = s.charCodeAt(i);
     return u.buffer;
   }
+  // niivue's orient shader lifts every value above the colour map's minimum to at least
+  // 2/256 of the table (its issue 1139), which blends label 0 with label 1 and makes it
+  // opaque when the table is long; transparent entries below 0 keep 0 on its own texel.
   function labelColormap(lut) {
-    var cm = { R: [0], G: [0], B: [0], A: [0], I: [0], labels: [''] };
+    var top = lut.reduce(function (m, e) { return Math.max(m, e[0]); }, 0);
+    var pad = Math.ceil((top + 1) / 120) + 1;
+    var cm = { R: [0, 0], G: [0, 0], B: [0, 0], A: [0, 0], I: [-pad, 0], labels: ['', ''] };
     lut.forEach(function (e) {
       cm.I.push(e[0]);
       cm.R.push(parseInt(e[1].substr(1, 2), 16));

@@ -235,7 +235,7 @@ std::string isovalue_section(Page& p, const json& run) {
                                             1) +
                                         " % of the voxels above the isovalue");
   std::string s = "<section id=\"isovalue\"><h2>4. Isovalue</h2>\n" + kv_table(rows);
-  s += p.figure("isovalue.png", "Fig. 4 check: the isosurface's cross-section (red) over the smoothed image");
+  s += p.figure("isovalue.png", "Fig. 4 check: the cross-section of the isosurface of the smoothed image (red) over the image");
   return s + "</section>\n";
 }
 
@@ -338,6 +338,7 @@ std::string labels_section(Page& p, const json& tr, const std::vector<LutRow>& l
 }
 
 std::string viewer_section(const ViewerData& v, bool has_t1, bool has_viewer) {
+  if (!has_t1 && !v.has_labels && v.surface_level < 0) return "";  // nothing to show (a failed subject)
   std::string s = "<section id=\"viewer\"><h2>8. Viewer</h2>\n";
   if (!has_viewer) {
     return s + "<p class=\"missing\">The 3-D viewer (niivue) was not installed when this report was written; run "
@@ -350,7 +351,7 @@ std::string viewer_section(const ViewerData& v, bool has_t1, bool has_viewer) {
                                   std::to_string(v.surface_vertices) + " vertices, coloured by " +
                                   (v.surface_colouring.empty() ? "nothing" : v.surface_colouring) +
                                   ") in 3-D (drag to turn)."
-                            : "no surface.";
+                            : "no surface (none was written).";
   s += "</p>\n<div class=\"controls\"><label>label opacity <input type=\"range\" id=\"label-opacity\" min=\"0\" "
        "max=\"100\" value=\"50\"></label></div>\n";
   s += "<div class=\"viewer\"><canvas id=\"viewer-slices\" width=\"900\" height=\"320\"></canvas>"
