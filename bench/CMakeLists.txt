@@ -6,3 +6,6 @@ set_target_properties(bench_hierarchy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAK
 add_executable(bench_marching_cubes marching_cubes_threads.cpp)
 target_link_libraries(bench_marching_cubes PRIVATE brainmatch::isosurface brainmatch::volume)
 set_target_properties(bench_marching_cubes PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+add_executable(bench_report report_cost.cpp)
+target_link_libraries(bench_report PRIVATE brainmatch::report brainmatch::volume)
+set_target_properties(bench_report PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

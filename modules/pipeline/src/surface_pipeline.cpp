@@ -34,13 +34,14 @@ std::string front_end(volume::Volume& image, const SurfaceOptions& options, cons
   *brain = brainmask::prepare_brain(image, options.brainmask, options.threads, &as_read);
   if (options.pictures) {
     constexpr int kZoom = 2;
-    const RgbImage slices = render::with_slice_labels(
-        render::render_contour_check(as_read, brainmask::mask_volume(brain->mask), 0.5, kZoom), as_read.geometry, kZoom);
+    const volume::Volume mask = brainmask::mask_volume(brain->mask);
+    const RgbImage slices =
+        render::with_slice_labels(render::render_contour_check(as_read, mask, 0.5, kZoom), as_read.geometry, kZoom);
     char line[160];
     std::snprintf(line, sizeof line, "%s, %.0f ml: the mask's outline (red) over the image as read", brain->decision.c_str(),
                   brain->brain_ml);
     *picture = encode_png(render::with_header(slices, subject + ": brain mask", line));
-    if (viewer_t1 != nullptr) *viewer_t1 = report::encode_viewer_t1(as_read);
+    if (viewer_t1 != nullptr) *viewer_t1 = report::encode_viewer_t1(as_read, &mask);
   }
   char ml[32];
   std::snprintf(ml, sizeof ml, "%.0f ml", brain->brain_ml);

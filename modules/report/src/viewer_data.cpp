@@ -20,25 +20,50 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using namespace detail;
 
-std::string encode_viewer_t1(const volume::Volume& t1) {
+std::string encode_viewer_t1(const volume::Volume& t1, const volume::Volume* region) {
+  const auto& g = t1.geometry;
+  // The box to keep: region's non-zero voxels and a margin, or the whole grid.
+  int lo[3] = {0, 0, 0}, hi[3] = {g.size[0] - 1, g.size[1] - 1, g.size[2] - 1};
+  if (region != nullptr && region->geometry.size == g.size) {
+    int a[3] = {g.size[0], g.size[1], g.size[2]}, b[3] = {-1, -1, -1};
+    std::size_t q = 0;
+    for (int k = 0; k < g.size[2]; ++k)
+      for (int j = 0; j < g.size[1]; ++j)
+        for (int i = 0; i < g.size[0]; ++i, ++q)
+          if (region->voxels[q] != 0.0f) {
+            a[0] = std::min(a[0], i), b[0] = std::max(b[0], i);
+            a[1] = std::min(a[1], j), b[1] = std::max(b[1], j);
+            a[2] = std::min(a[2], k), b[2] = std::max(b[2], k);
+          }
+    if (b[0] >= 0)
+      for (int d = 0; d < 3; ++d) {
+        lo[d] = std::max(0, a[d] - 6);
+        hi[d] = std::min(g.size[d] - 1, b[d] + 6);
+      }
+  }
+  volume::Volume grey;
+  grey.geometry.size = {hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1};
+  grey.geometry.voxel_to_ras = g.voxel_to_ras;
+  grey.geometry.voxel_to_ras.col(3).head<3>() = g.to_world(Eigen::Vector3d(lo[0], lo[1], lo[2]));
+  grey.voxels.resize(grey.geometry.voxel_count());
+  std::size_t q = 0;
+  for (int k = lo[2]; k <= hi[2]; ++k)
+    for (int j = lo[1]; j <= hi[1]; ++j)
+      for (int i = lo[0]; i <= hi[0]; ++i) grey.voxels[q++] = t1.at(i, j, k);
   // The grey window of the QC slices: the minimum to the 99.5th percentile above it, on a
   // subsample of the voxels (every 7th) to keep this step short.
-  float lo = t1.voxels.empty() ? 0.0f : *std::min_element(t1.voxels.begin(), t1.voxels.end());
+  const float lo_v = grey.voxels.empty() ? 0.0f : *std::min_element(grey.voxels.begin(), grey.voxels.end());
   std::vector<float> above;
-  for (std::size_t i = 0; i < t1.voxels.size(); i += 7)
-    if (t1.voxels[i] > lo) above.push_back(t1.voxels[i]);
-  float hi = lo + 1.0f;
+  for (std::size_t i = 0; i < grey.voxels.size(); i += 7)
+    if (grey.voxels[i] > lo_v) above.push_back(grey.voxels[i]);
+  float hi_v = lo_v + 1.0f;
   if (!above.empty()) {
     const auto p = static_cast<std::ptrdiff_t>(0.995 * static_cast<double>(above.size() - 1));
     std::nth_element(above.begin(), above.begin() + p, above.end());
-    hi = std::max(above[static_cast<std::size_t>(p)], lo + 1e-6f);
+    hi_v = std::max(above[static_cast<std::size_t>(p)], lo_v + 1e-6f);
   }
-  volume::Volume grey;
-  grey.geometry = t1.geometry;
-  grey.voxels.resize(t1.voxels.size());
-  const float scale = 255.0f / (hi - lo);
-  for (std::size_t i = 0; i < t1.voxels.size(); ++i)
-    grey.voxels[i] = std::clamp((t1.voxels[i] - lo) * scale, 0.0f, 255.0f);
+  const float scale = 255.0f / (hi_v - lo_v);
+  for (float& v : grey.voxels) v = std::clamp((v - lo_v) * scale, 0.0f, 255.0f);
   return "window.BRAINMATCH_T1 = \"" + base64(volume::encode_nifti(grey, volume::NiftiType::kUint8, 1)) +
          "\";\n";
 }

@@ -36,9 +36,12 @@ struct ReportSummary {
 ReportSummary write_subject_report(const std::filesystem::path& dir, const ReportOptions& options = {});
 
 //! The viewer's copy of the T1 (DIR/qc/report-t1.js): the image as a uint8 NIfTI (grey window
-//! from 0 to the 99.5th percentile of the voxels above the minimum), gzip level 1, base64 in
-//! a script that sets window.BRAINMATCH_T1. Same image, same bytes.
-std::string encode_viewer_t1(const volume::Volume& t1);
+//! from the minimum to the 99.5th percentile of the voxels above it), cropped to the box of
+//! `region`'s non-zero voxels (on the image's grid; the brain mask) with a 6-voxel margin when
+//! given, gzip level 1, base64 in a script that sets window.BRAINMATCH_T1. Its header places
+//! it in the world as the image is (the viewer lays the label map over it by world position).
+//! Same image, same bytes.
+std::string encode_viewer_t1(const volume::Volume& t1, const volume::Volume* region = nullptr);
 
 //! Writes encode_viewer_t1(t1) to DIR/qc/report-t1.js (atomically).
 void write_viewer_t1(const std::filesystem::path& dir, const volume::Volume& t1);
