@@ -52,15 +52,19 @@ int main(int argc, char** argv) {
     page_times.push_back(seconds([&] { sum = report::write_subject_report(dir, options); }));
   }
   const double a = median(t1_times), b = median(page_times);
-  std::printf("viewer T1 copy (encode_viewer_t1):       median %.3f s over %d runs, %.2f MB (qc/report-t1.js)\n", a,
-              runs, static_cast<double>(t1_bytes) / 1e6);
-  std::printf("page, data, viewer (write_subject_report): median %.3f s over %d runs, %.2f MB in qc/ (report files)\n", b,
-              runs, static_cast<double>(sum.bytes) / 1e6);
+  std::printf(
+      "viewer T1 copy (encode_viewer_t1):       median %.3f s over %d runs, %.2f MB (qc/report-t1.js)\n", a,
+      runs, static_cast<double>(t1_bytes) / 1e6);
+  std::printf(
+      "page, data, viewer (write_subject_report): median %.3f s over %d runs, %.2f MB in qc/ (report "
+      "files)\n",
+      b, runs, static_cast<double>(sum.bytes) / 1e6);
   for (const char* f : {"report.html", "report-data.js", "report-t1.js", "niivue.umd.js"}) {
     std::error_code ec;
     const auto n = fs::file_size(dir / "qc" / f, ec);
     if (!ec) std::printf("  qc/%-16s %8.2f MB\n", f, static_cast<double>(n) / 1e6);
   }
-  std::printf("report total: %.3f s added to the transfer (target < 0.3 s): %s\n", a + b, a + b < 0.3 ? "PASS" : "FAIL");
+  std::printf("report total: %.3f s added to the transfer (target < 0.3 s): %s\n", a + b,
+              a + b < 0.3 ? "PASS" : "FAIL");
   return 0;
 }

@@ -95,11 +95,13 @@ void each_pixel(const std::string& text, Font font, Put put) {
 }
 
 void draw_text(RgbImage& image, int x, int y, const std::string& text, Rgb colour, Font font) {
-  each_pixel(text, font, [&](int along, int across, int c) { blend(image, x + along, y + across, colour, c); });
+  each_pixel(text, font,
+             [&](int along, int across, int c) { blend(image, x + along, y + across, colour, c); });
 }
 
 void draw_text_up(RgbImage& image, int x, int y, const std::string& text, Rgb colour, Font font) {
-  each_pixel(text, font, [&](int along, int across, int c) { blend(image, x + across, y - along, colour, c); });
+  each_pixel(text, font,
+             [&](int along, int across, int c) { blend(image, x + across, y - along, colour, c); });
 }
 
 void fill_rect(RgbImage& image, int x, int y, int width, int height, Rgb colour) {
@@ -116,8 +118,8 @@ void draw_tag(RgbImage& image, int x, int y, const std::string& text, Rgb colour
 RgbImage with_header(const RgbImage& picture, const std::string& title, const std::string& subtitle,
                      const std::vector<LegendEntry>& legend) {
   const int pad = 6, swatch = 12, big = line_height(Font::kLarge), small = line_height(Font::kSmall);
-  const int width = std::max(picture.width, 2 * pad + std::max(text_width(title, Font::kLarge),
-                                                                text_width(subtitle, Font::kSmall)));
+  const int width = std::max(
+      picture.width, 2 * pad + std::max(text_width(title, Font::kLarge), text_width(subtitle, Font::kSmall)));
   // Legend entries laid out left to right, wrapped at the width.
   std::vector<std::pair<int, int>> at;  // per entry: x, row
   int x = pad, rows = legend.empty() ? 0 : 1;
@@ -158,7 +160,8 @@ RgbImage labelled_row(const std::vector<RgbImage>& pictures, const std::vector<s
   }
   RgbImage out(width, band + height);
   fill_rect(out, 0, 0, width, band + height, background);
-  const Rgb ink = (background.r + background.g + background.b) / 3 > 127 ? Rgb{40, 40, 40} : Rgb{235, 235, 235};
+  const Rgb ink =
+      (background.r + background.g + background.b) / 3 > 127 ? Rgb{40, 40, 40} : Rgb{235, 235, 235};
   int x = 0;
   for (std::size_t i = 0; i < pictures.size(); ++i) {
     const RgbImage& p = pictures[i];
@@ -176,7 +179,8 @@ RgbImage with_view_names(const RgbImage& picture, const std::vector<View>& views
   const int band = line_height(Font::kSmall) + 4;
   RgbImage out(picture.width, picture.height + band);
   std::fill(out.pixels.begin(), out.pixels.end(), std::uint8_t{255});
-  std::copy(picture.pixels.begin(), picture.pixels.end(), out.pixels.begin() + static_cast<std::ptrdiff_t>(band) * out.width * 3);
+  std::copy(picture.pixels.begin(), picture.pixels.end(),
+            out.pixels.begin() + static_cast<std::ptrdiff_t>(band) * out.width * 3);
   const Rgb ink{40, 40, 40}, tag_ink{255, 255, 255}, tag_box{60, 60, 60};
   for (std::size_t i = 0; i < views.size(); ++i) {
     const int x0 = static_cast<int>(i) * view_width;

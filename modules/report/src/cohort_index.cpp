@@ -36,7 +36,8 @@ std::vector<bool> outliers(const std::vector<double>& values) {
   for (double v : finite) dev.push_back(std::abs(v - m));
   const double mad = 1.4826 * median(dev);
   for (std::size_t i = 0; i < values.size(); ++i)
-    out[i] = std::isfinite(values[i]) && std::abs(values[i] - m) > 3 * std::max(mad, 1e-9 * std::abs(m) + 1e-12);
+    out[i] =
+        std::isfinite(values[i]) && std::abs(values[i] - m) > 3 * std::max(mad, 1e-9 * std::abs(m) + 1e-12);
   return out;
 }
 
@@ -51,7 +52,8 @@ Figures figures(const fs::path& dir, std::vector<std::string>* notes) {
   if (tr.is_object()) {
     if (tr.contains("mean_vertex_confidence") && tr["mean_vertex_confidence"].is_number())
       f.confidence = tr["mean_vertex_confidence"].get<double>();
-    const json& levels = tr.contains("atlases") && !tr["atlases"].empty() ? tr["atlases"][0]["levels"] : tr["levels"];
+    const json& levels =
+        tr.contains("atlases") && !tr["atlases"].empty() ? tr["atlases"][0]["levels"] : tr["levels"];
     if (levels.is_array() && !levels.empty() && run.is_object() && run.contains("levels") &&
         run["levels"].is_array() && !run["levels"].empty()) {
       const double sulci = run["levels"].back().value("sulci", 0.0);
@@ -62,8 +64,9 @@ Figures figures(const fs::path& dir, std::vector<std::string>* notes) {
 }
 
 std::string cell(double v, int digits, bool outlier, const std::string& unit = "") {
-  return std::string("<td") + (outlier ? " class=\"outlier\" title=\"outlier: beyond 3 scaled MAD of the median\"" : "") +
-         ">" + (std::isfinite(v) ? num(v, digits) + unit : std::string("n/a")) + "</td>";
+  return std::string("<td") +
+         (outlier ? " class=\"outlier\" title=\"outlier: beyond 3 scaled MAD of the median\"" : "") + ">" +
+         (std::isfinite(v) ? num(v, digits) + unit : std::string("n/a")) + "</td>";
 }
 
 }  // namespace
@@ -79,10 +82,12 @@ void write_cohort_index(const fs::path& out, const std::vector<CohortRow>& rows)
     share.push_back(fig.back().share);
     confidence.push_back(fig.back().confidence);
   }
-  const auto out_s = outliers(seconds), out_m = outliers(memory), out_sh = outliers(share), out_c = outliers(confidence);
+  const auto out_s = outliers(seconds), out_m = outliers(memory), out_sh = outliers(share),
+             out_c = outliers(confidence);
   int failed = 0, flagged = 0;
   std::string table =
-      "<table class=\"data sortable\" id=\"subjects\"><thead><tr><th>subject</th><th>status</th><th>report</th>"
+      "<table class=\"data sortable\" "
+      "id=\"subjects\"><thead><tr><th>subject</th><th>status</th><th>report</th>"
       "<th data-type=\"num\">seconds</th><th data-type=\"num\">peak memory (MB)</th>"
       "<th data-type=\"num\">coarse sulci matched (%)</th><th data-type=\"num\">mean confidence</th>"
       "<th>thumbnail</th><th>error</th></tr></thead><tbody>\n";
@@ -93,16 +98,20 @@ void write_cohort_index(const fs::path& out, const std::vector<CohortRow>& rows)
     failed += is_failed;
     const bool outlier = out_s[i] || out_m[i] || out_sh[i] || out_c[i];
     flagged += outlier;
-    table += "<tr class=\"" + std::string(is_failed ? "failed" : outlier ? "outlying" : "ok") + "\"><td>" + esc(r.id) +
-             "</td><td>" + esc(r.status) + (outlier ? " (outlier)" : "") + "</td><td>";
+    table += "<tr class=\"" +
+             std::string(is_failed ? "failed"
+                         : outlier ? "outlying"
+                                   : "ok") +
+             "\"><td>" + esc(r.id) + "</td><td>" + esc(r.status) + (outlier ? " (outlier)" : "") +
+             "</td><td>";
     table += fs::exists(out / r.folder / "qc" / "report.html")
                  ? "<a href=\"../" + esc(folder) + "/qc/report.html\">report</a>"
                  : std::string("none");
     table += "</td>" + cell(seconds[i], 1, out_s[i]) + cell(memory[i], 0, out_m[i]) +
              cell(100 * share[i], 1, out_sh[i]) + cell(confidence[i], 3, out_c[i]) + "<td>";
     if (fs::exists(out / r.folder / "qc" / "thumbnail.png"))
-      table += "<a href=\"../" + esc(folder) + "/qc/report.html\"><img class=\"thumb\" src=\"../" + esc(folder) +
-               "/qc/thumbnail.png\" alt=\"" + esc(r.id) + "\"></a>";
+      table += "<a href=\"../" + esc(folder) + "/qc/report.html\"><img class=\"thumb\" src=\"../" +
+               esc(folder) + "/qc/thumbnail.png\" alt=\"" + esc(r.id) + "\"></a>";
     table += "</td><td>" + esc(r.error) + "</td></tr>\n";
   }
   table += "</tbody></table>\n";
@@ -128,38 +137,45 @@ void write_cohort_index(const fs::path& out, const std::vector<CohortRow>& rows)
         }
         const Rgb bg = viridis(v);
         const bool dark = (bg.r * 299 + bg.g * 587 + bg.b * 114) / 1000 < 128;
-        matrix += "<td style=\"background:" + hex_colour(bg.r, bg.g, bg.b) + ";color:" + (dark ? "#fff" : "#000") +
-                  "\">" + esc(m[r][c]) + "</td>";
+        matrix += "<td style=\"background:" + hex_colour(bg.r, bg.g, bg.b) +
+                  ";color:" + (dark ? "#fff" : "#000") + "\">" + esc(m[r][c]) + "</td>";
       }
       matrix += "</tr>\n";
     }
     matrix += "</tbody></table>\n";
   }
 
-  std::string html = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-                     "<title>brainmatch cohort index</title>\n<style>\n" +
-                     std::string(kReportCss) + "</style>\n</head>\n<body>\n<header>\n<h1>brainmatch cohort: " +
-                     std::to_string(rows.size()) + " subjects</h1>\n<nav><a href=\"#subjects-section\">subjects</a> "
-                     "<a href=\"#similarity\">graph similarity</a></nav>\n</header>\n<main>\n";
+  std::string html =
+      "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+      "<title>brainmatch cohort index</title>\n<style>\n" +
+      std::string(kReportCss) +
+      "</style>\n</head>\n<body>\n<header>\n<h1>brainmatch cohort: " + std::to_string(rows.size()) +
+      " subjects</h1>\n<nav><a href=\"#subjects-section\">subjects</a> "
+      "<a href=\"#similarity\">graph similarity</a></nav>\n</header>\n<main>\n";
   html += std::string("<section id=\"warnings\" class=\"") + (failed + flagged > 0 ? "warn" : "ok") + "\">\n";
-  html += failed + flagged > 0 ? "<h2>" + std::to_string(failed) + " not complete, " + std::to_string(flagged) +
-                                     " outlying</h2>\n<p>Rows in red did not complete (the error is in the last "
-                                     "column and at the top of their report); yellow cells are outliers (more "
-                                     "than 3 scaled median absolute deviations from the cohort's median).</p>\n"
-                               : std::string("<p>Every subject is complete; no outliers.</p>\n");
+  html += failed + flagged > 0
+              ? "<h2>" + std::to_string(failed) + " not complete, " + std::to_string(flagged) +
+                    " outlying</h2>\n<p>Rows in red did not complete (the error is in the last "
+                    "column and at the top of their report); yellow cells are outliers (more "
+                    "than 3 scaled median absolute deviations from the cohort's median).</p>\n"
+              : std::string("<p>Every subject is complete; no outliers.</p>\n");
   for (const auto& n : notes) html += "<p class=\"notes\">" + esc(n) + "</p>\n";
-  html += "</section>\n<section id=\"subjects-section\"><h2>Subjects</h2>\n<p>Click a column to sort. Group tables: "
-          "<a href=\"summary.tsv\">summary.tsv</a>, <a href=\"label_stats.tsv\">label_stats.tsv</a>.</p>\n" +
-          table + "</section>\n";
-  html += "<section id=\"similarity\"><h2>Graph similarity of the coarse sulcus graphs</h2>\n<p>Similarity = 1 − "
-          "edit distance of the matched coarse sulcus graphs (unitless, 0 to 1; 1 on the diagonal), as "
-          "<code>brainmatch compare</code> measures it; every pair in <a href=\"graph_similarity_pairs.tsv\">"
-          "graph_similarity_pairs.tsv</a>.</p>\n";
+  html +=
+      "</section>\n<section id=\"subjects-section\"><h2>Subjects</h2>\n<p>Click a column to sort. Group "
+      "tables: "
+      "<a href=\"summary.tsv\">summary.tsv</a>, <a href=\"label_stats.tsv\">label_stats.tsv</a>.</p>\n" +
+      table + "</section>\n";
+  html +=
+      "<section id=\"similarity\"><h2>Graph similarity of the coarse sulcus graphs</h2>\n<p>Similarity = 1 − "
+      "edit distance of the matched coarse sulcus graphs (unitless, 0 to 1; 1 on the diagonal), as "
+      "<code>brainmatch compare</code> measures it; every pair in <a href=\"graph_similarity_pairs.tsv\">"
+      "graph_similarity_pairs.tsv</a>.</p>\n";
   if (fs::exists(out / "group" / "graph_similarity.png"))
-    html += "<figure><img src=\"graph_similarity.png\" alt=\"graph similarity heat map\"><figcaption>Heat map "
-            "(viridis: 0 dark, 1 yellow), subject ids on both axes.</figcaption></figure>\n";
-  html += matrix + "</section>\n<p class=\"notes\">brainmatch " + esc(version()) + "</p>\n</main>\n<script>\n" +
-          std::string(kReportJs) + "</script>\n</body>\n</html>\n";
+    html +=
+        "<figure><img src=\"graph_similarity.png\" alt=\"graph similarity heat map\"><figcaption>Heat map "
+        "(viridis: 0 dark, 1 yellow), subject ids on both axes.</figcaption></figure>\n";
+  html += matrix + "</section>\n<p class=\"notes\">brainmatch " + esc(version()) +
+          "</p>\n</main>\n<script>\n" + std::string(kReportJs) + "</script>\n</body>\n</html>\n";
   fs::create_directories(out / "group");
   write_file_atomically(out / "group" / "index.html", html);
 }

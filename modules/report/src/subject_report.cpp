@@ -123,7 +123,8 @@ std::string classes_legend(const fs::path& dir, int levels) {
       for (const auto& l : f.labels) {
         if (l.key == 0) continue;
         s += "<li><span class=\"swatch\" style=\"background:" +
-             hex_colour(static_cast<int>(std::lround(255 * l.rgba[0])), static_cast<int>(std::lround(255 * l.rgba[1])),
+             hex_colour(static_cast<int>(std::lround(255 * l.rgba[0])),
+                        static_cast<int>(std::lround(255 * l.rgba[1])),
                         static_cast<int>(std::lround(255 * l.rgba[2]))) +
              "\"></span>" + esc(l.name) + "</li>";
       }
@@ -137,7 +138,8 @@ std::string classes_legend(const fs::path& dir, int levels) {
 std::string warnings_section(const json& run, const json& status, const std::vector<std::string>& notes) {
   std::vector<std::string> items;
   if (status.is_object() && val(status, "status", "") == "failed")
-    items.push_back("<strong>This subject failed:</strong> " + esc(val(status, "error", "no error recorded")));
+    items.push_back("<strong>This subject failed:</strong> " +
+                    esc(val(status, "error", "no error recorded")));
   for (const auto& w : at(run, "warnings"))
     if (w.is_string()) items.push_back(esc(w.get<std::string>()));
   if (val(at(run, "options"), "force", false))
@@ -182,14 +184,16 @@ std::string brain_section(Page& p, const json& run) {
   Rows rows;
   rows.emplace_back("decision", "<strong>" + esc(val(b, "decision", "n/a")) + "</strong> (--skull-strip " +
                                     esc(val(b, "skull_strip", "auto")) + ")");
-  if (!at(b, "mask_file").is_null()) rows.emplace_back("mask from", "<code>" + esc(text(b["mask_file"])) + "</code>");
+  if (!at(b, "mask_file").is_null())
+    rows.emplace_back("mask from", "<code>" + esc(text(b["mask_file"])) + "</code>");
   rows.emplace_back("evidence", esc(val(e, "reason", "n/a")));
-  rows.emplace_back("shell dip, deep recovery", num(at(e, "shell_dip"), 2) + ", " + num(at(e, "deep_recovery"), 2));
-  rows.emplace_back("foreground", num(at(e, "foreground_ml"), 0) + " ml (" +
-                                      num(at(e, "foreground_share").is_number() ? 100 * e["foreground_share"].get<double>()
-                                                                                : NAN,
-                                          0) +
-                                      " % of the field of view)");
+  rows.emplace_back("shell dip, deep recovery",
+                    num(at(e, "shell_dip"), 2) + ", " + num(at(e, "deep_recovery"), 2));
+  rows.emplace_back(
+      "foreground",
+      num(at(e, "foreground_ml"), 0) + " ml (" +
+          num(at(e, "foreground_share").is_number() ? 100 * e["foreground_share"].get<double>() : NAN, 0) +
+          " % of the field of view)");
   rows.emplace_back("brain volume", num(at(b, "brain_ml"), 0) + " ml");
   if (const json& r = at(b, "registration"); r.is_object())
     rows.emplace_back("Colin27 registration", "Mattes MI " + num(at(r, "mattes_mi"), 3) + ", " +
@@ -199,8 +203,9 @@ std::string brain_section(Page& p, const json& run) {
   if (const json& c = at(b, "contrast"); c.is_object())
     rows.emplace_back("contrast check", "neighbour correlation " + num(at(c, "neighbour_correlation"), 3) +
                                             ", edge/core " + num(at(c, "edge_to_core"), 2) +
-                                            (val(c, "problem", "").empty() ? ", no problem found"
-                                                                            : ", problem: " + esc(c["problem"].get<std::string>())));
+                                            (val(c, "problem", "").empty()
+                                                 ? ", no problem found"
+                                                 : ", problem: " + esc(c["problem"].get<std::string>())));
   rows.emplace_back("mask file", p.link("mask/brainmask.nii.gz"));
   std::string s = "<section id=\"brain-mask\"><h2>2. Brain mask</h2>\n" + kv_table(rows);
   s += p.figure("brainmask.png", "The brain mask's outline (red) over the image as read");
@@ -213,7 +218,8 @@ std::string bias_section(const json& run) {
   const bool applied = val(bc, "applied", false);
   rows.emplace_back("N4 bias field", applied ? "<strong>applied</strong>"
                                              : "not applied: " + esc(val(bc, "skipped_because", "n/a")));
-  rows.emplace_back("field spread (2nd-98th percentile)", num(at(bc, "field_p2"), 3) + " – " + num(at(bc, "field_p98"), 3));
+  rows.emplace_back("field spread (2nd-98th percentile)",
+                    num(at(bc, "field_p2"), 3) + " – " + num(at(bc, "field_p98"), 3));
   rows.emplace_back("rule", "applied when the field varies by 10 % or more inside the brain");
   return "<section id=\"bias\"><h2>3. Bias correction</h2>\n" + kv_table(rows) + "</section>\n";
 }
@@ -222,20 +228,25 @@ std::string isovalue_section(Page& p, const json& run) {
   const json& iv = at(run, "isovalue");
   if (!iv.is_object()) return "";
   Rows rows;
-  rows.emplace_back("isovalue", "<strong>" + num(at(iv, "value"), 2) + "</strong> (" + esc(val(iv, "method", "")) + ")");
+  rows.emplace_back("isovalue",
+                    "<strong>" + num(at(iv, "value"), 2) + "</strong> (" + esc(val(iv, "method", "")) + ")");
   rows.emplace_back("white / pial", num(at(iv, "white"), 2) + " / " + num(at(iv, "pial"), 2));
-  rows.emplace_back("Otsu (2 classes; 3 classes)", num(at(iv, "otsu2"), 2) + "; " + esc(text(at(iv, "otsu3"))));
+  rows.emplace_back("Otsu (2 classes; 3 classes)",
+                    num(at(iv, "otsu2"), 2) + "; " + esc(text(at(iv, "otsu3"))));
   rows.emplace_back("3-class fractions", esc(text(at(iv, "otsu3_fractions"))));
   rows.emplace_back("CSF class found", esc(text(at(iv, "csf_class"))));
   const json& c = at(run, "counts");
-  rows.emplace_back("kept surface", "largest of " + esc(text(at(c, "components"))) + " components, encloses " +
+  rows.emplace_back("kept surface", "largest of " + esc(text(at(c, "components"))) +
+                                        " components, encloses " +
                                         num(at(c, "enclosed_share_above_isovalue").is_number()
                                                 ? 100 * c["enclosed_share_above_isovalue"].get<double>()
                                                 : NAN,
                                             1) +
                                         " % of the voxels above the isovalue");
   std::string s = "<section id=\"isovalue\"><h2>4. Isovalue</h2>\n" + kv_table(rows);
-  s += p.figure("isovalue.png", "Fig. 4 check: the cross-section of the isosurface of the smoothed image (red) over the image");
+  s += p.figure(
+      "isovalue.png",
+      "Fig. 4 check: the cross-section of the isosurface of the smoothed image (red) over the image");
   return s + "</section>\n";
 }
 
@@ -247,7 +258,10 @@ std::string hierarchy_section(Page& p, const json& run) {
        "<th>sulci</th><th>graph edges</th><th>gyri</th></tr></thead><tbody>\n";
   for (const auto& l : levels)
     s += "<tr><td>" + esc(text(at(l, "level"))) + "</td><td>" + esc(text(at(l, "vertices"))) + " (" +
-         num(at(l, "vertex_fraction_requested").is_number() ? 100 * l["vertex_fraction_requested"].get<double>() : NAN, 0) +
+         num(at(l, "vertex_fraction_requested").is_number()
+                 ? 100 * l["vertex_fraction_requested"].get<double>()
+                 : NAN,
+             0) +
          " %)</td><td>" + esc(text(at(l, "faces"))) + "</td><td>" + esc(text(at(l, "sulci"))) + "</td><td>" +
          esc(text(at(l, "graph_edges"))) + "</td><td>" + esc(text(at(l, "gyri"))) + "</td></tr>\n";
   s += "</tbody></table>\n";
@@ -256,9 +270,11 @@ std::string hierarchy_section(Page& p, const json& run) {
        classes_legend(p.dir, static_cast<int>(levels.size()));
   for (const auto& l : levels) {
     const std::string k = text(at(l, "level"));
-    s += "<h3>Level " + esc(k) + ": " + esc(text(at(l, "vertices"))) + " vertices</h3>\n<div class=\"pair\">\n";
+    s += "<h3>Level " + esc(k) + ": " + esc(text(at(l, "vertices"))) +
+         " vertices</h3>\n<div class=\"pair\">\n";
     s += p.figure("level-" + k + "-classes.png", "Level " + k + ": curvature classes");
-    s += p.figure("level-" + k + "-sulci.png", "Level " + k + ": sulci (colour per sulcus) and the sulcus graph");
+    s += p.figure("level-" + k + "-sulci.png",
+                  "Level " + k + ": sulci (colour per sulcus) and the sulcus graph");
     s += "</div>\n";
   }
   return s + "</section>\n";
@@ -267,30 +283,34 @@ std::string hierarchy_section(Page& p, const json& run) {
 // One atlas's matching figures (transfer.json's top level with one atlas, atlases[i] with several).
 std::string matching_table(const json& a, const json& run) {
   const json& levels = at(run, "levels");
-  std::string s = "<table class=\"data\"><thead><tr><th>level</th><th>patient sulci</th><th>matched</th>"
-                  "<th>share matched</th><th>mean residual (mm)</th><th>unmatched patient / atlas</th></tr></thead><tbody>\n";
+  std::string s =
+      "<table class=\"data\"><thead><tr><th>level</th><th>patient sulci</th><th>matched</th>"
+      "<th>share matched</th><th>mean residual (mm)</th><th>unmatched patient / "
+      "atlas</th></tr></thead><tbody>\n";
   for (const auto& l : at(a, "levels")) {
     const int k = val(l, "level", 0);
     double sulci = NAN;
     if (levels.is_array() && k < static_cast<int>(levels.size()) && at(levels[k], "sulci").is_number())
       sulci = levels[k]["sulci"].get<double>();
     const double matched = val(l, "matched", 0.0);
-    s += "<tr><td>" + std::to_string(k) + "</td><td>" + num(sulci, 0) + "</td><td>" + num(matched, 0) + "</td><td>" +
-         num(sulci > 0 ? 100 * matched / sulci : NAN, 1) + " %</td><td>" + num(at(l, "mean_residual_mm"), 2) +
-         "</td><td>" + esc(text(at(l, "unmatched_patient"))) + " / " + esc(text(at(l, "unmatched_atlas"))) +
-         "</td></tr>\n";
+    s += "<tr><td>" + std::to_string(k) + "</td><td>" + num(sulci, 0) + "</td><td>" + num(matched, 0) +
+         "</td><td>" + num(sulci > 0 ? 100 * matched / sulci : NAN, 1) + " %</td><td>" +
+         num(at(l, "mean_residual_mm"), 2) + "</td><td>" + esc(text(at(l, "unmatched_patient"))) + " / " +
+         esc(text(at(l, "unmatched_atlas"))) + "</td></tr>\n";
   }
   s += "</tbody></table>\n";
   const json& al = at(a, "alignment");
   const double score = at(al, "score").is_number() ? al["score"].get<double>() : NAN;
   const double runner = at(al, "runner_up_score").is_number() ? al["runner_up_score"].get<double>() : NAN;
   Rows rows;
-  rows.emplace_back("global alignment score", "<strong>" + num(score, 3) + "</strong> against " + num(runner, 3) +
-                                                  " for the runner-up start (margin " + num(score - runner, 3) +
-                                                  "; start " + esc(text(at(al, "chosen_start"))) + " chosen)");
-  rows.emplace_back("dense-level agreement", num(at(al, "dense_level_agreement"), 3) +
-                                                 " (refused below 0.12: the alignment failed)");
-  rows.emplace_back("trimmed RMS, scale", num(at(al, "trimmed_rms_mm"), 2) + " mm, " + num(at(al, "scale"), 3));
+  rows.emplace_back("global alignment score", "<strong>" + num(score, 3) + "</strong> against " +
+                                                  num(runner, 3) + " for the runner-up start (margin " +
+                                                  num(score - runner, 3) + "; start " +
+                                                  esc(text(at(al, "chosen_start"))) + " chosen)");
+  rows.emplace_back("dense-level agreement",
+                    num(at(al, "dense_level_agreement"), 3) + " (refused below 0.12: the alignment failed)");
+  rows.emplace_back("trimmed RMS, scale",
+                    num(at(al, "trimmed_rms_mm"), 2) + " mm, " + num(at(al, "scale"), 3));
   const json& d = at(a, "deformation");
   rows.emplace_back("deformation graph", esc(text(at(d, "nodes"))) + " nodes, largest node translation " +
                                              num(at(d, "largest_node_translation_mm"), 1) + " mm");
@@ -321,19 +341,22 @@ std::string labels_section(Page& p, const json& tr, const std::vector<LutRow>& l
   if (!tr.is_object()) return "";
   std::string s = "<section id=\"labels\"><h2>7. Labels</h2>\n";
   Rows rows;
-  rows.emplace_back("painting", esc(val(tr, "ribbon_painting", "n/a")) + ", ribbon " + num(at(tr, "ribbon_mm"), 1) + " mm");
+  rows.emplace_back(
+      "painting", esc(val(tr, "ribbon_painting", "n/a")) + ", ribbon " + num(at(tr, "ribbon_mm"), 1) + " mm");
   rows.emplace_back("mean vertex confidence", num(at(tr, "mean_vertex_confidence"), 3));
   rows.emplace_back("label map", p.link("labels/dseg.nii.gz") + " (+ " + p.link("labels/dseg.tsv") + ")");
   s += kv_table(rows);
-  s += p.figure("labels-slices.png", "The labels over five slices per axis of the T1 (neurological: patient right on the right)");
+  s += p.figure("labels-slices.png",
+                "The labels over five slices per axis of the T1 (neurological: patient right on the right)");
   s += p.figure("level-0-atlas-labels.png", "The transferred labels on the patient's surface");
   if (tr.contains("atlases"))
     s += p.figure("confidence-slices.png",
                   "Label confidence of the fused vote over the same slices (dark red 0 to yellow 1)");
-  s += "<details><summary>Label legend (" + std::to_string(lut.size()) + " labels)</summary><ul class=\"legend\">";
+  s += "<details><summary>Label legend (" + std::to_string(lut.size()) +
+       " labels)</summary><ul class=\"legend\">";
   for (const auto& e : lut)
-    s += "<li><span class=\"swatch\" style=\"background:" + esc(e.colour) + "\"></span>" + std::to_string(e.index) +
-         " " + esc(e.name) + "</li>";
+    s += "<li><span class=\"swatch\" style=\"background:" + esc(e.colour) + "\"></span>" +
+         std::to_string(e.index) + " " + esc(e.name) + "</li>";
   return s + "</ul></details>\n</section>\n";
 }
 
@@ -341,18 +364,20 @@ std::string viewer_section(const ViewerData& v, bool has_t1, bool has_viewer) {
   if (!has_t1 && !v.has_labels && v.surface_level < 0) return "";  // nothing to show (a failed subject)
   std::string s = "<section id=\"viewer\"><h2>8. Viewer</h2>\n";
   if (!has_viewer) {
-    return s + "<p class=\"missing\">The 3-D viewer (niivue) was not installed when this report was written; run "
-               "<code>scripts/setup</code>, then <code>brainmatch report DIR</code>.</p>\n</section>\n";
+    return s +
+           "<p class=\"missing\">The 3-D viewer (niivue) was not installed when this report was written; run "
+           "<code>scripts/setup</code>, then <code>brainmatch report DIR</code>.</p>\n</section>\n";
   }
   s += "<p>" + std::string(has_t1 ? "The T1" : "No T1 copy") +
        (v.has_labels ? " with the label map over it" : "") +
        " (drag to move the crosshair, scroll to change slices), and the ";
-  s += v.surface_level >= 0 ? "level-" + std::to_string(v.surface_level) + " surface (" +
-                                  std::to_string(v.surface_vertices) + " vertices, coloured by " +
-                                  (v.surface_colouring.empty() ? "nothing" : v.surface_colouring) +
-                                  ") in 3-D (drag to turn)."
-                            : "no surface (none was written).";
-  s += "</p>\n<div class=\"controls\"><label>label opacity <input type=\"range\" id=\"label-opacity\" min=\"0\" "
+  s += v.surface_level >= 0
+           ? "level-" + std::to_string(v.surface_level) + " surface (" + std::to_string(v.surface_vertices) +
+                 " vertices, coloured by " + (v.surface_colouring.empty() ? "nothing" : v.surface_colouring) +
+                 ") in 3-D (drag to turn)."
+           : "no surface (none was written).";
+  s += "</p>\n<div class=\"controls\"><label>label opacity <input type=\"range\" id=\"label-opacity\" "
+       "min=\"0\" "
        "max=\"100\" value=\"50\"></label></div>\n";
   s += "<div class=\"viewer\"><canvas id=\"viewer-slices\" width=\"900\" height=\"320\"></canvas>"
        "<canvas id=\"viewer-surface\" width=\"440\" height=\"320\"></canvas></div>\n";
@@ -373,18 +398,21 @@ std::string label_table_section(const fs::path& dir, const std::vector<LutRow>& 
     } catch (const std::exception&) {
     }
   }
-  std::string s = "<section id=\"label-table\"><h2>9. Per-label table</h2>\n<p>One row per label of the look-up "
-                  "table (<code>labels/dseg.tsv</code>), figures from <code>stats.tsv</code>; click a column "
-                  "to sort.</p>\n<table class=\"data sortable\" id=\"labels-table\"><thead><tr>"
-                  "<th data-type=\"num\">index</th><th>colour</th><th>name</th>";
+  std::string s =
+      "<section id=\"label-table\"><h2>9. Per-label table</h2>\n<p>One row per label of the look-up "
+      "table (<code>labels/dseg.tsv</code>), figures from <code>stats.tsv</code>; click a column "
+      "to sort.</p>\n<table class=\"data sortable\" id=\"labels-table\"><thead><tr>"
+      "<th data-type=\"num\">index</th><th>colour</th><th>name</th>";
   for (const auto& h : header) s += "<th data-type=\"num\">" + esc(h) + "</th>";
   s += "</tr></thead><tbody>\n";
   for (const auto& e : lut) {
-    s += "<tr><td>" + std::to_string(e.index) + "</td><td><span class=\"swatch\" style=\"background:" + esc(e.colour) +
-         "\"></span></td><td>" + esc(e.name) + "</td>";
+    s += "<tr><td>" + std::to_string(e.index) +
+         "</td><td><span class=\"swatch\" style=\"background:" + esc(e.colour) + "\"></span></td><td>" +
+         esc(e.name) + "</td>";
     const auto it = stats.find(e.index);
     for (std::size_t c = 0; c < header.size(); ++c)
-      s += "<td>" + (it != stats.end() && c < it->second.size() ? esc(it->second[c]) : std::string("n/a")) + "</td>";
+      s += "<td>" + (it != stats.end() && c < it->second.size() ? esc(it->second[c]) : std::string("n/a")) +
+           "</td>";
     s += "</tr>\n";
   }
   return s + "</tbody></table>\n</section>\n";
@@ -402,34 +430,40 @@ std::string citation(const json& run, const json& tr) {
   const json& iv = at(run, "isovalue");
   std::string levels;
   for (const auto& l : at(run, "levels"))
-    levels += (levels.empty() ? "" : ", ") + num(at(l, "vertex_fraction_requested").is_number()
-                                                     ? 100 * l["vertex_fraction_requested"].get<double>()
-                                                     : NAN,
-                                                 0) + " %";
-  std::string s = "Brain images were processed with brainmatch " + esc(val(run, "brainmatch_version", version())) +
-                  ". The image was " +
-                  (val(b, "decision", "") == "head" ? std::string("found to be a head; its brain was extracted by "
-                                                                   "registering the Colin27 head template and refining "
-                                                                   "the carried brain with the image's tissues")
-                                                     : "taken as a skull-stripped brain (" + esc(val(b, "decision", "n/a")) + ")") +
-                  (val(at(b, "bias_correction"), "applied", false) ? ", and its bias field was corrected with N4 "
-                                                                         "(Tustison et al., 2010)"
-                                                                       : "; no bias correction was needed") +
-                  ". The " + esc(val(at(run, "options"), "surface", "white")) +
-                  " surface was extracted with marching cubes at an isovalue chosen from the tissue intensities (" +
-                  num(at(iv, "value"), 1) + ", " + esc(val(iv, "method", "")) +
-                  "), simplified into a multiresolution hierarchy (" + levels +
-                  " of the vertices) and segmented into sulci and gyri by discrete curvature, with a sulcus graph "
-                  "per level, following Vivodtzev et al. (2003).";
+    levels += (levels.empty() ? "" : ", ") +
+              num(at(l, "vertex_fraction_requested").is_number()
+                      ? 100 * l["vertex_fraction_requested"].get<double>()
+                      : NAN,
+                  0) +
+              " %";
+  std::string s =
+      "Brain images were processed with brainmatch " + esc(val(run, "brainmatch_version", version())) +
+      ". The image was " +
+      (val(b, "decision", "") == "head"
+           ? std::string("found to be a head; its brain was extracted by "
+                         "registering the Colin27 head template and refining "
+                         "the carried brain with the image's tissues")
+           : "taken as a skull-stripped brain (" + esc(val(b, "decision", "n/a")) + ")") +
+      (val(at(b, "bias_correction"), "applied", false) ? ", and its bias field was corrected with N4 "
+                                                         "(Tustison et al., 2010)"
+                                                       : "; no bias correction was needed") +
+      ". The " + esc(val(at(run, "options"), "surface", "white")) +
+      " surface was extracted with marching cubes at an isovalue chosen from the tissue intensities (" +
+      num(at(iv, "value"), 1) + ", " + esc(val(iv, "method", "")) +
+      "), simplified into a multiresolution hierarchy (" + levels +
+      " of the vertices) and segmented into sulci and gyri by discrete curvature, with a sulcus graph "
+      "per level, following Vivodtzev et al. (2003).";
   if (tr.is_object()) {
     const std::size_t atlases = tr.contains("atlases") ? tr["atlases"].size() : 1;
     s += " The sulcus graphs of " +
-         (atlases == 1 ? "the atlas (" + esc(val(tr, "atlas", "")) + ")" : std::to_string(atlases) + " atlases") +
+         (atlases == 1 ? "the atlas (" + esc(val(tr, "atlas", "")) + ")"
+                       : std::to_string(atlases) + " atlases") +
          " and the patient were matched coarse to fine after a global similarity alignment, a smooth "
          "deformation graph was fitted to the matched sulci, and the atlas labels were carried onto the "
          "patient's surface and painted into its cortical ribbon (" +
          num(at(tr, "ribbon_mm"), 0) + " mm)" +
-         (atlases > 1 ? ", the atlases' votes fused per vertex weighted by their local fit" : std::string()) + ".";
+         (atlases > 1 ? ", the atlases' votes fused per vertex weighted by their local fit" : std::string()) +
+         ".";
   }
   s += " Processing used ITK, OpenMesh, Eigen, Ceres Solver and the Boost Graph Library.";
   return s;
@@ -438,7 +472,9 @@ std::string citation(const json& run, const json& tr) {
 std::string provenance_section(Page& p, const json& run, const json& tr, const json& status) {
   std::string s = "<section id=\"provenance\"><h2>10. Provenance</h2>\n";
   Rows rows;
-  rows.emplace_back("brainmatch version", esc(val(run, "brainmatch_version", status.is_object() ? val(status, "brainmatch_version", "n/a") : "n/a")));
+  rows.emplace_back("brainmatch version",
+                    esc(val(run, "brainmatch_version",
+                            status.is_object() ? val(status, "brainmatch_version", "n/a") : "n/a")));
   rows.emplace_back("command line", "<code>" + esc(val(run, "command", "n/a")) + "</code>");
   if (tr.is_object()) {
     std::string atlases;
@@ -451,34 +487,41 @@ std::string provenance_section(Page& p, const json& run, const json& tr, const j
     rows.emplace_back("atlas", atlases);
   }
   double peak = at(run, "peak_rss_bytes").is_number() ? run["peak_rss_bytes"].get<double>() : NAN;
-  if (at(tr, "peak_rss_bytes").is_number()) peak = std::max(std::isnan(peak) ? 0.0 : peak, tr["peak_rss_bytes"].get<double>());
+  if (at(tr, "peak_rss_bytes").is_number())
+    peak = std::max(std::isnan(peak) ? 0.0 : peak, tr["peak_rss_bytes"].get<double>());
   if (status.is_object() && at(status, "peak_rss_bytes").is_number())
     peak = std::max(std::isnan(peak) ? 0.0 : peak, status["peak_rss_bytes"].get<double>());
   rows.emplace_back("peak memory", num(peak / 1e6, 0) + " MB");
   if (status.is_object()) {
-    rows.emplace_back("cohort status", esc(val(status, "status", "n/a")) + " in " + num(at(status, "seconds"), 1) +
-                                           " s on " + esc(val(status, "host", "n/a")));
+    rows.emplace_back("cohort status", esc(val(status, "status", "n/a")) + " in " +
+                                           num(at(status, "seconds"), 1) + " s on " +
+                                           esc(val(status, "host", "n/a")));
   }
-  rows.emplace_back("files", p.link("run.json") + " " + p.link("transfer.json") + " " + p.link("stats.tsv") + " " +
-                                 p.link("brainmatch-status.json"));
+  rows.emplace_back("files", p.link("run.json") + " " + p.link("transfer.json") + " " + p.link("stats.tsv") +
+                                 " " + p.link("brainmatch-status.json"));
   s += kv_table(rows);
   s += "<div class=\"pair\"><div><h3>Options</h3>";
   Rows options;
   for (auto it = at(run, "options").begin(); it != at(run, "options").end(); ++it)
     options.emplace_back(it.key(), esc(text(it.value())));
   s += kv_table(options) + "</div><div><h3>Timings</h3>";
-  if (at(run, "timings_seconds").is_object()) s += "<p>surface and segmentation</p>" + timings_table(run["timings_seconds"]);
+  if (at(run, "timings_seconds").is_object())
+    s += "<p>surface and segmentation</p>" + timings_table(run["timings_seconds"]);
   if (at(at(run, "brain_mask"), "timings_seconds").is_object())
     s += "<p>brain mask</p>" + timings_table(run["brain_mask"]["timings_seconds"]);
   if (at(tr, "timings_seconds").is_object()) s += "<p>transfer</p>" + timings_table(tr["timings_seconds"]);
   s += "</div></div>\n";
   if (run.is_object()) {
     s += "<h3>Methods paragraph</h3>\n<p class=\"citation\">" + citation(run, tr) + "</p>\n";
-    s += "<p class=\"notes\">References: F. Vivodtzev, L. Linsen, G.-P. Bonneau, B. Hamann, K. I. Joy, B. A. "
-         "Olshausen, Hierarchical isosurface segmentation based on discrete curvature, Proc. VisSym 2003. N. J. "
-         "Tustison et al., N4ITK: improved N3 bias correction, IEEE Trans. Med. Imaging 29(6):1310-1320, 2010. "
-         "Cite the atlas you used as well (for the default Colin27/AAL atlas: C. J. Holmes et al., J. Comput. "
-         "Assist. Tomogr. 22(2):324-333, 1998; N. Tzourio-Mazoyer et al., NeuroImage 15(1):273-289, 2002).</p>\n";
+    s +=
+        "<p class=\"notes\">References: F. Vivodtzev, L. Linsen, G.-P. Bonneau, B. Hamann, K. I. Joy, B. A. "
+        "Olshausen, Hierarchical isosurface segmentation based on discrete curvature, Proc. VisSym 2003. N. "
+        "J. "
+        "Tustison et al., N4ITK: improved N3 bias correction, IEEE Trans. Med. Imaging 29(6):1310-1320, "
+        "2010. "
+        "Cite the atlas you used as well (for the default Colin27/AAL atlas: C. J. Holmes et al., J. Comput. "
+        "Assist. Tomogr. 22(2):324-333, 1998; N. Tzourio-Mazoyer et al., NeuroImage 15(1):273-289, "
+        "2002).</p>\n";
   }
   return s + "</section>\n";
 }
@@ -498,7 +541,8 @@ ReportSummary write_subject_report(const fs::path& dir, const ReportOptions& opt
   const json tr = read_json(dir / "transfer.json", &p.notes);
   const json status = read_json(dir / "brainmatch-status.json", &p.notes);
   if (!run.is_object() && !status.is_object())
-    throw InvalidInputError(dir.string() + ": neither run.json nor brainmatch-status.json; give a folder written by "
+    throw InvalidInputError(dir.string() +
+                            ": neither run.json nor brainmatch-status.json; give a folder written by "
                             "brainmatch (transfer, segment, surface or a cohort subject)");
   fs::create_directories(dir / "qc");
   const std::vector<LutRow> lut = read_lut_rows(dir / "labels" / "dseg.tsv");
@@ -528,7 +572,10 @@ ReportSummary write_subject_report(const fs::path& dir, const ReportOptions& opt
   const std::string subject = subject_name(run, status, dir);
   const json& levels = at(run, "levels");
   const bool segmented = levels.is_array() && !levels.empty() && levels[0].contains("sulci");
-  const std::string kind = tr.is_object() ? "transfer" : segmented ? "segment" : run.is_object() ? "surface" : "cohort";
+  const std::string kind = tr.is_object()    ? "transfer"
+                           : segmented       ? "segment"
+                           : run.is_object() ? "surface"
+                                             : "cohort";
   std::string body;
   if (run.is_object()) {  // a failed cohort subject may have none
     body += input_section(p, run);
@@ -543,16 +590,17 @@ ReportSummary write_subject_report(const fs::path& dir, const ReportOptions& opt
   body += label_table_section(dir, lut);
   body += provenance_section(p, run, tr, status);
 
-  std::string html = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>brainmatch " +
-                     esc(kind) + " report: " + esc(subject) + "</title>\n<style>\n" + kReportCss +
-                     "</style>\n</head>\n<body>\n<header>\n<h1>brainmatch " + esc(kind) + " report: <span class=\"subject\">" +
-                     esc(subject) + "</span></h1>\n";
+  std::string html =
+      "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>brainmatch " +
+      esc(kind) + " report: " + esc(subject) + "</title>\n<style>\n" + kReportCss +
+      "</style>\n</head>\n<body>\n<header>\n<h1>brainmatch " + esc(kind) +
+      " report: <span class=\"subject\">" + esc(subject) + "</span></h1>\n";
   if (status.is_object())
-    html += "<p class=\"status status-" + esc(val(status, "status", "unknown")) + "\">cohort subject: " +
-            esc(val(status, "status", "unknown")) + "</p>\n";
+    html += "<p class=\"status status-" + esc(val(status, "status", "unknown")) +
+            "\">cohort subject: " + esc(val(status, "status", "unknown")) + "</p>\n";
   html += "<nav>";
-  for (const char* s : {"input", "brain-mask", "bias", "isovalue", "hierarchy", "matching", "labels", "viewer",
-                        "label-table", "provenance"}) {
+  for (const char* s : {"input", "brain-mask", "bias", "isovalue", "hierarchy", "matching", "labels",
+                        "viewer", "label-table", "provenance"}) {
     const std::string id = s;
     if (body.find("<section id=\"" + id + "\"") != std::string::npos)
       html += "<a href=\"#" + id + "\">" + id + "</a> ";
@@ -560,7 +608,8 @@ ReportSummary write_subject_report(const fs::path& dir, const ReportOptions& opt
   html += "</nav>\n</header>\n<main>\n" + warnings_section(run, status, p.notes) + body + "</main>\n";
   if (has_viewer) html += "<script src=\"niivue.umd.js\"></script>\n";
   if (has_t1) html += "<script src=\"report-t1.js\"></script>\n";
-  html += "<script src=\"report-data.js\"></script>\n<script>\n" + std::string(kReportJs) + "</script>\n</body>\n</html>\n";
+  html += "<script src=\"report-data.js\"></script>\n<script>\n" + std::string(kReportJs) +
+          "</script>\n</body>\n</html>\n";
   write_file_atomically(dir / "qc" / "report.html", html);
 
   ReportSummary sum;

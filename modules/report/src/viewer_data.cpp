@@ -1,6 +1,8 @@
 // The viewer's data: the T1 copy the run writes (qc/report-t1.js) and the label map, look-up
 // table and coarse labelled surface the report writes (qc/report-data.js), each base64 in a
 // <script> so that a page opened from file:// can read them.
+#include "viewer_data.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -12,7 +14,6 @@
 #include "brainmatch/report/report.h"
 #include "brainmatch/volume/io.h"
 #include "folder.h"
-#include "viewer_data.h"
 
 namespace brainmatch::report {
 
@@ -111,7 +112,8 @@ ViewerData viewer_data(const fs::path& dir, const std::vector<LutRow>& lut, std:
       const mesh::TriangleMesh m = mesh::gifti_to_surface(mesh::read_gifti(surf), surf);
       const std::size_t n = m.vertices.size();
       std::vector<std::uint8_t> rgba(4 * n, 255);
-      for (std::size_t i = 0; i < n; ++i) rgba[4 * i] = rgba[4 * i + 1] = rgba[4 * i + 2] = kUnlabelledColour.r;
+      for (std::size_t i = 0; i < n; ++i)
+        rgba[4 * i] = rgba[4 * i + 1] = rgba[4 * i + 2] = kUnlabelledColour.r;
       const fs::path atlas_labels = dir / "label" / "level-0.atlas.label.gii";
       const fs::path ancestors = dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii");
       const fs::path sulci = dir / "label" / ("level-" + std::to_string(k) + ".sulci.label.gii");

@@ -39,22 +39,29 @@ int count(const std::string& s, const std::string& what) {
 // A transfer-like folder: run.json with a warning, transfer.json, a LUT of three labels (and
 // the background) and stats for two of them.
 void transfer_folder(const fs::path& d) {
-  json run = {{"brainmatch_version", "0.1.0"},
-              {"command", "brainmatch transfer p.nii.gz -o out"},
-              {"input", {{"path", (d / "absent.nii.gz").string()}, {"format", "nifti1"}, {"world_transform", "sform"},
-                         {"size", {10, 20, 30}}, {"voxel_to_ras", {{0, 0, -1.5, 1}, {2, 0, 0, 2}, {0, 1, 0, 3}, {0, 0, 0, 1}}}}},
-              {"brain_mask", {{"decision", "stripped"}, {"bias_correction", {{"applied", true}}}}},
-              {"isovalue", {{"value", 85.5}, {"method", "white"}}},
-              {"levels", {{{"level", 0}, {"vertices", 100}, {"sulci", 20}}, {{"level", 1}, {"vertices", 40}, {"sulci", 10}}}},
-              {"options", {{"force", false}}},
-              {"warnings", {"the brain <is> small"}}};
+  json run = {
+      {"brainmatch_version", "0.1.0"},
+      {"command", "brainmatch transfer p.nii.gz -o out"},
+      {"input",
+       {{"path", (d / "absent.nii.gz").string()},
+        {"format", "nifti1"},
+        {"world_transform", "sform"},
+        {"size", {10, 20, 30}},
+        {"voxel_to_ras", {{0, 0, -1.5, 1}, {2, 0, 0, 2}, {0, 1, 0, 3}, {0, 0, 0, 1}}}}},
+      {"brain_mask", {{"decision", "stripped"}, {"bias_correction", {{"applied", true}}}}},
+      {"isovalue", {{"value", 85.5}, {"method", "white"}}},
+      {"levels",
+       {{{"level", 0}, {"vertices", 100}, {"sulci", 20}}, {{"level", 1}, {"vertices", 40}, {"sulci", 10}}}},
+      {"options", {{"force", false}}},
+      {"warnings", {"the brain <is> small"}}};
   put(d / "run.json", run.dump());
   json tr = {{"atlas", "/atlas"},
              {"alignment", {{"score", 0.31}, {"runner_up_score", 0.25}}},
              {"levels", {{{"level", 0}, {"matched", 15}}, {{"level", 1}, {"matched", 8}}}},
              {"mean_vertex_confidence", 0.9}};
   put(d / "transfer.json", tr.dump());
-  put(d / "labels" / "dseg.tsv", "index\tname\tcolor\n0\tbackground\t#000000\n1\tA_L\t#ff0000\n2\tB_R\t#00ff00\n3\tC\t#0000ff\n");
+  put(d / "labels" / "dseg.tsv",
+      "index\tname\tcolor\n0\tbackground\t#000000\n1\tA_L\t#ff0000\n2\tB_R\t#00ff00\n3\tC\t#0000ff\n");
   put(d / "stats.tsv", "index\tname\tvolume_mm3\n1\tA_L\t10\n2\tB_R\t20\n");
   put(d / "qc" / "brainmask.png", "not really a png");
 }

@@ -29,7 +29,8 @@ void draw_text(RgbImage& image, int x, int y, const std::string& text, Rgb colou
 
 //! Draws UTF-8 `text` turned a quarter turn anticlockwise (reading upwards): it starts at y
 //! and runs towards the top, the top of its line at column x (axis labels of columns).
-void draw_text_up(RgbImage& image, int x, int y, const std::string& text, Rgb colour, Font font = Font::kSmall);
+void draw_text_up(RgbImage& image, int x, int y, const std::string& text, Rgb colour,
+                  Font font = Font::kSmall);
 
 //! A filled rectangle, clipped to the picture.
 void fill_rect(RgbImage& image, int x, int y, int width, int height, Rgb colour);

@@ -21,9 +21,9 @@ struct ReportOptions {
 
 //! What write_subject_report() wrote and found.
 struct ReportSummary {
-  std::filesystem::path page;           //!< DIR/qc/report.html
-  std::vector<std::string> notes;       //!< what the page lacks and why (missing files, no viewer)
-  long long bytes = 0;                  //!< of the report's own files (page, data, viewer copy)
+  std::filesystem::path page;      //!< DIR/qc/report.html
+  std::vector<std::string> notes;  //!< what the page lacks and why (missing files, no viewer)
+  long long bytes = 0;             //!< of the report's own files (page, data, viewer copy)
 };
 
 //! Writes DIR/qc/report.html, DIR/qc/report-data.js (label map, LUT and a coarse labelled
@@ -48,11 +48,11 @@ void write_viewer_t1(const std::filesystem::path& dir, const volume::Volume& t1)
 
 //! One subject of a cohort, as the index lists it.
 struct CohortRow {
-  std::string id;               //!< subject id (sub-XX[_ses-YY])
-  std::filesystem::path folder; //!< relative to the cohort folder
-  std::string status;           //!< complete, failed, stale, missing
-  double seconds = -1;          //!< < 0: not known
-  double peak_memory_mb = -1;   //!< < 0: not known
+  std::string id;                //!< subject id (sub-XX[_ses-YY])
+  std::filesystem::path folder;  //!< relative to the cohort folder
+  std::string status;            //!< complete, failed, stale, missing
+  double seconds = -1;           //!< < 0: not known
+  double peak_memory_mb = -1;    //!< < 0: not known
   std::string error;
 };
 
