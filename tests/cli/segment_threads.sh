@@ -2,7 +2,7 @@
 # `brainmatch segment` on a phantom with --threads 1, 2 and 4 (1 runs the plain path, 2 and 4
 # the overlapped one with the background JobQueue and the multi-threaded writer): the same files,
 # every one the same bytes (pictures included), run.json the same apart from its timings, peak
-# memory and command line.
+# memory and command line (qc/report.html, which shows those, is left out).
 set -euo pipefail
 BM=$1
 PY=${2:-/usr/bin/python3}
@@ -21,6 +21,7 @@ for t in 2 4; do
   diff "$work/files1" "$work/files$t" || { echo "threads $t: other files"; exit 1; }
   while read -r f; do
     [ "$f" = ./run.json ] && continue
+    [ "$f" = ./qc/report.html ] && continue  # shows run.json's timings, command line and peak memory
     cmp "$work/t1/$f" "$work/t$t/$f" || { echo "threads $t: $f differs"; exit 1; }
   done < "$work/files1"
 done
