@@ -9,3 +9,6 @@ set_target_properties(bench_marching_cubes PROPERTIES RUNTIME_OUTPUT_DIRECTORY $
 add_executable(bench_map_accuracy map_accuracy.cpp)
 target_link_libraries(bench_map_accuracy PRIVATE brainmatch::pipeline)
 set_target_properties(bench_map_accuracy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+add_executable(bench_report report_cost.cpp)
+target_link_libraries(bench_report PRIVATE brainmatch::report brainmatch::volume)
+set_target_properties(bench_report PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
