@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numeric>
 
 namespace brainmatch::mesh {
@@ -174,6 +175,25 @@ TriangleMesh keep_largest_component(const TriangleMesh& mesh, ComponentReport* r
     report->dropped_components = std::max(0, components - 1);
     report->dropped_faces = mesh.face_count() - out.face_count();
     report->dropped_vertices = nv - out.vertex_count();
+  }
+  return out;
+}
+
+std::vector<int> coarse_majority(const std::vector<int>& ancestor, const std::vector<int>& fine_labels,
+                                 std::size_t coarse_vertices) {
+  std::vector<std::map<int, int>> votes(coarse_vertices);
+  for (std::size_t v = 0; v < ancestor.size() && v < fine_labels.size(); ++v) {
+    const int u = ancestor[v];
+    if (u >= 0 && static_cast<std::size_t>(u) < coarse_vertices) ++votes[static_cast<std::size_t>(u)][fine_labels[v]];
+  }
+  std::vector<int> out(coarse_vertices, 0);
+  for (std::size_t u = 0; u < coarse_vertices; ++u) {
+    int count = 0;
+    for (const auto& [label, k] : votes[u])
+      if (k > count) {
+        out[u] = label;
+        count = k;
+      }
   }
   return out;
 }

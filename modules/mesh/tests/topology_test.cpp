@@ -67,3 +67,11 @@ TEST(LargestComponent, KeepsMostFacesAndReportsDropped) {
   EXPECT_EQ(r.dropped_faces, 1);
   EXPECT_EQ(r.dropped_vertices, 3);
 }
+
+TEST(CoarseMajority, EachCoarseVertexTakesItsDescendantsMostFrequentLabel) {
+  // fine vertices 0..6 onto coarse 0..3: coarse 0 gets {5, 5, 7}, coarse 1 a tie {7, 5} (the
+  // smaller wins), coarse 2 {9}, coarse 3 nothing (0); ancestor -1 and 4 (out of range) skipped
+  const std::vector<int> ancestor = {0, 0, 0, 1, 1, 2, -1, 4};
+  const std::vector<int> labels = {5, 7, 5, 7, 5, 9, 3, 3};
+  EXPECT_EQ(coarse_majority(ancestor, labels, 4), (std::vector<int>{5, 5, 9, 0}));
+}

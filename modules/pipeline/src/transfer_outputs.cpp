@@ -131,20 +131,11 @@ RgbImage matched_sulci_picture(const TransferResult& r, const Atlas& atlas) {
 // qc/thumbnail.png: the coarsest level from the left, coloured by label (the cohort index).
 RgbImage thumbnail(const TransferResult& r, const std::map<int, Rgb>& colour) {
   const auto& level = r.patient.surface.hierarchy.levels.back();
-  const auto& ancestor = level.ancestor;
-  std::vector<std::map<int, int>> votes(level.mesh.vertices.size());
-  for (std::size_t v = 0; v < ancestor.size() && v < r.vertex_labels.size(); ++v)
-    ++votes[static_cast<std::size_t>(ancestor[v])][r.vertex_labels[v]];
-  std::vector<Rgb> c(votes.size(), kUnlabelledColour);
-  for (std::size_t v = 0; v < votes.size(); ++v) {
-    int best = 0, n = 0;
-    for (const auto& [l, k] : votes[v])
-      if (k > n) {
-        best = l;
-        n = k;
-      }
-    const auto it = colour.find(best);
-    if (best != 0 && it != colour.end()) c[v] = it->second;
+  const std::vector<int> coarse = mesh::coarse_majority(level.ancestor, r.vertex_labels, level.mesh.vertices.size());
+  std::vector<Rgb> c(coarse.size(), kUnlabelledColour);
+  for (std::size_t v = 0; v < coarse.size(); ++v) {
+    const auto it = colour.find(coarse[v]);
+    if (coarse[v] != 0 && it != colour.end()) c[v] = it->second;
   }
   render::RenderOptions ro;
   ro.width = 200;

@@ -35,7 +35,7 @@ struct Outcome {
   bool all_fine_have_parents = true;
 };
 
-Outcome run_case(const Case& c, const segmentation::SegmentOptions& options = {}) {
+Outcome run_case(const Case& c, const segmentation::SegmentOptions& options = {}, double tissue_floor = -1) {
   phantom::PhantomOptions po;
   po.seed = c.seed;
   po.sulci = c.sulci;
@@ -47,6 +47,7 @@ Outcome run_case(const Case& c, const segmentation::SegmentOptions& options = {}
   phantom::write_phantom(dir, ph, po);
   pipeline::SurfaceOptions so;
   so.quiet = true;
+  if (tissue_floor >= 0) so.isovalue.tissue_floor = tissue_floor;
   const auto surface = pipeline::run_surface(dir / "t1.nii.gz", so);
   const auto seg = segmentation::segment_hierarchy(surface.hierarchy, options);
   fs::remove_all(dir);
@@ -150,15 +151,17 @@ TEST(SegmentPhantom, CoarseGraphRecoversPlantedSulciAndNeighbours) {
 
 // Without the two corrections by the finest level, seed 11's narrow branch stays split
 // from its groove (31 nodes for 30) and seed 19 keeps a dimple and a split groove (30
-// for 28): the corrections are what makes the graphs exact.
+// for 28): the corrections are what makes the graphs exact. These surfaces are the ones of
+// the plain 2-class white isovalue (tissue floor 0), on which the cases were found; with the
+// tissue floor these two seeds happen to come out exact without the corrections.
 TEST(SegmentPhantom, WithoutTheFinestLevelCorrectionsCoarseSplitsRemain) {
   segmentation::SegmentOptions options;
   options.merge_touching_mm = 0;
   options.min_sulcus_depth_mm = 0;
-  const Outcome a = run_case({11, 30, 0.0, 1.5}, options);
+  const Outcome a = run_case({11, 30, 0.0, 1.5}, options, 0.0);
   EXPECT_EQ(a.nodes, 31);
   EXPECT_FALSE(a.exact);
-  const Outcome b = run_case({19, 28, 0.0, 1.5}, options);
+  const Outcome b = run_case({19, 28, 0.0, 1.5}, options, 0.0);
   EXPECT_EQ(b.nodes, 30);
   EXPECT_FALSE(b.exact);
 }
@@ -171,7 +174,7 @@ TEST(SegmentPhantom, MergingDeepPassesJoinsASplitBranch) {
   segmentation::SegmentOptions options;
   options.merge_touching_mm = 0;
   options.merge_pass_depth_mm = 2.0;
-  const Outcome o = run_case({11, 30, 0.0, 1.5}, options);
+  const Outcome o = run_case({11, 30, 0.0, 1.5}, options, 0.0);  // the split surface, as above
   EXPECT_TRUE(o.exact);
   EXPECT_TRUE(o.edges_exact);
   EXPECT_TRUE(o.all_fine_have_parents);

@@ -131,18 +131,9 @@ ViewerData viewer_data(const fs::path& dir, const std::vector<LutRow>& lut, std:
               colour[e.index] = Rgb{static_cast<std::uint8_t>(r), static_cast<std::uint8_t>(g),
                                     static_cast<std::uint8_t>(b)};
           }
-          std::vector<std::map<int, int>> votes(n);
-          for (std::size_t i = 0; i < a->ints.size(); ++i) {
-            const int u = a->ints[i];
-            if (u >= 0 && static_cast<std::size_t>(u) < n) ++votes[static_cast<std::size_t>(u)][l->ints[i]];
-          }
+          const std::vector<int> coarse = mesh::coarse_majority(a->ints, l->ints, n);
           for (std::size_t i = 0; i < n; ++i) {
-            int best = 0, count = 0;
-            for (const auto& [label, c] : votes[i])
-              if (c > count) {
-                best = label;
-                count = c;
-              }
+            const int best = coarse[i];
             const auto it = colour.find(best);
             if (best != 0 && it != colour.end()) {
               rgba[4 * i] = it->second.r;

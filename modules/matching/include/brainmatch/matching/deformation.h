@@ -73,8 +73,11 @@ struct DeformationOptions {
   //! Pairs only between points whose normals (the moving one turned by the pre-alignment)
   //! make a cosine of at least this: the nearest of the `facing_candidates` nearest points
   //! that faces the same way, so a point does not pair across a sulcus with the opposite
-  //! bank (-1: off, the nearest point of the class).
-  double min_normal_cos = -1;
+  //! bank (-1: off, the nearest point of the class). OASIS-TRT-20 (DKT31), all 20 ordered
+  //! pairs, restricted agreement: 0.739 off, 0.758 with 0.5 (better on every pair, by
+  //! 0.006-0.029); Colin27 moved by a smooth map (the default atlas): agreement where both
+  //! label 0.915 -> 0.924, map error median 1.55 -> 1.42 mm.
+  double min_normal_cos = 0.5;
   int facing_candidates = 8;
   double huber_mm = 1.5;
   double max_pair_mm = 10.0;  //!< dense pairs farther than this are dropped

@@ -66,4 +66,10 @@ struct ComponentReport {
 //! Ties are broken by the lowest face index, so the result is deterministic.
 TriangleMesh keep_largest_component(const TriangleMesh& mesh, ComponentReport* report = nullptr);
 
+//! Labels of a finer mesh carried onto a coarser one: coarse vertex u takes the label most of
+//! the fine vertices v with ancestor[v] == u carry (ties: the smaller label; none: 0).
+//! Ancestors outside [0, coarse_vertices) are skipped.
+std::vector<int> coarse_majority(const std::vector<int>& ancestor, const std::vector<int>& fine_labels,
+                                 std::size_t coarse_vertices);
+
 }  // namespace brainmatch::mesh
