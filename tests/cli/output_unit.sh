@@ -3,7 +3,8 @@
 # earlier output folder exactly as it was and no temporary; after SIGKILL (which no process can
 # clean up after) the next run removes the dead run's temporary. A finished run replaces the
 # folder as a whole (a stale file is gone). Refused before any work: -o '', -o inside the
-# atlas, -o that holds the input, an existing folder of other files.
+# atlas, -o that holds the input, an existing folder of other files, an atlas file changed or
+# missing since the atlas was built.
 set -euo pipefail
 BM=$1
 work=$(mktemp -d)
@@ -61,4 +62,14 @@ mkdir "$work/mine" && echo thesis > "$work/mine/thesis.txt"
 expect_refused "-o of other files" "not a brainmatch output" -- "$BM" phantom -o "$work/mine"
 [ "$(cat "$work/mine/thesis.txt")" = thesis ]
 expect_refused "empty list item" "empty item" -- "$BM" surface "$P" -o "$work/x" --levels 100,,50
+# Atlas integrity: a file changed after the build (here: one byte appended to a surface, which
+# still parses) is named before any work; the untouched atlas is still accepted above.
+cp -r "$work/atlas" "$work/atlas2"
+printf ' ' >> "$work/atlas2/surf/level-1.surf.gii"
+expect_refused "changed atlas file" "atlas2/surf/level-1.surf.gii: changed since the atlas was built" -- \
+  "$BM" transfer "$P" --atlas "$work/atlas2" -o "$work/y" --no-pictures
+[ ! -e "$work/y" ] || { echo "changed atlas file: wrote"; exit 1; }
+rm "$work/atlas2/lut.tsv"
+expect_refused "missing atlas file" "atlas2/lut.tsv: .*missing" -- \
+  "$BM" transfer "$P" --atlas "$work/atlas2" -o "$work/y" --no-pictures
 echo "output unit: ok"

@@ -1,4 +1,5 @@
 // The atlas folder: build_atlas() writes it (manifest last), load_atlas() reads it back.
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <set>
@@ -139,6 +140,18 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
       {"label_kind_decision", o.label_kind == Kind::kAuto ? "auto" : "given"},
       {"label_interior_share", interior},
       {"volume_labels", volume_labels}};
+  // Every file of the atlas with its size and CRC-32, so that load_atlas() can tell a file
+  // changed since the build (it checks the ones it reads).
+  std::vector<std::string> files;
+  for (const auto& e : fs::recursive_directory_iterator(out))
+    if (e.is_regular_file()) files.push_back(fs::relative(e.path(), out).generic_string());
+  std::sort(files.begin(), files.end());
+  json digests = json::object();
+  for (const auto& f : files) {
+    const FileDigest d = digest_path(out / f);
+    digests[f] = {{"bytes", d.bytes}, {"crc32", d.hex()}};
+  }
+  manifest["files"] = digests;
   // The manifest is written last: an atlas folder without one is incomplete.
   write_file_atomically(out / "manifest.json", manifest.dump(2) + "\n");
 }
@@ -194,11 +207,49 @@ double manifest_number(const json& manifest, const fs::path& dir, const char* ke
 
 }  // namespace
 
+namespace {
+
+// The files load_atlas() reads, checked against the manifest's record of the build (an atlas
+// built before the record carries none and is not checked).
+void verify_atlas_files(const fs::path& dir, const json& manifest, int levels) {
+  if (!manifest.contains("files")) return;
+  const json& files = manifest.at("files");
+  const fs::path mpath = dir / "manifest.json";
+  if (!files.is_object()) throw InvalidInputError(mpath.string() + ": `files` is not an object; rebuild the atlas");
+  std::vector<std::string> read = {"label/level-0.atlas.label.gii", "labels.nii.gz", "lut.tsv"};
+  for (int k = 0; k < levels; ++k) {
+    const std::string K = std::to_string(k);
+    read.push_back("surf/level-" + K + ".surf.gii");
+    read.push_back("label/level-" + K + ".sulci.label.gii");
+    read.push_back("graph/level-" + K + ".json");
+  }
+  for (const auto& f : read) {
+    const fs::path path = dir / f;
+    if (!files.contains(f))
+      throw InvalidInputError(mpath.string() + ": no checksum for " + f + "; rebuild the atlas");
+    if (!fs::exists(path)) throw InvalidInputError(path.string() + ": missing from the atlas; rebuild it");
+    const json& want = files.at(f);
+    const FileDigest d = digest_path(path);
+    try {
+      if (d.bytes != want.at("bytes").get<long long>() || d.hex() != want.at("crc32").get<std::string>())
+        throw InvalidInputError(path.string() + ": changed since the atlas was built (" + std::to_string(d.bytes) +
+                                " bytes, CRC-32 " + d.hex() + "; the manifest records " +
+                                std::to_string(want.at("bytes").get<long long>()) + " bytes, " +
+                                want.at("crc32").get<std::string>() + "); rebuild the atlas or restore the file");
+    } catch (const json::exception&) {
+      throw InvalidInputError(mpath.string() + ": the checksum of " + f + " is malformed; rebuild the atlas");
+    }
+  }
+}
+
+}  // namespace
+
 Atlas load_atlas(const fs::path& dir) {
   Atlas a;
   a.dir = dir;
   const json manifest = read_atlas_manifest(dir);
   const int levels = static_cast<int>(manifest_number(manifest, dir, "levels", 1, 64, true));
+  verify_atlas_files(dir, manifest, levels);
   a.ribbon_coverage =
       manifest.contains("ribbon_coverage") ? manifest_number(manifest, dir, "ribbon_coverage", 0, 1, false) : 1.0;
   try {
