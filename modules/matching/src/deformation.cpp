@@ -78,6 +78,10 @@ void DeformationOptions::validate() const {
     throw InvalidInputError("deformation: the reverse pair weight must be a non-negative number");
   if (!(function_tolerance > 0 && function_tolerance < 1))
     throw InvalidInputError("deformation: the function tolerance must lie in (0, 1)");
+  if (!(min_normal_cos >= -1 && min_normal_cos <= 1))
+    throw InvalidInputError("deformation: min_normal_cos must lie in [-1, 1] (-1: pairs regardless of normals)");
+  if (facing_candidates < 1 || facing_candidates > 64)
+    throw InvalidInputError("deformation: facing_candidates must lie in 1..64");
 }
 
 namespace {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -346,4 +347,20 @@ TEST(Deformation, SulcusGroupsComeFromTheMatchedSulci) {
   auto spheres = two_spheres(0, true);
   spheres.group.pop_back();
   EXPECT_THROW(matching::fit_deformation(spheres, two_spheres(6, true), {}, {}), InvalidInputError);
+}
+
+TEST(DeformationOptions, FacingPairSettingsAreChecked) {
+  using brainmatch::matching::DeformationOptions;
+  EXPECT_NO_THROW(DeformationOptions{}.validate());
+  for (double c : {-1.5, 1.5, std::nan("")}) {
+    DeformationOptions o;
+    o.min_normal_cos = c;
+    EXPECT_THROW(o.validate(), brainmatch::InvalidInputError) << c;
+  }
+  DeformationOptions off;
+  off.min_normal_cos = -1;  // pairs regardless of normals
+  EXPECT_NO_THROW(off.validate());
+  DeformationOptions none;
+  none.facing_candidates = 0;
+  EXPECT_THROW(none.validate(), brainmatch::InvalidInputError);
 }
