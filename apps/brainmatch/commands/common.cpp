@@ -110,21 +110,23 @@ int write_as_unit(const std::string& out, const std::vector<std::filesystem::pat
   return 0;
 }
 
-std::filesystem::path default_atlas_dir() {
-  if (const char* env = std::getenv("BRAINMATCH_ATLAS")) return env;
-  // build/bin/brainmatch -> build/atlas/colin27-aal (scripts/setup builds it there).
+namespace {
+
+// $ENV when set, else `relative` in the build folder that holds the executable
+// (build/bin/brainmatch -> build/RELATIVE; scripts/setup puts the files there).
+std::filesystem::path in_build_folder(const char* env, const std::filesystem::path& relative) {
+  if (const char* value = std::getenv(env)) return value;
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  return ec ? std::filesystem::path("build/atlas/colin27-aal")
-            : exe.parent_path().parent_path() / "atlas" / "colin27-aal";
+  return ec ? std::filesystem::path("build") / relative : exe.parent_path().parent_path() / relative;
 }
 
+}  // namespace
+
+std::filesystem::path default_atlas_dir() { return in_build_folder("BRAINMATCH_ATLAS", "atlas/colin27-aal"); }
+
 std::filesystem::path default_viewer_script() {
-  if (const char* env = std::getenv("BRAINMATCH_NIIVUE")) return env;
-  std::error_code ec;
-  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  return ec ? std::filesystem::path("build/share/niivue.umd.js")
-            : exe.parent_path().parent_path() / "share" / "niivue.umd.js";
+  return in_build_folder("BRAINMATCH_NIIVUE", "share/niivue.umd.js");
 }
 
 void write_report(const std::filesystem::path& dir) {
