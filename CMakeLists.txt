@@ -16,6 +16,31 @@ if(BRAINMATCH_WERROR)
   list(APPEND BRAINMATCH_WARNINGS -Werror)
 endif()
 
+# Sanitizer and fuzzing builds (scripts/test --sanitize, scripts/fuzz; docs/reliability.md):
+# BRAINMATCH_SANITIZE=address instruments everything with AddressSanitizer and
+# UndefinedBehaviorSanitizer (any report fails the test), =thread with ThreadSanitizer.
+# BRAINMATCH_FUZZ (clang, with =address) adds libFuzzer coverage and the fuzz/ targets.
+set(BRAINMATCH_SANITIZE "" CACHE STRING "Sanitizers: empty, address (ASan + UBSan) or thread (TSan)")
+option(BRAINMATCH_FUZZ "Build the libFuzzer targets in fuzz/ (clang, BRAINMATCH_SANITIZE=address)" OFF)
+if(BRAINMATCH_SANITIZE STREQUAL "address")
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+elseif(BRAINMATCH_SANITIZE STREQUAL "thread")
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+elseif(NOT BRAINMATCH_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "BRAINMATCH_SANITIZE=${BRAINMATCH_SANITIZE}: use address or thread (or leave it empty)")
+endif()
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  add_compile_options("SHELL:-include ${CMAKE_SOURCE_DIR}/cmake/itk_clang_shim.h")
+endif()
+if(BRAINMATCH_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR NOT BRAINMATCH_SANITIZE STREQUAL "address")
+    message(FATAL_ERROR "BRAINMATCH_FUZZ needs clang (CXX=clang++) and BRAINMATCH_SANITIZE=address")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 # Third-party libraries, all from Debian packages (see scripts/setup).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(ZLIB REQUIRED)
@@ -100,3 +125,6 @@ add_subdirectory(modules/cohort)
 add_subdirectory(apps/brainmatch)
 add_subdirectory(tests)
 add_subdirectory(bench)
+if(BRAINMATCH_FUZZ)
+  add_subdirectory(fuzz)
+endif()

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "brainmatch/core/atomic_file.h"
@@ -285,6 +286,20 @@ GiftiFile read_gifti(const std::filesystem::path& path) {
     a.rows = static_cast<int>(int_attribute(path, "DataArray", tag, "Dim0", 0, INT32_MAX));
     a.columns = dims > 1 ? static_cast<int>(int_attribute(path, "DataArray", tag, "Dim1", 1, 16)) : 1;
     const std::size_t n = static_cast<std::size_t>(a.rows) * a.columns;
+    if (type != "NIFTI_TYPE_FLOAT32" && type != "NIFTI_TYPE_INT32" && type != "NIFTI_TYPE_UINT8") {
+      throw InvalidInputError(path.string() + ": DataArray DataType '" + type +
+                              "' is not read by brainmatch (FLOAT32, INT32 or UINT8); convert the file");
+    }
+    if (encoding != "ASCII" && encoding != "Base64Binary" && encoding != "GZipBase64Binary") {
+      throw InvalidInputError(path.string() + ": DataArray Encoding '" + encoding +
+                              "' is not read by brainmatch (ASCII, Base64Binary or GZipBase64Binary); "
+                              "convert the file (e.g. with nibabel)");
+    }
+    const std::string order = attribute(tag, "ArrayIndexingOrder");
+    if (!order.empty() && order != "RowMajorOrder" && order != "ColumnMajorOrder") {
+      throw InvalidInputError(path.string() + ": DataArray ArrayIndexingOrder '" + order +
+                              "' is neither RowMajorOrder nor ColumnMajorOrder; the file is damaged");
+    }
     const int width = type == "NIFTI_TYPE_UINT8" ? 1 : 4;
     const std::string data = strip_cdata(between(body, "<Data>", "</Data>"));
     // Before anything is allocated: the data must be able to hold n values (ASCII: a digit and
@@ -305,8 +320,15 @@ GiftiFile read_gifti(const std::filesystem::path& path) {
         raw.resize(n * 4);
         for (std::size_t i = 0; i < n; ++i) {
           double v = 0;
-          values >> v;
-          if (type == "NIFTI_TYPE_FLOAT32") {
+          const bool is_float = type == "NIFTI_TYPE_FLOAT32";
+          const double top = is_float ? std::numeric_limits<float>::max()
+                                      : type == "NIFTI_TYPE_UINT8" ? 255.0 : std::numeric_limits<std::int32_t>::max();
+          const double bottom = is_float ? -top : type == "NIFTI_TYPE_UINT8" ? 0.0 : std::numeric_limits<std::int32_t>::min();
+          if (!(values >> v) || !(v >= bottom && v <= top) || (!is_float && v != std::floor(v))) {
+            throw InvalidInputError(path.string() + ": ASCII value " + std::to_string(i) + " of a " + type +
+                                    " DataArray is missing, not a number or out of range; the file is damaged");
+          }
+          if (is_float) {
             const float f = static_cast<float>(v);
             std::memcpy(&raw[4 * i], &f, 4);
           } else {
@@ -335,10 +357,20 @@ GiftiFile read_gifti(const std::filesystem::path& path) {
       a.floats.resize(n);
       std::memcpy(a.floats.data(), raw.data(), n * 4);
     } else if (width == 1 && encoding != "ASCII") {
-      a.ints.assign(raw.begin(), raw.end());
+      a.ints.assign(reinterpret_cast<const unsigned char*>(raw.data()),
+                    reinterpret_cast<const unsigned char*>(raw.data()) + raw.size());
     } else {
       a.ints.resize(n);
       std::memcpy(a.ints.data(), raw.data(), n * 4);
+    }
+    if (order == "ColumnMajorOrder" && a.columns > 1) {  // to the row-major order GiftiArray holds
+      const auto transpose = [&](auto& values) {
+        auto copy = values;
+        for (std::size_t r = 0; r < static_cast<std::size_t>(a.rows); ++r)
+          for (std::size_t c = 0; c < static_cast<std::size_t>(a.columns); ++c)
+            values[r * a.columns + c] = copy[c * a.rows + r];
+      };
+      if (a.is_float) transpose(a.floats); else transpose(a.ints);
     }
     file.arrays.push_back(std::move(a));
     p = end;
@@ -387,6 +419,10 @@ TriangleMesh gifti_to_surface(const GiftiFile& file, const std::filesystem::path
   for (int i = 0; i < points->rows; ++i) {
     mesh.vertices[i] =
         Eigen::Vector3d(points->floats[3 * i], points->floats[3 * i + 1], points->floats[3 * i + 2]);
+    if (!mesh.vertices[i].allFinite()) {
+      throw InvalidInputError(source.string() + ": vertex " + std::to_string(i) +
+                              " has a NaN or infinite coordinate; the surface is damaged");
+    }
   }
   mesh.faces.resize(static_cast<std::size_t>(tris->rows));
   for (int i = 0; i < tris->rows; ++i) {

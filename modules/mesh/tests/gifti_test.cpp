@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -119,4 +120,69 @@ TEST(Gifti, DamagedAttributesNameTheFileAndTheAttribute) {
     }
     fs::remove(p);
   }
+}
+
+namespace {
+
+// A two-vertex, one-column-or-three-column GIFTI with one ASCII DataArray.
+std::string ascii_gifti(const std::string& type, const std::string& dims, const std::string& data,
+                        const std::string& extra = "") {
+  return "<?xml version=\"1.0\"?>\n<GIFTI Version=\"1.0\" NumberOfDataArrays=\"1\">\n"
+         "<DataArray Intent=\"NIFTI_INTENT_SHAPE\" DataType=\"" + type + "\" " + dims + " " + extra +
+         " Encoding=\"ASCII\" Endian=\"LittleEndian\"><Data>" + data + "</Data></DataArray></GIFTI>\n";
+}
+
+GiftiFile read_text(const std::string& xml) {
+  const fs::path p = brainmatch::testing::scratch_path("ascii.shape.gii");
+  std::ofstream(p, std::ios::binary) << xml;
+  GiftiFile f = read_gifti(p);
+  fs::remove(p);
+  return f;
+}
+
+}  // namespace
+
+// Found by the GIFTI fuzzer (fuzz/gifti_fuzz.cpp): an ASCII value out of the int range was
+// converted with undefined behaviour, and a word that is not a number was read as 0.
+TEST(Gifti, AsciiValuesOutOfRangeOrNotNumbersAreRefused) {
+  const std::string one = "Dimensionality=\"1\" Dim0=\"2\"";
+  EXPECT_EQ(read_text(ascii_gifti("NIFTI_TYPE_INT32", one, "7 -3")).arrays[0].ints, (std::vector<std::int32_t>{7, -3}));
+  for (const char* bad : {"7 21474836470", "7 x", "7", "7 1.5", "7 nan"}) {
+    EXPECT_THROW(read_text(ascii_gifti("NIFTI_TYPE_INT32", one, bad)), InvalidInputError) << bad;
+  }
+  EXPECT_THROW(read_text(ascii_gifti("NIFTI_TYPE_FLOAT32", one, "1 1e39")), InvalidInputError);
+  EXPECT_THROW(read_text(ascii_gifti("NIFTI_TYPE_UINT8", one, "1 256")), InvalidInputError);
+  EXPECT_THROW(read_text(ascii_gifti("NIFTI_TYPE_FLOAT64", one, "1 2")), InvalidInputError);
+}
+
+TEST(Gifti, ColumnMajorArraysAreReadInRowMajorOrder) {
+  const std::string dims = "Dimensionality=\"2\" Dim0=\"2\" Dim1=\"3\"";
+  const auto row = read_text(ascii_gifti("NIFTI_TYPE_INT32", dims, "1 2 3 4 5 6", "ArrayIndexingOrder=\"RowMajorOrder\""));
+  const auto col = read_text(ascii_gifti("NIFTI_TYPE_INT32", dims, "1 4 2 5 3 6", "ArrayIndexingOrder=\"ColumnMajorOrder\""));
+  EXPECT_EQ(row.arrays[0].ints, (std::vector<std::int32_t>{1, 2, 3, 4, 5, 6}));
+  EXPECT_EQ(col.arrays[0].ints, row.arrays[0].ints);
+}
+
+// UINT8 values above 127 were read through a signed char as negative numbers.
+TEST(Gifti, Uint8ValuesAbove127StayPositive) {
+  const std::string xml =
+      "<?xml version=\"1.0\"?>\n<GIFTI Version=\"1.0\" NumberOfDataArrays=\"1\">\n"
+      "<DataArray Intent=\"NIFTI_INTENT_SHAPE\" DataType=\"NIFTI_TYPE_UINT8\" Dimensionality=\"1\" Dim0=\"3\""
+      " Encoding=\"Base64Binary\" Endian=\"LittleEndian\"><Data>AYD/</Data></DataArray></GIFTI>\n";  // 1 128 255
+  EXPECT_EQ(read_text(xml).arrays[0].ints, (std::vector<std::int32_t>{1, 128, 255}));
+}
+
+TEST(Gifti, SurfaceWithANanVertexIsRefused) {
+  TriangleMesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, std::nan(""), 0}};
+  m.faces = {{0, 1, 2}};
+  const fs::path p = brainmatch::testing::scratch_path("nan.surf.gii");
+  write_gifti(p, surface_to_gifti(m));
+  try {
+    gifti_to_surface(read_gifti(p), p);
+    ADD_FAILURE() << "a NaN vertex was accepted";
+  } catch (const InvalidInputError& e) {
+    EXPECT_NE(std::string(e.what()).find("vertex 2 has a NaN"), std::string::npos) << e.what();
+  }
+  fs::remove(p);
 }

@@ -100,6 +100,9 @@ std::vector<LutEntry> read_lut(const fs::path& path) {
                               cols[index_col] + "' is not an integer");
     }
     e.name = cols[name_col];
+    if (e.name.find_first_not_of(" \t") == std::string::npos)
+      throw InvalidInputError(path.string() + ": line " + std::to_string(row) + ": index " + std::to_string(e.index) +
+                              " has an empty name; give every label a name");
     e.rgb = label_colour(e.index);
     if (tsv && colour_col >= 0 && colour_col < static_cast<int>(cols.size()) &&
         cols[colour_col].size() == 7 && cols[colour_col][0] == '#') {

@@ -80,6 +80,9 @@ TEST(ReadLut, RefusesARowWithoutAName) {
   expect_refused("1 Precentral_L\n2\n", "line 2 lacks an index or a name");
 }
 
+// Found by the LUT fuzzer (fuzz/lut_fuzz.cpp): a TSV row with an empty name was accepted.
+TEST(ReadLut, RefusesAnEmptyName) { expect_refused("index\tname\n1\ta\n2\t \n", "index 2 has an empty name"); }
+
 TEST(ReadLut, RefusesANonIntegerIndex) { expect_refused("1 a\n2x b\n", "index '2x' is not an integer"); }
 
 TEST(ReadLut, RefusesARepeatedIndex) { expect_refused("1 a\n1 b\n", "index 1 appears twice"); }

@@ -269,6 +269,13 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
                    " GB; raise --max-memory-gb or crop the image");
   }
 
+  // NIFTI_XFORM_UNKNOWN (0) to NIFTI_XFORM_TEMPLATE_OTHER (5); anything else is a damaged header,
+  // not a transform to guess from.
+  for (const auto& [name, code] : {std::pair<const char*, int>{"sform_code", sform_code}, {"qform_code", qform_code}}) {
+    if (code < 0 || code > 5)
+      fail(path, std::string(name) + " " + std::to_string(code) +
+                     " is not a NIfTI transform code (0-5); the header is damaged, fix or re-export it");
+  }
   std::string transform;
   if (sform_code > 0) {
     g.voxel_to_ras = srow;
@@ -291,8 +298,18 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
     g.voxel_to_ras(2, 3) = -static_cast<double>(dim[3] - 1) / 2.0 * pixdim[3];
     transform = "pixdim";
   }
-  if (std::abs(g.voxel_to_ras.topLeftCorner<3, 3>().determinant()) < 1e-12 || !g.voxel_to_ras.allFinite()) {
+  const double det = g.voxel_to_ras.topLeftCorner<3, 3>().determinant();
+  if (!g.voxel_to_ras.allFinite() || !std::isfinite(det) || !(std::abs(det) >= 1e-12)) {
     fail(path, "the " + transform + " matrix is singular or not finite (zero spacing?); fix the header");
+  }
+  // A brain MRI voxel is micrometres to centimetres wide; 1e-3 to 1e3 mm leaves room for every
+  // real scan and refuses spacings that only a damaged header gives.
+  const Eigen::Vector3d spacing = g.spacing();
+  for (int i = 0; i < 3; ++i) {
+    if (!(spacing[i] >= 1e-3 && spacing[i] <= 1e3)) {
+      fail(path, "the " + transform + " gives a voxel spacing of " + std::to_string(spacing[i]) + " mm along axis " +
+                     std::to_string(i) + ", outside 0.001-1000 mm; fix the header");
+    }
   }
 
   const long long header_bytes = version == 1 ? kNifti1HeaderSize : kNifti2HeaderSize;

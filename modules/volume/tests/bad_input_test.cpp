@@ -215,6 +215,29 @@ TEST(BadInput, UnsupportedDatatypeIsRefused) {
   expect_read_fails(dir / "dt.nii", {"unsupported NIfTI datatype 32"});
 }
 
+// Found by the NIfTI fuzzer (fuzz/nifti_fuzz.cpp): a damaged sform_code was taken as "sform
+// set", and NIfTI-2 srow values near 1e238 gave a matrix whose determinant is not finite.
+TEST(BadInput, DamagedTransformCodeIsRefused) {
+  ScratchDir dir;
+  write_nifti(dir / "c.nii", make_volume({4, 4, 4}, one_mm(), index_value));
+  std::string bytes = read_bytes(dir / "c.nii");
+  patch<std::int16_t>(bytes, 254, 9);  // sform_code
+  write_bytes(dir / "c.nii", bytes);
+  expect_read_fails(dir / "c.nii", {"sform_code 9", "not a NIfTI transform code"});
+}
+
+TEST(BadInput, AbsurdVoxelSpacingFromTheSformIsRefused) {
+  ScratchDir dir;
+  write_nifti(dir / "s.nii", make_volume({4, 4, 4}, one_mm(), index_value));
+  std::string bytes = read_bytes(dir / "s.nii");
+  patch<float>(bytes, 280, 1e30f);  // srow_x[0]
+  write_bytes(dir / "s.nii", bytes);
+  expect_read_fails(dir / "s.nii", {"voxel spacing", "outside 0.001-1000 mm"});
+  patch<float>(bytes, 280, 1e-5f);
+  write_bytes(dir / "s.nii", bytes);
+  expect_read_fails(dir / "s.nii", {"voxel spacing", "outside 0.001-1000 mm"});
+}
+
 TEST(BadInput, HeaderWithBadMagicIsRefused) {
   ScratchDir dir;
   write_nifti(dir / "m.nii", make_volume({4, 4, 4}, one_mm(), index_value));
