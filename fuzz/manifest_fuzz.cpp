@@ -1,6 +1,9 @@
 // libFuzzer target: the atlas manifest reader (pipeline::load_atlas with a mutated
 // manifest.json). The rest of the atlas is a valid one, copied once into the scratch folder
-// from $BRAINMATCH_FUZZ_ATLAS (scripts/fuzz builds a small phantom atlas for it).
+// from $BRAINMATCH_FUZZ_ATLAS (scripts/fuzz builds a small phantom atlas for it), without its
+// surfaces: every field of the manifest is read and checked before the first surface, and
+// without them an input ends in milliseconds instead of a second of curvature per level (the
+// surfaces, graphs, labels and LUT have fuzzers of their own).
 #include <cstdlib>
 
 #include "brainmatch/pipeline/transfer_pipeline.h"
@@ -21,6 +24,7 @@ const fs::path& atlas_copy() {
     const fs::path d = fuzz::scratch() / "atlas";
     fs::remove_all(d);
     fs::copy(from, d, fs::copy_options::recursive);
+    fs::remove_all(d / "surf");
     return d;
   }();
   return dir;
@@ -33,8 +37,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   fuzz::write_file(dir / "manifest.json", data, size);
   // An error may name the manifest or the atlas file it points to: both lie in the folder.
   fuzz::expect_clean(dir.string(), [&] {
-    const pipeline::Atlas a = pipeline::load_atlas(dir);
-    fuzz::require(!a.meshes.empty(), "a loaded atlas has levels");
+    pipeline::load_atlas(dir);
+    fuzz::require(false, "an atlas without its surfaces was loaded");
   });
   return 0;
 }

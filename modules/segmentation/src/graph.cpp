@@ -4,6 +4,7 @@
 #include <boost/property_map/dynamic_property_map.hpp>
 #include <boost/property_map/function_property_map.hpp>
 #include <nlohmann/json.hpp>
+#include <algorithm>
 #include <sstream>
 
 #include "brainmatch/core/error.h"
@@ -85,39 +86,65 @@ std::string to_json(const SulcusGraph& g, int level) {
 SulcusGraphFile from_json(const std::string& text, const std::string& source) {
   using nlohmann::json;
   SulcusGraphFile out;
+  const auto refuse = [&source](const std::string& what) {
+    throw InvalidInputError(source + ": not a brainmatch sulcus graph (" + what + ")");
+  };
   try {
     const json g = json::parse(text);
-    const auto vec = [](const json& v) {
-      return Eigen::Vector3d(v.at(0).get<double>(), v.at(1).get<double>(), v.at(2).get<double>());
+    // Integers must be JSON integers in range: nlohmann converts 1e300 or 2^63 to int with
+    // undefined behaviour or wrap-around.
+    const auto integer = [&](const json& o, const char* key, long long lo, long long hi) {
+      const json& v = o.at(key);
+      if (!v.is_number_integer() || v.get<long long>() < lo || v.get<long long>() > hi ||
+          (v.is_number_unsigned() && v.get<unsigned long long>() > static_cast<unsigned long long>(hi)))
+        refuse(std::string("`") + key + "` is " + v.dump() + ", not an integer in [" + std::to_string(lo) + ", " +
+               std::to_string(hi) + "]");
+      return static_cast<int>(v.get<long long>());
     };
-    out.level = g.at("level");
+    const auto number = [&](const json& o, const char* key) {
+      const json& v = o.at(key);
+      if (!v.is_number()) refuse(std::string("`") + key + "` is " + v.dump() + ", not a number");
+      return v.get<double>();
+    };
+    const auto vec = [&](const json& o, const char* key) {
+      const json& v = o.at(key);
+      if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number())
+        refuse(std::string("`") + key + "` is not three numbers");
+      return Eigen::Vector3d(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+    };
+    constexpr long long kMaxId = 1 << 30;
+    out.level = integer(g, "level", 0, 63);
     for (const auto& n : g.at("nodes")) {
       SulcusNode node;
-      node.id = n.at("id");
-      node.centroid = vec(n.at("centroid"));
-      node.area_mm2 = n.at("area_mm2");
-      node.vertex_count = n.at("vertex_count");
-      node.mean_normal = vec(n.at("mean_normal"));
-      node.principal_direction = vec(n.at("principal_direction"));
-      node.extent_mm = n.at("extent_mm");
-      node.depth_mm = n.at("depth_mm");
-      node.parent = n.at("parent");
+      node.id = integer(n, "id", 1, kMaxId);
+      node.centroid = vec(n, "centroid");
+      node.area_mm2 = number(n, "area_mm2");
+      node.vertex_count = integer(n, "vertex_count", 0, kMaxId);
+      node.mean_normal = vec(n, "mean_normal");
+      node.principal_direction = vec(n, "principal_direction");
+      node.extent_mm = number(n, "extent_mm");
+      node.depth_mm = number(n, "depth_mm");
+      node.parent = integer(n, "parent", 0, kMaxId);
       if (node.id != static_cast<int>(out.nodes.size()) + 1)
         throw InvalidInputError(source + ": sulcus ids are not 1..N in order");
       out.nodes.push_back(node);
     }
+    const auto count = static_cast<long long>(out.nodes.size());
     for (const auto& e : g.at("edges")) {
       SulcusEdge edge;
-      edge.a = e.at("source");
-      edge.b = e.at("target");
-      edge.steps = e.at("steps");
-      edge.gap_mm = e.at("gap_mm");
-      edge.contact_length_mm = e.at("contact_length_mm");
-      edge.pass_depth_mm = e.at("pass_depth_mm");
+      edge.a = integer(e, "source", 1, std::max(1LL, count));
+      edge.b = integer(e, "target", 1, std::max(1LL, count));
+      if (count == 0 || edge.a >= edge.b)
+        refuse("edge " + std::to_string(edge.a) + "-" + std::to_string(edge.b) +
+               " does not join two sulci of the graph with source < target");
+      edge.steps = integer(e, "steps", 0, kMaxId);
+      edge.gap_mm = number(e, "gap_mm");
+      edge.contact_length_mm = number(e, "contact_length_mm");
+      edge.pass_depth_mm = number(e, "pass_depth_mm");
       out.edges.push_back(edge);
     }
   } catch (const json::exception& e) {
-    throw InvalidInputError(source + ": not a brainmatch sulcus graph (" + e.what() + ")");
+    refuse(e.what());
   }
   return out;
 }

@@ -91,3 +91,28 @@ TEST(GraphJson, RejectsSulcusIdsOutOfOrder) {
 TEST(GraphJson, RejectsTextThatIsNotJson) {
   EXPECT_THROW(segmentation::from_json("{\"level\": 0, \"nodes\": [", "g.json"), InvalidInputError);
 }
+
+// Found by the graph fuzzer (fuzz/graph_json_fuzz.cpp): an edge naming a sulcus the graph does
+// not have was accepted, and numbers too large for an int were converted without a check.
+TEST(GraphJson, RejectsEdgesToMissingSulciAndIdsThatAreNotIntegers) {
+  const std::string good = segmentation::to_json(segmentation::make_graph(three_sulci()), 0);
+  ASSERT_NE(good.find("\"target\": 2"), std::string::npos) << good;
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"\"target\": 2", "\"target\": 9"},       // no sulcus 9
+      {"\"target\": 2", "\"target\": 1"},       // a loop, or source > target
+      {"\"target\": 2", "\"target\": 2.5"},     // not an integer
+      {"\"level\": 0", "\"level\": 1e300"},     // beyond int
+      {"\"level\": 0", "\"level\": 18446744073709551615"},
+      {"\"id\": 1", "\"id\": -1"},
+  };
+  for (const auto& [from, to] : cases) {
+    std::string text = good;
+    text.replace(text.find(from), from.size(), to);
+    try {
+      segmentation::from_json(text, "level-0.json");
+      ADD_FAILURE() << to << " was accepted";
+    } catch (const InvalidInputError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind("level-0.json: ", 0), 0u) << e.what();
+    }
+  }
+}
