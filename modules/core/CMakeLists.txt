@@ -1,5 +1,5 @@
 brainmatch_module(core
-  SOURCES src/version.cpp src/atomic_file.cpp src/output_folder.cpp src/png.cpp src/progress.cpp src/checksum.cpp src/parallel.cpp src/colour.cpp
+  SOURCES src/version.cpp src/atomic_file.cpp src/output_folder.cpp src/png.cpp src/progress.cpp src/checksum.cpp src/parallel.cpp src/colour.cpp src/input_file.cpp
   PUBLIC_DEPS Threads::Threads
   PRIVATE_DEPS ZLIB::ZLIB)
 target_compile_definitions(brainmatch_core PRIVATE BRAINMATCH_VERSION="${PROJECT_VERSION}")

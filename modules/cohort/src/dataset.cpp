@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/input_file.h"
 #include "status_file.h"
 
 namespace brainmatch::cohort {
@@ -89,13 +90,14 @@ std::vector<Subject> from_bids(const fs::path& root, const std::set<std::string>
 }
 
 std::vector<Subject> from_tsv(const fs::path& tsv) {
+  require_regular_file(tsv, "a subject list");
   std::ifstream in(tsv, std::ios::binary);
   if (!in) throw InvalidInputError(tsv.string() + ": cannot be read; check the path");
   std::string line;
   if (!std::getline(in, line))
     throw InvalidInputError(tsv.string() + ": empty; a TSV list needs a header with subject_id and path");
   if (!line.empty() && line.back() == '\r') line.pop_back();
-  const auto header = split_tabs(line);
+  const auto header = split_tabs(without_bom(line));
   const auto col = [&](const std::string& name) {
     const auto it = std::find(header.begin(), header.end(), name);
     if (it == header.end())

@@ -12,6 +12,7 @@
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/input_file.h"
 
 namespace brainmatch::mesh {
 
@@ -241,6 +242,7 @@ void write_gifti(const std::filesystem::path& path, const GiftiFile& file) {
 }
 
 GiftiFile read_gifti(const std::filesystem::path& path) {
+  require_regular_file(path, "a GIFTI file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError(path.string() + ": cannot open GIFTI file; check the path");
   std::stringstream ss;
@@ -281,6 +283,14 @@ GiftiFile read_gifti(const std::filesystem::path& path) {
     a.intent = attribute(tag, "Intent");
     const std::string type = attribute(tag, "DataType");
     const std::string encoding = attribute(tag, "Encoding");
+    // The types and encodings this reader decodes; another would be read as the wrong numbers.
+    if (type != "NIFTI_TYPE_FLOAT32" && type != "NIFTI_TYPE_INT32" && type != "NIFTI_TYPE_UINT8")
+      throw InvalidInputError(path.string() + ": DataArray DataType=\"" + type.substr(0, 40) +
+                              "\" is not read by brainmatch (FLOAT32, INT32 or UINT8); convert the file");
+    if (encoding != "ASCII" && encoding != "Base64Binary" && encoding != "GZipBase64Binary")
+      throw InvalidInputError(path.string() + ": DataArray Encoding=\"" + encoding.substr(0, 40) +
+                              "\" is not read by brainmatch (ASCII, Base64Binary or GZipBase64Binary); convert the "
+                              "file");
     const auto dims = int_attribute(path, "DataArray", tag, "Dimensionality", 1, 2);
     a.rows = static_cast<int>(int_attribute(path, "DataArray", tag, "Dim0", 0, INT32_MAX));
     a.columns = dims > 1 ? static_cast<int>(int_attribute(path, "DataArray", tag, "Dim1", 1, 16)) : 1;
@@ -305,7 +315,9 @@ GiftiFile read_gifti(const std::filesystem::path& path) {
         raw.resize(n * 4);
         for (std::size_t i = 0; i < n; ++i) {
           double v = 0;
-          values >> v;
+          if (!(values >> v))
+            throw InvalidInputError("ASCII DataArray holds fewer than " + std::to_string(n) +
+                                    " numbers; the file is damaged or truncated");
           if (type == "NIFTI_TYPE_FLOAT32") {
             const float f = static_cast<float>(v);
             std::memcpy(&raw[4 * i], &f, 4);
@@ -387,6 +399,9 @@ TriangleMesh gifti_to_surface(const GiftiFile& file, const std::filesystem::path
   for (int i = 0; i < points->rows; ++i) {
     mesh.vertices[i] =
         Eigen::Vector3d(points->floats[3 * i], points->floats[3 * i + 1], points->floats[3 * i + 2]);
+    if (!mesh.vertices[i].allFinite())
+      throw InvalidInputError(source.string() + ": vertex " + std::to_string(i) +
+                              " is NaN or infinite; the surface is damaged, rewrite it");
   }
   mesh.faces.resize(static_cast<std::size_t>(tris->rows));
   for (int i = 0; i < tris->rows; ++i) {

@@ -3,6 +3,7 @@
 // outputs share (text files, label files, the atlas manifest).
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -25,5 +26,18 @@ volume::NiftiType label_type(const volume::Volume& v);
 
 //! The manifest of an atlas folder, checked for the format and version.
 nlohmann::json read_atlas_manifest(const std::filesystem::path& dir);
+
+//! What load_atlas() takes from the manifest.
+struct AtlasManifest {
+  int levels = 0;
+  double ribbon_coverage = 1.0;
+  std::string label_kind = "surface";
+  std::set<int> volume_labels;
+};
+
+//! The manifest checked in full (format, version, every field load_atlas() reads) and every
+//! atlas file it records checked for its size and CRC-32: the cheap part of load_atlas(), which
+//! transfer runs before any work so that a damaged atlas is refused at once.
+AtlasManifest check_atlas_manifest(const std::filesystem::path& dir);
 
 }  // namespace brainmatch::pipeline

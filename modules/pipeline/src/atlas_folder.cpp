@@ -50,6 +50,25 @@ std::vector<std::uint8_t> erode_axis(const std::vector<std::uint8_t>& in, const 
   return out;
 }
 
+// The label map holds labels: whole numbers, 0 (background) or more, each with an entry in the
+// LUT. A float map (0.5, 1.25, ...) would be rounded into other labels; a negative or unnamed
+// one would be carried to patients without a name.
+void check_label_values(const volume::Volume& labels, const fs::path& labels_path, const std::set<int>& known,
+                        const fs::path& lut_path) {
+  std::set<int> present;
+  for (const float v : labels.voxels) {
+    if (v < 0 || v != std::floor(v) || v > 1e9f)
+      throw InvalidInputError(labels_path.string() + ": holds the value " + std::to_string(v) +
+                              ", not a label (labels are whole numbers, 0 for background or more); give an "
+                              "integer label map");
+    if (v != 0) present.insert(static_cast<int>(v));
+  }
+  for (const int l : present)
+    if (!known.count(l))
+      throw InvalidInputError(lut_path.string() + ": label " + std::to_string(l) + " of " + labels_path.string() +
+                              " has no entry; add it to the LUT (or remove it from the label map)");
+}
+
 }  // namespace
 
 double label_interior_share(const volume::Volume& labels) {
@@ -75,7 +94,14 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
   o.segment.validate();
   check_output_folder(out);
   const auto lut = read_lut(lut_path);
-  const volume::Volume labels = volume::read_volume(labels_path);
+  // Read as volume 0 so that a 4-D map is named here: atlas build has no --volume to choose one.
+  volume::ReadOptions label_read;
+  label_read.volume_index = 0;
+  volume::VolumeInfo label_info;
+  const volume::Volume labels = volume::read_volume(labels_path, label_read, &label_info);
+  if (label_info.volumes_in_file > 1)
+    throw InvalidInputError(labels_path.string() + ": a 4-D image of " + std::to_string(label_info.volumes_in_file) +
+                            " volumes; give a 3-D label map (one label per voxel)");
   // Both read before any work, so that a label map on another grid fails at once.
   const volume::Volume image = volume::read_volume(t1, o.segment.surface.read);
   if (!same_grid(labels.geometry, image.geometry)) {
@@ -86,6 +112,7 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
   }
   std::set<int> known;
   for (const auto& e : lut) known.insert(e.index);
+  check_label_values(labels, labels_path, known, lut_path);
   for (int l : o.volume_labels) {
     if (!known.count(l))
       throw InvalidInputError(lut_path.string() + ": volume label " + std::to_string(l) +
@@ -244,29 +271,40 @@ void verify_atlas_files(const fs::path& dir, const json& manifest, int levels) {
 
 }  // namespace
 
-Atlas load_atlas(const fs::path& dir) {
-  Atlas a;
-  a.dir = dir;
+AtlasManifest check_atlas_manifest(const fs::path& dir) {
+  AtlasManifest m;
   const json manifest = read_atlas_manifest(dir);
-  const int levels = static_cast<int>(manifest_number(manifest, dir, "levels", 1, 64, true));
-  verify_atlas_files(dir, manifest, levels);
-  a.ribbon_coverage =
+  m.levels = static_cast<int>(manifest_number(manifest, dir, "levels", 1, 64, true));
+  verify_atlas_files(dir, manifest, m.levels);
+  m.ribbon_coverage =
       manifest.contains("ribbon_coverage") ? manifest_number(manifest, dir, "ribbon_coverage", 0, 1, false) : 1.0;
   try {
     if (manifest.contains("label_kind") && manifest.at("label_kind").is_string())
-      a.label_kind = manifest.at("label_kind").get<std::string>();
+      m.label_kind = manifest.at("label_kind").get<std::string>();
     if (manifest.contains("volume_labels"))
-      a.volume_labels = manifest.at("volume_labels").get<std::set<int>>();
+      m.volume_labels = manifest.at("volume_labels").get<std::set<int>>();
   } catch (const json::exception&) {
     throw InvalidInputError((dir / "manifest.json").string() +
                             ": volume_labels is not a list of integers; rebuild the atlas");
   }
+  return m;
+}
+
+Atlas load_atlas(const fs::path& dir) {
+  Atlas a;
+  a.dir = dir;
+  const AtlasManifest m = check_atlas_manifest(dir);
+  const int levels = m.levels;
+  a.ribbon_coverage = m.ribbon_coverage;
+  a.label_kind = m.label_kind;
+  a.volume_labels = m.volume_labels;
   a.segmentation.levels.resize(static_cast<std::size_t>(levels));
   for (int k = 0; k < levels; ++k) {
     StoredLevel stored = load_stored_level(dir, k, "rebuild the atlas with `brainmatch atlas build`");
     a.meshes.push_back(std::move(stored.mesh));
     a.segmentation.levels[k] = std::move(stored.level);
   }
+  check_stored_parents(dir, a.segmentation.levels, "rebuild the atlas with `brainmatch atlas build`");
   const fs::path vl = dir / "label" / "level-0.atlas.label.gii";
   if (!fs::exists(vl)) throw InvalidInputError(vl.string() + ": missing from the atlas; rebuild it");
   const auto vf = mesh::read_gifti(vl);

@@ -34,6 +34,7 @@ SegmentResult load_segment_folder(const fs::path& dir) {
     r.surface.hierarchy.levels.push_back(std::move(h));
     r.segmentation.levels.push_back(std::move(s.level));
   }
+  check_stored_parents(dir, r.segmentation.levels, "give a folder written by `brainmatch segment` or `transfer`");
   return r;
 }
 

@@ -7,6 +7,7 @@
 
 #include "atlas_files.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/input_file.h"
 #include "brainmatch/core/version.h"
 #include "brainmatch/render/render.h"
 #include "gifti_arrays.h"
@@ -27,6 +28,8 @@ std::string hex_colour(const Rgb& c) {
 }  // namespace
 
 std::string read_text(const fs::path& p, const std::string& what) {
+  std::error_code ec;
+  if (fs::exists(p, ec) || ec) require_regular_file(p, what);
   std::ifstream in(p, std::ios::binary);
   if (!in)
     throw InvalidInputError(p.string() + ": " + what +
@@ -59,7 +62,7 @@ volume::NiftiType label_type(const volume::Volume& v) {
 }
 
 std::vector<LutEntry> read_lut(const fs::path& path) {
-  std::istringstream in(read_text(path, "the look-up table"));
+  std::istringstream in(without_bom(read_text(path, "the look-up table")));  // a BOM: spreadsheets write one
   std::vector<LutEntry> out;
   std::string line;
   bool tsv = false;
@@ -99,6 +102,9 @@ std::vector<LutEntry> read_lut(const fs::path& path) {
       throw InvalidInputError(path.string() + ": line " + std::to_string(row) + ": index '" +
                               cols[index_col] + "' is not an integer");
     }
+    if (e.index < 0)
+      throw InvalidInputError(path.string() + ": line " + std::to_string(row) + ": index " + std::to_string(e.index) +
+                              " is negative; label indices are 0 (background) or more");
     e.name = cols[name_col];
     e.rgb = label_colour(e.index);
     if (tsv && colour_col >= 0 && colour_col < static_cast<int>(cols.size()) &&

@@ -45,7 +45,27 @@ StoredLevel load_stored_level(const fs::path& dir, int k, const std::string& rem
   } catch (const InvalidInputError& e) {
     throw InvalidInputError(std::string(e.what()) + "; " + remedy);
   }
+  const int nodes = static_cast<int>(level.nodes.size());
+  for (std::size_t v = 0; v < level.sulcus.size(); ++v) {
+    if (level.sulcus[v] < 0 || level.sulcus[v] > nodes)
+      throw InvalidInputError(spath.string() + ": vertex " + std::to_string(v) + " has sulcus id " +
+                              std::to_string(level.sulcus[v]) + ", not one of the " + std::to_string(nodes) +
+                              " sulci of " + gpath.string() + " (or 0); " + remedy);
+  }
   return out;
+}
+
+void check_stored_parents(const fs::path& dir, const std::vector<segmentation::LevelSegmentation>& levels,
+                          const std::string& remedy) {
+  for (std::size_t k = 0; k < levels.size(); ++k) {
+    const int coarser = k + 1 < levels.size() ? static_cast<int>(levels[k + 1].nodes.size()) : 0;
+    for (const auto& n : levels[k].nodes) {
+      if (n.parent < 0 || n.parent > coarser)
+        throw InvalidInputError((dir / "graph" / ("level-" + std::to_string(k) + ".json")).string() + ": sulcus " +
+                                std::to_string(n.id) + " has parent " + std::to_string(n.parent) + ", not one of the " +
+                                std::to_string(coarser) + " sulci of the next coarser level (or 0); " + remedy);
+    }
+  }
 }
 
 }  // namespace brainmatch::pipeline

@@ -9,6 +9,7 @@
 
 #include "atlas_files.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/input_file.h"
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/core/progress.h"
 #include "brainmatch/matching/atlas_map.h"
@@ -275,7 +276,7 @@ TransferResult run_transfer(const fs::path& patient, const std::vector<fs::path>
   // A wrong atlas, or atlases of different label tables, fail before any work.
   std::vector<LutEntry> first_lut;
   for (const auto& d : atlas_dirs) {
-    read_atlas_manifest(d);
+    check_atlas_manifest(d);
     const auto lut = read_lut(d / "lut.tsv");
     if (d == atlas_dirs.front()) {
       first_lut = lut;
@@ -311,13 +312,14 @@ TransferResult run_transfer(const fs::path& patient, const std::vector<fs::path>
 }
 
 std::vector<fs::path> read_atlas_list(const fs::path& file) {
+  require_regular_file(file, "an atlas list");
   std::ifstream in(file);
   if (!in) throw InvalidInputError(file.string() + ": cannot read the atlas list; give a text file, one atlas folder a line");
   std::vector<fs::path> dirs;
   std::string line;
   bool first = true;
   while (std::getline(in, line)) {
-    if (first && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // a UTF-8 byte-order mark
+    if (first) line = without_bom(line);
     first = false;
     while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t')) line.pop_back();
     std::size_t b = 0;

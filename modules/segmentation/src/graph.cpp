@@ -114,6 +114,10 @@ SulcusGraphFile from_json(const std::string& text, const std::string& source) {
       edge.gap_mm = e.at("gap_mm");
       edge.contact_length_mm = e.at("contact_length_mm");
       edge.pass_depth_mm = e.at("pass_depth_mm");
+      const int n = static_cast<int>(out.nodes.size());
+      if (edge.a < 1 || edge.a > n || edge.b < 1 || edge.b > n)
+        throw InvalidInputError(source + ": edge " + std::to_string(edge.a) + "-" + std::to_string(edge.b) +
+                                " names a sulcus that is not among the " + std::to_string(n) + " nodes");
       out.edges.push_back(edge);
     }
   } catch (const json::exception& e) {

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/input_file.h"
 #include "itk_io.h"
 #include "nifti.h"
 
@@ -72,9 +73,10 @@ Volume from_raw(detail::RawVolume raw, VolumeInfo* info) {
 Volume read_volume(const fs::path& path, const ReadOptions& options, VolumeInfo* info) {
   options.validate();
   std::error_code ec;
-  if (!fs::exists(path, ec)) {
+  if (!fs::exists(path, ec) && !ec) {
     throw InvalidInputError(path.string() + ": no such file or folder; check the path");
   }
+  if (!fs::is_directory(path, ec)) require_regular_file(path, "an image");
   Volume v;
   VolumeInfo local;
   VolumeInfo* out = info != nullptr ? info : &local;

@@ -15,8 +15,15 @@
 #include <itkNiftiImageIOFactory.h>
 #include <itkNrrdImageIOFactory.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <optional>
 
 #include "brainmatch/core/error.h"
 
@@ -28,6 +35,34 @@ namespace {
 
 using Image3 = itk::Image<float, 3>;
 using Image4 = itk::Image<float, 4>;
+
+// ITK, GDCM, MetaIO and libminc print warnings and errors straight to stderr (3-12 lines of
+// "WARNING: In ...", "MetaImage: M_Read: ..." before our own line). Their failures reach us as
+// exceptions, which become the one line naming the file, so their printing is silenced while
+// they run: stderr points at /dev/null for the scope (reading runs before the threads that
+// print progress start).
+class QuietStderr {
+ public:
+  QuietStderr() {
+    std::fflush(stderr);
+    saved_ = ::dup(2);
+    const int null = ::open("/dev/null", O_WRONLY);
+    if (saved_ >= 0 && null >= 0) ::dup2(null, 2);
+    if (null >= 0) ::close(null);
+  }
+  ~QuietStderr() {
+    std::fflush(stderr);
+    if (saved_ >= 0) {
+      ::dup2(saved_, 2);
+      ::close(saved_);
+    }
+  }
+  QuietStderr(const QuietStderr&) = delete;
+  QuietStderr& operator=(const QuietStderr&) = delete;
+
+ private:
+  int saved_ = -1;
+};
 
 [[noreturn]] void fail(const fs::path& path, const std::string& what) {
   throw InvalidInputError(path.string() + ": " + what);
@@ -84,6 +119,7 @@ void register_io_factories() {
 
 std::vector<RawSeries> dicom_series_in(const fs::path& folder) {
   std::vector<RawSeries> out;
+  const QuietStderr quiet;
   try {
     auto names = itk::GDCMSeriesFileNames::New();
     names->SetUseSeriesDetails(false);  // identifiers are the plain SeriesInstanceUID (0020|000e)
@@ -127,8 +163,12 @@ RawVolume read_dicom_series(const fs::path& folder, const RawReadOptions& option
   }
   auto names = itk::GDCMSeriesFileNames::New();
   names->SetUseSeriesDetails(false);  // identifiers are the plain SeriesInstanceUID (0020|000e)
-  names->SetDirectory(folder.string());
-  const auto files = names->GetFileNames(chosen->uid);
+  std::vector<std::string> files;
+  {
+    const QuietStderr quiet;
+    names->SetDirectory(folder.string());
+    files = names->GetFileNames(chosen->uid);
+  }
   if (files.size() < 2) {
     fail(folder, "DICOM series " + chosen->uid + " has a single slice (2-D); brainmatch needs a 3-D volume");
   }
@@ -136,6 +176,7 @@ RawVolume read_dicom_series(const fs::path& folder, const RawReadOptions& option
   reader->SetImageIO(itk::GDCMImageIO::New());
   reader->SetFileNames(files);
   try {
+    const QuietStderr quiet;
     reader->Update();
   } catch (const itk::ExceptionObject& e) {
     fail(folder, "cannot read DICOM series " + chosen->uid + " (" + first_line(e.GetDescription()) + ")");
@@ -155,9 +196,64 @@ RawVolume read_dicom_series(const fs::path& folder, const RawReadOptions& option
   return v;
 }
 
+namespace {
+
+bool is_minc(const fs::path& path) { return path.extension() == ".mnc" || path.extension() == ".MNC"; }
+
+// libminc, given a file that is neither of its containers, tries to expand it as compressed
+// data into a temporary file (TMPDIR/minc-XXXXXX) that it leaves behind: such a file is refused
+// here, from its first bytes, before ITK sees it.
+void check_minc_container(const fs::path& path) {
+  if (!is_minc(path)) return;
+  std::ifstream in(path, std::ios::binary);
+  char head[8] = {};
+  in.read(head, sizeof head);
+  const bool netcdf = in.gcount() >= 4 && std::memcmp(head, "CDF", 3) == 0 && (head[3] == 1 || head[3] == 2);
+  const bool hdf5 = in.gcount() == 8 && std::memcmp(head, "\x89HDF\r\n\x1a\n", 8) == 0;
+  if (!netcdf && !hdf5)
+    fail(path, "is not a MINC file (neither a MINC-1 netCDF nor a MINC-2 HDF5 container); convert it to NIfTI");
+}
+
+// libminc expands a file it cannot open directly into TMPDIR/minc-XXXXXX and leaves that file
+// behind when the expansion fails (a damaged MINC-2 file does): a MINC read runs with a TMPDIR
+// of its own, removed afterwards. (setenv: the read runs before other threads look at the
+// environment.)
+class PrivateTmpdir {
+ public:
+  PrivateTmpdir() {
+    const char* old = std::getenv("TMPDIR");
+    if (old != nullptr) old_ = old;
+    std::string pattern = (old_.empty() ? std::string("/tmp") : old_) + "/brainmatch-minc-XXXXXX";
+    if (::mkdtemp(pattern.data()) == nullptr) return;
+    dir_ = pattern;
+    ::setenv("TMPDIR", dir_.c_str(), 1);
+  }
+  ~PrivateTmpdir() {
+    if (dir_.empty()) return;
+    if (old_.empty()) {
+      ::unsetenv("TMPDIR");
+    } else {
+      ::setenv("TMPDIR", old_.c_str(), 1);
+    }
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  PrivateTmpdir(const PrivateTmpdir&) = delete;
+  PrivateTmpdir& operator=(const PrivateTmpdir&) = delete;
+
+ private:
+  std::string old_, dir_;
+};
+
+}  // namespace
+
 RawVolume read_with_itk(const fs::path& path, const RawReadOptions& options) {
   register_io_factories();
+  check_minc_container(path);
+  std::optional<PrivateTmpdir> minc_tmp;
+  if (is_minc(path)) minc_tmp.emplace();
   itk::ImageIOBase::Pointer io;
+  const QuietStderr quiet;  // for the whole read: every ImageIO may print
   try {
     io = itk::ImageIOFactory::CreateImageIO(path.c_str(), itk::ImageIOFactory::IOFileModeEnum::ReadMode);
   } catch (const itk::ExceptionObject&) {
@@ -198,6 +294,10 @@ RawVolume read_with_itk(const fs::path& path, const RawReadOptions& options) {
   }
   if (volumes > 1 && options.volume_index < 0) {
     fail(path, "holds " + std::to_string(volumes) + " volumes (4-D); choose one with --volume N (0-based)");
+  }
+  if (volumes == 1 && options.volume_index > 0) {
+    fail(path, "--volume " + std::to_string(options.volume_index) +
+                   " is out of range: the file holds one 3-D volume; leave --volume out");
   }
   if (volumes > 1 && options.volume_index >= volumes) {
     fail(path, "--volume " + std::to_string(options.volume_index) + " is out of range: the file holds " +

@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <limits>
 
 #include "brainmatch/core/atomic_file.h"
@@ -62,13 +63,15 @@ int bytes_per_voxel(int datatype) {
 
 class GzFile {
  public:
-  explicit GzFile(const fs::path& path) : file_(::gzopen(path.c_str(), "rb")) {}
+  explicit GzFile(const fs::path& path) : path_(path), file_(::gzopen(path.c_str(), "rb")) {}
   ~GzFile() {
     if (file_ != nullptr) ::gzclose(file_);
   }
   GzFile(const GzFile&) = delete;
   GzFile& operator=(const GzFile&) = delete;
   explicit operator bool() const { return file_ != nullptr; }
+  //! False for a plain (uncompressed) file, which zlib reads through as it is.
+  bool compressed() const { return ::gzdirect(file_) == 0; }
   // Reads up to n bytes; returns the count or -1 on a zlib error.
   long long read(void* buffer, std::size_t n) {
     auto* out = static_cast<char*>(buffer);
@@ -78,6 +81,8 @@ class GzFile {
       const int got = ::gzread(file_, out + done, chunk);
       if (got < 0) return -1;
       if (got == 0) break;
+      crc_ = ::crc32(crc_, reinterpret_cast<const Bytef*>(out + done), static_cast<uInt>(got));
+      total_ += static_cast<unsigned long long>(got);
       done += static_cast<std::size_t>(got);
     }
     return static_cast<long long>(done);
@@ -96,9 +101,28 @@ class GzFile {
     const char* msg = ::gzerror(file_, &code);
     return msg != nullptr ? msg : "unknown zlib error";
   }
+  //! After the whole stream was read: whether a gzip file lacks its trailer (CRC-32 and
+  //! length of what was read, its last 8 bytes). zlib checks a trailer that is there but
+  //! reads a stream cut before it without an error.
+  bool trailer_missing() const {
+    if (::gzdirect(file_) != 0) return false;
+    std::ifstream raw(path_, std::ios::binary | std::ios::ate);
+    if (!raw || raw.tellg() < 8) return true;
+    raw.seekg(-8, std::ios::end);
+    unsigned char t[8];
+    if (!raw.read(reinterpret_cast<char*>(t), 8)) return true;
+    const auto le32 = [&t](int at) {
+      return static_cast<unsigned long>(t[at]) | static_cast<unsigned long>(t[at + 1]) << 8 |
+             static_cast<unsigned long>(t[at + 2]) << 16 | static_cast<unsigned long>(t[at + 3]) << 24;
+    };
+    return le32(0) != crc_ || le32(4) != (total_ & 0xffffffffULL);
+  }
 
  private:
+  fs::path path_;
   gzFile file_;
+  uLong crc_ = ::crc32(0L, Z_NULL, 0);
+  unsigned long long total_ = 0;
 };
 
 template <typename T>
@@ -181,8 +205,8 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
 
   std::array<long long, 8> dim{};
   std::array<double, 8> pixdim{};
-  int datatype = 0, qform_code = 0, sform_code = 0;
-  long long vox_offset = 0;
+  int datatype = 0, bitpix = 0, qform_code = 0, sform_code = 0;
+  double vox_offset = 0;
   double slope = 0, inter = 0;
   double qb = 0, qc = 0, qd = 0, qx = 0, qy = 0, qz = 0;
   Eigen::Matrix4d srow = Eigen::Matrix4d::Identity();
@@ -190,7 +214,8 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
     for (int i = 0; i < 8; ++i) dim[i] = get<short>(h, 40 + 2 * i, swap);
     for (int i = 0; i < 8; ++i) pixdim[i] = get<float>(h, 76 + 4 * i, swap);
     datatype = get<short>(h, 70, swap);
-    vox_offset = static_cast<long long>(get<float>(h, 108, swap));
+    bitpix = get<short>(h, 72, swap);
+    vox_offset = get<float>(h, 108, swap);
     slope = get<float>(h, 112, swap);
     inter = get<float>(h, 116, swap);
     qform_code = get<short>(h, 252, swap);
@@ -207,7 +232,8 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
     for (int i = 0; i < 8; ++i) dim[i] = get<long long>(h, 16 + 8 * i, swap);
     for (int i = 0; i < 8; ++i) pixdim[i] = get<double>(h, 104 + 8 * i, swap);
     datatype = get<short>(h, 12, swap);
-    vox_offset = get<long long>(h, 168, swap);
+    bitpix = get<short>(h, 14, swap);
+    vox_offset = static_cast<double>(get<long long>(h, 168, swap));
     slope = get<double>(h, 176, swap);
     inter = get<double>(h, 184, swap);
     qform_code = get<int>(h, 344, swap);
@@ -229,6 +255,11 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
     if (dim[i] < 1)
       fail(path, "invalid size " + std::to_string(dim[i]) + " along axis " + std::to_string(i) +
                      "; the image is empty or the header is corrupt");
+    // NIfTI-2 sizes are 64-bit; the voxel grid's are int (a size cut to 32 bits would read
+    // another image).
+    if (dim[i] > std::numeric_limits<int>::max())
+      fail(path, "invalid size " + std::to_string(dim[i]) + " along axis " + std::to_string(i) +
+                     " (more than 2^31 - 1 voxels); the header is corrupt");
   }
   for (long long i = ndim + 1; i <= 7; ++i) dim[i] = 1;
   if (ndim < 3 || dim[3] == 1) {
@@ -258,22 +289,38 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
   if (bpv == 0)
     fail(path, "unsupported NIfTI datatype " + std::to_string(datatype) +
                    " (complex or RGB?); convert it to a scalar type");
+  if (bitpix != 8 * bpv)
+    fail(path, "bitpix " + std::to_string(bitpix) + " disagrees with datatype " + std::to_string(datatype) +
+                   " (" + std::to_string(8 * bpv) + " bits); the header is corrupt, fix it or re-export the image");
+  if (volumes == 1 && options.volume_index > 0)
+    fail(path, "--volume " + std::to_string(options.volume_index) +
+                   " is out of range: the file holds one 3-D volume; leave --volume out");
 
-  VolumeGeometry g;
-  g.size = {static_cast<int>(dim[1]), static_cast<int>(dim[2]), static_cast<int>(dim[3])};
-  const double needed_gb = static_cast<double>(g.voxel_count()) * 4.0 / (1024.0 * 1024.0 * 1024.0);
+  // Counted in double: three sizes of up to 2^31 overflow 64 bits. The budget holds the
+  // voxels as read (bpv bytes) and their float copy.
+  const double voxels = static_cast<double>(dim[1]) * static_cast<double>(dim[2]) * static_cast<double>(dim[3]);
+  const double needed_gb = voxels * (4.0 + bpv) / (1024.0 * 1024.0 * 1024.0);
   if (needed_gb > options.max_memory_gb) {
     fail(path, "image of " + std::to_string(dim[1]) + "x" + std::to_string(dim[2]) + "x" +
                    std::to_string(dim[3]) + " voxels needs " + std::to_string(needed_gb) +
                    " GB, over the memory budget of " + std::to_string(options.max_memory_gb) +
                    " GB; raise --max-memory-gb or crop the image");
   }
+  VolumeGeometry g;
+  g.size = {static_cast<int>(dim[1]), static_cast<int>(dim[2]), static_cast<int>(dim[3])};
 
   std::string transform;
   if (sform_code > 0) {
     g.voxel_to_ras = srow;
     transform = "sform";
   } else if (qform_code > 0) {
+    // nibabel refuses a quaternion whose (b, c, d) is longer than 1 (no real a): using it
+    // would scale the image.
+    const double norm2 = qb * qb + qc * qc + qd * qd;
+    if (!std::isfinite(norm2) || norm2 > 1.0 + 1e-6)
+      fail(path, "the qform quaternion (quatern_b, quatern_c, quatern_d) = (" + std::to_string(qb) + ", " +
+                     std::to_string(qc) + ", " + std::to_string(qd) +
+                     ") is not a rotation (longer than 1); fix the header or set an sform");
     double qfac = pixdim[0] < 0 ? -1.0 : 1.0;
     Eigen::Matrix3d r = quaternion_rotation(qb, qc, qd);
     Eigen::Vector3d zooms(pixdim[1], pixdim[2], pixdim[3] * qfac);
@@ -296,15 +343,41 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
   }
 
   const long long header_bytes = version == 1 ? kNifti1HeaderSize : kNifti2HeaderSize;
-  if (vox_offset < header_bytes) vox_offset = header_bytes;
+  // vox_offset 0 means "right after the header" (nibabel); anything else must be a whole byte
+  // offset past the header (a float field in NIfTI-1: 1e30 or NaN must not be clamped).
+  if (!std::isfinite(vox_offset) || vox_offset < 0 || vox_offset != std::floor(vox_offset) ||
+      (vox_offset != 0 && vox_offset < static_cast<double>(header_bytes)) || vox_offset > 9.0e15) {
+    fail(path, "vox_offset " + std::to_string(vox_offset) + " is not a byte offset past the " +
+                   std::to_string(header_bytes) + "-byte header; the header is corrupt, fix it or re-export the image");
+  }
+  const long long offset = std::max(static_cast<long long>(vox_offset), header_bytes);
   const std::size_t n = g.voxel_count();
   const long long volume_bytes = static_cast<long long>(n) * bpv;
-  if (!file.skip(vox_offset - header_bytes + static_cast<long long>(pick) * volume_bytes)) {
+  const long long data_start = offset + static_cast<long long>(pick) * volume_bytes;
+  std::error_code size_ec;
+  const auto file_bytes = fs::file_size(path, size_ec);
+  const bool plain = !size_ec && !file.compressed();
+  if (plain && static_cast<double>(file_bytes) < static_cast<double>(data_start) + static_cast<double>(volume_bytes)) {
+    // Known before anything is allocated: a header must not make us allocate what the file lacks.
+    fail(path, "truncated: the header describes " + std::to_string(volume_bytes) + " bytes of voxel data from byte " +
+                   std::to_string(data_start) + " but the file holds " + std::to_string(file_bytes) +
+                   " bytes; re-export or re-download the file");
+  }
+  if (!file.skip(data_start - header_bytes)) {
     fail(path, "truncated or corrupt: the voxel data is missing (" + file.error() + "); re-export the image");
   }
-  std::vector<unsigned char> raw(static_cast<std::size_t>(volume_bytes));
-  const long long read = file.read(raw.data(), raw.size());
-  if (read < 0) fail(path, "corrupt gzip data (" + file.error() + "); re-export or re-download the file");
+  // A gzip stream's length is known only once read: the buffer grows with the data that
+  // arrives (doubling), so a header that lies about the size costs no more than the file holds.
+  std::vector<unsigned char> raw;
+  long long read = 0;
+  while (read < volume_bytes) {
+    const long long grow = std::min(volume_bytes - read, std::max<long long>(read, 64LL << 20));
+    raw.resize(static_cast<std::size_t>(read + grow));
+    const long long chunk = file.read(raw.data() + read, static_cast<std::size_t>(grow));
+    if (chunk < 0) fail(path, "corrupt gzip data (" + file.error() + "); re-export or re-download the file");
+    read += chunk;
+    if (chunk < grow) break;
+  }
   if (read < volume_bytes) {
     fail(path, "truncated: " + std::to_string(read) + " of " + std::to_string(volume_bytes) +
                    " bytes of voxel data; re-export or re-download the file");
@@ -312,9 +385,15 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
   if (volumes == 1) {
     // Reading past the end makes zlib verify the gzip trailer (CRC and length).
     unsigned char extra = 0;
-    if (file.read(&extra, 1) < 0) {
-      fail(path, "corrupt gzip data (" + file.error() + "); re-export or re-download the file");
-    }
+    const long long more = file.read(&extra, 1);
+    if (more < 0) fail(path, "corrupt gzip data (" + file.error() + "); re-export or re-download the file");
+    if (more > 0)
+      fail(path, "holds more data after its " + std::to_string(dim[1]) + "x" + std::to_string(dim[2]) + "x" +
+                     std::to_string(dim[3]) +
+                     " voxels than the header describes (wrong dims, or files concatenated); fix the header");
+    if (file.trailer_missing())
+      fail(path, "the gzip stream ends without its trailer (CRC and length): the file is truncated; "
+                 "re-export or re-download it");
   }
   if (swap && bpv > 1) swap_in_place(raw.data(), n, bpv);
 

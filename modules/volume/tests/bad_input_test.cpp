@@ -1,6 +1,7 @@
 // Every kind of bad input must throw InvalidInputError, one line naming the file and the
 // problem; 4-D images need a volume index.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <cstdint>
@@ -222,6 +223,75 @@ TEST(BadInput, HeaderWithBadMagicIsRefused) {
   bytes[345] = 'i';  // "ni1": a .hdr/.img pair header
   write_bytes(dir / "m.nii", bytes);
   expect_read_fails(dir / "m.nii", {"bad magic"});
+}
+
+// A small valid plain NIfTI-1 file's bytes, to damage.
+std::string small_nifti(const ScratchDir& dir) {
+  write_nifti(dir / "small.nii", make_volume({4, 4, 4}, one_mm(), index_value));
+  return read_bytes(dir / "small.nii");
+}
+
+TEST(BadInput, VoxOffsetThatIsNotAByteOffsetPastTheHeaderIsRefused) {
+  ScratchDir dir;
+  const std::string good = small_nifti(dir);
+  for (const float offset : {1e30f, std::numeric_limits<float>::quiet_NaN(), -352.0f, 100.0f, 352.5f}) {
+    std::string bytes = good;
+    patch<float>(bytes, 108, offset);
+    write_bytes(dir / "offset.nii", bytes);
+    expect_read_fails(dir / "offset.nii", {"vox_offset"});
+  }
+}
+
+TEST(BadInput, BitpixDisagreeingWithDatatypeIsRefused) {
+  ScratchDir dir;
+  std::string bytes = small_nifti(dir);
+  patch<std::int16_t>(bytes, 72, 8);  // float32 data, 8 bits a voxel
+  write_bytes(dir / "bitpix.nii", bytes);
+  expect_read_fails(dir / "bitpix.nii", {"bitpix 8", "datatype 16"});
+}
+
+TEST(BadInput, QformQuaternionLongerThanOneIsRefused) {
+  ScratchDir dir;
+  std::string bytes = small_nifti(dir);
+  patch<std::int16_t>(bytes, 254, 0);  // no sform: the qform is used
+  for (std::size_t at : {256u, 260u, 264u}) patch<float>(bytes, at, 1.0f);
+  write_bytes(dir / "quatern.nii", bytes);
+  expect_read_fails(dir / "quatern.nii", {"quaternion", "not a rotation"});
+}
+
+TEST(BadInput, GzipWithoutItsTrailerIsRefused) {
+  ScratchDir dir;
+  const std::string bytes = small_nifti(dir);
+  test::write_gzip(dir / "whole.nii.gz", bytes);
+  std::string gz = read_bytes(dir / "whole.nii.gz");
+  gz.resize(gz.size() - 8);  // CRC-32 and length
+  write_bytes(dir / "no_trailer.nii.gz", gz);
+  expect_read_fails(dir / "no_trailer.nii.gz", {"trailer"});
+}
+
+TEST(BadInput, MoreDataThanTheHeaderDescribesIsRefused) {
+  ScratchDir dir;
+  const std::string bytes = small_nifti(dir) + std::string(256, '\0');
+  write_bytes(dir / "long.nii", bytes);
+  expect_read_fails(dir / "long.nii", {"more data", "4x4x4"});
+  test::write_gzip(dir / "long.nii.gz", bytes);
+  expect_read_fails(dir / "long.nii.gz", {"more data"});
+}
+
+TEST(BadInput, VolumeIndexOfAThreeDImageIsRefused) {
+  ScratchDir dir;
+  small_nifti(dir);
+  ReadOptions o;
+  o.volume_index = 5;
+  expect_read_fails(dir / "small.nii", {"--volume 5", "one 3-D volume"}, o);
+  o.volume_index = 0;
+  EXPECT_NO_THROW(read_volume(dir / "small.nii", o));
+}
+
+TEST(BadInput, NamedPipeIsRefusedWithoutBlocking) {
+  ScratchDir dir;
+  ASSERT_EQ(::mkfifo((dir / "pipe.nii.gz").c_str(), 0600), 0);
+  expect_read_fails(dir / "pipe.nii.gz", {"not a regular file"});
 }
 
 TEST(BadInput, FolderWithoutDicomIsRefused) {

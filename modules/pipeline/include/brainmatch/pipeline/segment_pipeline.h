@@ -58,4 +58,10 @@ int stored_levels(const std::filesystem::path& dir);
 //! is an InvalidInputError naming it and ending with `remedy` (what the user should do).
 StoredLevel load_stored_level(const std::filesystem::path& dir, int k, const std::string& remedy);
 
+//! Checks what ties the stored levels together: every sulcus's parent is a sulcus of the next
+//! coarser level (0 at the coarsest). InvalidInputError naming DIR/graph/level-K.json and
+//! ending with `remedy` otherwise.
+void check_stored_parents(const std::filesystem::path& dir,
+                          const std::vector<segmentation::LevelSegmentation>& levels, const std::string& remedy);
+
 }  // namespace brainmatch::pipeline
