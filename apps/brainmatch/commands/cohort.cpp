@@ -94,6 +94,7 @@ Command add_cohort(CLI::App& app, const std::string& command_line) {
             o.force = a->force_unfit;
             o.levels = a->levels;
             if (a->jobs < 0) throw InvalidInputError("--jobs must be positive (0: one per core)");
+            if (a->engine == "slurm") a->slurm.validate();  // before the plan is written
             if (a->engine == "slurm" && !a->slurm.dry_run) cohort::check_slurm_available();
             const auto plan = cohort::make_plan(a->input, a->out, a->participants, o, command_line);
             cohort::write_plan(plan);

@@ -1,6 +1,7 @@
 // The pieces the command files share: list options, the image options, the default atlas.
 #include "common.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
@@ -16,10 +17,10 @@ double parse_number(const std::string& item, const std::string& option, const st
   try {
     std::size_t used = 0;
     const double v = std::stod(item, &used);
-    if (used != item.size()) throw std::invalid_argument(item);
+    if (used != item.size() || !std::isfinite(v)) throw std::invalid_argument(item);
     return v;
   } catch (const std::exception&) {
-    throw InvalidInputError(option + ": '" + item + "' is not a number (expected e.g. " + example + ")");
+    throw InvalidInputError(option + ": '" + item + "' is not a finite number (expected e.g. " + example + ")");
   }
 }
 
@@ -34,7 +35,9 @@ CLI::Option* add_number_list(CLI::App* cmd, const std::string& name, std::vector
           name,
           [out, name, example](const std::string& list) {
             out->clear();
-            if (list.empty()) return;  // "": the default
+            if (list.empty())  // given but empty (--levels ''): not the same as leaving it out
+              throw InvalidInputError(name + ": an empty list (expected e.g. " + example +
+                                      "; leave the option out for the default)");
             std::size_t begin = 0;
             while (true) {
               const std::size_t comma = list.find(',', begin);
@@ -78,8 +81,14 @@ bool is_brainmatch_output(const std::filesystem::path& dir) {
 
 // Whether `inner` is `outer` or lies inside it (both made absolute and normal).
 bool is_within(const std::filesystem::path& inner, const std::filesystem::path& outer) {
-  const auto a = std::filesystem::weakly_canonical(std::filesystem::absolute(inner));
-  const auto b = std::filesystem::weakly_canonical(std::filesystem::absolute(outer));
+  // A path that cannot be resolved (a loop of links) is compared as written; its reader names it.
+  const auto resolved = [](const std::filesystem::path& p) {
+    std::error_code ec;
+    auto r = std::filesystem::weakly_canonical(std::filesystem::absolute(p), ec);
+    return ec ? std::filesystem::absolute(p).lexically_normal() : r;
+  };
+  const auto a = resolved(inner);
+  const auto b = resolved(outer);
   auto i = a.begin(), j = b.begin();
   for (; j != b.end() && !j->empty(); ++i, ++j)
     if (i == a.end() || *i != *j) return false;

@@ -15,12 +15,13 @@ Command add_phantom(CLI::App& app) {
     phantom::PhantomOptions options;
     std::string out;
     std::vector<double> spacing;
+    long long seed = 1;  // signed, so that -1 is refused (CLI11 wraps it into an unsigned)
   };
   auto a = std::make_shared<Args>();
   auto& options = a->options;
   auto* cmd = app.add_subcommand("phantom", "synthetic brain-like T1 with planted sulci and ground truth");
   cmd->add_option("-o,--output", a->out, "output folder")->required();
-  cmd->add_option("--seed", options.seed, "random seed (same seed, same bytes)");
+  cmd->add_option("--seed", a->seed, "random seed, 0 or more (same seed, same bytes)")->capture_default_str();
   cmd->add_option("--sulci", options.sulci, "number of planted sulci, 6..30")->capture_default_str();
   cmd->add_option("--voxel-mm", options.voxel_mm, "isotropic voxel size in mm")->capture_default_str();
   add_number_list(cmd, "--spacing", &a->spacing, "anisotropic voxel size x,y,z in mm (overrides --voxel-mm)",
@@ -35,6 +36,8 @@ Command add_phantom(CLI::App& app) {
                   "known smooth deformation (rigid + nonlinear), largest displacement in mm");
   return {cmd, [a] {
             phantom::PhantomOptions o = a->options;
+            if (a->seed < 0) throw InvalidInputError("--seed must be 0 or more (got " + std::to_string(a->seed) + ")");
+            o.seed = static_cast<std::uint64_t>(a->seed);
             if (!a->spacing.empty()) {
               const auto& v = a->spacing;
               if (v.size() != 3)

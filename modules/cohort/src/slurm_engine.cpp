@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <regex>
 #include <sstream>
 #include <thread>
 
@@ -133,18 +134,30 @@ void check_slurm_available() {
         "or --engine local");
 }
 
-int run_slurm(const Plan& plan, const SlurmOptions& o) {
-  if (o.cpus < 1) throw InvalidInputError("--slurm-cpus must be at least 1");
-  if (o.throttle < 0) throw InvalidInputError("--slurm-throttle must be 0 (no limit) or positive");
-  for (const auto& [what, v] : {std::pair<std::string, std::string>{"--slurm-partition", o.partition},
-                                {"--slurm-time", o.time},
-                                {"--slurm-mem", o.mem}})
+void SlurmOptions::validate() const {
+  if (cpus < 1) throw InvalidInputError("--slurm-cpus must be at least 1");
+  if (throttle < 0) throw InvalidInputError("--slurm-throttle must be 0 (no limit) or positive");
+  for (const auto& [what, v] : {std::pair<std::string, std::string>{"--slurm-partition", partition},
+                                {"--slurm-time", time},
+                                {"--slurm-mem", mem}})
     check_no_space(what, v);
-  for (const auto& a : o.sbatch_args) {
+  // sbatch's time formats: minutes, minutes:seconds, hours:minutes:seconds, days-hours,
+  // days-hours:minutes, days-hours:minutes:seconds.
+  static const std::regex kTime(R"(\d+(:\d+){0,2}|\d+-\d+(:\d+){0,2})");
+  if (!std::regex_match(time, kTime))
+    throw InvalidInputError("--slurm-time '" + time + "' is not a Slurm time (e.g. 90, 01:30:00 or 1-12:00:00)");
+  static const std::regex kMem(R"(\d+[KMGTkmgt]?)");
+  if (!std::regex_match(mem, kMem))
+    throw InvalidInputError("--slurm-mem '" + mem + "' is not a Slurm memory size (e.g. 4G or 4000M)");
+  for (const auto& a : sbatch_args) {
     check_no_space("--sbatch-arg", a);
     if (a.rfind("-", 0) != 0)
       throw InvalidInputError("--sbatch-arg '" + a + "' is not an sbatch option (e.g. --qos=long)");
   }
+}
+
+int run_slurm(const Plan& plan, const SlurmOptions& o) {
+  o.validate();
   check_no_space("the output folder", plan.out.string());
   const auto pending = pending_subjects(plan, o.force);
   std::fprintf(stderr, "[cohort] %zu subjects: %zu already complete (skipped), %zu to submit\n",

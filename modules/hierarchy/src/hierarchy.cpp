@@ -369,8 +369,10 @@ class Collapser {
 void HierarchyOptions::validate() const {
   if (fractions.empty()) throw InvalidInputError("--levels needs at least one vertex fraction");
   for (std::size_t i = 0; i < fractions.size(); ++i) {
-    if (!(fractions[i] > 0 && fractions[i] <= 1)) {
-      throw InvalidInputError("--levels: every vertex fraction must lie in (0, 100] %");
+    // Below 0.1 % a brain's level has a few hundred vertices at most (and a small image's a
+    // handful: --levels 100,1e-9 gave a 4-face level), too few to hold a sulcus.
+    if (!(fractions[i] >= kMinLevelFraction && fractions[i] <= 1)) {
+      throw InvalidInputError("--levels: every vertex percentage must lie in [0.1, 100] %");
     }
     if (i > 0 && !(fractions[i] < fractions[i - 1])) {
       throw InvalidInputError("--levels: vertex fractions must decrease from fine to coarse");

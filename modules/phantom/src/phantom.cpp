@@ -20,17 +20,17 @@ using namespace detail;
 void PhantomOptions::validate() const {
   auto fail = [](const std::string& what) { throw InvalidInputError("phantom: " + what); };
   auto finite = [](double v) { return std::isfinite(v); };
-  if (sulci < 6 || sulci > 30) fail("sulci must be 6..30 (got " + std::to_string(sulci) + ")");
-  if (!finite(voxel_mm) || voxel_mm < 0.5 || voxel_mm > 2.0) fail("voxel_mm must be 0.5..2");
+  if (sulci < 6 || sulci > 30) fail("--sulci must be 6..30 (got " + std::to_string(sulci) + ")");
+  if (!finite(voxel_mm) || voxel_mm < 0.5 || voxel_mm > 2.0) fail("--voxel-mm must be 0.5..2 mm (got " + std::to_string(voxel_mm) + ")");
   const bool spacing_set = !spacing.isZero(0);
   if (spacing_set && !(spacing.allFinite() && spacing.minCoeff() >= 0.5 && spacing.maxCoeff() <= 3.0)) {
-    fail("spacing must be 0.5..3 mm on every axis (or all zero for voxel_mm)");
+    fail("--spacing must be 0.5..3 mm on every axis");
   }
-  if (!finite(oblique_deg) || std::abs(oblique_deg) > 180) fail("oblique_deg must be -180..180");
+  if (!finite(oblique_deg) || std::abs(oblique_deg) > 180) fail("--oblique-deg must be -180..180");
   if (!finite(noise) || noise < 0 || noise > 0.5)
-    fail("noise must be 0..0.5 (a fraction of the white intensity)");
-  if (!finite(bias) || bias < 0 || bias > 0.5) fail("bias must be 0..0.5");
-  if (!finite(deform_mm) || deform_mm < 0 || deform_mm > 10) fail("deform_mm must be 0..10");
+    fail("--noise must be 0..0.5 (a fraction of the white intensity)");
+  if (!finite(bias) || bias < 0 || bias > 0.5) fail("--bias must be 0..0.5");
+  if (!finite(deform_mm) || deform_mm < 0 || deform_mm > 10) fail("--deform-mm must be 0..10 mm");
   if (!semi_axes_mm.allFinite() || semi_axes_mm.minCoeff() < 40 || semi_axes_mm.maxCoeff() > 120) {
     fail("semi_axes_mm must be 40..120 mm each");
   }

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstring>
 
 #include <nlohmann/json.hpp>
@@ -117,6 +118,13 @@ double enclosed_share(const mesh::TriangleMesh& surface, const volume::Volume& s
   return std::abs(mesh::enclosed_volume(surface)) / (static_cast<double>(above) * voxel_mm3);
 }
 
+namespace {
+
+// The fewest voxels along an axis of an image that can hold a brain (a 5 mm brain is ~30).
+constexpr int kMinImageVoxels = 16;
+
+}  // namespace
+
 SurfaceResult run_surface(
     const fs::path& image, const SurfaceOptions& options, volume::Volume* smoothed_out,
     volume::Volume* original_out,
@@ -131,6 +139,19 @@ SurfaceResult run_surface(
   timer.begin("read", false);
   volume::Volume original = volume::read_volume(image, options.read, &r.info);
   r.geometry = original.geometry;
+  // Checked before any work, while the stage lines are held (one line for a refusal).
+  const auto& size = original.geometry.size;
+  if (*std::min_element(size.begin(), size.end()) < kMinImageVoxels)
+    throw InvalidInputError(image.string() + ": " + std::to_string(size[0]) + "x" + std::to_string(size[1]) + "x" +
+                            std::to_string(size[2]) + " voxels is too small to hold a brain (brainmatch needs " +
+                            std::to_string(kMinImageVoxels) + " or more along each axis)");
+  if (options.isovalue.iso) {
+    try {
+      volume::check_given_isovalue(original, *options.isovalue.iso);
+    } catch (const InvalidInputError& e) {
+      throw InvalidInputError(image.string() + ": " + e.what());
+    }
+  }
   timer.end(std::to_string(original.geometry.size[0]) + "x" + std::to_string(original.geometry.size[1]) +
             "x" + std::to_string(original.geometry.size[2]) + " voxels, world from " +
             r.info.world_transform);
@@ -154,7 +175,11 @@ SurfaceResult run_surface(
   timer.end();
 
   timer.begin("isovalue");
-  r.isovalue = volume::choose_isovalue(original, smoothed, options.isovalue);
+  try {
+    r.isovalue = volume::choose_isovalue(original, smoothed, options.isovalue);
+  } catch (const InvalidInputError& e) {
+    throw InvalidInputError(image.string() + ": " + e.what());  // which image had no isovalue
+  }
   if (options.pictures) {
     // The paper's Fig. 4 check: the smoothed image's contour at the isovalue over the image.
     constexpr int kZoom = 2;

@@ -23,6 +23,12 @@ void SegmentOptions::validate() const {
     throw InvalidInputError("--min-sulcus-area must be a non-negative area in mm^2");
   }
   if (graph_steps < 1 || graph_steps > 1000) throw InvalidInputError("--graph-steps must lie in 1..1000");
+  if (!(graph_gap_mm > 0) || !std::isfinite(graph_gap_mm))
+    throw InvalidInputError("--graph-gap-mm must be a positive geodesic length in mm");
+  if (!(extension_mm >= 0) || !std::isfinite(extension_mm))
+    throw InvalidInputError("--extension-mm must be a non-negative length in mm");
+  if (smoothing_passes < 0 || smoothing_passes > 100)
+    throw InvalidInputError("--smoothing-passes must lie in 0..100");
   if (!(merge_pass_depth_mm >= 0) || !std::isfinite(merge_pass_depth_mm)) {
     throw InvalidInputError("--merge-pass-depth must be a non-negative depth in mm (0 disables merging)");
   }

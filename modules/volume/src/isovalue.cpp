@@ -69,6 +69,17 @@ std::vector<int> otsu_split(const std::vector<double>& counts, const std::vector
   return split;
 }
 
+void check_given_isovalue(const Volume& image, double iso) {
+  if (image.voxels.empty()) return;
+  // Below every voxel the "surface" is the image's box, at or above every voxel it is empty:
+  // neither is a brain.
+  const auto [lo, hi] = std::minmax_element(image.voxels.begin(), image.voxels.end());
+  if (iso < *lo || iso >= *hi)
+    throw InvalidInputError("--iso " + std::to_string(iso) + " lies outside the image's intensities (" +
+                            std::to_string(*lo) + " .. " + std::to_string(*hi) +
+                            "); give an isovalue between them, or leave --iso out for the automatic one");
+}
+
 IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
                                const IsovalueOptions& options) {
   options.validate();

@@ -11,6 +11,11 @@ void SmoothOptions::validate() const {
   if (!(sigma_mm >= 0) || !std::isfinite(sigma_mm)) {
     throw InvalidInputError("--smooth-sigma must be a non-negative number of millimetres");
   }
+  if (sigma_mm > kMaxSigmaMm) {
+    throw InvalidInputError("--smooth-sigma " + std::to_string(sigma_mm) + " mm is over " +
+                            std::to_string(static_cast<int>(kMaxSigmaMm)) +
+                            " mm: it would blur the folds (a few mm wide) away; give a smaller sigma");
+  }
 }
 
 namespace {

@@ -111,6 +111,11 @@ struct SlurmOptions {
   bool wait = false;
   bool dry_run = false;
   bool force = false;
+  //! InvalidInputError naming the option: cpus, throttle, white space in what becomes an
+  //! #SBATCH line, a time that is not Slurm's [D-]HH[:MM[:SS]] or minutes[:SS], a memory that
+  //! is not a number with an optional K/M/G/T. run_slurm() checks it; the command checks it
+  //! before the plan is written, so that a bad option leaves nothing behind.
+  void validate() const;
 };
 
 //! InvalidInputError when `sbatch` is not on PATH.

@@ -7,10 +7,13 @@
 
 namespace brainmatch::hierarchy {
 
+//! The smallest vertex fraction of a level (0.1 %).
+constexpr double kMinLevelFraction = 0.001;
+
 //! Options for build_hierarchy().
 struct HierarchyOptions {
-  //! Vertex fractions of the levels, finest first, strictly decreasing, in (0, 1]; the first
-  //! is normally 1 (the input itself).
+  //! Vertex fractions of the levels, finest first, strictly decreasing, in
+  //! [kMinLevelFraction, 1]; the first is normally 1 (the input itself).
   std::vector<double> fractions{1.0, 0.5, 0.2, 0.08};
   //! Largest rotation of a face normal a collapse may cause (Hoppe's "no flip" check).
   double max_normal_change_deg = 60.0;

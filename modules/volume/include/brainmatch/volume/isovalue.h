@@ -44,6 +44,10 @@ struct IsovalueChoice {
   long long brain_voxels = 0;
 };
 
+//! InvalidInputError naming --iso when `iso` lies below every voxel of `image` (the surface
+//! would be the image's box) or at or above every voxel (no surface).
+void check_given_isovalue(const Volume& image, double iso);
+
 //! Chooses the isovalue.
 //!
 //! Brain voxels: value > 0 in `original`, eroded once (6-neighbourhood) so the smoothed

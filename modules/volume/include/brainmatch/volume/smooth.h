@@ -4,6 +4,9 @@
 
 namespace brainmatch::volume {
 
+//! The largest Gaussian sigma smooth() takes, mm (folds are a few mm wide).
+constexpr double kMaxSigmaMm = 20.0;
+
 //! Options for smooth().
 struct SmoothOptions {
   bool enabled = true;
