@@ -58,3 +58,9 @@ add_test(NAME cli.report_pages
           ${CMAKE_SOURCE_DIR}/tools/web
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 set_tests_properties(cli.report_pages PROPERTIES COST 700)
+# The hostile-input corpus (docs/reliability.md): ~200 generated bad inputs, each under a
+# virtual-memory bound and a timeout.
+add_test(NAME cli.corpus
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/corpus/run.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(cli.corpus PROPERTIES COST 300 TIMEOUT 300)
