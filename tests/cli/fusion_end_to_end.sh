@@ -69,6 +69,16 @@ PYEOF
 # Atlases of different label tables: one line, nothing written.
 cp -r "$work/right2" "$work/otherlut"
 sed -i 's/sulcus-5\t/groove-5\t/' "$work/otherlut/lut.tsv"
+# Its manifest records the new table, as an atlas built with it would (else the changed file is
+# refused first, as changed since the build).
+"$PY" - "$work/otherlut" <<'PYEOF'
+import json, os, sys, zlib
+d = sys.argv[1]
+m = json.load(open(os.path.join(d, "manifest.json")))
+data = open(os.path.join(d, "lut.tsv"), "rb").read()
+m["files"]["lut.tsv"] = {"bytes": len(data), "crc32": "%08x" % zlib.crc32(data)}
+json.dump(m, open(os.path.join(d, "manifest.json"), "w"), indent=1)
+PYEOF
 if "$BM" transfer "$P" --atlas "$work/right1" --atlas "$work/otherlut" -o "$work/o1" --no-pictures 2>"$work/err"; then
   echo "different label tables: accepted"; exit 1
 fi

@@ -13,6 +13,7 @@
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/input_file.h"
 
 namespace brainmatch::mesh {
 
@@ -242,6 +243,7 @@ void write_gifti(const std::filesystem::path& path, const GiftiFile& file) {
 }
 
 GiftiFile read_gifti(const std::filesystem::path& path) {
+  require_regular_file(path, "a GIFTI file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError(path.string() + ": cannot open GIFTI file; check the path");
   std::stringstream ss;

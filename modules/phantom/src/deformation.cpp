@@ -55,7 +55,7 @@ DeformationParams make_deformation(const PhantomOptions& o, const BodyParams& bo
   Rng rng(o.seed, Stream::kDeformation);
   // Every draw is made whatever deform_mm is, so the stream stays aligned.
   const Vector3d axis = rng.unit_vector();
-  const double rot_fraction = rng.uniform(0.5, 0.95) * (rng.chance(0.5) ? 1.0 : -1.0);
+  const double rot_fraction = rng.signed_uniform(0.5, 0.95);
   const Vector3d t_dir = rng.unit_vector();
   const double t_fraction = rng.uniform(0.5, 0.95);
   DeformationParams d;
@@ -77,10 +77,10 @@ DeformationParams make_deformation(const PhantomOptions& o, const BodyParams& bo
     for (int i = 0; i < kRbfCount; ++i) {
       Vector3d q;
       do {
-        q = Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1));
+        q = Rng::draw3([&rng] { return rng.uniform(-1, 1); });
       } while (q.squaredNorm() > 1.0);
       c.rbf_centres.push_back(0.8 * q.cwiseProduct(body.semi_axes_mm));
-      c.rbf_weights.push_back(Vector3d(rng.normal(), rng.normal(), rng.normal()));
+      c.rbf_weights.push_back(Rng::draw3([&rng] { return rng.normal(); }));
     }
     double umax = 0;
     for (const auto& p : samples) umax = std::max(umax, rbf_sum(c, p).norm());

@@ -102,7 +102,7 @@ bool draw_groove(Rng& rng, const BodyParams& body, const Vector3d& start, const 
     const int n = static_cast<int>(g.main.size());
     const int j = std::clamp(static_cast<int>(std::lround(rng.uniform(0.3, 0.7) * (n - 1))), 1, n - 2);
     const Vector3d t = tangential(g.main[j + 1] - g.main[j - 1], g.main_n[j]);
-    const double angle = rng.uniform(30.0, 60.0) * kPi / 180.0 * (rng.chance(0.5) ? 1.0 : -1.0);
+    const double angle = rng.signed_uniform(30.0, 60.0) * kPi / 180.0;
     const Vector3d dir = rotate_about(t, g.main_n[j], angle);
     const double blen = std::max(10.0, rng.uniform(0.35, 0.6) * g.length);
     const double kb = rng.uniform(-1.0 / 80, 1.0 / 80);

@@ -41,9 +41,25 @@ class Rng {
     has_spare_ = true;
     return r * std::cos(a);
   }
+  //! Three draws of `draw` in a fixed order. The arguments of a call (Vector3d(f(), f(), f()))
+  //! and the operands of * have no evaluation order in C++: GCC drew z first, clang x, so the
+  //! same seed gave other phantoms under clang (found by the clang sanitizer build). The order
+  //! GCC used is kept, so the phantoms stay the bytes they were.
+  template <class F>
+  static Vector3d draw3(F&& draw) {
+    const double z = draw();
+    const double y = draw();
+    const double x = draw();
+    return Vector3d(x, y, z);
+  }
+  //! A value of uniform(a, b) with a random sign, the value drawn first.
+  double signed_uniform(double a, double b) {
+    const double v = uniform(a, b);
+    return chance(0.5) ? v : -v;
+  }
   Vector3d unit_vector() {
     for (;;) {
-      const Vector3d v(normal(), normal(), normal());
+      const Vector3d v = draw3([this] { return normal(); });
       const double n = v.norm();
       if (n > 1e-6) return v / n;
     }
