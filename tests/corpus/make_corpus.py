@@ -618,10 +618,8 @@ nonbrain("nb_uniform_noise", rng.random(T1_DATA.shape, dtype=np.float32) * 1000,
 nonbrain("nb_label_map_as_t1", lab.astype(np.int16), r"label map|mask|[0-9] ml")
 half = T1_DATA.copy()
 half[: half.shape[0] // 2] = 0
-nonbrain("nb_one_hemisphere", half, r"ml|hemisphere|crop|brain")
-# The phantom brain is 1.8 L, so its half (0.9 L) passes the 800-2500 ml bound that refuses a
-# real brain's hemisphere (0.5-0.7 L); nothing else notices a missing hemisphere yet.
-cases[-1]["known_weak"] = "half of the 1.8 L phantom passes the 800-2500 ml bound; no hemisphere check"
+# Half of the 1.8 L phantom (0.9 L) passes the 800-2500 ml bound; its width over length does not.
+nonbrain("nb_one_hemisphere", half, r"one hemisphere or a crop")
 nonbrain("nb_t2_like", np.where(T1_DATA > 0, T1_DATA.max() - T1_DATA, 0).astype(np.float32), r"T2|contrast|brain")
 # Refused after the segmentation (too few coarse sulci for the atlas), so the stage lines come first.
 cases[-1]["progress_ok"] = True

@@ -336,6 +336,35 @@ ContrastReport assess_contrast(const volume::Volume& t1, const Mask& mask, int t
   return c;
 }
 
+double width_to_length(const Mask& mask, double* width_mm, double* length_mm) {
+  // Every 7th inside voxel is plenty for percentiles of a brain (about 200 000 samples).
+  std::vector<double> x, y;
+  const auto& n = mask.geometry.size;
+  std::size_t seen = 0;
+  for (int k = 0; k < n[2]; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        const std::size_t at = static_cast<std::size_t>(i) + static_cast<std::size_t>(n[0]) * (j + static_cast<std::size_t>(n[1]) * k);
+        if (!mask.inside[at] || seen++ % 7 != 0) continue;
+        const Eigen::Vector3d w = mask.geometry.to_world(Eigen::Vector3d(i, j, k));
+        x.push_back(w.x());
+        y.push_back(w.y());
+      }
+  if (x.size() < 2) return 0;
+  const auto spread = [](std::vector<double>& v) {
+    const auto at = [&v](double q) {
+      auto it = v.begin() + static_cast<std::ptrdiff_t>(q * static_cast<double>(v.size() - 1));
+      std::nth_element(v.begin(), it, v.end());
+      return *it;
+    };
+    return at(0.99) - at(0.01);
+  };
+  const double w = spread(x), l = spread(y);
+  if (width_mm != nullptr) *width_mm = w;
+  if (length_mm != nullptr) *length_mm = l;
+  return l > 0 ? w / l : 0;
+}
+
 std::string labelling_problem(const BrainMask& b) {
   if (b.decision == "none") return "negative intensities: not an MR magnitude image (a T1 has none)";
   char buf[320];
@@ -345,6 +374,15 @@ std::string labelling_problem(const BrainMask& b) {
         "the brain found is %.0f ml, outside the adult range %.0f-%.0f ml (decision: %s; %s): not a "
         "whole adult brain (a crop, a child, wrong voxel sizes, or no brain)",
         b.brain_ml, kMinBrainMl, kMaxBrainMl, b.decision.c_str(), b.evidence.reason.c_str());
+    return buf;
+  }
+  double width = 0, length = 0;
+  const double ratio = width_to_length(b.mask, &width, &length);
+  if (ratio < kMinWidthToLength) {
+    std::snprintf(buf, sizeof buf,
+                  "the brain found is %.0f mm wide (left-right) and %.0f mm long (front-back), a ratio of %.2f "
+                  "where whole brains measure 0.7-0.9: one hemisphere or a crop, not both hemispheres",
+                  width, length, ratio);
     return buf;
   }
   return b.contrast.problem;

@@ -287,6 +287,40 @@ TEST(GivenMask, ThatCoversNoVoxelIsRefused) {
   EXPECT_THROW(bo.validate(), InvalidInputError);
 }
 
+// An ellipsoid with a brain's extents (140 x 170 x 120 mm, oblique 1.2 mm voxels) is both
+// hemispheres; its left half is not, and labelling_problem says so.
+TEST(WidthToLength, OneHemisphereIsNarrowerThanAnyWholeBrain) {
+  Mask m;
+  m.geometry.size = {150, 170, 120};
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  m.geometry.voxel_to_ras.topLeftCorner<3, 3>() = 1.2 * r;
+  m.geometry.voxel_to_ras.topRightCorner<3, 1>() = -m.geometry.voxel_to_ras.topLeftCorner<3, 3>() *
+                                                   Eigen::Vector3d(75, 85, 60);
+  m.inside.assign(m.geometry.voxel_count(), 0);
+  Mask half = m;
+  for (int k = 0; k < 120; ++k)
+    for (int j = 0; j < 170; ++j)
+      for (int i = 0; i < 150; ++i) {
+        const Eigen::Vector3d w = m.geometry.to_world(Eigen::Vector3d(i, j, k));
+        const double e = std::pow(w.x() / 70, 2) + std::pow(w.y() / 85, 2) + std::pow(w.z() / 60, 2);
+        const std::size_t at = static_cast<std::size_t>(i) + 150u * (static_cast<std::size_t>(j) + 170u * k);
+        m.inside[at] = e <= 1 ? 1 : 0;
+        half.inside[at] = e <= 1 && w.x() < 0 ? 1 : 0;
+      }
+  double width = 0, length = 0;
+  const double whole = width_to_length(m, &width, &length);
+  EXPECT_NEAR(whole, 140.0 / 170.0, 0.05) << width << " x " << length;
+  EXPECT_GT(whole, kMinWidthToLength);
+  EXPECT_LT(width_to_length(half), kMinWidthToLength);
+  EXPECT_NEAR(width_to_length(half), 0.5 * whole, 0.08);
+  BrainMask b;
+  b.mask = half;
+  b.brain_ml = 1200;
+  EXPECT_NE(labelling_problem(b).find("one hemisphere"), std::string::npos) << labelling_problem(b);
+  b.mask = m;
+  EXPECT_EQ(labelling_problem(b).find("one hemisphere"), std::string::npos) << labelling_problem(b);
+}
+
 TEST(FrontEnd, LeavesASignedFieldAlone) {
   const auto g =
       shapes::oblique_geometry({40, 40, 40}, Eigen::Vector3d(1, 1, 1),

@@ -124,8 +124,19 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
 //! a wrong voxel size or no brain at all falls outside.
 constexpr double kMinBrainMl = 800, kMaxBrainMl = 2500;
 
+//! The brain's left-right width over its front-back length (world axes, 1st to 99th percentile
+//! of the mask's voxels) below which it is not both hemispheres. Whole brains measure 0.73-0.82
+//! (the five OASIS-TRT-20 subjects, Colin27), the phantoms 0.84-0.86; one hemisphere about
+//! half that.
+constexpr double kMinWidthToLength = 0.55;
+
+//! Left-right width over front-back length of the mask (see kMinWidthToLength); the two
+//! extents in mm through `width_mm`, `length_mm` when not null. 0 for an empty mask.
+double width_to_length(const Mask& mask, double* width_mm = nullptr, double* length_mm = nullptr);
+
 //! Why the image cannot be labelled well, in words (empty when it can): not a magnitude
-//! image, a brain volume outside [kMinBrainMl, kMaxBrainMl], or a ContrastReport problem.
+//! image, a brain volume outside [kMinBrainMl, kMaxBrainMl], a brain narrower than
+//! kMinWidthToLength (one hemisphere, a crop), or a ContrastReport problem.
 std::string labelling_problem(const BrainMask& brain);
 
 //! The evidence alone (what `auto` decides on); the foreground it measured through
