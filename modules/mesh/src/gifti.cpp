@@ -357,13 +357,13 @@ GiftiFile read_gifti(const std::filesystem::path& path) {
     a.is_float = type == "NIFTI_TYPE_FLOAT32";
     if (a.is_float) {
       a.floats.resize(n);
-      std::memcpy(a.floats.data(), raw.data(), n * 4);
+      if (n > 0) std::memcpy(a.floats.data(), raw.data(), n * 4);  // an empty vector's data() may be null
     } else if (width == 1 && encoding != "ASCII") {
       a.ints.assign(reinterpret_cast<const unsigned char*>(raw.data()),
                     reinterpret_cast<const unsigned char*>(raw.data()) + raw.size());
     } else {
       a.ints.resize(n);
-      std::memcpy(a.ints.data(), raw.data(), n * 4);
+      if (n > 0) std::memcpy(a.ints.data(), raw.data(), n * 4);
     }
     if (order == "ColumnMajorOrder" && a.columns > 1) {  // to the row-major order GiftiArray holds
       const auto transpose = [&](auto& values) {

@@ -163,6 +163,16 @@ TEST(Gifti, ColumnMajorArraysAreReadInRowMajorOrder) {
   EXPECT_EQ(col.arrays[0].ints, row.arrays[0].ints);
 }
 
+// Found by the GIFTI fuzzer: an array of no values copied from a null pointer (undefined).
+TEST(Gifti, AnArrayOfNoValuesReadsAsEmpty) {
+  for (const char* type : {"NIFTI_TYPE_FLOAT32", "NIFTI_TYPE_INT32"}) {
+    const auto f = read_text(ascii_gifti(type, "Dimensionality=\"1\" Dim0=\"0\"", ""));
+    ASSERT_EQ(f.arrays.size(), 1u);
+    EXPECT_EQ(f.arrays[0].rows, 0);
+    EXPECT_TRUE(f.arrays[0].floats.empty() && f.arrays[0].ints.empty());
+  }
+}
+
 // UINT8 values above 127 were read through a signed char as negative numbers.
 TEST(Gifti, Uint8ValuesAbove127StayPositive) {
   const std::string xml =
