@@ -15,8 +15,9 @@ fi
 BM=$(realpath "$1")
 PY=${2:-/usr/bin/python3}
 HERE=$(cd "$(dirname "$0")" && pwd)
-# An ASan build reserves terabytes of address space: no virtual-memory bound then.
-if [[ -z ${BRAINMATCH_CORPUS_VMEM_MB:-} ]] && ldd "$BM" 2>/dev/null | grep -q libasan; then
+# A sanitizer build (ASan, TSan: GCC's links libasan, clang's is static) reserves terabytes of
+# address space: no virtual-memory bound then.
+if [[ -z ${BRAINMATCH_CORPUS_VMEM_MB:-} ]] && grep -qa -e __asan_init -e __tsan_init "$BM"; then
   export BRAINMATCH_CORPUS_VMEM_MB=0
 fi
 if [[ -n ${BRAINMATCH_CORPUS_KEEP:-} ]]; then
