@@ -266,6 +266,12 @@ Volume read_nifti(const fs::path& path, const ReadOptions& options, VolumeInfo* 
     fail(path, "is a 2-D image (" + std::to_string(dim[1]) + "x" + std::to_string(dim[2]) +
                    "); brainmatch needs a 3-D volume");
   }
+  // dim[4..7] may each be 2^31 - 1: their product is checked in double before it is a count
+  // (found by the NIfTI fuzzer: it overflowed long long).
+  double volumes_d = 1;
+  for (int i = 4; i <= 7; ++i) volumes_d *= static_cast<double>(dim[i]);
+  if (volumes_d > std::numeric_limits<int>::max())
+    fail(path, "dim[4..7] claim " + std::to_string(volumes_d) + " volumes (more than 2^31 - 1); the header is corrupt");
   long long volumes = 1;
   for (int i = 4; i <= 7; ++i) volumes *= dim[i];
   int pick = 0;

@@ -227,6 +227,17 @@ TEST(BadInput, DamagedTransformCodeIsRefused) {
   expect_read_fails(dir / "c.nii", {"sform_code 9", "not a NIfTI transform code"});
 }
 
+// Found by the NIfTI fuzzer: dim[4..7] of 2^31 - 1 each (NIfTI-2) overflowed their product.
+TEST(BadInput, AbsurdVolumeCountIsRefused) {
+  ScratchDir dir;
+  write_nifti(dir / "v.nii", make_volume({4, 4, 4}, one_mm(), index_value));
+  std::string bytes = read_bytes(dir / "v.nii");
+  patch<std::int16_t>(bytes, kDim, 7);
+  for (std::size_t a = 4; a <= 7; ++a) patch<std::int16_t>(bytes, kDim + 2 * a, 32767);
+  write_bytes(dir / "v.nii", bytes);
+  expect_read_fails(dir / "v.nii", {"dim[4..7] claim", "the header is corrupt"});
+}
+
 TEST(BadInput, AbsurdVoxelSpacingFromTheSformIsRefused) {
   ScratchDir dir;
   write_nifti(dir / "s.nii", make_volume({4, 4, 4}, one_mm(), index_value));
