@@ -171,9 +171,13 @@ Mask foreground_mask(const volume::Volume& t1, double background) {
   Bits fg(t1.voxels.size());
   const double lo = *std::min_element(t1.voxels.begin(), t1.voxels.end());
   if (background > lo) {
-    // Noisy background: threshold the smoothed image (the noise is 2.5x weaker there).
+    // Noisy background: threshold the smoothed image (the noise is 2.5x weaker there), and
+    // the raw one too: the smoothing alone lets in a shell a voxel wide of noise and of the
+    // partial-volume rim of a resampled image (measured on Colin27 moved with 1 % noise: 9.2 %
+    // of the brain's volume outside the true mask; both thresholds: see docs/brainmask.md).
     const volume::Volume s = volume::smooth(t1);
-    for (std::size_t q = 0; q < fg.size(); ++q) fg[q] = s.voxels[q] > background;
+    for (std::size_t q = 0; q < fg.size(); ++q)
+      fg[q] = s.voxels[q] > background && t1.voxels[q] > background;
   } else {
     for (std::size_t q = 0; q < fg.size(); ++q) fg[q] = t1.voxels[q] > background;
   }

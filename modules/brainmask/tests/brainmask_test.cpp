@@ -233,6 +233,42 @@ TEST(StrippedPhantom, NoisyBackgroundGivesTheBrainNotTheGrid) {
   EXPECT_GE(kept(r.mask, truth_of(p)), 0.999);  // the whole pial envelope
 }
 
+// A sharp-edged ball of known radius (a stripped brain's cut edge) in a background of Rician
+// noise: the foreground is the ball, without the shell a voxel wide that thresholding the
+// smoothed image alone let in (the smoothing spreads the edge outwards, far above the noise).
+TEST(StrippedBall, NoisyBackgroundAddsNoShellAroundASharpEdge) {
+  volume::Volume t1;
+  t1.geometry.size = {64, 64, 64};
+  t1.voxels.assign(64 * 64 * 64, 0.0f);
+  Mask ball;
+  ball.geometry = t1.geometry;
+  ball.inside.assign(t1.voxels.size(), 0);
+  std::mt19937_64 rng(23);
+  std::normal_distribution<double> n(0.0, 0.03 * 100.0);
+  std::size_t q = 0;
+  for (int k = 0; k < 64; ++k)
+    for (int j = 0; j < 64; ++j)
+      for (int i = 0; i < 64; ++i, ++q) {
+        const bool in = Eigen::Vector3d(i - 31.5, j - 31.5, k - 31.5).norm() < 24.0;
+        ball.inside[q] = in;
+        const double re = (in ? 100.0 : 0.0) + n(rng), im = n(rng);
+        t1.voxels[q] = static_cast<float>(std::sqrt(re * re + im * im));
+      }
+  const double background = estimate_background(t1);
+  EXPECT_GT(background, 0.0);
+  EXPECT_LT(background, 20.0);
+  const Mask fg = foreground_mask(t1, background);
+  long long extra = 0, missed = 0;
+  for (std::size_t p = 0; p < ball.inside.size(); ++p) {
+    extra += fg.inside[p] && !ball.inside[p] ? 1 : 0;
+    missed += ball.inside[p] && !fg.inside[p] ? 1 : 0;
+  }
+  const double truth = static_cast<double>(ball.count());
+  // Measured: 12.2 % of the ball outside it with the smoothed threshold alone; under 1 % with both.
+  EXPECT_LT(static_cast<double>(extra) / truth, 0.01);
+  EXPECT_LT(static_cast<double>(missed) / truth, 0.001);
+}
+
 TEST(GivenMask, AnotherGridGivesTheSameMaskWithinAVoxel) {
   phantom::PhantomOptions o;
   o.seed = 9;
