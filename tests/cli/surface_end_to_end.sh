@@ -62,7 +62,7 @@ for k in range(3):
     outward = np.einsum("ij,ij->i", normal, tri.mean(axis=1) - centre)
     assert (outward > 0).all(), f"{kind} level {k}: {(outward <= 0).sum()} faces point inwards"
     n0 = n0 or len(coords)
-    anc = nib.load(f"{work}/out_{kind}/surf/level-{k}.ancestor.gii").darrays[0].data
+    anc = nib.load(f"{work}/out_{kind}/surf/level-{k}.ancestor.func.gii").darrays[0].data
     assert len(anc) == n0 and anc.min() >= 0 and anc.max() == len(coords) - 1
     print(f"{kind} level {k}: {len(coords)} vertices, max |r - 14| = {worst:.3f} mm")
 area = None

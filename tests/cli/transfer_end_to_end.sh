@@ -2,7 +2,8 @@
 # End to end: `brainmatch atlas build` on a phantom with its planted-sulcus labels, then
 # `brainmatch transfer` onto the same anatomy deformed by up to 8 mm on an anisotropic
 # oblique grid with noise. Checks the outputs (grid and header of dseg.nii.gz equal to the
-# patient's, LUT, stats, GIFTI labels), the Dice of the transferred labels, identical bytes
+# patient's, LUT, stats, GIFTI labels; every GIFTI's structure and intent, with nibabel and
+# Connectome Workbench's wb_command), the Dice of the transferred labels, identical bytes
 # on a rerun, and the bad-input cases: atlas without manifest, atlas of another format
 # version, label map on another grid, a patient that is not a brain, a 2-D patient.
 set -euo pipefail
@@ -38,6 +39,11 @@ tj = json.load(open(f"{w}/out/transfer.json"))
 assert tj["levels"][-1]["matched"] >= 15, tj["levels"]
 print(f"transfer: Dice mean {np.mean(dice):.3f} min {np.min(dice):.3f}; coarse matched {tj['levels'][-1]['matched']}")
 PYEOF
+# Every GIFTI of the transfer and of the atlas: structure, intents, label colours, curvature
+# display ranges, and Connectome Workbench opens them (issue 13).
+WB=$(command -v wb_command || true)
+[ -n "$WB" ] || { echo "wb_command missing: run scripts/setup (Debian connectome-workbench)" >&2; exit 1; }
+"$PY" "$(dirname "$0")/check_gifti.py" "$WB" "$work/out" "$work/atlas"
 # Same inputs, same bytes, with one thread and with two.
 "$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas" -o "$work/out1" --no-pictures --threads 1 2>/dev/null
 "$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas" -o "$work/out2" --no-pictures --threads 2 2>/dev/null

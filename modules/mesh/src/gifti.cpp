@@ -10,6 +10,7 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
@@ -380,7 +381,25 @@ GiftiFile read_gifti(const std::filesystem::path& path) {
   return file;
 }
 
-GiftiFile surface_to_gifti(const TriangleMesh& mesh, const std::string& anatomical_structure) {
+void set_structure(GiftiFile& file, const GiftiStructure& structure) {
+  if (structure.primary.empty()) throw std::invalid_argument("set_structure: no primary structure");
+  auto tag = [&](std::map<std::string, std::string>& md) {
+    md["AnatomicalStructurePrimary"] = structure.primary;
+    if (structure.secondary.empty()) {
+      md.erase("AnatomicalStructureSecondary");
+    } else {
+      md["AnatomicalStructureSecondary"] = structure.secondary;
+    }
+  };
+  tag(file.metadata);
+  for (auto& a : file.arrays) {
+    if (a.intent != "NIFTI_INTENT_POINTSET") continue;
+    tag(a.metadata);
+    a.metadata["GeometricType"] = "Anatomical";
+  }
+}
+
+GiftiFile surface_to_gifti(const TriangleMesh& mesh, const GiftiStructure& structure) {
   GiftiFile file;
   GiftiArray points;
   points.intent = "NIFTI_INTENT_POINTSET";
@@ -390,8 +409,6 @@ GiftiFile surface_to_gifti(const TriangleMesh& mesh, const std::string& anatomic
   for (const auto& v : mesh.vertices) {
     for (int i = 0; i < 3; ++i) points.floats.push_back(static_cast<float>(v[i]));
   }
-  points.metadata["AnatomicalStructurePrimary"] = anatomical_structure;
-  points.metadata["GeometricType"] = "Anatomical";
   GiftiArray tris;
   tris.intent = "NIFTI_INTENT_TRIANGLE";
   tris.is_float = false;
@@ -401,6 +418,7 @@ GiftiFile surface_to_gifti(const TriangleMesh& mesh, const std::string& anatomic
   for (const auto& f : mesh.faces) tris.ints.insert(tris.ints.end(), f.begin(), f.end());
   tris.metadata["TopologicalType"] = "Closed";
   file.arrays = {std::move(points), std::move(tris)};
+  set_structure(file, structure);
   return file;
 }
 

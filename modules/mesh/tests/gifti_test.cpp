@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,33 @@ GiftiFile label_file(const std::string& name) {
 }
 
 }  // namespace
+
+// Workbench reads a surface's structure from its POINTSET array and a label or metric file's
+// from the file: set_structure writes both, and a later call replaces the earlier one.
+TEST(Gifti, StructureIsRecordedOnTheFileAndThePointSet) {
+  TriangleMesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  m.faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  const fs::path p = brainmatch::testing::scratch_path("gifti_structure.surf.gii");
+  write_gifti(p, surface_to_gifti(m, {"CortexLeft", "GrayWhite"}));
+  const GiftiFile back = read_gifti(p);
+  EXPECT_EQ(back.metadata.at("AnatomicalStructurePrimary"), "CortexLeft");
+  EXPECT_EQ(back.metadata.at("AnatomicalStructureSecondary"), "GrayWhite");
+  ASSERT_EQ(back.arrays.size(), 2u);
+  EXPECT_EQ(back.arrays[0].metadata.at("AnatomicalStructurePrimary"), "CortexLeft");
+  EXPECT_EQ(back.arrays[0].metadata.at("AnatomicalStructureSecondary"), "GrayWhite");
+  EXPECT_EQ(back.arrays[0].metadata.at("GeometricType"), "Anatomical");
+  EXPECT_EQ(back.arrays[1].metadata.count("AnatomicalStructurePrimary"), 0u);  // the triangles
+  fs::remove(p);
+
+  GiftiFile labels = label_file("x");
+  set_structure(labels, {"CortexRight", "Pial"});
+  set_structure(labels, {"Cortex", ""});
+  EXPECT_EQ(labels.metadata.at("AnatomicalStructurePrimary"), "Cortex");
+  EXPECT_EQ(labels.metadata.count("AnatomicalStructureSecondary"), 0u);
+  EXPECT_EQ(labels.arrays[0].metadata.count("AnatomicalStructurePrimary"), 0u);  // not a point set
+  EXPECT_THROW(set_structure(labels, {"", ""}), std::invalid_argument);
+}
 
 TEST(Gifti, LabelTableAndIntArrayRoundTrip) {
   const GiftiFile f = label_file("sulcus <7> & co");

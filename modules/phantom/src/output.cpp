@@ -87,7 +87,7 @@ void write_phantom(const std::filesystem::path& dir, const Phantom& phantom, con
   volume::write_nifti(dir / "t1.nii.gz", ph.t1, volume::NiftiType::kFloat32);
   volume::write_nifti(dir / "labels.nii.gz", ph.labels, volume::NiftiType::kInt16);
   volume::write_nifti(dir / "brainmask.nii.gz", ph.brain_mask, volume::NiftiType::kUint8);
-  mesh::GiftiFile surf = mesh::surface_to_gifti(ph.white_surface);
+  mesh::GiftiFile surf = mesh::surface_to_gifti(ph.white_surface, {"Cortex", "GrayWhite"});
   surf.metadata["description"] =
       "brainmatch phantom: noise-free white surface (marching cubes at (white+grey)/2)";
   mesh::write_gifti(dir / "white.surf.gii", surf);

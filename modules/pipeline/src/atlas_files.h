@@ -19,7 +19,7 @@ std::string read_text(const std::filesystem::path& p, const std::string& what);
 
 //! A per-vertex label GIFTI with the LUT as its label table (index 0 "unknown").
 mesh::GiftiFile label_gifti(const std::vector<int>& labels, const std::vector<LutEntry>& lut,
-                            const std::string& name);
+                            const std::string& name, const mesh::GiftiStructure& structure);
 
 //! int16 when every label fits, else int32.
 volume::NiftiType label_type(const volume::Volume& v);

@@ -142,7 +142,7 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
   volume::write_nifti(out / "labels.nii.gz", labels, label_type(labels));
   write_file_atomically(out / "lut.tsv", lut_to_tsv(lut));
   mesh::write_gifti(out / "label" / "level-0.atlas.label.gii",
-                    label_gifti(vertex_labels, lut, "atlas label (sampled across the ribbon)"));
+                    label_gifti(vertex_labels, lut, "atlas label (sampled across the ribbon)", seg.surface.structure));
   int unknown = 0;
   for (float v : labels.voxels) unknown += v != 0 && !known.count(static_cast<int>(std::lround(v))) ? 1 : 0;
   json manifest = {

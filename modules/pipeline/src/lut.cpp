@@ -40,7 +40,7 @@ std::string read_text(const fs::path& p, const std::string& what) {
 }
 
 mesh::GiftiFile label_gifti(const std::vector<int>& labels, const std::vector<LutEntry>& lut,
-                            const std::string& name) {
+                            const std::string& name, const mesh::GiftiStructure& structure) {
   mesh::GiftiFile f;
   f.metadata["generated_by"] = "brainmatch " + version();
   f.labels.push_back({0, "unknown", {0, 0, 0, 0}});
@@ -49,6 +49,7 @@ mesh::GiftiFile label_gifti(const std::vector<int>& labels, const std::vector<Lu
     f.labels.push_back({e.index, e.name, {e.rgb.r / 255.0f, e.rgb.g / 255.0f, e.rgb.b / 255.0f, 1.0f}});
   }
   f.arrays.push_back(int_array(labels, "NIFTI_INTENT_LABEL", name));
+  mesh::set_structure(f, structure);
   return f;
 }
 

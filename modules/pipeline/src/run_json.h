@@ -10,19 +10,21 @@
 
 namespace brainmatch::pipeline {
 
-//! surf/level-K.surf.gii and surf/level-K.ancestor.gii.
+//! surf/level-K.surf.gii and surf/level-K.ancestor.func.gii.
 void write_surface_levels(const std::filesystem::path& dir, const SurfaceResult& result);
-//! The GIFTI of surf/level-K.surf.gii and of surf/level-K.ancestor.gii, and their paths.
+//! The GIFTI of surf/level-K.surf.gii and of surf/level-K.ancestor.func.gii, and their paths.
 mesh::GiftiFile surface_level_gifti(const SurfaceResult& result, std::size_t k);
 mesh::GiftiFile surface_level_gifti(const mesh::TriangleMesh& mesh, double fraction, std::size_t k,
-                                    const std::filesystem::path& input);
+                                    const std::filesystem::path& input,
+                                    const mesh::GiftiStructure& structure);
 mesh::GiftiFile ancestor_map_gifti(const SurfaceResult& result, std::size_t k);
-mesh::GiftiFile ancestor_map_gifti(const hierarchy::HierarchyLevel& level, std::size_t k);
+mesh::GiftiFile ancestor_map_gifti(const hierarchy::HierarchyLevel& level, std::size_t k,
+                                   const mesh::GiftiStructure& structure);
 std::filesystem::path surface_level_path(const std::filesystem::path& dir, std::size_t k);
 std::filesystem::path ancestor_map_path(const std::filesystem::path& dir, std::size_t k);
 //! surf/level-K.surf.gii of level k.
 void write_surface_level(const std::filesystem::path& dir, const SurfaceResult& result, std::size_t k);
-//! surf/level-K.ancestor.gii of level k.
+//! surf/level-K.ancestor.func.gii of level k.
 void write_ancestor_map(const std::filesystem::path& dir, const SurfaceResult& result, std::size_t k);
 //! The run.json content of the surface job.
 nlohmann::json surface_run_json(const SurfaceResult& result, const SurfaceOptions& options,

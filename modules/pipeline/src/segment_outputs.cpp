@@ -27,7 +27,8 @@ std::array<float, 4> rgba(std::uint8_t r, std::uint8_t g, std::uint8_t b, float 
 }
 
 void write_region_labels(const fs::path& path, const std::vector<int>& region, int count,
-                         const std::string& prefix, const std::string& name) {
+                         const std::string& prefix, const std::string& name,
+                         const mesh::GiftiStructure& structure) {
   mesh::GiftiFile f;
   f.metadata["generated_by"] = "brainmatch " + version();
   f.labels.push_back({0, "none", {0.8f, 0.8f, 0.8f, 0.0f}});
@@ -36,6 +37,7 @@ void write_region_labels(const fs::path& path, const std::vector<int>& region, i
     f.labels.push_back({i, prefix + "-" + std::to_string(i), rgba(c.r, c.g, c.b)});
   }
   f.arrays.push_back(int_array(region, "NIFTI_INTENT_LABEL", name));
+  mesh::set_structure(f, structure);
   mesh::write_gifti(path, f);
 }
 
@@ -136,12 +138,13 @@ void write_gifti_file(const fs::path& path, const EncodedFiles* encoded, Make ma
 }
 
 // The sulcus and gyrus label files of level k.
-void write_region_files(const fs::path& dir, std::size_t k, const segmentation::LevelSegmentation& seg) {
+void write_region_files(const fs::path& dir, std::size_t k, const segmentation::LevelSegmentation& seg,
+                        const mesh::GiftiStructure& structure) {
   const std::string K = std::to_string(k);
   write_region_labels(dir / "label" / ("level-" + K + ".sulci.label.gii"), seg.sulcus,
-                      static_cast<int>(seg.nodes.size()), "sulcus", "sulcus id");
+                      static_cast<int>(seg.nodes.size()), "sulcus", "sulcus id", structure);
   write_region_labels(dir / "label" / ("level-" + K + ".gyri.label.gii"), seg.gyrus,
-                      static_cast<int>(seg.gyrus_parent.size()) - 1, "gyrus", "gyrus id");
+                      static_cast<int>(seg.gyrus_parent.size()) - 1, "gyrus", "gyrus id", structure);
 }
 
 void write_graph_files(const fs::path& dir, std::size_t k, const segmentation::LevelSegmentation& seg) {
@@ -186,7 +189,7 @@ fs::path shape_path(const fs::path& dir, std::size_t k) {
 }
 
 // Classes with the Table 1 names and colours.
-mesh::GiftiFile classes_gifti(const curvature::Curvature& curvature) {
+mesh::GiftiFile classes_gifti(const curvature::Curvature& curvature, const mesh::GiftiStructure& structure) {
   mesh::GiftiFile classes;
   classes.metadata["generated_by"] = "brainmatch " + version();
   classes.labels.push_back({0, "unknown", {0, 0, 0, 0}});
@@ -199,10 +202,11 @@ mesh::GiftiFile classes_gifti(const curvature::Curvature& curvature) {
   class_ids.reserve(curvature.classes.size());
   for (auto c : curvature.classes) class_ids.push_back(static_cast<int>(c));
   classes.arrays.push_back(int_array(class_ids, "NIFTI_INTENT_LABEL", "curvature class (Table 1)"));
+  mesh::set_structure(classes, structure);
   return classes;
 }
 
-mesh::GiftiFile shape_gifti(const curvature::Curvature& curvature) {
+mesh::GiftiFile shape_gifti(const curvature::Curvature& curvature, const mesh::GiftiStructure& structure) {
   mesh::GiftiFile shape;
   shape.metadata["generated_by"] = "brainmatch " + version();
   shape.arrays.push_back(float_array(curvature.mean, "mean curvature (1/mm), Meyer et al."));
@@ -211,7 +215,22 @@ mesh::GiftiFile shape_gifti(const curvature::Curvature& curvature) {
   shape.arrays.push_back(float_array(curvature.angle_deficit, "angle deficit (rad, section 6.2)"));
   // Curvature values are noise-like: deflate saved 5-7 % of them (measured on Colin27) for
   // about a third of a second of the whole job, so they are stored uncompressed.
-  for (auto& a : shape.arrays) a.compress = false;
+  for (auto& a : shape.arrays) {
+    a.compress = false;
+    add_display_range(a);
+  }
+  // Signs (curvature::Curvature): the normals point out of the brain, and a sphere of radius
+  // r gets mean curvature +1/r and Gaussian curvature +1/r^2.
+  shape.arrays[0].metadata["SignConvention"] =
+      "positive where the surface is convex seen from outside (gyral crowns; a sphere of radius r: "
+      "+1/r), negative where it is concave (sulcal fundi)";
+  shape.arrays[1].metadata["SignConvention"] =
+      "positive at elliptic vertices (bowl or dome), negative at hyperbolic (saddle) ones";
+  shape.arrays[2].metadata["SignConvention"] =
+      "the mean-curvature normal Kdir against the outward normal n: negative where convex";
+  shape.arrays[3].metadata["SignConvention"] =
+      "2 pi minus the angles around the vertex: positive at elliptic vertices, negative at hyperbolic ones";
+  mesh::set_structure(shape, structure);
   return shape;
 }
 
@@ -246,11 +265,13 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
     jobs.emplace_back([&, k] {
       write_gifti_file(surface_level_path(dir, k), encoded, [&] { return surface_level_gifti(surface, k); });
     });
-    jobs.emplace_back(
-        [&, k] { write_gifti_file(shape_path(dir, k), encoded, [&] { return shape_gifti(c); }); });
-    jobs.emplace_back(
-        [&, k] { write_gifti_file(classes_path(dir, k), encoded, [&] { return classes_gifti(c); }); });
-    jobs.emplace_back([&, k] { write_region_files(dir, k, levels[k]); });
+    jobs.emplace_back([&, k] {
+      write_gifti_file(shape_path(dir, k), encoded, [&] { return shape_gifti(c, surface.structure); });
+    });
+    jobs.emplace_back([&, k] {
+      write_gifti_file(classes_path(dir, k), encoded, [&] { return classes_gifti(c, surface.structure); });
+    });
+    jobs.emplace_back([&, k] { write_region_files(dir, k, levels[k], surface.structure); });
     jobs.emplace_back([&, k] {
       write_gifti_file(ancestor_map_path(dir, k), encoded, [&] { return ancestor_map_gifti(surface, k); });
     });

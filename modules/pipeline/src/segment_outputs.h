@@ -45,9 +45,10 @@ RgbImage framed_views(const RgbImage& views, const std::string& title, const std
                       const std::vector<render::LegendEntry>& legend = {});
 
 // Classes with the Table 1 names and colours.
-mesh::GiftiFile classes_gifti(const curvature::Curvature& curvature);
-//! Mean and Gaussian curvature, Kdir . n and the angle deficit, uncompressed.
-mesh::GiftiFile shape_gifti(const curvature::Curvature& curvature);
+mesh::GiftiFile classes_gifti(const curvature::Curvature& curvature, const mesh::GiftiStructure& structure);
+//! Mean and Gaussian curvature, Kdir . n and the angle deficit, uncompressed, each with its
+//! sign convention and a robust display range (add_display_range) in its metadata.
+mesh::GiftiFile shape_gifti(const curvature::Curvature& curvature, const mesh::GiftiStructure& structure);
 
 // Already encoded output files (path -> bytes), written as they are.
 using EncodedFiles = std::map<std::filesystem::path, std::string>;

@@ -85,6 +85,7 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
   curvature_done.reserve(levels);
   for (auto& p : ready) curvature_done.push_back(p.get_future().share());
   const bool pictures = options.pictures;
+  const mesh::GiftiStructure structure = gifti_structure(options.surface.isovalue.surface);
   const std::string subject = options.surface.subject.empty() ? subject_label(image) : options.surface.subject;
   JobQueue background(1);
   const auto on_level = [&](std::size_t k, const hierarchy::HierarchyLevel& built) {
@@ -104,10 +105,10 @@ SegmentResult run_and_write_segment(const fs::path& image, const fs::path& dir,
       // Its curvature may still be computed on the main thread (JobQueue::help_until).
       curvature_done[k].get();
       store(surface_level_path(dir, k),
-            mesh::encode_gifti(surface_level_gifti(level->mesh, level->fraction, k, image)));
-      store(ancestor_map_path(dir, k), mesh::encode_gifti(ancestor_map_gifti(*level, k)));
-      store(classes_path(dir, k), mesh::encode_gifti(classes_gifti(*c)));
-      store(shape_path(dir, k), mesh::encode_gifti(shape_gifti(*c)));
+            mesh::encode_gifti(surface_level_gifti(level->mesh, level->fraction, k, image, structure)));
+      store(ancestor_map_path(dir, k), mesh::encode_gifti(ancestor_map_gifti(*level, k, structure)));
+      store(classes_path(dir, k), mesh::encode_gifti(classes_gifti(*c, structure)));
+      store(shape_path(dir, k), mesh::encode_gifti(shape_gifti(*c, structure)));
       if (pictures) {
         rasters[k] = rasterise_level(level);
         store(picture_path(dir, k, "classes"), encode_classes_picture(*rasters[k], *c, k, subject));

@@ -134,6 +134,7 @@ SurfaceResult run_surface(
   SurfaceResult r;
   r.input = image;
   r.subject = options.subject.empty() ? subject_label(image) : options.subject;
+  r.structure = gifti_structure(options.isovalue.surface);
 
   timer.hold();
   timer.begin("read", false);
@@ -243,9 +244,16 @@ SurfaceResult run_surface(
   return r;
 }
 
+mesh::GiftiStructure gifti_structure(volume::SurfaceKind surface) {
+  mesh::GiftiStructure s;
+  s.primary = "Cortex";
+  s.secondary = surface == volume::SurfaceKind::kWhite ? "GrayWhite" : "Pial";
+  return s;
+}
+
 mesh::GiftiFile surface_level_gifti(const mesh::TriangleMesh& mesh, double fraction, std::size_t k,
-                                    const fs::path& input) {
-  mesh::GiftiFile g = mesh::surface_to_gifti(mesh);
+                                    const fs::path& input, const mesh::GiftiStructure& structure) {
+  mesh::GiftiFile g = mesh::surface_to_gifti(mesh, structure);
   g.metadata["generated_by"] = "brainmatch " + version();
   g.metadata["source_image"] = fs::absolute(input).string();
   g.metadata["level"] = std::to_string(k);
@@ -255,14 +263,15 @@ mesh::GiftiFile surface_level_gifti(const mesh::TriangleMesh& mesh, double fract
 
 mesh::GiftiFile surface_level_gifti(const SurfaceResult& r, std::size_t k) {
   const auto& level = r.hierarchy.levels[k];
-  return surface_level_gifti(level.mesh, level.fraction, k, r.input);
+  return surface_level_gifti(level.mesh, level.fraction, k, r.input, r.structure);
 }
 
 mesh::GiftiFile ancestor_map_gifti(const SurfaceResult& r, std::size_t k) {
-  return ancestor_map_gifti(r.hierarchy.levels[k], k);
+  return ancestor_map_gifti(r.hierarchy.levels[k], k, r.structure);
 }
 
-mesh::GiftiFile ancestor_map_gifti(const hierarchy::HierarchyLevel& level, std::size_t k) {
+mesh::GiftiFile ancestor_map_gifti(const hierarchy::HierarchyLevel& level, std::size_t k,
+                                   const mesh::GiftiStructure& structure) {
   // Ancestry map: for each level-0 vertex, its representative at this level.
   mesh::GiftiFile a;
   mesh::GiftiArray arr;
@@ -273,6 +282,7 @@ mesh::GiftiFile ancestor_map_gifti(const hierarchy::HierarchyLevel& level, std::
   arr.metadata["Name"] = "representative vertex at level " + std::to_string(k) + " of each level-0 vertex";
   a.arrays.push_back(std::move(arr));
   a.metadata["generated_by"] = "brainmatch " + version();
+  mesh::set_structure(a, structure);
   return a;
 }
 
@@ -281,7 +291,7 @@ fs::path surface_level_path(const fs::path& dir, std::size_t k) {
 }
 
 fs::path ancestor_map_path(const fs::path& dir, std::size_t k) {
-  return dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii");
+  return dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.func.gii");
 }
 
 void write_surface_level(const fs::path& dir, const SurfaceResult& r, std::size_t k) {
@@ -394,7 +404,7 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                       {"vertices", l.mesh.vertex_count()},
                       {"faces", l.mesh.face_count()},
                       {"surface", "surf/level-" + std::to_string(k) + ".surf.gii"},
-                      {"ancestor_map", "surf/level-" + std::to_string(k) + ".ancestor.gii"}});
+                      {"ancestor_map", "surf/level-" + std::to_string(k) + ".ancestor.func.gii"}});
   }
   j["levels"] = levels;
   json stages = json::object();
@@ -426,6 +436,7 @@ void write_brain_mask_job(const fs::path& dir, const BrainMaskJob& job, const Su
   r.brain = job.brain;
   r.brain_picture_png = job.brain_picture_png;
   r.subject = o.subject.empty() ? subject_label(job.input) : o.subject;
+  r.structure = gifti_structure(o.isovalue.surface);
   r.peak_rss_bytes = peak_rss_bytes();
   json j = surface_run_json(r, o, command_line);
   for (const char* key : {"isovalue", "counts", "levels"}) j.erase(key);

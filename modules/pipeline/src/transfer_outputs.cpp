@@ -157,12 +157,13 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   write_file_atomically(dir / "labels" / "dseg.tsv", lut_to_tsv(atlas.lut));
   volume::write_nifti(dir / "labels" / "confidence.nii.gz", r.confidence, volume::NiftiType::kFloat32);
   mesh::write_gifti(dir / "label" / "level-0.atlas.label.gii",
-                    label_gifti(r.vertex_labels, atlas.lut, "atlas label (transferred)"));
+                    label_gifti(r.vertex_labels, atlas.lut, "atlas label (transferred)", r.patient.surface.structure));
   mesh::GiftiFile confidence_file;
   confidence_file.metadata["generated_by"] = "brainmatch " + version();
   confidence_file.arrays.push_back(float_array(
       std::vector<double>(r.vertex_confidence.begin(), r.vertex_confidence.end()),
       "label confidence: the share of the (fused) vote that went to the vertex's label"));
+  mesh::set_structure(confidence_file, r.patient.surface.structure);
   mesh::write_gifti(dir / "label" / "level-0.confidence.shape.gii", confidence_file);
   if (r.atlases.size() == 1) {
     write_matches(dir / "match", r.atlases[0]);

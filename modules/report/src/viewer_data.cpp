@@ -115,7 +115,7 @@ ViewerData viewer_data(const fs::path& dir, const std::vector<LutRow>& lut, std:
       for (std::size_t i = 0; i < n; ++i)
         rgba[4 * i] = rgba[4 * i + 1] = rgba[4 * i + 2] = kUnlabelledColour.r;
       const fs::path atlas_labels = dir / "label" / "level-0.atlas.label.gii";
-      const fs::path ancestors = dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.gii");
+      const fs::path ancestors = dir / "surf" / ("level-" + std::to_string(k) + ".ancestor.func.gii");
       const fs::path sulci = dir / "label" / ("level-" + std::to_string(k) + ".sulci.label.gii");
       std::map<int, Rgb> colour;
       if (fs::exists(atlas_labels) && fs::exists(ancestors)) {

@@ -51,8 +51,21 @@ void write_gifti(const std::filesystem::path& path, const GiftiFile& file);
 //! Throws IoError or InvalidInputError naming the file.
 GiftiFile read_gifti(const std::filesystem::path& path);
 
-//! A surface file: POINTSET (float32 RAS mm) plus TRIANGLE (int32) arrays.
-GiftiFile surface_to_gifti(const TriangleMesh& mesh, const std::string& anatomical_structure = "Cortex");
+//! The anatomy a GIFTI file describes, in the names Connectome Workbench and the GIFTI
+//! standard's metadata use (AnatomicalStructurePrimary / AnatomicalStructureSecondary).
+struct GiftiStructure {
+  std::string primary = "Cortex";  //!< Cortex, CortexLeft or CortexRight
+  std::string secondary;           //!< GrayWhite, Pial or MidThickness; empty: not stated
+};
+
+//! Records `structure` in the file's metadata (where Workbench reads it for label and metric
+//! files) and in the metadata of each POINTSET array (where it reads it for surfaces), with
+//! GeometricType Anatomical on the POINTSET.
+void set_structure(GiftiFile& file, const GiftiStructure& structure);
+
+//! A surface file: POINTSET (float32 RAS mm) plus TRIANGLE (int32) arrays, with `structure`
+//! recorded (see set_structure).
+GiftiFile surface_to_gifti(const TriangleMesh& mesh, const GiftiStructure& structure = {});
 
 //! The first POINTSET and TRIANGLE arrays of a GIFTI file as a mesh.
 TriangleMesh gifti_to_surface(const GiftiFile& file, const std::filesystem::path& source = {});

@@ -9,6 +9,7 @@
 
 #include "brainmatch/brainmask/brainmask.h"
 #include "brainmatch/hierarchy/hierarchy.h"
+#include "brainmatch/mesh/gifti.h"
 #include "brainmatch/mesh/triangle_mesh.h"
 #include "brainmatch/volume/io.h"
 #include "brainmatch/volume/isovalue.h"
@@ -58,6 +59,7 @@ struct SurfaceResult {
   std::string isovalue_picture_png;   //!< qc/isovalue.png, encoded: the Fig. 4 check at the isovalue
   std::string viewer_t1_js;           //!< qc/report-t1.js: the report viewer's copy of the input
   std::string subject;                //!< SurfaceOptions::subject or subject_label(input)
+  mesh::GiftiStructure structure;     //!< what every GIFTI of the subject records (gifti_structure)
   std::vector<std::string> warnings;  //!< for run.json (an unfit image let through by --force)
   volume::IsovalueChoice isovalue;
   int marching_cubes_vertices = 0;
@@ -70,6 +72,10 @@ struct SurfaceResult {
   std::vector<std::pair<std::string, double>> stage_seconds;
   long long peak_rss_bytes = 0;
 };
+
+//! The anatomy every GIFTI file of a run records: Cortex (one surface spans both hemispheres),
+//! GrayWhite for the white surface, Pial for the pial one.
+mesh::GiftiStructure gifti_structure(volume::SurfaceKind surface);
 
 //! Reads and checks the image (InvalidInputError before anything else happens), then runs the
 //! stages. The smoothed volume is returned through `smoothed` and the image as read through
