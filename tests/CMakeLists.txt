@@ -38,6 +38,10 @@ set_tests_properties(cli.fusion_end_to_end PROPERTIES COST 800)
 add_test(NAME cli.output_unit
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/output_unit.sh $<TARGET_FILE:brainmatch>
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+add_test(NAME cli.bids_app
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/bids_app.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+set_tests_properties(cli.bids_app PROPERTIES COST 400)
 add_test(NAME cli.cohort_end_to_end
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/cohort_end_to_end.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
           ${CMAKE_CURRENT_SOURCE_DIR}/support/slurm-localhost

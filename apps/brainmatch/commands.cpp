@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <sstream>
 
 #include "brainmatch/core/error.h"
@@ -98,13 +99,55 @@ std::string parse_error_line(const CLI::App& app, const CLI::ParseError& e, cons
   return where + what + help;
 }
 
+// The BIDS-App form, `brainmatch BIDS_DIR OUTPUT_DIR participant|group [options]` (BIDS Apps,
+// Gorgolewski et al. 2017), as the cohort command it stands for: `participant` is
+// `cohort BIDS_DIR -o OUTPUT_DIR [options]`, `group` is `cohort --collect OUTPUT_DIR` (the
+// group tables of the subjects done). The spec's underscore spellings are accepted. Returns
+// the arguments unchanged when they are not that form; throws InvalidInputError for an
+// analysis level or option brainmatch does not have.
+std::vector<std::string> from_bids_app_form(const CLI::App& app, const std::vector<std::string>& args) {
+  if (args.size() < 3 || args[0].empty() || args[0][0] == '-') return args;
+  for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; }))
+    if (sub->get_name() == args[0]) return args;
+  const std::string& level = args[2];
+  if (level != "participant" && level != "group") {
+    if (std::filesystem::is_directory(args[0]))
+      throw InvalidInputError("'" + level + "': the analysis level must be participant or group " +
+                              "(brainmatch BIDS_DIR OUTPUT_DIR participant|group)");
+    return args;
+  }
+  if (!std::filesystem::is_directory(args[0]))
+    throw InvalidInputError(args[0] + ": not a folder; give the BIDS dataset's folder as BIDS_DIR");
+  std::vector<std::string> out;
+  if (level == "group") {
+    out = {"cohort", args[0], "--collect", args[1]};
+  } else {
+    out = {"cohort", args[0], "-o", args[1]};
+  }
+  for (std::size_t i = 3; i < args.size(); ++i) {
+    std::string a = args[i];
+    std::string name = a.substr(0, a.find('='));
+    if (name == "--session_label" || name == "--session-label" || name == "--bids-filter-file" ||
+        name == "--bids_filter_file")
+      throw InvalidInputError(name + " is not supported yet; choose subjects with --participant_label, " +
+                              "or list each subject's T1w in a TSV (subject_id, path) for brainmatch cohort");
+    if (name == "--participant_label") a = "--participant-label" + a.substr(name.size());
+    name = a.substr(0, a.find('='));
+    if (level == "group" && name != "--jobs" && name != "--participant-label" && name != "-h" && name != "--help")
+      throw InvalidInputError("group: " + name + " is not an option of the group level (--participant_label " +
+                              "and --jobs are); give it at the participant level");
+    out.push_back(a);
+  }
+  return out;
+}
+
 }  // namespace
 
-int run(const std::vector<std::string>& args) {
+int run(const std::vector<std::string>& given) {
   CLI::App app{"brainmatch: maps a brain atlas onto a patient's brain through the folds of the cortex"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "brainmatch " + version());
-  const std::string command_line = joined(args);
+  const std::string command_line = joined(given);
   const std::vector<Command> commands = {add_surface(app, command_line),
                                          add_segment(app, command_line),
                                          add_phantom(app),
@@ -117,6 +160,13 @@ int run(const std::vector<std::string>& args) {
                                          add_cohort_task(app),
                                          add_report(app)};
 
+  std::vector<std::string> args;
+  try {
+    args = from_bids_app_form(app, given);
+  } catch (const InvalidInputError& e) {
+    std::fprintf(stderr, "brainmatch: error: %s\n", e.what());
+    return 2;
+  }
   std::vector<std::string> reversed(args.rbegin(), args.rend());
   try {
     try {

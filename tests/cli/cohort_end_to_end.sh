@@ -85,7 +85,10 @@ for s in ["01", "02", "03", "04"]:
     assert d.shape == t.shape and np.allclose(d.affine, t.affine, atol=1e-4)
 desc = json.load(open(f"{out}/dataset_description.json"))
 assert desc["DatasetType"] == "derivative" and desc["GeneratedBy"][0]["Name"] == "brainmatch"
-assert desc["GeneratedBy"][0]["Options"]["pictures"] is False
+assert set(desc["GeneratedBy"][0]) == {"Name", "Version", "Description"}, desc["GeneratedBy"]
+assert json.load(open(f"{out}/code/cohort.json"))["options"]["pictures"] is False
+methods = open(f"{out}/logs/CITATION.md").read()
+assert "onto 5 T1-weighted images" in methods and "Vivodtzev" in methods and "N4" in methods, methods[:400]
 stats = list(csv.DictReader(open(f"{out}/group/label_stats.tsv"), delimiter="\t"))
 assert [r["subject"] for r in stats] == [f"sub-0{i}" for i in range(1, 6)]
 assert "sulcus_1_volume_mm3" in stats[0] and len(stats[0]) == 1 + 2 * 12, list(stats[0])

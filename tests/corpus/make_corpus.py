@@ -16,7 +16,9 @@ Each case is a dict:
   out             the -o folder: must not exist after a refusal (nor its temporaries)
   expect          (rc 0) paths that must exist afterwards
   quick           seconds within which a refusal "before any work" must come
-  signal, after   (kind kill) send this signal this many seconds after the start
+  signal, after   (kind kill) send this signal at this fraction of the run's own duration, measured
+                  by an unkilled run of the same command just before (a fixed delay let the
+                  fast phantom runs finish first on a fast or idle machine)
   then            (kind kill) a follow-up case run afterwards (e.g. the next run cleans up)
   skip            a reason the case cannot be run here (it then counts as skipped)
 """
@@ -639,10 +641,10 @@ def kill_case(name, sig, after, argv_fn, **extra):
 
 
 kill_case("kill_term_segment_early", 15, 0.3, lambda o: ["segment", T1, "-o", o, "--no-pictures"])
-kill_case("kill_term_segment_late", 15, 1.0, lambda o: ["segment", T1, "-o", o])
-kill_case("kill_int_transfer", 2, 1.5, lambda o: ["transfer", T1, "--atlas", ATLAS, "-o", o, "--no-pictures"])
+kill_case("kill_term_segment_late", 15, 0.7, lambda o: ["segment", T1, "-o", o])
+kill_case("kill_int_transfer", 2, 0.6, lambda o: ["transfer", T1, "--atlas", ATLAS, "-o", o, "--no-pictures"])
 kill_case("kill_term_phantom", 15, 0.4, lambda o: ["phantom", "-o", o, "--seed", 2, "--voxel-mm", 0.8])
-kill_case("kill_kill_segment_then_rerun", 9, 1.0, lambda o: ["segment", T1, "-o", o, "--no-pictures"],
+kill_case("kill_kill_segment_then_rerun", 9, 0.5, lambda o: ["segment", T1, "-o", o, "--no-pictures"],
           then={"argv": ["phantom", "-o", outdir("kill_kill_segment_then_rerun"), "--seed", 3, "--sulci", 6,
                          "--voxel-mm", 2],
                 "rc": 0})

@@ -110,10 +110,22 @@ def run_case(c):
     t0 = time.monotonic()
     p = start(c["argv"], tmp)
     if c.get("signal"):
+        # `after` is a fraction of the same command's duration, timed on an unkilled run.
+        rc, err, hung = finish(p, TIMEOUT)
+        whole = time.monotonic() - t0
+        if hung or rc != 0:
+            return "the unkilled run to time it exited %s" % rc, err, whole
+        shutil.rmtree(c["out"], ignore_errors=True)
+        shutil.rmtree(tmp, ignore_errors=True)
+        os.makedirs(tmp)
+        after = c["after"] * whole
+        t0 = time.monotonic()
+        p = start(c["argv"], tmp)
         try:
-            p.wait(timeout=c["after"])
+            p.wait(timeout=after)
             rc, err, _ = finish(p, 1)
-            return "the run ended (exit %s) before the signal at %.1f s" % (rc, c["after"]), err, time.monotonic() - t0
+            return ("the run ended (exit %s) before the signal at %.2f s (%.0f %% of its %.2f s unkilled)"
+                    % (rc, after, 100 * c["after"], whole)), err, time.monotonic() - t0
         except subprocess.TimeoutExpired:
             os.kill(p.pid, c["signal"])
     rc, err, hung = finish(p, TIMEOUT)

@@ -31,7 +31,8 @@ Command add_cohort(CLI::App& app, const std::string& command_line) {
   cmd->add_option("INPUT", a->input, "BIDS dataset folder, or TSV with columns subject_id and path");
   cmd->add_option("-o,--output", a->out, "output folder (BIDS derivatives)");
   cmd->add_option("--collect", a->collect,
-                  "only build OUT/group/ from the subjects done so far (after a Slurm run)");
+                  "only build OUT/group/ from the subjects done so far (after a Slurm run); with INPUT, "
+                  "over every subject of INPUT");
   cmd->add_option("--participant-label", a->participants, "subjects to run (01 or sub-01), default all")
       ->delimiter(',');
   cmd->add_option("--atlas", a->atlas,
@@ -72,7 +73,10 @@ Command add_cohort(CLI::App& app, const std::string& command_line) {
   cmd->add_flag("--dry-run", a->slurm.dry_run, "only write OUT/code/cohort.sbatch");
   return {cmd, [a, command_line] {
             if (!a->collect.empty()) {
-              const auto plan = cohort::read_plan(a->collect);
+              auto plan = cohort::read_plan(a->collect);
+              // With INPUT (the BIDS-App group level): every subject of the dataset, whichever
+              // run did it; those not done are reported missing.
+              if (!a->input.empty()) plan.subjects = cohort::find_subjects(a->input, a->participants);
               return cohort::report(plan, cohort::collect(plan, a->jobs));
             }
             if (a->input.empty() || a->out.empty())
@@ -96,8 +100,8 @@ Command add_cohort(CLI::App& app, const std::string& command_line) {
             if (a->jobs < 0) throw InvalidInputError("--jobs must be positive (0: one per core)");
             if (a->engine == "slurm") a->slurm.validate();  // before the plan is written
             if (a->engine == "slurm" && !a->slurm.dry_run) cohort::check_slurm_available();
+            // The engines write the plan, under the output folder's lock.
             const auto plan = cohort::make_plan(a->input, a->out, a->participants, o, command_line);
-            cohort::write_plan(plan);
             if (a->engine == "slurm") {
               cohort::SlurmOptions s = a->slurm;
               s.force = a->force;

@@ -143,6 +143,9 @@ int run_local(const Plan& plan, const LocalOptions& o) {
   const int jobs = o.jobs > 0 ? o.jobs : cores;
   const int threads = o.threads > 0 ? o.threads : std::max(1, cores / jobs);
   const OutputLock lock(plan.out);
+  // The plan is written under the lock: a second cohort on this folder is refused before it
+  // can replace the plan whose subject indices this run's tasks read.
+  write_plan(plan);
   remove_stale_work(plan.out);
   const auto pending = pending_subjects(plan, o.force);
   std::fprintf(

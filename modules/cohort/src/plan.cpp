@@ -115,16 +115,16 @@ void write_plan(const Plan& p) {
                {"BIDSVersion", "1.9.0"},
                {"DatasetType", "derivative"},
                {"GeneratedBy",
+                // The fields BIDS defines; the command line, options and atlases are in
+                // code/cohort.json. No CodeURL: brainmatch has no public address yet.
                 {{{"Name", "brainmatch"},
                   {"Version", version()},
-                  {"Description", "brainmatch cohort: sulcus-graph matching of an atlas and label transfer"},
-                  {"CommandLine", p.command_line},
-                  {"Options", options_json(p.options)},
-                  {"Atlas", p.options.atlases.size() == 1 ? json(p.options.atlases.front().string())
-                                                          : json(atlas_strings)}}}},
+                  {"Description", "brainmatch cohort: sulcus-graph matching of an atlas and label transfer; "
+                                  "command line, options and atlases in code/cohort.json"}}}},
                {"SourceDatasets", {{{"URL", "file://" + p.input.string()}}}}};
   write_file_atomically(p.out / "dataset_description.json", desc.dump(2) + "\n");
   fs::create_directories(p.out / "logs");
+  write_file_atomically(p.out / "logs" / "CITATION.md", methods_markdown(p));
 }
 
 Plan read_plan(const fs::path& out) {

@@ -159,6 +159,10 @@ void SlurmOptions::validate() const {
 int run_slurm(const Plan& plan, const SlurmOptions& o) {
   o.validate();
   check_no_space("the output folder", plan.out.string());
+  {
+    const OutputLock lock(plan.out);  // see run_local
+    write_plan(plan);
+  }
   const auto pending = pending_subjects(plan, o.force);
   std::fprintf(stderr, "[cohort] %zu subjects: %zu already complete (skipped), %zu to submit\n",
                plan.subjects.size(), plan.subjects.size() - pending.size(), pending.size());

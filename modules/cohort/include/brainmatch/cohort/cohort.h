@@ -47,6 +47,9 @@ struct Plan {
   std::string command_line;
 };
 
+//! logs/CITATION.md: a methods paragraph describing the run's options, with its references.
+std::string methods_markdown(const Plan& plan);
+
 //! Finds the subjects and checks everything a run needs before any work: the subjects
 //! (find_subjects), the atlas manifest, an output folder that can be created and written.
 //! InvalidInputError naming what is wrong.

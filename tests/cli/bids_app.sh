@@ -1,0 +1,79 @@
+#!/usr/bin/env bash
+# The BIDS-App command line (issue 13, item 6): `brainmatch BIDS_DIR OUTPUT_DIR participant
+# [--participant_label L ...]` runs the cohort on the subjects named, in the spec's spelling
+# (space- or comma-separated labels), and `brainmatch BIDS_DIR OUTPUT_DIR group` builds the
+# group tables; the results equal those of `brainmatch cohort`; a second run into a folder
+# a first one is working in is refused. Each misuse is one
+# `brainmatch: error:` line, exit 2, nothing written. Also checks logs/CITATION.md and a
+# dataset_description.json with only the fields BIDS defines in GeneratedBy.
+set -euo pipefail
+BM=$1
+PY=${2:-/usr/bin/python3}
+work=$(mktemp -d)
+trap '[ -n "${KEEP:-}" ] || rm -rf "$work"' EXIT
+cd "$work"
+"$BM" phantom -o ph-atlas --seed 3 --sulci 12 --voxel-mm 2 2>/dev/null
+printf 'index\tname\tcolor\n' > lut.tsv
+for i in $(seq 1 12); do printf '%d\tsulcus %d\t#%02x8040\n' "$i" "$i" $((i * 12)) >> lut.tsv; done
+"$BM" atlas build --t1 ph-atlas/t1.nii.gz --labels ph-atlas/labels.nii.gz --lut lut.tsv -o atlas 2>/dev/null
+for s in 01 02 03; do
+  "$BM" phantom -o "ph-$s" --seed 3 --sulci 12 --voxel-mm 2 --deform-mm $((s + 2)) 2>/dev/null
+  mkdir -p "bids/sub-$s/anat"
+  cp "ph-$s/t1.nii.gz" "bids/sub-$s/anat/sub-${s}_T1w.nii.gz"
+done
+
+expect_error() {  # expect_error NAME PATTERN OUT -- command...
+  local name=$1 pattern=$2 out=$3
+  shift 4
+  local code=0
+  "$@" 2>err || code=$?
+  [ "$code" -eq 2 ] || { echo "$name: exit code $code, expected 2"; cat err; exit 1; }
+  [ "$(wc -l < err)" -eq 1 ] && grep -q '^brainmatch: error:' err || { echo "$name: not one error line:"; cat err; exit 1; }
+  grep -q -- "$pattern" err || { echo "$name: message lacks '$pattern':"; cat err; exit 1; }
+  [ ! -e "$out" ] || { echo "$name: wrote $out"; exit 1; }
+}
+expect_error "unknown level" "analysis level must be participant or group" bad1 -- "$BM" bids bad1 subject
+expect_error "not a folder" "nowhere: not a folder" bad2 -- "$BM" nowhere bad2 participant
+expect_error "session label" "--session_label is not supported yet" bad3 -- "$BM" bids bad3 participant --session_label 1
+expect_error "filter file" "--bids-filter-file is not supported yet" bad4 -- "$BM" bids bad4 participant --bids-filter-file f.json
+expect_error "unknown subject" "participant-label 07" bad5 -- "$BM" bids bad5 participant --participant_label 07 --atlas atlas
+expect_error "group options" "not an option of the group level" bad6 -- "$BM" bids bad6 group --atlas atlas
+expect_error "unknown option" "unknown option --frobnicate" bad7 -- "$BM" bids bad7 participant --frobnicate
+
+# Participant level on 01 and 03 (space-separated, as the BIDS-App spec writes it), then 02
+# (comma form), then the group level; beside it, the same through `brainmatch cohort`.
+"$BM" bids app participant --participant_label 01 03 --atlas atlas --no-pictures 2>app.log
+[ -e app/sub-01 ] && [ -e app/sub-03 ] && [ ! -e app/sub-02 ] || { echo "participant 01 03: wrong subjects"; ls app; exit 1; }
+"$BM" bids app participant --participant_label=sub-02 --atlas atlas --no-pictures 2>>app.log
+rm -rf app/group
+"$BM" bids app group 2>>app.log
+"$BM" cohort bids -o ref --atlas atlas --no-pictures 2>ref.log
+for f in group/summary.tsv group/label_stats.tsv group/graph_similarity.tsv; do
+  # The seconds and peak memory columns differ from run to run; compare the rest.
+  if [ "$f" = group/summary.tsv ]; then
+    cmp <(cut -f1,2,5 "app/$f") <(cut -f1,2,5 "ref/$f") || { echo "$f differs"; exit 1; }
+  else
+    cmp "app/$f" "ref/$f" || { echo "$f differs"; exit 1; }
+  fi
+done
+cmp app/sub-02/labels/dseg.nii.gz ref/sub-02/labels/dseg.nii.gz
+# Two participant runs into one folder at once (as a scheduler of BIDS Apps may start them):
+# the second is refused with one line, before it writes anything the first one reads.
+"$BM" bids conc participant --participant_label 01 --atlas atlas --no-pictures 2>conc1.log &
+first=$!
+sleep 0.5
+code=0
+"$BM" bids conc participant --participant_label 02 --atlas atlas --no-pictures 2>conc2.log || code=$?
+wait "$first" || { echo "the first concurrent run failed"; cat conc1.log; exit 1; }
+[ "$code" -eq 2 ] && grep -q "another brainmatch cohort is running on this folder" conc2.log ||
+  { echo "second concurrent run: exit $code"; cat conc2.log; exit 1; }
+cmp conc/sub-01/labels/dseg.nii.gz ref/sub-01/labels/dseg.nii.gz
+[ ! -e conc/sub-02 ] || { echo "the refused run wrote conc/sub-02"; exit 1; }
+"$PY" - <<'PYEOF'
+import json
+desc = json.load(open("app/dataset_description.json"))
+assert desc["DatasetType"] == "derivative" and set(desc["GeneratedBy"][0]) == {"Name", "Version", "Description"}, desc
+methods = open("app/logs/CITATION.md").read()
+assert methods.startswith("# Methods") and "Vivodtzev" in methods and "marching cubes" in methods, methods[:300]
+print("bids_app: participant and group levels equal brainmatch cohort; CITATION.md", len(methods), "bytes")
+PYEOF
