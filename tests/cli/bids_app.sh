@@ -7,6 +7,7 @@
 # `brainmatch: error:` line, exit 2, nothing written. Also checks logs/CITATION.md and a
 # dataset_description.json with only the fields BIDS defines in GeneratedBy.
 set -euo pipefail
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 BM=$1
 PY=${2:-/usr/bin/python3}
 work=$(mktemp -d)
@@ -22,16 +23,7 @@ for s in 01 02 03; do
   cp "ph-$s/t1.nii.gz" "bids/sub-$s/anat/sub-${s}_T1w.nii.gz"
 done
 
-expect_error() {  # expect_error NAME PATTERN OUT -- command...
-  local name=$1 pattern=$2 out=$3
-  shift 4
-  local code=0
-  "$@" 2>err || code=$?
-  [ "$code" -eq 2 ] || { echo "$name: exit code $code, expected 2"; cat err; exit 1; }
-  [ "$(wc -l < err)" -eq 1 ] && grep -q '^brainmatch: error:' err || { echo "$name: not one error line:"; cat err; exit 1; }
-  grep -q -- "$pattern" err || { echo "$name: message lacks '$pattern':"; cat err; exit 1; }
-  [ ! -e "$out" ] || { echo "$name: wrote $out"; exit 1; }
-}
+source "$HERE/expect_error.sh"
 expect_error "unknown level" "analysis level must be participant or group" bad1 -- "$BM" bids bad1 subject
 expect_error "not a folder" "nowhere: not a folder" bad2 -- "$BM" nowhere bad2 participant
 expect_error "session label" "--session_label is not supported yet" bad3 -- "$BM" bids bad3 participant --session_label 1

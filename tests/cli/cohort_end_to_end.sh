@@ -8,6 +8,7 @@
 # task, and the bad-input cases (each one error line, exit 2, nothing written).
 #   cohort_end_to_end.sh BRAINMATCH PYTHON SLURM_LOCALHOST
 set -euo pipefail
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 BM=$1
 PY=${2:-/usr/bin/python3}
 SLURM_LOCALHOST=$3
@@ -42,16 +43,7 @@ ARGS=(--atlas atlas --no-pictures)
 
 echo "[cohort test] ${SECONDS} s: Bad input"
 # Bad input: one error line naming the problem, exit code 2, no output folder.
-expect_error() {  # expect_error NAME PATTERN OUT -- command...
-  local name=$1 pattern=$2 out=$3
-  shift 4
-  local code=0
-  "$@" 2>err || code=$?
-  [ "$code" -eq 2 ] || { echo "$name: exit code $code, expected 2"; cat err; exit 1; }
-  [ "$(wc -l < err)" -eq 1 ] && grep -q '^brainmatch: error:' err || { echo "$name: not one error line:"; cat err; exit 1; }
-  grep -q -- "$pattern" err || { echo "$name: message lacks '$pattern':"; cat err; exit 1; }
-  [ ! -e "$out" ] || { echo "$name: wrote $out"; exit 1; }
-}
+source "$HERE/expect_error.sh"
 mkdir -p nobids/sub-01/anat && touch nobids/sub-01/anat/sub-01_T2w.nii.gz
 expect_error "BIDS without T1w" "no \*_T1w.nii\[.gz\] for sub-01" bad1 -- "$BM" cohort nobids -o bad1 "${ARGS[@]}"
 printf 'subject\tpath\n01\tbids/sub-01/anat/sub-01_T1w.nii.gz\n' > nocol.tsv
