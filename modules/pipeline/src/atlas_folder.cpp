@@ -136,7 +136,7 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
   // Coverage is measured on the core of the ribbon (4 mm of the white surface), whatever
   // width transfer paints: it only tells a whole-cortex parcellation from a partial atlas.
   ribbon.ribbon_mm = 4.0;
-  ribbon.ribbon_low = 0.5 * seg.surface.isovalue.pial;
+  ribbon.ribbon_low = volume::ribbon_floor(seg.surface.isovalue);
   ribbon.ribbon_high = seg.surface.isovalue.white;
   const double coverage = transfer::ribbon_coverage(image, m0, labels, ribbon);
   volume::write_nifti(out / "labels.nii.gz", labels, label_type(labels));

@@ -22,6 +22,11 @@ mesh::GiftiFile ancestor_map_gifti(const hierarchy::HierarchyLevel& level, std::
                                    const mesh::GiftiStructure& structure);
 std::filesystem::path surface_level_path(const std::filesystem::path& dir, std::size_t k);
 std::filesystem::path ancestor_map_path(const std::filesystem::path& dir, std::size_t k);
+//! surf/pial.surf.gii (surf/white.surf.gii when the pial surface drives) and
+//! shape/level-0.thickness.shape.gii; nothing when the result has no second surface.
+void write_thickness_files(const std::filesystem::path& dir, const SurfaceResult& result);
+std::filesystem::path second_surface_path(const std::filesystem::path& dir, const SurfaceResult& result);
+std::filesystem::path thickness_path(const std::filesystem::path& dir);
 //! surf/level-K.surf.gii of level k.
 void write_surface_level(const std::filesystem::path& dir, const SurfaceResult& result, std::size_t k);
 //! surf/level-K.ancestor.func.gii of level k.

@@ -277,6 +277,7 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
     });
     jobs.emplace_back([&, k] { write_graph_files(dir, k, levels[k]); });
   }
+  jobs.emplace_back([&] { write_thickness_files(dir, surface); });
   run_jobs(jobs, o.surface.threads);
   json hierarchy_json = {{"levels", json::array()}};
   for (std::size_t k = 0; k < levels.size(); ++k) {

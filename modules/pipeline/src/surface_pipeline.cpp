@@ -3,17 +3,20 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <future>
 #include <cstring>
 
 #include <nlohmann/json.hpp>
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/parallel.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
 #include "brainmatch/core/version.h"
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/mesh/gifti.h"
+#include "brainmatch/morphometry/thickness.h"
 #include "brainmatch/render/slices.h"
 #include "brainmatch/render/text.h"
 #include "brainmatch/report/report.h"
@@ -134,6 +137,7 @@ SurfaceResult run_surface(
   SurfaceResult r;
   r.input = image;
   r.subject = options.subject.empty() ? subject_label(image) : options.subject;
+  r.surface = options.isovalue.surface;
   r.structure = gifti_structure(options.isovalue.surface);
 
   timer.hold();
@@ -196,11 +200,12 @@ SurfaceResult run_surface(
   original = volume::Volume{};  // release memory early
 
   timer.begin("marching_cubes");
-  mesh::TriangleMesh surface =
-      volume::touches_edge(smoothed, r.isovalue.iso)
-          ? isosurface::marching_cubes(volume::padded_below(smoothed, r.isovalue.iso), r.isovalue.iso,
-                                       options.threads)
-          : isosurface::marching_cubes(smoothed, r.isovalue.iso, options.threads);
+  const auto extract = [&](double iso) {
+    return volume::touches_edge(smoothed, iso)
+               ? isosurface::marching_cubes(volume::padded_below(smoothed, iso), iso, options.threads)
+               : isosurface::marching_cubes(smoothed, iso, options.threads);
+  };
+  mesh::TriangleMesh surface = extract(r.isovalue.iso);
   r.marching_cubes_vertices = surface.vertex_count();
   r.marching_cubes_faces = surface.face_count();
   timer.end(std::to_string(surface.vertex_count()) + " vertices, " + std::to_string(surface.face_count()) +
@@ -232,12 +237,43 @@ SurfaceResult run_surface(
   }
   timer.release();
 
+  // The other boundary, at its own isovalue, and the thickness between the two. With two
+  // threads or more and a full-resolution level 0 (the kept surface itself), this runs beside
+  // the hierarchy's collapses (single-threaded); the values do not depend on it.
+  const bool white_drives = options.isovalue.surface == volume::SurfaceKind::kWhite;
+  r.second_isovalue = white_drives ? r.isovalue.pial : r.isovalue.white;
+  const auto measure = [&](const mesh::TriangleMesh& level0) {
+    r.second_surface = mesh::keep_largest_component(extract(r.second_isovalue));
+    r.thickness = morphometry::cortical_thickness(level0, r.second_surface, options.threads);
+  };
+  const bool beside = worker_count(options.threads) >= 2 && !options.hierarchy.fractions.empty() &&
+                      options.hierarchy.fractions.front() == 1.0;
+  std::future<void> measured;
+  if (beside) measured = std::async(std::launch::async, measure, std::cref(surface));
+
   timer.begin("hierarchy");
   r.hierarchy = hierarchy::build_hierarchy(surface, options.hierarchy, on_level);
   std::string counts;
   for (const auto& l : r.hierarchy.levels)
     counts += (counts.empty() ? "" : ", ") + std::to_string(l.mesh.vertex_count());
   timer.end("levels of " + counts + " vertices");
+
+  timer.begin("thickness");  // with `beside`, only the wait for it
+  if (beside) {
+    measured.get();
+  } else {
+    measure(r.hierarchy.levels.front().mesh);
+  }
+  {
+    std::vector<double> sorted = r.thickness;
+    const auto mid = sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2);
+    std::nth_element(sorted.begin(), mid, sorted.end());
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%s surface at %.4g: %d vertices; median thickness %.2f mm",
+                  white_drives ? "pial" : "white", r.second_isovalue, r.second_surface.vertex_count(),
+                  sorted.empty() ? 0.0 : *mid);
+    timer.end(buf);
+  }
   r.stage_seconds = timer.stages();
   r.peak_rss_bytes = peak_rss_bytes();
   if (smoothed_out != nullptr) *smoothed_out = std::move(smoothed);
@@ -307,6 +343,37 @@ void write_surface_levels(const fs::path& dir, const SurfaceResult& r) {
     write_surface_level(dir, r, k);
     write_ancestor_map(dir, r, k);
   }
+  write_thickness_files(dir, r);
+}
+
+fs::path second_surface_path(const fs::path& dir, const SurfaceResult& r) {
+  return dir / "surf" / (r.surface == volume::SurfaceKind::kWhite ? "pial.surf.gii" : "white.surf.gii");
+}
+
+fs::path thickness_path(const fs::path& dir) { return dir / "shape" / "level-0.thickness.shape.gii"; }
+
+void write_thickness_files(const fs::path& dir, const SurfaceResult& r) {
+  if (r.second_surface.faces.empty()) return;  // a result that did not compute it (brainmask)
+  mesh::GiftiStructure s = r.structure;
+  s.secondary = r.surface == volume::SurfaceKind::kWhite ? "Pial" : "GrayWhite";
+  mesh::GiftiFile g = mesh::surface_to_gifti(r.second_surface, s);
+  g.metadata["generated_by"] = "brainmatch " + version();
+  g.metadata["source_image"] = fs::absolute(r.input).string();
+  g.metadata["isovalue"] = std::to_string(r.second_isovalue);
+  fs::create_directories(dir / "surf");
+  mesh::write_gifti(second_surface_path(dir, r), g);
+  mesh::GiftiFile t;
+  t.metadata["generated_by"] = "brainmatch " + version();
+  mesh::GiftiArray a;
+  a.intent = "NIFTI_INTENT_SHAPE";
+  a.rows = static_cast<int>(r.thickness.size());
+  for (double v : r.thickness) a.floats.push_back(static_cast<float>(v));
+  a.metadata["Name"] = "cortical thickness (mm): symmetric closest-point distance between the white and pial "
+                       "surfaces, capped at 5 mm, per level-0 vertex";
+  t.arrays.push_back(std::move(a));
+  mesh::set_structure(t, r.structure);
+  fs::create_directories(dir / "shape");
+  mesh::write_gifti(thickness_path(dir), t);
 }
 
 json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std::string& command_line) {
@@ -384,7 +451,19 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                    {"white", iv.white},         {"pial", iv.pial},
                    {"csf_class", iv.csf_class}, {"otsu2", iv.otsu2}, {"tissue_floor", iv.tissue_floor},
                    {"otsu3", iv.otsu3},         {"otsu3_fractions", iv.fractions3},
-                   {"grey_mean", iv.grey_mean}, {"brain_voxels", iv.brain_voxels}};
+                   {"grey_mean", iv.grey_mean}, {"brain_voxels", iv.brain_voxels},
+                   {"csf_layer", iv.csf_layer}, {"csf_mean", iv.csf_mean},
+                   {"tissue_grey_mean", iv.tissue_grey_mean}};
+  if (!r.second_surface.faces.empty()) {
+    std::vector<double> t = r.thickness;
+    std::sort(t.begin(), t.end());
+    const auto at = [&](double q) { return t.empty() ? 0.0 : t[static_cast<std::size_t>(q * static_cast<double>(t.size() - 1))]; };
+    j["thickness"] = {{"second_surface", r.surface == volume::SurfaceKind::kWhite ? "pial" : "white"},
+                      {"second_isovalue", r.second_isovalue},
+                      {"second_surface_vertices", r.second_surface.vertex_count()},
+                      {"median_mm", at(0.5)}, {"p5_mm", at(0.05)}, {"p95_mm", at(0.95)},
+                      {"capped_share", t.empty() ? 0.0 : static_cast<double>(std::count(t.begin(), t.end(), morphometry::kMaxThicknessMm)) / static_cast<double>(t.size())}};
+  }
   j["counts"] = {{"marching_cubes_vertices", r.marching_cubes_vertices},
                  {"marching_cubes_faces", r.marching_cubes_faces},
                  {"components", r.components.components},

@@ -235,7 +235,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   timer.begin("paint");
   transfer::PaintOptions paint = o.paint;
   paint.threads = threads;
-  paint.ribbon_low = 0.5 * r.patient.surface.isovalue.pial;  // inside the brain; the atlas gate decides about CSF
+  paint.ribbon_low = volume::ribbon_floor(r.patient.surface.isovalue);  // inside the brain; the atlas gate decides about CSF
   paint.ribbon_high = r.patient.surface.isovalue.white;
   std::vector<transfer::AtlasView> views;
   for (std::size_t k = 0; k < count; ++k) {

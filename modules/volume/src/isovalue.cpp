@@ -1,6 +1,8 @@
 #include "brainmatch/volume/isovalue.h"
 
 #include <algorithm>
+#include <cstdlib>
+#include <cstdio>
 #include <cmath>
 
 #include "brainmatch/core/error.h"
@@ -143,14 +145,19 @@ IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
   c.otsu2 = lo + two[0] * w;
   c.otsu3 = {lo + three[0] * w, lo + three[1] * w};
   const double total = static_cast<double>(values.size());
-  double n0 = 0, n1 = 0, s0 = 0;
+  double n0 = 0, n1 = 0, s0 = 0, m0 = 0, m1 = 0;
   for (int b = 0; b < nb; ++b) {
-    if (b < three[0])
+    if (b < three[0]) {
       n0 += counts[b];
-    else if (b < three[1])
+      m0 += counts[b] * centres[b];
+    } else if (b < three[1]) {
       n1 += counts[b];
+      m1 += counts[b] * centres[b];
+    }
     if (b < two[0]) s0 += counts[b] * centres[b];
   }
+  c.csf_mean = n0 > 0 ? m0 / n0 : lo;
+  c.grey3_mean = n1 > 0 ? m1 / n1 : c.csf_mean;
   double grey_count = 0;
   for (int b = 0; b < two[0]; ++b) grey_count += counts[b];
   c.fractions3 = {n0 / total, n1 / total, (total - n0 - n1) / total};
@@ -162,18 +169,36 @@ IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
   for (int b = 0; b < nb; ++b)
     if (centres[b] < floor) tissue[b] = 0;
   c.tissue_floor = floor;
-  c.white = lo + otsu_split(tissue, centres, 2)[0] * w;
+  const int tissue_split = otsu_split(tissue, centres, 2)[0];
+  c.white = lo + tissue_split * w;
+  double tn = 0, ts = 0;
+  for (int b = 0; b < tissue_split; ++b) {
+    tn += tissue[b];
+    ts += tissue[b] * centres[b];
+  }
+  c.tissue_grey_mean = tn > 0 ? ts / tn : c.grey_mean;
   c.csf_class = c.fractions3[0] < options.csf_fraction_max;
-  c.pial = c.csf_class ? c.otsu3[0] : options.pial_fraction * c.grey_mean;
+  // The pial surface: the grey matter's outer edge, half-way from the grey mean (of the
+  // tissue above the floor) to what lies beyond it: a CSF layer when the mask holds one (a CSF
+  // class whose mean is under kCsfToGrey of the grey mean), else the zero beyond the mask.
+  // Most brain masks leave little CSF: the 3-class split's lowest class is then the grey
+  // matter's own partial-volume edge (mean 0.88-0.94 of the grey mean on five OASIS brains,
+  // Colin27 and head phantoms), and its threshold put the pial surface inside the grey matter
+  // of head phantoms (79 with a grey of 70: thickness 0.7-1.0 mm of 3).
+  constexpr double kCsfToGrey = 0.7;
+  c.csf_layer = c.csf_class && c.csf_mean < kCsfToGrey * c.tissue_grey_mean;
+  c.pial = c.csf_layer ? 0.5 * (c.csf_mean + c.tissue_grey_mean) : options.pial_fraction * c.tissue_grey_mean;
+  // The ribbon painting's floor keeps the value it was tuned with on the 20 OASIS pairs.
+  c.ribbon_floor = 0.5 * (c.csf_class ? c.otsu3[0] : options.pial_fraction * c.grey_mean);
   if (!options.iso) {
     const bool white = options.surface == SurfaceKind::kWhite;
     c.iso = white ? c.white : c.pial;
     if (white) {
       c.method = "white: 2-class Otsu threshold of the brain voxels above the tissue floor";
-    } else if (c.csf_class) {
-      c.method = "pial: lower 3-class Otsu threshold (CSF class present)";
+    } else if (c.csf_layer) {
+      c.method = "pial: half-way between the grey-matter and CSF means (a CSF layer in the mask)";
     } else {
-      c.method = "pial: half the grey-matter mean (no CSF class: skull-stripped image)";
+      c.method = "pial: half the grey-matter mean (no CSF layer in the mask: its edge is the brain's)";
     }
   }
   return c;

@@ -61,15 +61,17 @@ TEST(Isovalue, ThreeTissuesFindCsfClass) {
   EXPECT_TRUE(c.csf_class);
   EXPECT_GT(c.white, 60.0);
   EXPECT_LT(c.white, 100.0);
-  EXPECT_GT(c.pial, 30.0);
-  EXPECT_LT(c.pial, 60.0);
-  EXPECT_EQ(c.pial, c.otsu3[0]);
+  // A CSF layer: the pial surface half-way between grey (60) and CSF (30), here 48.7 (the
+  // CSF class's mean holds some partial volume).
+  EXPECT_TRUE(c.csf_layer);
+  EXPECT_GT(c.pial, 40.0);
+  EXPECT_LT(c.pial, 52.0);
   EXPECT_EQ(c.iso, c.white) << "the white surface is the default";
   IsovalueOptions pial;
   pial.surface = SurfaceKind::kPial;
   const IsovalueChoice cp = choose_isovalue(original, smoothed, pial);
   EXPECT_EQ(cp.iso, c.pial);
-  EXPECT_NE(cp.method.find("CSF class present"), std::string::npos) << cp.method;
+  EXPECT_NE(cp.method.find("CSF means"), std::string::npos) << cp.method;
 }
 
 // A mask that reaches too far (a noisy background taken in, partial volume at its edge) adds
@@ -117,10 +119,11 @@ TEST(Isovalue, TwoTissuesHaveNoCsfClassAndPialAtHalfGreyMean) {
   EXPECT_GT(c.white, 60.0);
   EXPECT_LT(c.white, 100.0);
   EXPECT_NEAR(c.grey_mean, 60.0, 6.0);
-  EXPECT_DOUBLE_EQ(c.pial, 0.5 * c.grey_mean);
+  EXPECT_FALSE(c.csf_layer);
+  EXPECT_DOUBLE_EQ(c.pial, 0.5 * c.tissue_grey_mean);
   EXPECT_NEAR(c.pial, 0.5 * 60.0, 0.1 * 30.0);
   EXPECT_EQ(c.iso, c.pial);
-  EXPECT_NE(c.method.find("no CSF class"), std::string::npos) << c.method;
+  EXPECT_NE(c.method.find("no CSF layer"), std::string::npos) << c.method;
 }
 
 TEST(Isovalue, IsoOverrideHonoured) {

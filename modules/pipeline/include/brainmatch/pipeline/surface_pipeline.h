@@ -59,6 +59,7 @@ struct SurfaceResult {
   std::string isovalue_picture_png;   //!< qc/isovalue.png, encoded: the Fig. 4 check at the isovalue
   std::string viewer_t1_js;           //!< qc/report-t1.js: the report viewer's copy of the input
   std::string subject;                //!< SurfaceOptions::subject or subject_label(input)
+  volume::SurfaceKind surface = volume::SurfaceKind::kWhite;  //!< the boundary that drives the matching
   mesh::GiftiStructure structure;     //!< what every GIFTI of the subject records (gifti_structure)
   std::vector<std::string> warnings;  //!< for run.json (an unfit image let through by --force)
   volume::IsovalueChoice isovalue;
@@ -69,6 +70,12 @@ struct SurfaceResult {
   //! image under kMinEnclosedShare is unfit for labelling (refused like the front end's).
   double enclosed_share = 0;
   hierarchy::SurfaceHierarchy hierarchy;
+  //! The other tissue boundary at full resolution (the pial surface when the white one drives
+  //! the matching, else the white one), its isovalue, and the cortical thickness (mm) at each
+  //! vertex of level 0 between the two (morphometry::cortical_thickness).
+  mesh::TriangleMesh second_surface;
+  double second_isovalue = 0;
+  std::vector<double> thickness;
   std::vector<std::pair<std::string, double>> stage_seconds;
   long long peak_rss_bytes = 0;
 };

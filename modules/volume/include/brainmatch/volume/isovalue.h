@@ -41,6 +41,11 @@ struct IsovalueChoice {
   std::vector<double> otsu3;       //!< 3-class Otsu thresholds (t1 < t2)
   std::vector<double> fractions3;  //!< voxel fraction of each 3-class class
   double grey_mean = 0;            //!< mean of the lower 2-class class
+  double csf_mean = 0;             //!< mean of the lowest 3-class class
+  double grey3_mean = 0;           //!< mean of the middle 3-class class
+  double tissue_grey_mean = 0;     //!< mean of the grey class of the split above the tissue floor
+  bool csf_layer = false;          //!< a CSF class darker than 0.7 x tissue_grey_mean (sets pial)
+  double ribbon_floor = 0;         //!< see ribbon_floor()
   long long brain_voxels = 0;
 };
 
@@ -54,12 +59,18 @@ void check_given_isovalue(const Volume& image, double iso);
 //! brain/background edge does not mimic a CSF class. Intensities are taken from `smoothed`
 //! and binned (values beyond the percentiles go to the end bins). white = the 2-class Otsu
 //! threshold. A CSF class exists when the lowest class of the 3-class Otsu split holds less
-//! than csf_fraction_max of the brain voxels; then pial = the lower 3-class threshold, else
-//! (skull-stripped images with almost no CSF) pial = pial_fraction x the grey-class mean,
-//! the half-way point of the grey-to-background edge. Measured on Colin27 and five
+//! than csf_fraction_max of the brain voxels (it sets ribbon_floor()); a CSF layer when that
+//! class's mean is also under 0.7 x the grey mean G (the mean of the grey class of the split
+//! above the tissue floor). pial = half-way between G and the CSF mean with a CSF layer, else
+//! pial_fraction x G: the grey matter's edge with the zero beyond the brain mask. Measured on Colin27 and five
 //! OASIS-TRT-20 subjects (docs/isovalue.md).
 IsovalueChoice choose_isovalue(const Volume& original, const Volume& smoothed,
                                const IsovalueOptions& options = {});
+
+//! The lowest intensity the label painting admits into the cortical ribbon: half the lower
+//! 3-class threshold with a CSF class, else half of pial_fraction x the grey mean: the values
+//! the painting was tuned with on the OASIS pairs, kept when the pial isovalue changed.
+inline double ribbon_floor(const IsovalueChoice& c) { return c.ribbon_floor; }
 
 //! Otsu thresholds splitting a histogram into `classes` classes (2 or 3), as bin indices k
 //! (bins [0, k) form the lower class); exhaustive search, first maximum wins.

@@ -1,0 +1,44 @@
+#pragma once
+//! \file Cortical thickness between a white and a pial surface.
+#include <Eigen/Core>
+#include <vector>
+
+#include "brainmatch/mesh/triangle_mesh.h"
+
+namespace brainmatch::morphometry {
+
+//! FreeSurfer caps its thickness at 5 mm (mris_make_surfaces); so does this.
+constexpr double kMaxThicknessMm = 5.0;
+
+//! Closest points on a fixed triangle mesh, which must outlive it. The candidates are the
+//! triangles around the `candidates` mesh vertices nearest to the query (a k-d tree of the
+//! vertices), searched exactly; on a marching-cubes surface (edges shorter than a voxel) the
+//! closest triangle is among them.
+class ClosestPointOnSurface {
+ public:
+  explicit ClosestPointOnSurface(const mesh::TriangleMesh& surface, int candidates = 4);
+  ~ClosestPointOnSurface();
+  ClosestPointOnSurface(const ClosestPointOnSurface&) = delete;
+  ClosestPointOnSurface& operator=(const ClosestPointOnSurface&) = delete;
+  //! The closest point of the surface to `q`.
+  Eigen::Vector3d closest(const Eigen::Vector3d& q) const;
+
+ private:
+  struct Impl;
+  Impl* impl_;
+};
+
+//! The closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection, 5.1.5).
+Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                          const Eigen::Vector3d& b, const Eigen::Vector3d& c);
+
+//! Thickness (mm) at each vertex v of `from`, the symmetric closest-point distance: the mean of
+//! |v - p| and |p - w|, where p is the point of `to` closest to v and w the point of `from`
+//! closest to p (FreeSurfer's definition averages the two directions the same way, with its
+//! white and pial vertices in correspondence). Capped at kMaxThicknessMm. `from` is the white
+//! surface and `to` the pial one, or the other way round: the result is per vertex of `from`.
+//! Runs on `threads` threads (0: all cores); the values do not depend on the thread count.
+std::vector<double> cortical_thickness(const mesh::TriangleMesh& from, const mesh::TriangleMesh& to,
+                                       int threads = 0);
+
+}  // namespace brainmatch::morphometry

@@ -1,0 +1,98 @@
+#include "brainmatch/morphometry/thickness.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "brainmatch/core/parallel.h"
+#include "brainmatch/matching/nearest.h"
+
+namespace brainmatch::morphometry {
+
+using Eigen::Vector3d;
+
+Vector3d closest_point_on_triangle(const Vector3d& p, const Vector3d& a, const Vector3d& b, const Vector3d& c) {
+  const Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + (d1 / (d1 - d3)) * ab;
+  const Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + (d2 / (d2 - d6)) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  const double denom = va + vb + vc;
+  if (!(std::fabs(denom) > 0)) return a;  // a degenerate (zero-area) triangle
+  const double v = vb / denom, w = vc / denom;
+  return a + ab * v + ac * w;
+}
+
+struct ClosestPointOnSurface::Impl {
+  const mesh::TriangleMesh& surface;
+  int candidates;
+  matching::NearestPoints tree;
+  std::vector<int> first;  // faces around vertex i: around[first[i] .. first[i + 1])
+  std::vector<int> around;
+  Impl(const mesh::TriangleMesh& s, int k) : surface(s), candidates(k), tree(s.vertices) {
+    const std::size_t n = s.vertices.size();
+    first.assign(n + 1, 0);
+    for (const auto& f : s.faces)
+      for (int v : f) ++first[static_cast<std::size_t>(v) + 1];
+    for (std::size_t i = 0; i < n; ++i) first[i + 1] += first[i];
+    around.resize(static_cast<std::size_t>(first[n]));
+    std::vector<int> fill(first.begin(), first.end() - 1);
+    for (std::size_t f = 0; f < s.faces.size(); ++f)
+      for (int v : s.faces[f]) around[static_cast<std::size_t>(fill[static_cast<std::size_t>(v)]++)] = static_cast<int>(f);
+  }
+};
+
+ClosestPointOnSurface::ClosestPointOnSurface(const mesh::TriangleMesh& surface, int candidates)
+    : impl_(new Impl(surface, std::max(1, candidates))) {}
+
+ClosestPointOnSurface::~ClosestPointOnSurface() { delete impl_; }
+
+Vector3d ClosestPointOnSurface::closest(const Vector3d& q) const {
+  const Impl& m = *impl_;
+  Vector3d best = q;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  for (const auto& [v, d2] : m.tree.nearest(q, m.candidates)) {
+    if (d2 < best_d2) {  // the vertex itself
+      best_d2 = d2;
+      best = m.surface.vertices[static_cast<std::size_t>(v)];
+    }
+    for (int k = m.first[static_cast<std::size_t>(v)]; k < m.first[static_cast<std::size_t>(v) + 1]; ++k) {
+      const auto& f = m.surface.faces[static_cast<std::size_t>(m.around[static_cast<std::size_t>(k)])];
+      const Vector3d p = closest_point_on_triangle(q, m.surface.vertices[f[0]], m.surface.vertices[f[1]],
+                                                   m.surface.vertices[f[2]]);
+      const double e2 = (p - q).squaredNorm();
+      if (e2 < best_d2) {
+        best_d2 = e2;
+        best = p;
+      }
+    }
+  }
+  return best;
+}
+
+std::vector<double> cortical_thickness(const mesh::TriangleMesh& from, const mesh::TriangleMesh& to, int threads) {
+  std::vector<double> t(from.vertices.size(), 0.0);
+  if (from.vertices.empty() || to.vertices.empty()) return t;
+  const ClosestPointOnSurface on_to(to), on_from(from);
+  run_ranges(static_cast<long long>(t.size()), 64, threads, [&](long long begin, long long end) {
+    for (long long i = begin; i < end; ++i) {
+      const Vector3d& v = from.vertices[static_cast<std::size_t>(i)];
+      const Vector3d p = on_to.closest(v);
+      const Vector3d w = on_from.closest(p);
+      t[static_cast<std::size_t>(i)] = std::min(kMaxThicknessMm, 0.5 * ((p - v).norm() + (w - p).norm()));
+    }
+  });
+  return t;
+}
+
+}  // namespace brainmatch::morphometry

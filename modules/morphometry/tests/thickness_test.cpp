@@ -1,0 +1,74 @@
+// Thickness with known answers: concentric spheres, parallel planes, the triangle's regions.
+#include "brainmatch/morphometry/thickness.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "brainmatch/testing/shapes.h"
+
+namespace brainmatch::morphometry {
+namespace {
+
+using Eigen::Vector3d;
+
+TEST(ClosestPointOnTriangle, EachRegionOfTheTriangle) {
+  const Vector3d a(0, 0, 0), b(2, 0, 0), c(0, 2, 0);
+  EXPECT_LT((closest_point_on_triangle({0.5, 0.5, 3}, a, b, c) - Vector3d(0.5, 0.5, 0)).norm(), 1e-12);  // face
+  EXPECT_LT((closest_point_on_triangle({-1, -1, 1}, a, b, c) - a).norm(), 1e-12);                      // vertex a
+  EXPECT_LT((closest_point_on_triangle({3, -1, 0}, a, b, c) - b).norm(), 1e-12);                       // vertex b
+  EXPECT_LT((closest_point_on_triangle({1, -1, 0}, a, b, c) - Vector3d(1, 0, 0)).norm(), 1e-12);       // edge ab
+  EXPECT_LT((closest_point_on_triangle({2, 2, 0}, a, b, c) - Vector3d(1, 1, 0)).norm(), 1e-12);        // edge bc
+  EXPECT_LT((closest_point_on_triangle({-1, 1, 5}, a, b, c) - Vector3d(0, 1, 0)).norm(), 1e-12);       // edge ca
+  EXPECT_LT((closest_point_on_triangle({1, 1, 1}, a, a, a) - a).norm(), 1e-12);                        // degenerate
+}
+
+// Spheres of radius 20 and 23: 3 mm everywhere, from either side (the flat faces of the
+// inner sphere lie slightly inside it: about 0.01 mm at this resolution).
+TEST(Thickness, ConcentricSpheresAreThreeMillimetresApart) {
+  const mesh::TriangleMesh white = shapes::icosphere(5, 20.0);
+  const mesh::TriangleMesh pial = shapes::icosphere(5, 23.0);
+  for (const auto& [from, to] : {std::pair{&white, &pial}, std::pair{&pial, &white}}) {
+    const std::vector<double> t = cortical_thickness(*from, *to, 2);
+    ASSERT_EQ(t.size(), from->vertices.size());
+    for (double v : t) EXPECT_NEAR(v, 3.0, 0.03);
+  }
+}
+
+// The same bytes on one thread as on several.
+TEST(Thickness, DoesNotDependOnTheThreadCount) {
+  const mesh::TriangleMesh white = shapes::icosphere(4, 20.0);
+  mesh::TriangleMesh pial = shapes::icosphere(4, 22.0);
+  for (auto& v : pial.vertices) v += Vector3d(0.7, -0.3, 0.2);  // off-centre: thickness 1.3-2.7 mm
+  EXPECT_EQ(cortical_thickness(white, pial, 1), cortical_thickness(white, pial, 3));
+}
+
+// A pial surface beyond the cap: the thickness is kMaxThicknessMm.
+TEST(Thickness, IsCappedAtFiveMillimetres) {
+  const std::vector<double> t = cortical_thickness(shapes::icosphere(3, 20.0), shapes::icosphere(3, 30.0), 1);
+  EXPECT_DOUBLE_EQ(*std::min_element(t.begin(), t.end()), kMaxThicknessMm);
+}
+
+// The closest point lies on a face, not at the nearest vertex: a coarse pial surface (large
+// triangles) over a fine white one.
+TEST(Thickness, FindsTheClosestPointInsideLargeTriangles) {
+  const mesh::TriangleMesh white = shapes::icosphere(5, 20.0);
+  const mesh::TriangleMesh pial = shapes::icosphere(2, 24.0);  // edges about 6 mm
+  const ClosestPointOnSurface on_pial(pial);
+  double worst = 0;
+  for (const auto& v : white.vertices) {
+    const Vector3d p = on_pial.closest(v);
+    // Brute force over every face.
+    double best = 1e300;
+    for (const auto& f : pial.faces)
+      best = std::min(best, (closest_point_on_triangle(v, pial.vertices[f[0]], pial.vertices[f[1]],
+                                                       pial.vertices[f[2]]) - v).norm());
+    worst = std::max(worst, (p - v).norm() - best);
+  }
+  EXPECT_LT(worst, 1e-9);
+}
+
+}  // namespace
+}  // namespace brainmatch::morphometry
