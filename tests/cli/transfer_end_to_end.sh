@@ -31,6 +31,13 @@ lut = list(csv.DictReader(open(f"{w}/out/labels/dseg.tsv"), delimiter="\t"))
 assert [int(r["index"]) for r in lut] == list(range(1, 17)) and lut[0]["color"] == "#0c8040", lut[0]
 stats = list(csv.DictReader(open(f"{w}/out/stats.tsv"), delimiter="\t"))
 assert len(stats) == 16 and all(float(r["volume_mm3"]) > 0 for r in stats)
+morph = list(csv.DictReader(open(f"{w}/out/morph.tsv"), delimiter="\t"))
+assert [r["name"] for r in morph] == [r["name"] for r in stats], morph[:2]
+for m, s in zip(morph, stats):  # the same vertices and areas as stats.tsv; the phantom's ribbon is 3 mm
+    assert abs(float(m["SurfArea_mm2"]) - float(s["surface_area_mm2"])) < 0.01 + 1e-4 * float(s["surface_area_mm2"]), (m, s)
+    if int(m["NumVert"]) > 0:
+        assert 2.0 < float(m["ThickAvg_mm"]) <= 5.0 and float(m["GrayVol_mm3"]) > 0, m
+        assert float(m["SulcalDepthMax_mm"]) >= float(m["SulcalDepthMean_mm"]) >= 0, m
 g = nib.load(f"{w}/out/label/level-0.atlas.label.gii")
 assert set(np.unique(g.darrays[0].data)) <= set(range(0, 17)) and len(g.labeltable.labels) == 17
 m = json.load(open(f"{w}/atlas/manifest.json"))

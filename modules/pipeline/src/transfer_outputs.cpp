@@ -12,6 +12,8 @@
 #include "brainmatch/core/progress.h"
 #include "brainmatch/core/version.h"
 #include "brainmatch/mesh/gifti.h"
+#include "brainmatch/morphometry/label_table.h"
+#include "brainmatch/segmentation/convex_hull.h"
 #include "brainmatch/render/render.h"
 #include "brainmatch/render/text.h"
 #include "segment_outputs.h"
@@ -145,6 +147,39 @@ RgbImage thumbnail(const TransferResult& r, const std::map<int, Rgb>& colour) {
 
 }  // namespace
 
+namespace {
+
+// morph.tsv: per atlas label, the aparc.stats-like columns over the patient's level-0 vertices
+// (morphometry::label_morphometry), with the sulcal depth below the convex hull of the surface.
+void write_morphometry_table(const fs::path& path, const TransferResult& r, const std::vector<LutEntry>& lut) {
+  const auto& m0 = r.patient.surface.hierarchy.levels.front().mesh;
+  const auto& c0 = r.patient.segmentation.levels[0].curvature;
+  const std::vector<double> depth = segmentation::convex_hull(m0.vertices).depths(m0.vertices);
+  std::vector<double> thickness = r.patient.surface.thickness;
+  if (thickness.size() != m0.vertices.size()) thickness.assign(m0.vertices.size(), 0.0);
+  const auto rows = morphometry::label_morphometry(r.vertex_labels, c0.area, thickness, c0.mean, c0.gaussian, depth);
+  std::ostringstream t;
+  t << "index\tname\tNumVert\tSurfArea_mm2\tGrayVol_mm3\tThickAvg_mm\tThickStd_mm\tMeanCurv_per_mm"
+       "\tGausCurv_per_mm2\tSulcalDepthMean_mm\tSulcalDepthMax_mm\n";
+  char buf[512];
+  for (const auto& e : lut) {
+    if (e.index == 0) continue;
+    const auto it = rows.find(e.index);
+    if (it == rows.end()) {
+      t << e.index << '\t' << e.name << "\t0\t0\t0\tn/a\tn/a\tn/a\tn/a\tn/a\tn/a\n";
+      continue;
+    }
+    const morphometry::LabelMorphometry& m = it->second;
+    std::snprintf(buf, sizeof buf, "\t%lld\t%.2f\t%.2f\t%.4f\t%.4f\t%.6f\t%.6f\t%.4f\t%.4f\n", m.vertices,
+                  m.area_mm2, m.grey_volume_mm3, m.thickness_mean_mm, m.thickness_std_mm, m.mean_curvature,
+                  m.gaussian_curvature, m.depth_mean_mm, m.depth_max_mm);
+    t << e.index << '\t' << e.name << buf;
+  }
+  write_file_atomically(path, t.str());
+}
+
+}  // namespace
+
 void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const std::vector<Atlas>& atlases,
                             const TransferOptions& o, const std::string& command_line) {
   if (atlases.empty() || atlases.size() != r.atlases.size())
@@ -199,6 +234,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
     }
   }
   write_file_atomically(dir / "stats.tsv", stats.str());
+  write_morphometry_table(dir / "morph.tsv", r, atlas.lut);
   if (o.segment.pictures) {
     std::map<int, Rgb> colour;
     for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
