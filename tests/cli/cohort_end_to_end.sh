@@ -81,6 +81,9 @@ assert set(desc["GeneratedBy"][0]) == {"Name", "Version", "Description"}, desc["
 assert json.load(open(f"{out}/code/cohort.json"))["options"]["pictures"] is False
 methods = open(f"{out}/logs/CITATION.md").read()
 assert "onto 5 T1-weighted images" in methods and "Vivodtzev" in methods and "N4" in methods, methods[:400]
+morph = list(csv.DictReader(open(f"{out}/group/morph_long.tsv"), delimiter="\t"))
+assert len(morph) == 4 * 12 * 9 and {r["subject"] for r in morph} == {f"sub-0{i}" for i in range(1, 5)}, len(morph)
+assert {r["measure"] for r in morph} >= {"ThickAvg_mm", "SurfArea_mm2", "GrayVol_mm3"}, {r["measure"] for r in morph}
 stats = list(csv.DictReader(open(f"{out}/group/label_stats.tsv"), delimiter="\t"))
 assert [r["subject"] for r in stats] == [f"sub-0{i}" for i in range(1, 6)]
 assert "sulcus_1_volume_mm3" in stats[0] and len(stats[0]) == 1 + 2 * 12, list(stats[0])

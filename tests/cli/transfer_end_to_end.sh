@@ -38,6 +38,12 @@ for m, s in zip(morph, stats):  # the same vertices and areas as stats.tsv; the 
     if int(m["NumVert"]) > 0:
         assert 2.0 < float(m["ThickAvg_mm"]) <= 5.0 and float(m["GrayVol_mm3"]) > 0, m
         assert float(m["SulcalDepthMax_mm"]) >= float(m["SulcalDepthMean_mm"]) >= 0, m
+sulci = list(csv.DictReader(open(f"{w}/out/sulci.tsv"), delimiter="\t"))
+graph0 = json.load(open(f"{w}/out/graph/level-0.json"))
+assert len(sulci) == len(graph0["nodes"]) > 0, (len(sulci), len(graph0["nodes"]))
+named = [s for s in sulci if s["atlas_index"] != "0"]
+assert len(named) >= 0.8 * len(sulci) and all(0 < float(s["atlas_share"]) <= 1 for s in named), sulci[:3]
+assert all(float(s["area_mm2"]) > 0 and float(s["depth_mm"]) >= 0 for s in sulci)
 g = nib.load(f"{w}/out/label/level-0.atlas.label.gii")
 assert set(np.unique(g.darrays[0].data)) <= set(range(0, 17)) and len(g.labeltable.labels) == 17
 m = json.load(open(f"{w}/atlas/manifest.json"))

@@ -199,6 +199,28 @@ CollectSummary collect(const Plan& plan, int threads) {
   }
   write_file_atomically(group / "label_stats.tsv", stats.str());
 
+  // The morphometry of every complete subject in long format: one row per subject, label and
+  // measure (the columns of its morph.tsv), for R's and pandas' group models.
+  std::ostringstream morph;
+  morph << "subject\tindex\tname\tmeasure\tvalue\n";
+  for (std::size_t i = 0; i < plan.subjects.size(); ++i) {
+    if (status[i].state != State::kComplete) continue;
+    const fs::path path = plan.out / plan.subjects[i].folder / "morph.tsv";
+    std::ifstream in(path);
+    if (!in)
+      throw InvalidInputError(path.string() + ": missing; the subject's folder is damaged, rerun with --force");
+    std::string line;
+    std::getline(in, line);
+    const auto header = split_tabs(line);
+    while (std::getline(in, line)) {
+      const auto c = split_tabs(line);
+      if (c.size() != header.size() || c.size() < 3) continue;
+      for (std::size_t k = 2; k < c.size(); ++k)
+        morph << plan.subjects[i].id << '\t' << c[0] << '\t' << c[1] << '\t' << header[k] << '\t' << c[k] << '\n';
+    }
+  }
+  write_file_atomically(group / "morph_long.tsv", morph.str());
+
   // Pairwise similarity of the coarse sulcus graphs, as `compare` measures it: A's surface
   // aligned onto B's (one ICP start from the two atlas alignments composed), the graphs
   // matched, then 1 - edit distance. n subjects: n loads, n (n - 1) / 2 comparisons.

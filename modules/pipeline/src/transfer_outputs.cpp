@@ -178,6 +178,42 @@ void write_morphometry_table(const fs::path& path, const TransferResult& r, cons
   write_file_atomically(path, t.str());
 }
 
+// sulci.tsv: the level-0 sulci (the finest segmentation) with their size, depth below the
+// convex hull and length, and the atlas label that covers most of each one's area.
+void write_sulcus_table(const fs::path& path, const TransferResult& r, const std::vector<LutEntry>& lut) {
+  const auto& seg = r.patient.segmentation.levels[0];
+  const auto& area = seg.curvature.area;
+  std::map<int, std::string> names;
+  for (const auto& e : lut) names[e.index] = e.name;
+  std::vector<std::map<int, double>> cover(seg.nodes.size() + 1);  // sulcus id -> label -> area
+  for (std::size_t v = 0; v < seg.sulcus.size() && v < r.vertex_labels.size(); ++v)
+    if (seg.sulcus[v] > 0) cover[static_cast<std::size_t>(seg.sulcus[v])][r.vertex_labels[v]] += area[v];
+  std::ostringstream t;
+  t << "sulcus\tvertices\tarea_mm2\tdepth_mm\tlength_mm\tparent_level1\tatlas_index\tatlas_name\tatlas_share\n";
+  char buf[256];
+  for (const auto& n : seg.nodes) {
+    int best = 0;
+    double best_area = -1, total = 0;
+    for (const auto& [label, a] : cover[static_cast<std::size_t>(n.id)]) {  // ties: the lowest index
+      total += a;
+      if (a > best_area) {
+        best_area = a;
+        best = label;
+      }
+    }
+    std::snprintf(buf, sizeof buf, "%d\t%d\t%.2f\t%.3f\t%.2f\t%d\t", n.id, n.vertex_count, n.area_mm2, n.depth_mm,
+                  n.extent_mm, n.parent);
+    t << buf;
+    if (best == 0 || total <= 0) {
+      t << "0\tn/a\tn/a\n";
+    } else {
+      std::snprintf(buf, sizeof buf, "%.3f", best_area / total);
+      t << best << '\t' << (names.count(best) ? names[best] : std::string("n/a")) << '\t' << buf << '\n';
+    }
+  }
+  write_file_atomically(path, t.str());
+}
+
 }  // namespace
 
 void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const std::vector<Atlas>& atlases,
@@ -235,6 +271,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   }
   write_file_atomically(dir / "stats.tsv", stats.str());
   write_morphometry_table(dir / "morph.tsv", r, atlas.lut);
+  write_sulcus_table(dir / "sulci.tsv", r, atlas.lut);
   if (o.segment.pictures) {
     std::map<int, Rgb> colour;
     for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
