@@ -179,7 +179,8 @@ void write_morphometry_table(const fs::path& path, const TransferResult& r, cons
 }
 
 // sulci.tsv: the level-0 sulci (the finest segmentation) with their size, depth below the
-// convex hull and length, and the atlas label that covers most of each one's area.
+// convex hull and length, and the atlas label that covers most of each one's area (its share
+// is of the whole sulcus, unlabelled vertices included).
 void write_sulcus_table(const fs::path& path, const TransferResult& r, const std::vector<LutEntry>& lut) {
   const auto& seg = r.patient.segmentation.levels[0];
   const auto& area = seg.curvature.area;
@@ -196,7 +197,7 @@ void write_sulcus_table(const fs::path& path, const TransferResult& r, const std
     double best_area = -1, total = 0;
     for (const auto& [label, a] : cover[static_cast<std::size_t>(n.id)]) {  // ties: the lowest index
       total += a;
-      if (a > best_area) {
+      if (label > 0 && a > best_area) {  // unlabelled vertices count in the share, never win
         best_area = a;
         best = label;
       }
