@@ -67,4 +67,10 @@ set_tests_properties(cli.report_pages PROPERTIES COST 700)
 add_test(NAME cli.corpus
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/corpus/run.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
-set_tests_properties(cli.corpus PROPERTIES COST 300 TIMEOUT 300)
+# About 45 s in Release; a sanitizer build runs every command 3-10 times slower, and the kill
+# cases time an unkilled run of their command first (measured: over 300 s under ASan + UBSan).
+if(BRAINMATCH_SANITIZE)
+  set_tests_properties(cli.corpus PROPERTIES COST 300 TIMEOUT 1200)
+else()
+  set_tests_properties(cli.corpus PROPERTIES COST 300 TIMEOUT 300)
+endif()

@@ -17,8 +17,13 @@ PY=${2:-/usr/bin/python3}
 HERE=$(cd "$(dirname "$0")" && pwd)
 # A sanitizer build (ASan, TSan: GCC's links libasan, clang's is static) reserves terabytes of
 # address space: no virtual-memory bound then.
-if [[ -z ${BRAINMATCH_CORPUS_VMEM_MB:-} ]] && grep -qa -e __asan_init -e __tsan_init "$BM"; then
-  export BRAINMATCH_CORPUS_VMEM_MB=0
+# Its commands also run 3-10 times slower: the refusal-time bounds (`quick`) are scaled by 4
+# (nb_t2_like, refused after the segmentation, took 20.1 s of its 20 under ASan + UBSan) and
+# the per-case timeout is 240 s.
+if grep -qa -e __asan_init -e __tsan_init "$BM"; then
+  [[ -n ${BRAINMATCH_CORPUS_VMEM_MB:-} ]] || export BRAINMATCH_CORPUS_VMEM_MB=0
+  [[ -n ${BRAINMATCH_CORPUS_SLOWDOWN:-} ]] || export BRAINMATCH_CORPUS_SLOWDOWN=4
+  [[ -n ${BRAINMATCH_CORPUS_TIMEOUT:-} ]] || export BRAINMATCH_CORPUS_TIMEOUT=240
 fi
 if [[ -n ${BRAINMATCH_CORPUS_KEEP:-} ]]; then
   WORK=$BRAINMATCH_CORPUS_KEEP
