@@ -128,6 +128,13 @@ constexpr int kMinImageVoxels = 16;
 
 }  // namespace
 
+// Thickness values at morphometry::kMaxThicknessMm, and the warning when over kMaxCappedShare
+// of them are (measured: OASIS 6.6 %, Colin27's head 24 %, a noisy stripped Colin27 whose mask
+// kept its CSF 56 %, a head phantom 5.3 %, the stripped phantom 7.4 %).
+constexpr double kMaxCappedShare = 0.2;
+double thickness_capped_share(const std::vector<double>& t);
+std::string thickness_warning(const std::vector<double>& t);
+
 SurfaceResult run_surface(
     const fs::path& image, const SurfaceOptions& options, volume::Volume* smoothed_out,
     volume::Volume* original_out,
@@ -274,10 +281,26 @@ SurfaceResult run_surface(
                   sorted.empty() ? 0.0 : *mid);
     timer.end(buf);
   }
+  if (thickness_capped_share(r.thickness) > kMaxCappedShare && !options.quiet)
+    std::fprintf(stderr, "[brainmatch] warning: %s: thickness: %s\n", image.c_str(), thickness_warning(r.thickness).c_str());
   r.stage_seconds = timer.stages();
   r.peak_rss_bytes = peak_rss_bytes();
   if (smoothed_out != nullptr) *smoothed_out = std::move(smoothed);
   return r;
+}
+
+double thickness_capped_share(const std::vector<double>& t) {
+  if (t.empty()) return 0.0;
+  return static_cast<double>(std::count(t.begin(), t.end(), morphometry::kMaxThicknessMm)) / static_cast<double>(t.size());
+}
+
+std::string thickness_warning(const std::vector<double>& t) {
+  char buf[300];
+  std::snprintf(buf, sizeof buf,
+                "%.0f %% of the vertices are at the %.0f mm cap: the second surface probably follows the brain "
+                "mask's edge beyond a CSF layer (a stripped image that kept CSF); do not use this run's thickness",
+                100 * thickness_capped_share(t), morphometry::kMaxThicknessMm);
+  return buf;
 }
 
 mesh::GiftiStructure gifti_structure(volume::SurfaceKind surface) {
@@ -462,7 +485,8 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
                       {"second_isovalue", r.second_isovalue},
                       {"second_surface_vertices", r.second_surface.vertex_count()},
                       {"median_mm", at(0.5)}, {"p5_mm", at(0.05)}, {"p95_mm", at(0.95)},
-                      {"capped_share", t.empty() ? 0.0 : static_cast<double>(std::count(t.begin(), t.end(), morphometry::kMaxThicknessMm)) / static_cast<double>(t.size())}};
+                      {"capped_share", thickness_capped_share(r.thickness)}};
+    if (thickness_capped_share(r.thickness) > kMaxCappedShare) j["thickness"]["warning"] = thickness_warning(r.thickness);
   }
   j["counts"] = {{"marching_cubes_vertices", r.marching_cubes_vertices},
                  {"marching_cubes_faces", r.marching_cubes_faces},
