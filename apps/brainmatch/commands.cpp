@@ -101,8 +101,8 @@ std::string parse_error_line(const CLI::App& app, const CLI::ParseError& e, cons
 
 // The BIDS-App form, `brainmatch BIDS_DIR OUTPUT_DIR participant|group [options]` (BIDS Apps,
 // Gorgolewski et al. 2017), as the cohort command it stands for: `participant` is
-// `cohort BIDS_DIR -o OUTPUT_DIR [options]`, `group` is `cohort --collect OUTPUT_DIR` (the
-// group tables of the subjects done). The spec's underscore spellings are accepted. Returns
+// `cohort BIDS_DIR -o OUTPUT_DIR [options]`, `group` is `cohort BIDS_DIR --collect OUTPUT_DIR`
+// (the group tables over every subject of the dataset, whichever run did it). The spec's underscore spellings are accepted. Returns
 // the arguments unchanged when they are not that form; throws InvalidInputError for an
 // analysis level or option brainmatch does not have.
 std::vector<std::string> from_bids_app_form(const CLI::App& app, const std::vector<std::string>& args) {
@@ -133,7 +133,9 @@ std::vector<std::string> from_bids_app_form(const CLI::App& app, const std::vect
                               "or list each subject's T1w in a TSV (subject_id, path) for brainmatch cohort");
     if (name == "--participant_label") a = "--participant-label" + a.substr(name.size());
     name = a.substr(0, a.find('='));
-    if (level == "group" && name != "--jobs" && name != "--participant-label" && name != "-h" && name != "--help")
+    // Only options are checked: the values after --participant-label and --jobs pass.
+    if (level == "group" && name.rfind('-', 0) == 0 && name != "--jobs" && name != "--participant-label" &&
+        name != "-h" && name != "--help")
       throw InvalidInputError("group: " + name + " is not an option of the group level (--participant_label " +
                               "and --jobs are); give it at the participant level");
     out.push_back(a);

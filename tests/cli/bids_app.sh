@@ -38,6 +38,9 @@ expect_error "unknown option" "unknown option --frobnicate" bad7 -- "$BM" bids b
 [ -e app/sub-01 ] && [ -e app/sub-03 ] && [ ! -e app/sub-02 ] || { echo "participant 01 03: wrong subjects"; ls app; exit 1; }
 "$BM" bids app participant --participant_label=sub-02 --atlas atlas --no-pictures 2>>app.log
 rm -rf app/group
+"$BM" bids app group --participant_label 01 --jobs 1 2>>app.log  # options with values at the group level
+[ "$(tail -n +2 app/group/summary.tsv | wc -l)" -eq 1 ] || { echo "group --participant_label 01: not one row"; exit 1; }
+rm -rf app/group
 "$BM" bids app group 2>>app.log
 "$BM" cohort bids -o ref --atlas atlas --no-pictures 2>ref.log
 for f in group/summary.tsv group/label_stats.tsv group/graph_similarity.tsv; do
