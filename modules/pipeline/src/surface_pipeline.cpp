@@ -21,6 +21,7 @@
 #include "brainmatch/render/text.h"
 #include "brainmatch/report/report.h"
 #include "brainmatch/volume/pad.h"
+#include "gifti_arrays.h"
 #include "run_json.h"
 
 namespace brainmatch::pipeline {
@@ -387,13 +388,9 @@ void write_thickness_files(const fs::path& dir, const SurfaceResult& r) {
   mesh::write_gifti(second_surface_path(dir, r), g);
   mesh::GiftiFile t;
   t.metadata["generated_by"] = "brainmatch " + version();
-  mesh::GiftiArray a;
-  a.intent = "NIFTI_INTENT_SHAPE";
-  a.rows = static_cast<int>(r.thickness.size());
-  for (double v : r.thickness) a.floats.push_back(static_cast<float>(v));
-  a.metadata["Name"] = "cortical thickness (mm): symmetric closest-point distance between the white and pial "
-                       "surfaces, capped at 5 mm, per level-0 vertex";
-  t.arrays.push_back(std::move(a));
+  t.arrays.push_back(float_array(r.thickness,
+                                 "cortical thickness (mm): symmetric closest-point distance between the white "
+                                 "and pial surfaces, capped at 5 mm, per level-0 vertex"));
   mesh::set_structure(t, r.structure);
   fs::create_directories(dir / "shape");
   mesh::write_gifti(thickness_path(dir), t);
