@@ -120,6 +120,7 @@ add_subdirectory(modules/segmentation)
 add_subdirectory(modules/matching)
 add_subdirectory(modules/transfer)
 add_subdirectory(modules/morphometry)
+add_subdirectory(modules/hemisphere)
 
 add_subdirectory(modules/report)
 add_subdirectory(modules/pipeline)

@@ -31,6 +31,9 @@ add_test(NAME cli.compare_end_to_end
 add_test(NAME cli.transfer_end_to_end
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/transfer_end_to_end.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+add_test(NAME cli.hemispheres
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/hemispheres.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
 add_test(NAME cli.fusion_end_to_end
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli/fusion_end_to_end.sh $<TARGET_FILE:brainmatch> ${SYSTEM_PYTHON3}
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR})

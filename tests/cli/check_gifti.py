@@ -1,7 +1,8 @@
 """Checks every GIFTI file under the folders given (issue 13, item 4): nibabel reads it, every
 data array has a valid NIfTI intent and the one its file name promises, the file names its
-anatomical structure (AnatomicalStructurePrimary; surfaces also AnatomicalStructureSecondary
-and GeometricType on the point set), label tables have colours, shape arrays carry a display
+anatomical structure (AnatomicalStructurePrimary: CortexLeft or CortexRight for a file with the
+hemi-L or hemi-R entity, else Cortex; surfaces also AnatomicalStructureSecondary and
+GeometricType on the point set), label tables have colours, shape arrays carry a display
 range that holds at least 98 % of their values and a sign convention, and Connectome
 Workbench's `wb_command -file-information` opens the file (one of each name across the
 levels) and reports the structure.
@@ -30,6 +31,11 @@ for path in files:
     meta = dict(img.meta)
     if meta.get("AnatomicalStructurePrimary") not in STRUCTURES:
         fail(path, f"file AnatomicalStructurePrimary {meta.get('AnatomicalStructurePrimary')!r}")
+    # A hemisphere's file (BIDS hemi entity) names its hemisphere; a whole-brain one, Cortex.
+    hemi = re.search(r"_hemi-([LR])_", os.path.basename(path))
+    expected = {"L": "CortexLeft", "R": "CortexRight"}[hemi.group(1)] if hemi else "Cortex"
+    if meta.get("AnatomicalStructurePrimary") != expected:
+        fail(path, f"AnatomicalStructurePrimary {meta.get('AnatomicalStructurePrimary')!r}, expected {expected}")
     for a in img.darrays:
         if a.intent not in intent_codes.code:
             fail(path, f"intent code {a.intent} is not a NIfTI intent")
@@ -38,7 +44,7 @@ for path in files:
         if intents != ["NIFTI_INTENT_POINTSET", "NIFTI_INTENT_TRIANGLE"]:
             fail(path, f"surface arrays {intents}")
         pm = dict(img.darrays[0].meta)
-        if pm.get("AnatomicalStructurePrimary") not in STRUCTURES or pm.get("AnatomicalStructureSecondary") not in SECONDARY \
+        if pm.get("AnatomicalStructurePrimary") != expected or pm.get("AnatomicalStructureSecondary") not in SECONDARY \
                 or pm.get("GeometricType") != "Anatomical":
             fail(path, f"point-set metadata {pm}")
     elif kind == "label":

@@ -30,6 +30,9 @@ Command add_phantom(CLI::App& app) {
   cmd->add_flag("--mirrored", options.mirrored, "negative-determinant voxel-to-world map");
   cmd->add_option("--noise", options.noise, "Gaussian noise sigma, fraction of white")->capture_default_str();
   cmd->add_option("--bias", options.bias, "bias field amplitude, e.g. 0.1 for +-10 %")->capture_default_str();
+  cmd->add_flag("--hemispheres", options.hemispheres,
+                "two hemispheres: a CSF-filled interhemispheric fissure on the mid-sagittal plane, joined below "
+                "by a bridge");
   cmd->add_flag("--head", options.head,
                 "grow a head: CSF, skull, muscle and fat shells; Rician noise everywhere");
   cmd->add_option("--deform-mm", options.deform_mm,

@@ -105,6 +105,12 @@ fs::path OutputNames::confidence(const std::string& set) const {
 fs::path OutputNames::stats(const std::string& set) const { return anat("_desc-" + set + "_stats.tsv"); }
 fs::path OutputNames::morph(const std::string& set) const { return anat("_desc-" + set + "_morph.tsv"); }
 fs::path OutputNames::sulcus_table() const { return anat("_desc-sulci_morph.tsv"); }
+OutputNames OutputNames::hemisphere(char side) const {
+  OutputNames h = *this;
+  h.prefix += std::string("_hemi-") + side;
+  return h;
+}
+fs::path OutputNames::whole_brain_index() const { return anat("_desc-wholebrain_index.func.gii"); }
 
 OutputNames stored_names(const fs::path& dir, const std::string& remedy) {
   const fs::path run = dir / "run.json";

@@ -89,6 +89,12 @@ Eigen::Vector3d body_normal(const BodyParams& body, const Eigen::Vector3d& p) {
   return n < 1e-12 ? Vector3d::UnitZ() : Vector3d(g / n);
 }
 
+double fissure_distance(const BodyParams& body, const Eigen::Vector3d& p) {
+  const double y_open = 0.45 * body.semi_axes_mm.y(), z_floor = -0.2 * body.semi_axes_mm.z();
+  const double in_plane = std::max(0.0, std::min(z_floor - p.z(), y_open - std::abs(p.y())));
+  return std::hypot(p.x(), in_plane);
+}
+
 Eigen::Vector3d project_to_body(const BodyParams& body, const Eigen::Vector3d& p) {
   const double r = p.norm();
   const Vector3d u = r > 1e-12 ? Vector3d(p / r) : Vector3d::UnitZ();

@@ -23,6 +23,7 @@ constexpr double kWidthMinVoxels = 2.0, kWidthMaxVoxels = 6.0;
 constexpr double kNearMin = 4.0, kNearMax = 7.0;  // rim gap of neighbours, mm
 constexpr double kFarMin = 18.0;                  // rim gap of every other pair, mm
 constexpr double kSolidMin = 3.0;                 // least 3-D gap between any two grooves, mm
+constexpr double kFissureClearMm = 4.0;           // sulci's rim gap to the fissure's wall
 constexpr double kPoleLimit = 0.9;                // |z / a_z| of every centre-line point
 constexpr int kRbfCount = 6;
 constexpr double kRbfSigma = 30.0;

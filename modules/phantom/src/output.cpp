@@ -1,4 +1,5 @@
 // Ground-truth output: t1, labels, brain mask, white surface and sulci.json of a phantom.
+#include <algorithm>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -66,6 +67,7 @@ json options_json(const PhantomOptions& o) {
           {"noise", o.noise},
           {"noise_background", o.noise_background},
           {"head", o.head},
+          {"hemispheres", o.hemispheres},
           {"bias", o.bias},
           {"deform_mm", o.deform_mm},
           {"semi_axes_mm", v3(o.semi_axes_mm)},
@@ -145,6 +147,12 @@ void write_phantom(const std::filesystem::path& dir, const Phantom& phantom, con
                  {"muscle_intensity", o.grey_intensity},
                  {"fat_intensity", kFatFraction * o.white_intensity},
                  {"noise", "Rician, sigma = noise x white, background included"}};
+  if (o.hemispheres)
+    j["hemispheres"] = {
+        {"midsagittal_plane_template", "x = 0 (the left hemisphere at x < 0)"},
+        {"fissure", "CSF-filled, the white surfaces grey_mm + max(csf_mm, voxel_mm) from the plane, open in front of and "
+                    "behind |y| = 0.45 a_y and above z = -0.2 a_z; a bridge below, in the middle"},
+        {"fissure_white_half_gap_mm", o.grey_mm + std::max(o.csf_mm, o.voxel_mm)}};
   j["brain_mask"] = "brainmask.nii.gz: body distance below grey_mm (the pial envelope)";
   j["body"] = {{"model",
                 "r(u) = (1 + sum_m shape[m] M_m(u)) / |u / a|, M = (x, y, z, xy, yz, zx, x^2 - y^2, "

@@ -63,6 +63,7 @@ Phantom make_phantom(const PhantomOptions& options) {
   ph.grey_intensity = o.grey_intensity;
   ph.csf_intensity = o.csf_intensity;
   const Tissue tissue{o.white_intensity, o.grey_intensity, o.csf_intensity, o.grey_mm, o.csf_mm, o.voxel_mm};
+  const double fissure_half_width = o.grey_mm + std::max(o.csf_mm, o.voxel_mm);
 
   // Body.
   {
@@ -224,7 +225,8 @@ Phantom make_phantom(const PhantomOptions& options) {
             which = static_cast<int>(g);
           }
         }
-        const double dw = std::max(db, -gmin);
+        double dw = std::max(db, -gmin);
+        if (o.hemispheres) dw = std::max(dw, fissure_half_width - fissure_distance(body, p));
         const std::size_t q = clean.index(i, j, k);
         clean.voxels[q] = static_cast<float>(tissue.intensity(dw) + (o.head ? layers.added(db) : 0.0));
         if (db < o.grey_mm) ph.brain_mask.voxels[q] = 1.0f;

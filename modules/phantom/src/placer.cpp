@@ -99,6 +99,12 @@ class Placer {
   //! Least rim gap to the non-neighbours among `others`, or -1 when a constraint fails.
   //! `parent` is the index into `others` of the one sulcus it must neighbour (-1: none).
   double check(const Groove& g, const std::vector<const Groove*>& others, int parent, double* parent_gap) {
+    if (o_.hemispheres) {  // clear of the fissure, its walls and the ribbon on them
+      const double clear = 0.5 * g.width + o_.grey_mm + o_.csf_mm + kFissureClearMm;
+      for (const auto* line : {&g.main, &g.branch})
+        for (const Vector3d& p : *line)
+          if (std::abs(p.x()) < clear) return -1;
+    }
     double least = kInf;
     for (int i = 0; i < static_cast<int>(others.size()); ++i) {
       const Groove& h = *others[i];

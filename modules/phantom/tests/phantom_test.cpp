@@ -391,6 +391,41 @@ TEST(Phantom, LabelledVoxelsAreDarkerThanTheWhiteSurfaceIsovalue) {
   EXPECT_EQ(t.components, 1);
 }
 
+TEST(Phantom, TwoHemispheresAreSeparatedByTheFissureAndJoinedBelow) {
+  PhantomOptions o = small_options();
+  o.hemispheres = true;
+  const Phantom p = phantom::make_phantom(o);
+  const double half_gap = o.grey_mm + std::max(o.csf_mm, o.voxel_mm);
+  // One closed white surface (the bridge joins the hemispheres) that stays out of the fissure:
+  // where it is open, no vertex lies nearer the plane than the white half-gap (less a voxel).
+  const auto t = mesh::analyze_topology(p.white_surface);
+  EXPECT_TRUE(t.is_closed_manifold());
+  EXPECT_EQ(t.components, 1);
+  int left = 0, right = 0, in_fissure = 0;
+  for (const auto& v : p.white_surface.vertices) {
+    (v.x() < 0 ? left : right) += 1;
+    if (phantom::fissure_distance(p.body, v) < 1e-9 + std::abs(v.x()) && std::abs(v.x()) < half_gap - o.voxel_mm)
+      ++in_fissure;
+  }
+  EXPECT_EQ(in_fissure, 0);
+  EXPECT_GT(std::min(left, right), p.white_surface.vertex_count() / 3);
+  // Every planted sulcus keeps clear of the plane, and there are as many as asked for.
+  EXPECT_EQ(static_cast<int>(p.sulci.size()), o.sulci);
+  for (const auto& s : p.sulci)
+    for (const auto& c : s.centre_line_template) EXPECT_GT(std::abs(c.x()), 0.5 * s.width_mm + half_gap) << s.id;
+  // On the plane, inside the body above the bridge, the image is CSF-dark, not tissue.
+  const Eigen::Vector3d top(0, 0, 0.5 * o.semi_axes_mm.z());
+  const Eigen::Vector3d ijk = p.t1.geometry.to_voxel(top);
+  const float value = p.t1.at(static_cast<int>(std::lround(ijk.x())), static_cast<int>(std::lround(ijk.y())),
+                              static_cast<int>(std::lround(ijk.z())));
+  EXPECT_LT(value, 0.5 * (o.grey_intensity + o.csf_intensity));
+  // Without the option, the same seed's body is whole there.
+  const Phantom whole = phantom::make_phantom(small_options());
+  EXPECT_GT(whole.t1.at(static_cast<int>(std::lround(ijk.x())), static_cast<int>(std::lround(ijk.y())),
+                        static_cast<int>(std::lround(ijk.z()))),
+            0.5 * (o.white_intensity + o.grey_intensity));
+}
+
 TEST(Phantom, DeformationIsSmoothAndBounded) {
   const Phantom& p = deformed();
   const auto& d = p.deformation;

@@ -3,6 +3,7 @@
 // outputs share (text files, label files, the atlas manifest).
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -34,6 +35,7 @@ struct AtlasManifest {
   std::string label_kind = "surface";
   std::set<int> volume_labels;
   std::string label_set;
+  std::optional<hemisphere::Plane> midsagittal;  //!< absent in atlases built before the split
 };
 
 //! The manifest checked in full (format, version, every field load_atlas() reads) and every

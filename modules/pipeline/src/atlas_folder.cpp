@@ -166,6 +166,11 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
       {"ribbon_coverage", coverage},
       {"label_kind", volume_atlas ? "volume" : "surface"},
       {"label_set", label_set},
+      {"midsagittal_plane",
+       {{"normal", {seg.surface.midsagittal.plane.normal.x(), seg.surface.midsagittal.plane.normal.y(),
+                    seg.surface.midsagittal.plane.normal.z()}},
+        {"offset_mm", seg.surface.midsagittal.plane.offset},
+        {"symmetry_correlation", seg.surface.midsagittal.correlation}}},
       {"label_kind_decision", o.label_kind == Kind::kAuto ? "auto" : "given"},
       {"label_interior_share", interior},
       {"volume_labels", volume_labels}};
@@ -315,6 +320,27 @@ AtlasManifest check_atlas_manifest(const fs::path& dir) {
     throw InvalidInputError((dir / "manifest.json").string() +
                             ": volume_labels is not a list of integers; rebuild the atlas");
   }
+  // Atlases built before the hemisphere split have no plane: their vote ignores hemispheres.
+  if (const auto it = manifest.find("midsagittal_plane"); it != manifest.end()) {
+    const auto bad = [&dir] {
+      return InvalidInputError((dir / "manifest.json").string() +
+                               ": `midsagittal_plane` needs a unit `normal` of three numbers and `offset_mm`; "
+                               "rebuild the atlas");
+    };
+    if (!it->is_object() || !it->contains("normal") || !it->contains("offset_mm")) throw bad();
+    const json& n = it->at("normal");
+    const json& d = it->at("offset_mm");
+    if (!n.is_array() || n.size() != 3 || !d.is_number()) throw bad();
+    hemisphere::Plane plane;
+    for (int i = 0; i < 3; ++i) {
+      if (!n[static_cast<std::size_t>(i)].is_number()) throw bad();
+      plane.normal[i] = n[static_cast<std::size_t>(i)].get<double>();
+    }
+    plane.offset = d.get<double>();
+    if (!plane.normal.allFinite() || !std::isfinite(plane.offset) || std::abs(plane.normal.norm() - 1.0) > 1e-3)
+      throw bad();
+    m.midsagittal = plane;
+  }
   return m;
 }
 
@@ -345,6 +371,11 @@ Atlas load_atlas(const fs::path& dir) {
   if (!fs::exists(lv)) throw InvalidInputError(lv.string() + ": missing from the atlas; rebuild it");
   a.labels = volume::read_volume(lv);
   a.lut = read_lut(dir / "lut.tsv");
+  if (m.midsagittal) {
+    a.midsagittal = *m.midsagittal;
+    a.vertex_side = hemisphere::vertex_sides(hemisphere::split_hemispheres(a.meshes[0], *m.midsagittal),
+                                             a.meshes[0].vertex_count());
+  }
   return a;
 }
 

@@ -184,6 +184,25 @@ SurfaceResult run_surface(
   }
   timer.end(brain_line);
 
+  timer.begin("midsagittal_plane");
+  {
+    const volume::Volume mask = brainmask::mask_volume(r.brain.mask);
+    volume::Volume brain = original;
+    for (std::size_t q = 0; q < brain.voxels.size(); ++q)
+      if (mask.voxels[q] <= 0.5f) brain.voxels[q] = 0.0f;
+    try {
+      r.midsagittal = hemisphere::find_midsagittal_plane(brain);
+    } catch (const InvalidInputError& e) {
+      throw InvalidInputError(image.string() + ": " + e.what());
+    }
+  }
+  {
+    char line[160];
+    std::snprintf(line, sizeof line, "tilt %.1f deg, offset %.1f mm, symmetry %.3f",
+                  r.midsagittal.tilt_deg, r.midsagittal.plane.offset, r.midsagittal.correlation);
+    timer.end(line);
+  }
+
   timer.begin("smooth");
   volume::Volume smoothed = volume::smooth(original, options.smooth);
   timer.end();
@@ -393,6 +412,16 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
   j["subject"] = r.subject;
   // How the file names are made (output_names.h): what later commands read the folder by.
   j["layout"] = {{"prefix", r.prefix}, {"surface", volume::surface_kind_name(r.surface)}};
+  {
+    const auto& m = r.midsagittal;
+    j["midsagittal_plane"] = {
+        {"normal", {m.plane.normal.x(), m.plane.normal.y(), m.plane.normal.z()}},
+        {"offset_mm", m.plane.offset},
+        {"equation", "normal . x = offset_mm (world RAS mm; the left hemisphere where normal . x < offset_mm)"},
+        {"tilt_deg", m.tilt_deg},
+        {"symmetry_correlation", m.correlation},
+        {"samples", m.samples}};
+  }
   j["input"] = {{"path", fs::absolute(r.input).string()},
                 {"format", r.info.format},
                 {"world_transform", r.info.world_transform},

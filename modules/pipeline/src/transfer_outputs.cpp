@@ -13,6 +13,8 @@
 #include "brainmatch/core/version.h"
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/core/output_names.h"
+#include "brainmatch/hemisphere/hemisphere.h"
+#include "brainmatch/matching/nearest.h"
 #include "brainmatch/morphometry/label_table.h"
 #include "brainmatch/segmentation/convex_hull.h"
 #include "brainmatch/render/render.h"
@@ -59,6 +61,9 @@ json atlas_json(const AtlasTransfer& a, const Atlas& atlas, const TransferOption
     mean_fit = sum / static_cast<double>(a.fit.size());
   }
   return {{"atlas", fs::absolute(atlas.dir).string()},
+          {"hemisphere_vote", a.hemisphere_vote ? "each patient hemisphere voted on by the atlas's same hemisphere"
+                                                : "off: the atlas records no mid-sagittal plane (built before the "
+                                                  "hemisphere split; rebuild it)"},
           {"alignment",
            {{"patient_to_atlas_matrix", matrix_json(a.alignment.transform.matrix())},
             {"chosen_start", a.alignment.chosen},
@@ -152,13 +157,13 @@ namespace {
 
 // morph.tsv: per atlas label, the aparc.stats-like columns over the patient's level-0 vertices
 // (morphometry::label_morphometry), with the sulcal depth below the convex hull of the surface.
-void write_morphometry_table(const fs::path& path, const TransferResult& r, const std::vector<LutEntry>& lut) {
+void write_morphometry_table(const fs::path& path, const TransferResult& r, const std::vector<LutEntry>& lut,
+                             const std::vector<int>& labels, const std::vector<double>& depth) {
   const auto& m0 = r.patient.surface.hierarchy.levels.front().mesh;
   const auto& c0 = r.patient.segmentation.levels[0].curvature;
-  const std::vector<double> depth = segmentation::convex_hull(m0.vertices).depths(m0.vertices);
   std::vector<double> thickness = r.patient.surface.thickness;
   if (thickness.size() != m0.vertices.size()) thickness.assign(m0.vertices.size(), 0.0);
-  const auto rows = morphometry::label_morphometry(r.vertex_labels, c0.area, thickness, c0.mean, c0.gaussian, depth);
+  const auto rows = morphometry::label_morphometry(labels, c0.area, thickness, c0.mean, c0.gaussian, depth);
   std::ostringstream t;
   t << "index\tname\tNumVert\tSurfArea_mm2\tGrayVol_mm3\tThickAvg_mm\tThickStd_mm\tMeanCurv_per_mm"
        "\tGausCurv_per_mm2\tSulcalDepthMean_mm\tSulcalDepthMax_mm\n";
@@ -171,6 +176,7 @@ void write_morphometry_table(const fs::path& path, const TransferResult& r, cons
       continue;
     }
     const morphometry::LabelMorphometry& m = it->second;
+
     std::snprintf(buf, sizeof buf, "\t%lld\t%.2f\t%.2f\t%.4f\t%.4f\t%.6f\t%.6f\t%.4f\t%.4f\n", m.vertices,
                   m.area_mm2, m.grey_volume_mm3, m.thickness_mean_mm, m.thickness_std_mm, m.mean_curvature,
                   m.gaussian_curvature, m.depth_mean_mm, m.depth_max_mm);
@@ -216,6 +222,128 @@ void write_sulcus_table(const fs::path& path, const TransferResult& r, const std
   write_file_atomically(path, t.str());
 }
 
+// A per-vertex GIFTI of the whole level-0 surface restricted to the vertices `rows` (in that
+// order), recording `structure`.
+mesh::GiftiFile slice_vertices(const mesh::GiftiFile& whole, const std::vector<int>& rows,
+                               const mesh::GiftiStructure& structure) {
+  mesh::GiftiFile out = whole;
+  for (auto& a : out.arrays) {
+    if (a.columns != 1) throw InvalidInputError("hemisphere files: per-vertex arrays of one column expected");
+    mesh::GiftiArray sliced = a;
+    sliced.rows = static_cast<int>(rows.size());
+    sliced.floats.clear();
+    sliced.ints.clear();
+    for (int v : rows) {
+      if (a.is_float) {
+        sliced.floats.push_back(a.floats[static_cast<std::size_t>(v)]);
+      } else {
+        sliced.ints.push_back(a.ints[static_cast<std::size_t>(v)]);
+      }
+    }
+    a = std::move(sliced);
+  }
+  mesh::set_structure(out, structure);
+  return out;
+}
+
+json split_json(const hemisphere::HemisphereSurface& h) {
+  const mesh::Topology t = mesh::analyze_topology(h.mesh);
+  return {{"vertices", h.mesh.vertex_count()},
+          {"faces", h.mesh.face_count()},
+          {"area_mm2", mesh::surface_area(h.mesh)},
+          {"boundary_edges", t.boundary_edges},
+          {"euler_characteristic", t.euler_characteristic()}};
+}
+
+// The hemisphere files: level 0 cut into its left and right cortex (hemisphere::cortex_mask
+// drops the cerebellum, the brainstem and, for a parcellation, the unlabelled medial wall;
+// hemisphere::split_hemispheres cuts at the mid-sagittal plane), the other surface cut by the
+// hemisphere of each vertex's nearest level-0 vertex, and level 0's per-vertex files and
+// morphometry table restricted to each hemisphere. Returns transfer.json's "hemispheres".
+json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r, const Atlas& atlas,
+                              const mesh::GiftiFile& confidence, const std::vector<double>& depth) {
+  const SurfaceResult& s = r.patient.surface;
+  const auto& m0 = s.hierarchy.levels.front().mesh;
+  const auto& c0 = r.patient.segmentation.levels[0].curvature;
+  std::vector<std::string> lut_names;
+  std::vector<int> lut_index;
+  for (const auto& e : atlas.lut) {
+    lut_names.push_back(e.name);
+    lut_index.push_back(e.index);
+  }
+  const hemisphere::CortexMask cortex = hemisphere::cortex_mask(m0, r.vertex_labels, c0.area, lut_names, lut_index);
+  const hemisphere::HemisphereSplit split = hemisphere::split_hemispheres(m0, s.midsagittal.plane, cortex.keep);
+  hemisphere::HemisphereSplit second;
+  if (!s.second_surface.faces.empty()) {
+    std::vector<int> white_side(m0.vertices.size(), -1);
+    for (int v : split.left.source_vertex) white_side[static_cast<std::size_t>(v)] = 0;
+    for (int v : split.right.source_vertex) white_side[static_cast<std::size_t>(v)] = 1;
+    const matching::NearestPoints nearest(m0.vertices);
+    std::vector<int> side(s.second_surface.vertices.size());
+    for (std::size_t i = 0; i < side.size(); ++i)
+      side[i] = white_side[static_cast<std::size_t>(nearest.nearest(s.second_surface.vertices[i]).first)];
+    second = hemisphere::split_by_side(s.second_surface, side);
+  }
+  const mesh::GiftiFile shape = shape_gifti(c0, s.structure);
+  const mesh::GiftiFile labels = label_gifti(r.vertex_labels, atlas.lut, "atlas label (transferred)", s.structure);
+  mesh::GiftiFile thickness;
+  thickness.metadata["generated_by"] = "brainmatch " + version();
+  if (s.thickness.size() == m0.vertices.size())
+    thickness.arrays.push_back(float_array(s.thickness,
+                                           "cortical thickness (mm): symmetric closest-point distance between the "
+                                           "white and pial surfaces, capped at 5 mm"));
+  const std::string& set = atlas.label_set;
+  json out = {{"method", "the level-0 surface cut at the mid-sagittal plane (run.json midsagittal_plane), pieces "
+                         "the plane put on the wrong side of the fissure given back, one fan per vertex, the "
+                         "largest component per side"},
+              {"cortex", {{"labelled_area_share", cortex.labelled_area_share},
+                          {"unlabelled_vertices_dropped", cortex.unlabelled_dropped},
+                          {"dropped_area_mm2", cortex.dropped_area_mm2},
+                          {"rule", "dropped: connected regions of at least 300 mm2 labelled cerebellum, vermis or "
+                                   "brainstem, or unlabelled when the labels cover half of the surface or more"}}},
+              {"reassigned_pieces", split.reassigned_components},
+              {"cut_faces", split.cut_faces},
+              {"level0_vertices_in_neither", split.dropped_vertices}};
+  for (const char h : {'L', 'R'}) {
+    const hemisphere::HemisphereSurface& part = h == 'L' ? split.left : split.right;
+    mesh::GiftiStructure structure = s.structure;
+    structure.primary = h == 'L' ? "CortexLeft" : "CortexRight";
+    const OutputNames hn = names.hemisphere(h);
+    mesh::GiftiFile surface = mesh::surface_to_gifti(part.mesh, structure);
+    surface.metadata["generated_by"] = "brainmatch " + version();
+    surface.metadata["source_image"] = fs::absolute(s.input).string();
+    surface.metadata["hemisphere"] = h == 'L' ? "left" : "right";
+    mesh::write_gifti(hn.surface_level(0), surface);
+    json part_json = split_json(part);
+    if (!second.left.mesh.faces.empty() || !second.right.mesh.faces.empty()) {
+      const hemisphere::HemisphereSurface& other = h == 'L' ? second.left : second.right;
+      mesh::GiftiStructure other_structure = structure;
+      other_structure.secondary = s.surface == volume::SurfaceKind::kWhite ? "Pial" : "GrayWhite";
+      mesh::GiftiFile g = mesh::surface_to_gifti(other.mesh, other_structure);
+      g.metadata["generated_by"] = "brainmatch " + version();
+      g.metadata["isovalue"] = std::to_string(s.second_isovalue);
+      mesh::write_gifti(hn.second_surface(), g);
+      part_json["second_surface"] = split_json(other);
+    }
+    mesh::write_gifti(hn.curvature(0), slice_vertices(shape, part.source_vertex, structure));
+    if (!thickness.arrays.empty()) mesh::write_gifti(hn.thickness(), slice_vertices(thickness, part.source_vertex, structure));
+    mesh::write_gifti(hn.surface_labels(set), slice_vertices(labels, part.source_vertex, structure));
+    mesh::write_gifti(hn.surface_confidence(set), slice_vertices(confidence, part.source_vertex, structure));
+    mesh::GiftiFile index;
+    index.metadata["generated_by"] = "brainmatch " + version();
+    index.arrays.push_back(int_array(part.source_vertex, "NIFTI_INTENT_NONE",
+                                     "index of the vertex in the whole-brain level-0 surface " +
+                                         names.surface_level(0).filename().string()));
+    mesh::set_structure(index, structure);
+    mesh::write_gifti(hn.whole_brain_index(), index);
+    std::vector<int> own(r.vertex_labels.size(), 0);
+    for (int v : part.source_vertex) own[static_cast<std::size_t>(v)] = r.vertex_labels[static_cast<std::size_t>(v)];
+    write_morphometry_table(hn.morph(set), r, atlas.lut, own, depth);
+    out[h == 'L' ? "left" : "right"] = part_json;
+  }
+  return out;
+}
+
 // The BIDS sidecar of the label volume: what it is and how it was made.
 json dseg_sidecar(const TransferResult& r, const std::vector<Atlas>& atlases, const TransferOptions& o) {
   json folders = json::array();
@@ -248,7 +376,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   volume::write_nifti(names.confidence(set), r.confidence, volume::NiftiType::kFloat32);
   mesh::write_gifti(names.surface_labels(set),
                     label_gifti(r.vertex_labels, atlas.lut, "atlas label (transferred)", r.patient.surface.structure));
-  mesh::GiftiFile confidence_file;
+  mesh::GiftiFile confidence_file;  // also cut into the hemispheres' files below
   confidence_file.metadata["generated_by"] = "brainmatch " + version();
   confidence_file.arrays.push_back(float_array(
       std::vector<double>(r.vertex_confidence.begin(), r.vertex_confidence.end()),
@@ -289,7 +417,10 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
     }
   }
   write_file_atomically(names.stats(set), stats.str());
-  write_morphometry_table(names.morph(set), r, atlas.lut);
+  const auto& m0 = r.patient.surface.hierarchy.levels.front().mesh;
+  const std::vector<double> depth = segmentation::convex_hull(m0.vertices).depths(m0.vertices);
+  write_morphometry_table(names.morph(set), r, atlas.lut, r.vertex_labels, depth);
+  const json hemispheres = write_hemisphere_outputs(names, r, atlas, confidence_file, depth);
   write_sulcus_table(names.sulcus_table(), r, atlas.lut);
   if (o.segment.pictures) {
     std::map<int, Rgb> colour;
@@ -303,7 +434,6 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
     ro.supersample = 1;
     if (r.label_slices.width > 0) write_png(dir / "qc" / "labels-slices.png", r.label_slices);
     if (r.confidence_slices.width > 0) write_png(dir / "qc" / "confidence-slices.png", r.confidence_slices);
-    const auto& m0 = r.patient.surface.hierarchy.levels[0].mesh;
     write_png(dir / "qc" / "level-0-atlas-labels.png",
               framed_views(render::render_views(m0, colours, {render::View::kLeft, render::View::kRight, render::View::kTop}, ro),
                            r.patient.surface.subject + ": transferred labels on the surface",
@@ -339,6 +469,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   j["volume_labels_through_the_map"] = atlas.volume_labels;
   j["surface_vote_neighbours"] = r.gated ? o.surface.neighbours : o.surface.parcellation_neighbours;
   j["surface_label_smoothing_passes"] = o.surface.smoothing_passes;
+  j["hemispheres"] = hemispheres;
   j["timings_seconds"] = times;
   j["peak_rss_bytes"] = peak_rss_bytes();
   write_file_atomically(dir / "transfer.json", j.dump(2) + "\n");

@@ -98,7 +98,8 @@ void check_compatible(const std::vector<const Atlas*>& atlases) {
 // One atlas: alignment, matching, map and its vote on the patient's level 0. `threads` are
 // this atlas's (1 when several atlases run side by side).
 AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p, const std::vector<int>& patient_concave,
-                            const Atlas& atlas, const TransferOptions& o, int threads, bool whole_ribbon) {
+                            const std::vector<int>& patient_side, const Atlas& atlas, const TransferOptions& o,
+                            int threads, bool whole_ribbon) {
   const auto& ps = p.segmentation;
   const int levels = static_cast<int>(ps.levels.size());
   if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
@@ -152,8 +153,13 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p, con
   surface.threads = threads;
   if (whole_ribbon) surface.neighbours = o.surface.parcellation_neighbours;
   const auto atlas_concave = matching::concave_flags(atlas.segmentation.levels[0].curvature);
+  // Each hemisphere's labels stay on it where the atlas knows its hemispheres.
+  transfer::VertexSides sides;
+  const bool by_side = !atlas.vertex_side.empty();
+  if (by_side) sides = {patient_side, atlas.vertex_side};
   r.votes = transfer::surface_label_votes(pm[0].mesh, patient_concave, r.map, atlas.meshes[0], atlas_concave,
-                                          atlas.vertex_labels, surface);
+                                          atlas.vertex_labels, surface, by_side ? &sides : nullptr);
+  r.hemisphere_vote = by_side;
   timer.end();
   r.stage_seconds = timer.stages();
   return r;
@@ -174,13 +180,16 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   for (const Atlas* a : atlases) r.gated = r.gated || a->ribbon_coverage < 0.5;
   r.atlases.resize(count);
   const auto patient_concave = matching::concave_flags(r.patient.segmentation.levels[0].curvature);
+  const auto& patient_mesh = r.patient.surface.hierarchy.levels[0].mesh;
+  const std::vector<int> patient_side = hemisphere::vertex_sides(
+      hemisphere::split_hemispheres(patient_mesh, r.patient.surface.midsagittal.plane), patient_mesh.vertex_count());
   timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");
   if (count == 1) {
-    r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, *atlases[0], o, threads, !r.gated);
+    r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads, !r.gated);
   } else {
     std::vector<std::function<void()>> jobs;
     for (std::size_t k = 0; k < count; ++k)
-      jobs.emplace_back([&, k] { r.atlases[k] = map_one_atlas(patient, r.patient, patient_concave, *atlases[k], o, 1, !r.gated); });
+      jobs.emplace_back([&, k] { r.atlases[k] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[k], o, 1, !r.gated); });
     run_jobs(jobs, threads);
   }
   timer.end();

@@ -5,6 +5,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
 #include <set>
 
 #include "brainmatch/core/error.h"
@@ -92,12 +93,30 @@ std::vector<int> smooth_vertex_labels(const mesh::TriangleMesh& mesh, std::vecto
 LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vector<int>& patient_concave,
                                const matching::DeformationGraph& map, const mesh::TriangleMesh& atlas,
                                const std::vector<int>& atlas_concave, const std::vector<int>& atlas_labels,
-                               const SurfaceTransferOptions& o) {
+                               const SurfaceTransferOptions& o, const VertexSides* sides) {
   if (patient_concave.size() != patient.vertices.size() || atlas_concave.size() != atlas.vertices.size() ||
       atlas_labels.size() != atlas.vertices.size()) {
     throw InvalidInputError("label transfer: per-vertex arrays do not match their surfaces");
   }
+  if (sides != nullptr && (sides->patient.size() != patient.vertices.size() || sides->atlas.size() != atlas.vertices.size()))
+    throw InvalidInputError("label transfer: one hemisphere per vertex of each surface needed");
   const matching::NearestPoints tree(atlas.vertices);
+  // With hemispheres: a tree of each side's atlas vertices (and those of neither, on the cut),
+  // so that a patient vertex of a hemisphere is voted on by that hemisphere's atlas vertices
+  // only, however far the map carried it.
+  std::vector<int> side_index[2];
+  std::vector<Eigen::Vector3d> side_points[2];  // outlive their trees (NearestPoints keeps a reference)
+  std::unique_ptr<matching::NearestPoints> side_tree[2];
+  if (sides != nullptr) {
+    for (int s = 0; s < 2; ++s) {
+      for (std::size_t j = 0; j < atlas.vertices.size(); ++j)
+        if (sides->atlas[j] == s || sides->atlas[j] < 0) {
+          side_index[s].push_back(static_cast<int>(j));
+          side_points[s].push_back(atlas.vertices[j]);
+        }
+      if (!side_points[s].empty()) side_tree[s] = std::make_unique<matching::NearestPoints>(side_points[s]);
+    }
+  }
   const std::size_t n = patient.vertices.size();
   LabelVotes out;
   out.best.assign(n, 0);
@@ -118,7 +137,10 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
             for (long long v = first[c]; v < first[c + 1]; ++v) {
               const Eigen::Vector3d x = map.apply(patient.vertices[v]);
               votes.clear();
-              for (const auto& [j, d2] : tree.nearest(x, o.neighbours)) {
+              const int side = sides != nullptr ? sides->patient[v] : -1;
+              const bool own_side = side >= 0 && side_tree[side] != nullptr;
+              for (auto [j, d2] : (own_side ? side_tree[side].get() : &tree)->nearest(x, o.neighbours)) {
+                if (own_side) j = side_index[side][static_cast<std::size_t>(j)];
                 const double w = (1.0 / (std::sqrt(d2) + 0.5)) *
                                  (atlas_concave[j] == patient_concave[v] ? 1.0 : o.other_class_weight);
                 votes[atlas_labels[j]] += w;

@@ -177,3 +177,37 @@ TEST(Transfer, VolumeLabelsGoThroughTheMapOntoAnObliqueGrid) {
   transfer::paint_volume_labels(t1, po, map, atlas, {}, &again);
   EXPECT_EQ(again.voxels, dseg.voxels);
 }
+
+// Two spheres stand for the two hemispheres, labelled 1 (left) and 2 (right) in the atlas. A
+// map that carries the patient's left sphere onto the atlas's right one transfers the wrong
+// hemisphere's labels, unless the vote keeps each hemisphere's voters (VertexSides).
+TEST(Transfer, TheHemisphereVoteKeepsEachHemispheresLabels) {
+  mesh::TriangleMesh two;
+  std::vector<int> side, labels;
+  for (const double cx : {-25.0, 25.0}) {
+    const mesh::TriangleMesh s = shapes::icosphere(3, 20);
+    const int base = two.vertex_count();
+    for (const auto& v : s.vertices) {
+      two.vertices.push_back(v + Eigen::Vector3d(cx, 0, 0));
+      side.push_back(cx < 0 ? 0 : 1);
+      labels.push_back(cx < 0 ? 1 : 2);
+    }
+    for (const auto& f : s.faces) two.faces.push_back({f[0] + base, f[1] + base, f[2] + base});
+  }
+  matching::Similarity shift;
+  shift.translation = Eigen::Vector3d(50, 0, 0);
+  const matching::DeformationGraph map(shift, {}, 4);
+  const std::vector<int> concave(two.vertices.size(), 0);
+  const auto plain = transfer::surface_label_votes(two, concave, map, two, concave, labels);
+  const transfer::VertexSides sides{side, side};
+  const auto kept = transfer::surface_label_votes(two, concave, map, two, concave, labels, {}, &sides);
+  for (std::size_t v = 0; v < two.vertices.size(); ++v) {
+    if (side[v] == 0) {
+      EXPECT_EQ(plain.best[v], 2) << v;  // carried onto the other hemisphere
+    }
+    EXPECT_EQ(kept.best[v], labels[v]) << v;
+  }
+  const std::vector<int> short_side(3, 0);
+  const transfer::VertexSides bad{short_side, side};
+  EXPECT_THROW(transfer::surface_label_votes(two, concave, map, two, concave, labels, {}, &bad), InvalidInputError);
+}

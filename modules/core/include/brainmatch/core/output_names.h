@@ -56,6 +56,12 @@ struct OutputNames {
   std::filesystem::path stats(const std::string& set) const;       //!< P_desc-AAL_stats.tsv
   std::filesystem::path morph(const std::string& set) const;       //!< P_desc-AAL_morph.tsv
   std::filesystem::path sulcus_table() const;                        //!< P_desc-sulci_morph.tsv
+  //! The names of one hemisphere's files ('L' or 'R'): the prefix gets `_hemi-L`, so that
+  //! hemisphere('L').surface_level(0) is P_hemi-L_white.surf.gii.
+  OutputNames hemisphere(char side) const;
+  //! Per vertex of a hemisphere surface, its index in the whole-brain level-0 surface:
+  //! P_hemi-L_desc-wholebrain_index.func.gii (on a hemisphere's names).
+  std::filesystem::path whole_brain_index() const;
 };
 
 //! The names of the files in `dir`, as its run.json records them (`layout`), and `atlas` from

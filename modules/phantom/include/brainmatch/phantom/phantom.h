@@ -41,6 +41,13 @@ struct PhantomOptions {
   //! 3 mm muscle layer (grey's intensity) and 3 mm of fat (1.3 x white), then air; the noise
   //! is then Rician (the magnitude of complex Gaussian noise) everywhere, background included.
   bool head = false;
+  //! Two hemispheres: an interhemispheric fissure along the template's mid-sagittal plane
+  //! x = 0: the white surfaces lie grey_mm + max(csf_mm, voxel_mm) from the plane, the grey
+  //! ribbons on them, and CSF between (at least two voxels of it, so that the pial surfaces
+  //! stay apart). It separates the hemispheres completely in front of
+  //! and behind |y| = 0.45 a_y and above z = -0.2 a_z; below, in the middle, a bridge (the
+  //! corpus callosum and brainstem) joins them. Sulci keep clear of it.
+  bool hemispheres = false;
   //! Largest displacement (mm, 0..10) of the template-to-world deformation over the head:
   //! the nonlinear part reaches half of it, the rigid part (rotation and translation) stays
   //! below the other half. 0: the world frame is the template frame.
@@ -171,6 +178,11 @@ struct Phantom {
   double csf_intensity = 0;
   int placement_restarts = 0;  //!< how often groove placement started over (diagnostics)
 };
+
+//! Distance (mm, template frame) from a point to the interhemispheric fissure's blade of
+//! PhantomOptions::hemispheres: the part of the plane x = 0 in front of and behind
+//! |y| = 0.45 a_y or above z = -0.2 a_z.
+double fissure_distance(const BodyParams& body, const Eigen::Vector3d& template_point);
 
 //! Builds the phantom. Deterministic: the same options give the same voxels, bit for bit.
 //! Throws InvalidInputError for bad options and SolverError when the sulci cannot be placed

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "brainmatch/brainmask/brainmask.h"
+#include "brainmatch/hemisphere/hemisphere.h"
 #include "brainmatch/hierarchy/hierarchy.h"
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/mesh/triangle_mesh.h"
@@ -65,6 +66,9 @@ struct SurfaceResult {
   mesh::GiftiStructure structure;     //!< what every GIFTI of the subject records (gifti_structure)
   std::vector<std::string> warnings;  //!< for run.json (an unfit image let through by --force)
   volume::IsovalueChoice isovalue;
+  //! The brain's plane of reflective symmetry (hemisphere::find_midsagittal_plane on the
+  //! masked, corrected image): where the transfer splits the surface into its hemispheres.
+  hemisphere::MidSagittalPlane midsagittal;
   int marching_cubes_vertices = 0;
   int marching_cubes_faces = 0;
   mesh::ComponentReport components;

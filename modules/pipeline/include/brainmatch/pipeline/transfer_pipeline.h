@@ -82,6 +82,10 @@ struct Atlas {
   std::set<int> volume_labels;   //!< manifest: labels painted through the dense map
   std::string label_kind = "surface";  //!< manifest: "volume" or "surface" (AtlasBuildOptions::LabelKind)
   std::string label_set;               //!< manifest: the `atlas-` entity of the transferred labels
+  //! manifest: the atlas's mid-sagittal plane, and the hemisphere of each level-0 vertex
+  //! (hemisphere::vertex_sides); empty for an atlas built before the hemisphere split.
+  hemisphere::Plane midsagittal;
+  std::vector<int> vertex_side;
 };
 
 //! Loads ATLASDIR; a missing file or another format version is an InvalidInputError naming
@@ -112,6 +116,7 @@ inline constexpr double kMinAlignmentAgreement = 0.12;
 struct AtlasTransfer {
   matching::AlignmentResult alignment;
   double alignment_agreement = 0;  //!< matching::AtlasMap::agreement
+  bool hemisphere_vote = false;    //!< the vote kept each hemisphere's labels on it (the atlas has its plane)
   std::vector<matching::GraphMatch> levels;
   matching::DeformationGraph map;
   transfer::LabelVotes votes;  //!< its vote on the patient's level 0

@@ -34,6 +34,8 @@ std::vector<int> smooth_vertex_labels(const mesh::TriangleMesh& mesh, std::vecto
 //! Patient vertex labels: each patient vertex x is carried to map(x) in atlas space; its
 //! `neighbours` nearest atlas vertices vote with weight 1 / (d + 0.5 mm), times
 //! `other_class_weight` when their concave/convex class differs from the patient vertex's.
+//! Given VertexSides, the voters of a patient vertex of a hemisphere are the nearest atlas
+//! vertices of that hemisphere (or on the atlas's cut), however far the map carried it.
 struct SurfaceTransferOptions {
   //! Atlas vertices voting per patient vertex. 6 keeps the thin labels of an atlas of some
   //! structures (the phantom's planted sulci: volume Dice 0.91 with 6, 0.89 with 64, the
@@ -50,6 +52,11 @@ struct SurfaceTransferOptions {
 //! The vote of transfer_surface_labels() before its smoothing: per patient vertex v, the
 //! atlas labels that voted, ascending, with their share of the vertex's vote (summing to 1)
 //! in labels/shares[offsets[v], offsets[v + 1]), and the winner `best` (ties: the smaller).
+//! The hemisphere of each level-0 vertex (0 left, 1 right, -1 neither; hemisphere::vertex_sides)
+//! of the patient and of the atlas, for a vote that keeps each hemisphere's labels on it.
+struct VertexSides {
+  std::vector<int> patient, atlas;
+};
 struct LabelVotes {
   std::vector<int> offsets;
   std::vector<int> labels;
@@ -59,7 +66,7 @@ struct LabelVotes {
 LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vector<int>& patient_concave,
                                const matching::DeformationGraph& map, const mesh::TriangleMesh& atlas,
                                const std::vector<int>& atlas_concave, const std::vector<int>& atlas_labels,
-                               const SurfaceTransferOptions& options = {});
+                               const SurfaceTransferOptions& options = {}, const VertexSides* sides = nullptr);
 //! smooth_vertex_labels() of surface_label_votes()' winners.
 std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
                                          const std::vector<int>& patient_concave,
