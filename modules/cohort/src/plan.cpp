@@ -112,16 +112,18 @@ void write_plan(const Plan& p) {
             {"options_hash", p.options_hash},
             {"subjects", subjects}};
   write_file_atomically(p.out / "code" / "cohort.json", j.dump(2) + "\n");
+  // The fields BIDS defines; the command line, options and atlases are in code/cohort.json.
+  // CodeURL when the build was given one (BRAINMATCH_CODE_URL): brainmatch has no public address
+  // of its own to write, and a made-up one would send users nowhere.
+  json generated = {{"Name", "brainmatch"},
+                    {"Version", version()},
+                    {"Description", "brainmatch cohort: sulcus-graph matching of an atlas and label transfer; "
+                                    "command line, options and atlases in code/cohort.json"}};
+  if (!code_url().empty()) generated["CodeURL"] = code_url();
   json desc = {{"Name", "brainmatch atlas label transfer"},
                {"BIDSVersion", "1.9.0"},
                {"DatasetType", "derivative"},
-               {"GeneratedBy",
-                // The fields BIDS defines; the command line, options and atlases are in
-                // code/cohort.json. No CodeURL: brainmatch has no public address yet.
-                {{{"Name", "brainmatch"},
-                  {"Version", version()},
-                  {"Description", "brainmatch cohort: sulcus-graph matching of an atlas and label transfer; "
-                                  "command line, options and atlases in code/cohort.json"}}}},
+               {"GeneratedBy", json::array({generated})},
                {"SourceDatasets", {{{"URL", "file://" + p.input.string()}}}}};
   write_file_atomically(p.out / "dataset_description.json", desc.dump(2) + "\n");
   write_file_atomically(p.out / ".bidsignore", bidsignore_text());

@@ -4,4 +4,6 @@ namespace brainmatch {
 
 std::string version() { return BRAINMATCH_VERSION; }
 
+std::string code_url() { return BRAINMATCH_CODE_URL; }
+
 }  // namespace brainmatch

@@ -26,9 +26,10 @@ std::array<float, 4> rgba(std::uint8_t r, std::uint8_t g, std::uint8_t b, float 
   return {r / 255.0f, g / 255.0f, b / 255.0f, alpha};
 }
 
-void write_region_labels(const fs::path& path, const std::vector<int>& region, int count,
-                         const std::string& prefix, const std::string& name,
-                         const mesh::GiftiStructure& structure) {
+}  // namespace
+
+mesh::GiftiFile region_labels_gifti(const std::vector<int>& region, int count, const std::string& prefix,
+                                    const std::string& name, const mesh::GiftiStructure& structure) {
   mesh::GiftiFile f;
   f.metadata["generated_by"] = "brainmatch " + version();
   f.labels.push_back({0, "none", {0.8f, 0.8f, 0.8f, 0.0f}});
@@ -38,7 +39,15 @@ void write_region_labels(const fs::path& path, const std::vector<int>& region, i
   }
   f.arrays.push_back(int_array(region, "NIFTI_INTENT_LABEL", name));
   mesh::set_structure(f, structure);
-  mesh::write_gifti(path, f);
+  return f;
+}
+
+namespace {
+
+void write_region_labels(const fs::path& path, const std::vector<int>& region, int count,
+                         const std::string& prefix, const std::string& name,
+                         const mesh::GiftiStructure& structure) {
+  mesh::write_gifti(path, region_labels_gifti(region, count, prefix, name, structure));
 }
 
 std::vector<Rgb> class_colours(const curvature::Curvature& c) {

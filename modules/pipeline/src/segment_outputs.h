@@ -40,6 +40,9 @@ std::string encode_classes_picture(const LevelRaster& r, const curvature::Curvat
 RgbImage framed_views(const RgbImage& views, const std::string& title, const std::string& subtitle,
                       const std::vector<render::LegendEntry>& legend = {});
 
+//! Sulcus or gyrus ids (1..count, 0 none) as a label file: "PREFIX-i" in one colour each.
+mesh::GiftiFile region_labels_gifti(const std::vector<int>& region, int count, const std::string& prefix,
+                                    const std::string& name, const mesh::GiftiStructure& structure);
 // Classes with the Table 1 names and colours.
 mesh::GiftiFile classes_gifti(const curvature::Curvature& curvature, const mesh::GiftiStructure& structure);
 //! Mean and Gaussian curvature, Kdir . n and the angle deficit, uncompressed, each with its

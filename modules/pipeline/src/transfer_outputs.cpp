@@ -261,7 +261,7 @@ json split_json(const hemisphere::HemisphereSurface& h) {
 // hemisphere of each vertex's nearest level-0 vertex, and level 0's per-vertex files and
 // morphometry table restricted to each hemisphere. Returns transfer.json's "hemispheres".
 json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r, const Atlas& atlas,
-                              const mesh::GiftiFile& confidence, const std::vector<double>& depth) {
+                              const mesh::GiftiFile& confidence, const std::vector<double>& depth, bool pictures) {
   const SurfaceResult& s = r.patient.surface;
   const auto& m0 = s.hierarchy.levels.front().mesh;
   const auto& c0 = r.patient.segmentation.levels[0].curvature;
@@ -285,6 +285,12 @@ json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r,
     second = hemisphere::split_by_side(s.second_surface, side);
   }
   const mesh::GiftiFile shape = shape_gifti(c0, s.structure);
+  const auto& seg0 = r.patient.segmentation.levels[0];
+  const mesh::GiftiFile classes = classes_gifti(c0, s.structure);
+  const mesh::GiftiFile sulci = region_labels_gifti(seg0.sulcus, static_cast<int>(seg0.nodes.size()), "sulcus",
+                                                    "sulcus id", s.structure);
+  const mesh::GiftiFile gyri = region_labels_gifti(seg0.gyrus, static_cast<int>(seg0.gyrus_parent.size()) - 1,
+                                                   "gyrus", "gyrus id", s.structure);
   const mesh::GiftiFile labels = label_gifti(r.vertex_labels, atlas.lut, "atlas label (transferred)", s.structure);
   mesh::GiftiFile thickness;
   thickness.metadata["generated_by"] = "brainmatch " + version();
@@ -326,6 +332,9 @@ json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r,
       part_json["second_surface"] = split_json(other);
     }
     mesh::write_gifti(hn.curvature(0), slice_vertices(shape, part.source_vertex, structure));
+    mesh::write_gifti(hn.classes(0), slice_vertices(classes, part.source_vertex, structure));
+    mesh::write_gifti(hn.sulci(0), slice_vertices(sulci, part.source_vertex, structure));
+    mesh::write_gifti(hn.gyri(0), slice_vertices(gyri, part.source_vertex, structure));
     if (!thickness.arrays.empty()) mesh::write_gifti(hn.thickness(), slice_vertices(thickness, part.source_vertex, structure));
     mesh::write_gifti(hn.surface_labels(set), slice_vertices(labels, part.source_vertex, structure));
     mesh::write_gifti(hn.surface_confidence(set), slice_vertices(confidence, part.source_vertex, structure));
@@ -340,6 +349,37 @@ json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r,
     for (int v : part.source_vertex) own[static_cast<std::size_t>(v)] = r.vertex_labels[static_cast<std::size_t>(v)];
     write_morphometry_table(hn.morph(set), r, atlas.lut, own, depth);
     out[h == 'L' ? "left" : "right"] = part_json;
+  }
+  if (pictures) {  // qc/hemispheres.png: each hemisphere's lateral and medial side, by label
+    std::map<int, Rgb> colour;
+    for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
+    render::RenderOptions ro;
+    ro.width = 480;
+    ro.height = 360;
+    ro.supersample = 1;
+    std::vector<RgbImage> rows;
+    for (const char h : {'L', 'R'}) {
+      const hemisphere::HemisphereSurface& part = h == 'L' ? split.left : split.right;
+      std::vector<Rgb> colours;
+      for (int v : part.source_vertex) {
+        const int l = r.vertex_labels[static_cast<std::size_t>(v)];
+        colours.push_back(l == 0 || !colour.count(l) ? Rgb{200, 200, 200} : colour[l]);
+      }
+      const std::vector<render::View> views = h == 'L' ? std::vector<render::View>{render::View::kLeft, render::View::kRight}
+                                                       : std::vector<render::View>{render::View::kRight, render::View::kLeft};
+      const std::string name = h == 'L' ? "left" : "right";
+      rows.push_back(render::labelled_row(
+          {render::render_view(part.mesh, colours, views[0], ro), render::render_view(part.mesh, colours, views[1], ro)},
+          {"hemi-" + std::string(1, h) + ": " + name + " hemisphere, lateral", "medial"}));
+    }
+    char line[240];
+    std::snprintf(line, sizeof line,
+                  "left %d, right %d vertices; cerebellum, brainstem and medial wall dropped: %.0f mm2; mid-sagittal "
+                  "plane tilt %.1f deg",
+                  split.left.mesh.vertex_count(), split.right.mesh.vertex_count(), cortex.dropped_area_mm2,
+                  s.midsagittal.tilt_deg);
+    write_png(names.dir / "qc" / "hemispheres.png",
+              render::with_header(render::vstack(rows), s.subject + ": the two hemispheres (labels)", line));
   }
   return out;
 }
@@ -420,7 +460,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   const auto& m0 = r.patient.surface.hierarchy.levels.front().mesh;
   const std::vector<double> depth = segmentation::convex_hull(m0.vertices).depths(m0.vertices);
   write_morphometry_table(names.morph(set), r, atlas.lut, r.vertex_labels, depth);
-  const json hemispheres = write_hemisphere_outputs(names, r, atlas, confidence_file, depth);
+  const json hemispheres = write_hemisphere_outputs(names, r, atlas, confidence_file, depth, o.segment.pictures);
   write_sulcus_table(names.sulcus_table(), r, atlas.lut);
   if (o.segment.pictures) {
     std::map<int, Rgb> colour;

@@ -1,5 +1,6 @@
 // The transfer run: the patient segmented (while the atlases load), then each atlas's
 // patient-to-atlas map and vote, their fusion and the labels painted on the patient's grid.
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <future>
@@ -180,9 +181,12 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   for (const Atlas* a : atlases) r.gated = r.gated || a->ribbon_coverage < 0.5;
   r.atlases.resize(count);
   const auto patient_concave = matching::concave_flags(r.patient.segmentation.levels[0].curvature);
+  // The patient's hemispheres, for the vote of the atlases that know theirs.
   const auto& patient_mesh = r.patient.surface.hierarchy.levels[0].mesh;
-  const std::vector<int> patient_side = hemisphere::vertex_sides(
-      hemisphere::split_hemispheres(patient_mesh, r.patient.surface.midsagittal.plane), patient_mesh.vertex_count());
+  std::vector<int> patient_side;
+  if (std::any_of(atlases.begin(), atlases.end(), [](const Atlas* a) { return !a->vertex_side.empty(); }))
+    patient_side = hemisphere::vertex_sides(
+        hemisphere::split_hemispheres(patient_mesh, r.patient.surface.midsagittal.plane), patient_mesh.vertex_count());
   timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");
   if (count == 1) {
     r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads, !r.gated);

@@ -366,9 +366,33 @@ std::string labels_section(Page& p, const json& tr, const std::vector<LutRow>& l
   return s + "</ul></details>\n</section>\n";
 }
 
+// The hemisphere split of a transfer (transfer.json "hemispheres", run.json "midsagittal_plane").
+std::string hemispheres_section(Page& p, const json& run, const json& tr) {
+  const json& h = at(tr, "hemispheres");
+  if (!h.is_object()) return "";
+  const json& plane = at(run, "midsagittal_plane");
+  std::string s = "<section id=\"hemispheres\"><h2>8. Hemispheres</h2>\n";
+  s += "<p>The level-0 surface cut into its two hemispheres at the brain's plane of reflective symmetry "
+       "(tilt " + num(val(plane, "tilt_deg", NAN), 1) + " degrees, symmetry correlation " +
+       num(val(plane, "symmetry_correlation", NAN), 3) + "), without the cerebellum, the brainstem and, "
+       "for a parcellation, the unlabelled medial wall (" + num(val(at(h, "cortex"), "dropped_area_mm2", NAN), 0) +
+       " mm&sup2; dropped).</p>\n";
+  s += "<table class=\"data\"><thead><tr><th>hemisphere</th><th>vertices</th><th>area (mm&sup2;)</th>"
+       "<th>boundary edges</th><th>Euler characteristic</th></tr></thead><tbody>\n";
+  for (const char* side : {"left", "right"}) {
+    const json& x = at(h, side);
+    s += std::string("<tr><td>") + side + "</td><td>" + esc(text(at(x, "vertices"))) + "</td><td>" +
+         num(val(x, "area_mm2", NAN), 0) + "</td><td>" + esc(text(at(x, "boundary_edges"))) + "</td><td>" +
+         esc(text(at(x, "euler_characteristic"))) + "</td></tr>\n";
+  }
+  s += "</tbody></table>\n";
+  s += p.figure("hemispheres.png", "Each hemisphere's lateral and medial side, coloured by the transferred labels");
+  return s + "</section>\n";
+}
+
 std::string viewer_section(const ViewerData& v, bool has_t1, bool has_viewer) {
   if (!has_t1 && !v.has_labels && v.surface_level < 0) return "";  // nothing to show (a failed subject)
-  std::string s = "<section id=\"viewer\"><h2>8. Viewer</h2>\n";
+  std::string s = "<section id=\"viewer\"><h2>9. Viewer</h2>\n";
   if (!has_viewer) {
     return s +
            "<p class=\"missing\">The 3-D viewer (niivue) was not installed when this report was written; run "
@@ -405,7 +429,7 @@ std::string label_table_section(const Page& p, const std::vector<LutRow>& lut) {
     }
   }
   std::string s =
-      "<section id=\"label-table\"><h2>9. Per-label table</h2>\n<p>One row per label of the look-up "
+      "<section id=\"label-table\"><h2>10. Per-label table</h2>\n<p>One row per label of the look-up "
       "table (<code>" + esc(p.rel(p.names.dseg(p.names.atlas, "tsv"))) + "</code>), figures from <code>" +
       esc(p.rel(p.names.stats(p.names.atlas))) + "</code>; click a column "
       "to sort.</p>\n<table class=\"data sortable\" id=\"labels-table\"><thead><tr>"
@@ -477,7 +501,7 @@ std::string citation(const json& run, const json& tr) {
 }
 
 std::string provenance_section(Page& p, const json& run, const json& tr, const json& status) {
-  std::string s = "<section id=\"provenance\"><h2>10. Provenance</h2>\n";
+  std::string s = "<section id=\"provenance\"><h2>11. Provenance</h2>\n";
   Rows rows;
   rows.emplace_back("brainmatch version",
                     esc(val(run, "brainmatch_version",
@@ -595,6 +619,7 @@ ReportSummary write_subject_report(const fs::path& dir, const ReportOptions& opt
   }
   body += matching_section(p, run, tr);
   body += labels_section(p, tr, lut);
+  body += hemispheres_section(p, run, tr);
   body += viewer_section(viewer, has_t1, has_viewer);
   body += label_table_section(p, lut);
   body += provenance_section(p, run, tr, status);
@@ -609,7 +634,7 @@ ReportSummary write_subject_report(const fs::path& dir, const ReportOptions& opt
             "\">cohort subject: " + esc(val(status, "status", "unknown")) + "</p>\n";
   html += "<nav>";
   for (const char* s : {"input", "brain-mask", "bias", "isovalue", "hierarchy", "matching", "labels",
-                        "viewer", "label-table", "provenance"}) {
+                        "hemispheres", "viewer", "label-table", "provenance"}) {
     const std::string id = s;
     if (body.find("<section id=\"" + id + "\"") != std::string::npos)
       html += "<a href=\"#" + id + "\">" + id + "</a> ";
