@@ -60,15 +60,32 @@ struct UnionFind {
 // Removes, at every vertex where the faces of `faces` do not form one fan, the faces of all
 // but its largest fan (ties: the fan with the lowest face), until every vertex has one fan.
 void keep_one_fan_per_vertex(const mesh::TriangleMesh& mesh, std::vector<int>& faces) {
+  // The whole mesh is a manifold: a vertex that kept all its faces has one fan. Only the
+  // vertices that lost some (on the cut) are looked at.
+  std::vector<int> all_faces(mesh.vertices.size(), 0);
+  for (const auto& f : mesh.faces)
+    for (int v : f) ++all_faces[static_cast<std::size_t>(v)];
   for (int round = 0; round < 20; ++round) {
-    std::vector<std::vector<int>> incident(mesh.vertices.size());
+    std::vector<int> kept_faces(mesh.vertices.size(), 0);
+    for (int f : faces)
+      for (int v : mesh.faces[static_cast<std::size_t>(f)]) ++kept_faces[static_cast<std::size_t>(v)];
+    std::vector<int> slot(mesh.vertices.size(), -1);  // partial vertex -> its row in `incident`
+    std::vector<std::vector<int>> incident;
+    std::vector<int> partial;
+    for (std::size_t v = 0; v < slot.size(); ++v)
+      if (kept_faces[v] >= 2 && kept_faces[v] < all_faces[v]) {
+        slot[v] = static_cast<int>(partial.size());
+        partial.push_back(static_cast<int>(v));
+      }
+    incident.resize(partial.size());
     for (std::size_t i = 0; i < faces.size(); ++i)
-      for (int v : mesh.faces[faces[i]]) incident[v].push_back(static_cast<int>(i));
+      for (int v : mesh.faces[static_cast<std::size_t>(faces[i])])
+        if (slot[static_cast<std::size_t>(v)] >= 0) incident[static_cast<std::size_t>(slot[v])].push_back(static_cast<int>(i));
     std::vector<char> remove(faces.size(), 0);
     bool any = false;
-    for (std::size_t v = 0; v < incident.size(); ++v) {
-      const auto& inc = incident[v];
-      if (inc.size() < 2) continue;
+    for (std::size_t row = 0; row < partial.size(); ++row) {
+      const std::size_t v = static_cast<std::size_t>(partial[row]);
+      const auto& inc = incident[row];
       UnionFind fans(static_cast<int>(inc.size()));
       // Two faces around v are in one fan when they share an edge (v, w).
       std::map<int, int> by_other;  // w -> position in inc of a face with the edge (v, w)

@@ -1,6 +1,7 @@
 // The transfer job's outputs: the label volume and its table and sidecar, the surface labels
 // and confidence, match/, the stats, morph and sulcus tables, the qc pictures and transfer.json.
 #include <cmath>
+#include <functional>
 #include <map>
 #include <sstream>
 
@@ -8,6 +9,7 @@
 #include "gifti_arrays.h"
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/parallel.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
 #include "brainmatch/core/version.h"
@@ -261,7 +263,8 @@ json split_json(const hemisphere::HemisphereSurface& h) {
 // hemisphere of each vertex's nearest level-0 vertex, and level 0's per-vertex files and
 // morphometry table restricted to each hemisphere. Returns transfer.json's "hemispheres".
 json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r, const Atlas& atlas,
-                              const mesh::GiftiFile& confidence, const std::vector<double>& depth, bool pictures) {
+                              const mesh::GiftiFile& confidence, const std::vector<double>& depth, bool pictures,
+                              int threads) {
   const SurfaceResult& s = r.patient.surface;
   const auto& m0 = s.hierarchy.levels.front().mesh;
   const auto& c0 = r.patient.segmentation.levels[0].curvature;
@@ -310,46 +313,63 @@ json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r,
               {"reassigned_pieces", split.reassigned_components},
               {"cut_faces", split.cut_faces},
               {"level0_vertices_in_neither", split.dropped_vertices}};
+  // Each file is a job of its own (on `threads` threads); each writes only its file, so the
+  // bytes do not depend on the thread count.
+  std::vector<std::function<void()>> jobs;
+  const bool has_second = !second.left.mesh.faces.empty() || !second.right.mesh.faces.empty();
   for (const char h : {'L', 'R'}) {
     const hemisphere::HemisphereSurface& part = h == 'L' ? split.left : split.right;
     mesh::GiftiStructure structure = s.structure;
     structure.primary = h == 'L' ? "CortexLeft" : "CortexRight";
     const OutputNames hn = names.hemisphere(h);
-    mesh::GiftiFile surface = mesh::surface_to_gifti(part.mesh, structure);
-    surface.metadata["generated_by"] = "brainmatch " + version();
-    surface.metadata["source_image"] = fs::absolute(s.input).string();
-    surface.metadata["hemisphere"] = h == 'L' ? "left" : "right";
-    mesh::write_gifti(hn.surface_level(0), surface);
+    const std::vector<int>& rows = part.source_vertex;
     json part_json = split_json(part);
-    if (!second.left.mesh.faces.empty() || !second.right.mesh.faces.empty()) {
+    jobs.emplace_back([&, h, structure, hn] {
+      mesh::GiftiFile surface = mesh::surface_to_gifti(part.mesh, structure);
+      surface.metadata["generated_by"] = "brainmatch " + version();
+      surface.metadata["source_image"] = fs::absolute(s.input).string();
+      surface.metadata["hemisphere"] = h == 'L' ? "left" : "right";
+      mesh::write_gifti(hn.surface_level(0), surface);
+    });
+    if (has_second) {
       const hemisphere::HemisphereSurface& other = h == 'L' ? second.left : second.right;
-      mesh::GiftiStructure other_structure = structure;
-      other_structure.secondary = s.surface == volume::SurfaceKind::kWhite ? "Pial" : "GrayWhite";
-      mesh::GiftiFile g = mesh::surface_to_gifti(other.mesh, other_structure);
-      g.metadata["generated_by"] = "brainmatch " + version();
-      g.metadata["isovalue"] = std::to_string(s.second_isovalue);
-      mesh::write_gifti(hn.second_surface(), g);
       part_json["second_surface"] = split_json(other);
+      jobs.emplace_back([&, structure, hn] {
+        mesh::GiftiStructure other_structure = structure;
+        other_structure.secondary = s.surface == volume::SurfaceKind::kWhite ? "Pial" : "GrayWhite";
+        mesh::GiftiFile g = mesh::surface_to_gifti(other.mesh, other_structure);
+        g.metadata["generated_by"] = "brainmatch " + version();
+        g.metadata["isovalue"] = std::to_string(s.second_isovalue);
+        mesh::write_gifti(hn.second_surface(), g);
+      });
     }
-    mesh::write_gifti(hn.curvature(0), slice_vertices(shape, part.source_vertex, structure));
-    mesh::write_gifti(hn.classes(0), slice_vertices(classes, part.source_vertex, structure));
-    mesh::write_gifti(hn.sulci(0), slice_vertices(sulci, part.source_vertex, structure));
-    mesh::write_gifti(hn.gyri(0), slice_vertices(gyri, part.source_vertex, structure));
-    if (!thickness.arrays.empty()) mesh::write_gifti(hn.thickness(), slice_vertices(thickness, part.source_vertex, structure));
-    mesh::write_gifti(hn.surface_labels(set), slice_vertices(labels, part.source_vertex, structure));
-    mesh::write_gifti(hn.surface_confidence(set), slice_vertices(confidence, part.source_vertex, structure));
-    mesh::GiftiFile index;
-    index.metadata["generated_by"] = "brainmatch " + version();
-    index.arrays.push_back(int_array(part.source_vertex, "NIFTI_INTENT_NONE",
-                                     "index of the vertex in the whole-brain level-0 surface " +
-                                         names.surface_level(0).filename().string()));
-    mesh::set_structure(index, structure);
-    mesh::write_gifti(hn.whole_brain_index(), index);
-    std::vector<int> own(r.vertex_labels.size(), 0);
-    for (int v : part.source_vertex) own[static_cast<std::size_t>(v)] = r.vertex_labels[static_cast<std::size_t>(v)];
-    write_morphometry_table(hn.morph(set), r, atlas.lut, own, depth);
+    const auto sliced = [&jobs, &rows, structure](fs::path path, const mesh::GiftiFile& whole) {
+      jobs.emplace_back([&rows, structure, path, &whole] { mesh::write_gifti(path, slice_vertices(whole, rows, structure)); });
+    };
+    sliced(hn.curvature(0), shape);
+    sliced(hn.classes(0), classes);
+    sliced(hn.sulci(0), sulci);
+    sliced(hn.gyri(0), gyri);
+    if (!thickness.arrays.empty()) sliced(hn.thickness(), thickness);
+    sliced(hn.surface_labels(set), labels);
+    sliced(hn.surface_confidence(set), confidence);
+    jobs.emplace_back([&, structure, hn] {
+      mesh::GiftiFile index;
+      index.metadata["generated_by"] = "brainmatch " + version();
+      index.arrays.push_back(int_array(rows, "NIFTI_INTENT_NONE",
+                                       "index of the vertex in the whole-brain level-0 surface " +
+                                           names.surface_level(0).filename().string()));
+      mesh::set_structure(index, structure);
+      mesh::write_gifti(hn.whole_brain_index(), index);
+    });
+    jobs.emplace_back([&, hn] {
+      std::vector<int> own(r.vertex_labels.size(), 0);
+      for (int v : rows) own[static_cast<std::size_t>(v)] = r.vertex_labels[static_cast<std::size_t>(v)];
+      write_morphometry_table(hn.morph(set), r, atlas.lut, own, depth);
+    });
     out[h == 'L' ? "left" : "right"] = part_json;
   }
+  run_jobs(jobs, threads);
   if (pictures) {  // qc/hemispheres.png: each hemisphere's lateral and medial side, by label
     std::map<int, Rgb> colour;
     for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
@@ -460,7 +480,8 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   const auto& m0 = r.patient.surface.hierarchy.levels.front().mesh;
   const std::vector<double> depth = segmentation::convex_hull(m0.vertices).depths(m0.vertices);
   write_morphometry_table(names.morph(set), r, atlas.lut, r.vertex_labels, depth);
-  const json hemispheres = write_hemisphere_outputs(names, r, atlas, confidence_file, depth, o.segment.pictures);
+  const json hemispheres = write_hemisphere_outputs(names, r, atlas, confidence_file, depth, o.segment.pictures,
+                                                    o.segment.surface.threads);
   write_sulcus_table(names.sulcus_table(), r, atlas.lut);
   if (o.segment.pictures) {
     std::map<int, Rgb> colour;
