@@ -254,7 +254,8 @@ std::vector<int> vertex_sides(const HemisphereSplit& split, int vertex_count) {
 
 bool is_non_cortical_name(const std::string& name) {
   const std::string s = lower(name);
-  for (const char* key : {"cerebel", "vermis", "brainstem", "brain-stem", "brain_stem", "brain stem"})
+  for (const char* key : {"cerebel", "vermis", "brainstem", "brain-stem", "brain_stem", "brain stem", "thalam", "caudate",
+                          "putamen", "pallid", "amygdal", "accumbens"})
     if (s.find(key) != std::string::npos) return true;
   return false;
 }

@@ -139,9 +139,11 @@ TEST(CortexMask, KeepsUnlabelledVerticesOfASparseLabelSet) {
 }
 
 TEST(CortexMask, KnowsTheNonCorticalNames) {
-  for (const char* n : {"Cerebelum_3_L", "Vermis_10", "Left-Cerebellum-Cortex", "Brain-Stem", "brainstem"})
+  for (const char* n : {"Cerebelum_3_L", "Vermis_10", "Left-Cerebellum-Cortex", "Brain-Stem", "brainstem", "Thalamus_L",
+                        "Caudate_R", "Putamen_L", "Pallidum_R", "Amygdala_L", "Left-Accumbens-area"})
     EXPECT_TRUE(is_non_cortical_name(n)) << n;
-  for (const char* n : {"Precentral_L", "ctx-lh-superiorfrontal", "Cingulum_Ant_R", "Hippocampus_L"})
+  for (const char* n : {"Precentral_L", "ctx-lh-superiorfrontal", "Cingulum_Ant_R", "Hippocampus_L", "ParaHippocampal_R",
+                        "ctx-rh-parahippocampal"})
     EXPECT_FALSE(is_non_cortical_name(n)) << n;
 }
 

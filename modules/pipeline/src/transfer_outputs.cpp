@@ -308,8 +308,9 @@ json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r,
               {"cortex", {{"labelled_area_share", cortex.labelled_area_share},
                           {"unlabelled_vertices_dropped", cortex.unlabelled_dropped},
                           {"dropped_area_mm2", cortex.dropped_area_mm2},
-                          {"rule", "dropped: connected regions of at least 300 mm2 labelled cerebellum, vermis or "
-                                   "brainstem, or unlabelled when the labels cover half of the surface or more"}}},
+                          {"rule", "dropped: connected regions of at least 300 mm2 labelled cerebellum, vermis, "
+                                   "brainstem or a deep nucleus, or unlabelled when the labels cover half of the "
+                                   "surface or more"}}},
               {"reassigned_pieces", split.reassigned_components},
               {"cut_faces", split.cut_faces},
               {"level0_vertices_in_neither", split.dropped_vertices}};

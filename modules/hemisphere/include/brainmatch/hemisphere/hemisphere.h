@@ -84,7 +84,8 @@ HemisphereSplit split_by_side(const mesh::TriangleMesh& mesh, std::vector<int> s
 //! The vertices of a whole-brain surface that are cerebral cortex, from the atlas labels
 //! transferred onto it: a vertex is cortex unless it lies in a connected region of at least
 //! `min_region_mm2` (by vertex area) of non-cortical vertices. Non-cortical are the vertices
-//! whose label's name says cerebellum, vermis or brainstem (`name_of(label)`), and, when the
+//! whose label's name says cerebellum, vermis, brainstem or a deep nucleus
+//! (is_non_cortical_name), and, when the
 //! label set covers most of the surface (a parcellation, where the unlabelled vertices are the
 //! medial wall, the cerebellum and the brainstem), the unlabelled ones. Smaller regions are
 //! kept (they are holes in the labels, not in the cortex).
@@ -98,8 +99,10 @@ CortexMask cortex_mask(const mesh::TriangleMesh& mesh, const std::vector<int>& l
                        const std::vector<double>& vertex_area, const std::vector<std::string>& label_names,
                        const std::vector<int>& label_indices, double min_region_mm2 = 300.0);
 
-//! True for a label name of the cerebellum, the vermis or the brainstem (AAL's Cerebelum_* and
-//! Vermis_*, FreeSurfer's and DKT's Cerebellum-*, Brain-Stem), case-insensitively.
+//! True for a label name of the cerebellum, the vermis, the brainstem or a deep grey nucleus
+//! (AAL's Cerebelum_*, Vermis_*, Thalamus_*, Caudate_*, Putamen_*, Pallidum_*, Amygdala_*;
+//! FreeSurfer's Cerebellum-*, Brain-Stem, *-Thalamus, *-Accumbens-area), case-insensitively. The
+//! hippocampus is kept (its name is part of ParaHippocampal's, which is cortex).
 bool is_non_cortical_name(const std::string& name);
 
 }  // namespace brainmatch::hemisphere
