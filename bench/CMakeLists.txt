@@ -12,3 +12,6 @@ set_target_properties(bench_map_accuracy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${C
 add_executable(bench_report report_cost.cpp)
 target_link_libraries(bench_report PRIVATE brainmatch::report brainmatch::volume)
 set_target_properties(bench_report PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+add_executable(bench_vote vote_cost.cpp)
+target_link_libraries(bench_vote PRIVATE brainmatch::transfer brainmatch::matching brainmatch::mesh)
+set_target_properties(bench_vote PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

@@ -47,10 +47,33 @@ void DeformationGraph::influence(const Eigen::Vector3d& y, std::vector<int>* idx
 Eigen::Vector3d DeformationGraph::apply(const Eigen::Vector3d& x) const {
   Eigen::Vector3d y = pre_.apply(x);
   if (nodes_->empty()) return y;
-  std::vector<int> idx;
-  std::vector<double> w;
-  influence(y, &idx, &w);
-  return carry(y, idx, w);
+  // influence() and carry() without their vectors (apply runs for every vertex and voxel);
+  // the same arithmetic in the same order, so the same result.
+  constexpr int kMax = 16;
+  const int k = std::min<int>(neighbours_ + 1, static_cast<int>(nodes_->size()));
+  if (k > kMax) {
+    std::vector<int> idx;
+    std::vector<double> w;
+    influence(y, &idx, &w);
+    return carry(y, idx, w);
+  }
+  unsigned index[kMax];
+  double d2[kMax], w[kMax];
+  tree_->nearest(y, k, index, d2);
+  const int use = std::max(1, k - 1);
+  const double dmax = std::sqrt(d2[k - 1]) + 1e-9;
+  double sum = 0;
+  for (int i = 0; i < use; ++i) {
+    const double a = 1.0 - std::sqrt(d2[i]) / dmax;
+    w[i] = a * a + 1e-12;
+    sum += w[i];
+  }
+  Eigen::Vector3d out = Eigen::Vector3d::Zero();
+  for (int i = 0; i < use; ++i) {
+    const int n = static_cast<int>(index[i]);
+    out += (w[i] / sum) * (affine_[n] * (y - (*nodes_)[n]) + (*nodes_)[n] + translation_[n]);
+  }
+  return out;
 }
 
 Eigen::Vector3d DeformationGraph::carry(const Eigen::Vector3d& y, const std::vector<int>& idx,

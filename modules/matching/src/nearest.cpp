@@ -21,16 +21,18 @@ using Tree =
 }  // namespace
 
 struct NearestPoints::Impl {
-  explicit Impl(const std::vector<Eigen::Vector3d>& p) : cloud{&p}, tree(3, cloud, {10}) {
+  Impl(const std::vector<Eigen::Vector3d>& p, int leaf_size)
+      : cloud{&p}, tree(3, cloud, {static_cast<std::size_t>(leaf_size)}) {
     tree.buildIndex();
   }
   Cloud cloud;
   Tree tree;
 };
 
-NearestPoints::NearestPoints(const std::vector<Eigen::Vector3d>& points) {
+NearestPoints::NearestPoints(const std::vector<Eigen::Vector3d>& points, int leaf_size) {
   if (points.empty()) throw InvalidInputError("nearest-neighbour search: empty point set");
-  impl_ = std::make_unique<Impl>(points);
+  if (leaf_size < 1) throw InvalidInputError("nearest-neighbour search: leaf size must be at least 1");
+  impl_ = std::make_unique<Impl>(points, leaf_size);
 }
 
 NearestPoints::~NearestPoints() = default;
@@ -51,6 +53,10 @@ std::vector<std::pair<int, double>> NearestPoints::nearest(const Eigen::Vector3d
   out.reserve(found);
   for (std::size_t i = 0; i < found; ++i) out.emplace_back(static_cast<int>(index[i]), d2[i]);
   return out;
+}
+
+int NearestPoints::nearest(const Eigen::Vector3d& q, int k, unsigned* index, double* d2) const {
+  return static_cast<int>(impl_->tree.knnSearch(q.data(), static_cast<std::size_t>(k), index, d2));
 }
 
 }  // namespace brainmatch::matching

@@ -100,10 +100,10 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
   }
   if (sides != nullptr && (sides->patient.size() != patient.vertices.size() || sides->atlas.size() != atlas.vertices.size()))
     throw InvalidInputError("label transfer: one hemisphere per vertex of each surface needed");
-  const matching::NearestPoints tree(atlas.vertices);
   // With hemispheres: a tree of each side's atlas vertices (and those of neither, on the cut),
   // so that a patient vertex of a hemisphere is voted on by that hemisphere's atlas vertices
-  // only, however far the map carried it.
+  // only, however far the map carried it; the tree of all atlas vertices is built only when
+  // some patient vertex needs it.
   std::vector<int> side_index[2];
   std::vector<Eigen::Vector3d> side_points[2];  // outlive their trees (NearestPoints keeps a reference)
   std::unique_ptr<matching::NearestPoints> side_tree[2];
@@ -117,7 +117,14 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
       if (!side_points[s].empty()) side_tree[s] = std::make_unique<matching::NearestPoints>(side_points[s]);
     }
   }
+  const auto own_side = [&](std::size_t v) {
+    const int side = sides != nullptr ? sides->patient[v] : -1;
+    return side >= 0 && side_tree[side] != nullptr ? side : -1;
+  };
   const std::size_t n = patient.vertices.size();
+  std::unique_ptr<matching::NearestPoints> tree;
+  for (std::size_t v = 0; v < n && tree == nullptr; ++v)
+    if (own_side(v) < 0) tree = std::make_unique<matching::NearestPoints>(atlas.vertices);
   LabelVotes out;
   out.best.assign(n, 0);
   // Each vertex's vote depends on that vertex alone: chunks of vertices on the threads, each
@@ -128,23 +135,35 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
   std::vector<std::vector<int>> counts(kPieces);
   std::vector<long long> first(kPieces + 1, 0);
   for (int c = 0; c <= kPieces; ++c) first[c] = static_cast<long long>(n) * c / kPieces;
+  const int k = std::max(1, o.neighbours);
   run_jobs(
       [&] {
         std::vector<std::function<void()>> jobs;
         for (int c = 0; c < kPieces; ++c) {
           jobs.emplace_back([&, c] {
-            std::map<int, double> votes;
+            std::vector<unsigned> index(static_cast<std::size_t>(k));
+            std::vector<double> d2(static_cast<std::size_t>(k));
+            std::vector<std::pair<int, double>> votes;  // (label, weight), ascending labels once sorted
+            votes.reserve(static_cast<std::size_t>(k));
+            counts[c].reserve(static_cast<std::size_t>(first[c + 1] - first[c]));
             for (long long v = first[c]; v < first[c + 1]; ++v) {
               const Eigen::Vector3d x = map.apply(patient.vertices[v]);
               votes.clear();
-              const int side = sides != nullptr ? sides->patient[v] : -1;
-              const bool own_side = side >= 0 && side_tree[side] != nullptr;
-              for (auto [j, d2] : (own_side ? side_tree[side].get() : &tree)->nearest(x, o.neighbours)) {
-                if (own_side) j = side_index[side][static_cast<std::size_t>(j)];
-                const double w = (1.0 / (std::sqrt(d2) + 0.5)) *
+              const int side = own_side(static_cast<std::size_t>(v));
+              const int found = (side >= 0 ? *side_tree[side] : *tree).nearest(x, k, index.data(), d2.data());
+              for (int i = 0; i < found; ++i) {
+                const int j = side >= 0 ? side_index[side][index[i]] : static_cast<int>(index[i]);
+                const double w = (1.0 / (std::sqrt(d2[i]) + 0.5)) *
                                  (atlas_concave[j] == patient_concave[v] ? 1.0 : o.other_class_weight);
-                votes[atlas_labels[j]] += w;
+                const int label = atlas_labels[j];
+                auto it = std::find_if(votes.begin(), votes.end(), [label](const auto& p) { return p.first == label; });
+                if (it == votes.end()) {
+                  votes.emplace_back(label, w);
+                } else {
+                  it->second += w;
+                }
               }
+              std::sort(votes.begin(), votes.end());
               int best = 0;
               double weight = -1, total = 0;
               for (const auto& [l, w] : votes) {
@@ -166,7 +185,7 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
   out.offsets.reserve(n + 1);
   out.offsets.push_back(0);
   for (int c = 0; c < kPieces; ++c) {
-    for (int k : counts[c]) out.offsets.push_back(out.offsets.back() + k);
+    for (int m : counts[c]) out.offsets.push_back(out.offsets.back() + m);
     for (const auto& [l, s] : rows[c]) {
       out.labels.push_back(l);
       out.shares.push_back(s);

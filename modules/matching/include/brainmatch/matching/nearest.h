@@ -11,7 +11,9 @@ namespace brainmatch::matching {
 //! the tree's order, fixed by the input order).
 class NearestPoints {
  public:
-  explicit NearestPoints(const std::vector<Eigen::Vector3d>& points);
+  //! `leaf_size`: points per leaf of the tree; queries for many neighbours are faster with
+  //! larger leaves (the answers are the same).
+  explicit NearestPoints(const std::vector<Eigen::Vector3d>& points, int leaf_size = 10);
   ~NearestPoints();
   NearestPoints(const NearestPoints&) = delete;
   NearestPoints& operator=(const NearestPoints&) = delete;
@@ -20,6 +22,8 @@ class NearestPoints {
   std::pair<int, double> nearest(const Eigen::Vector3d& q) const;
   //! The k nearest (fewer when the set is smaller), nearest first.
   std::vector<std::pair<int, double>> nearest(const Eigen::Vector3d& q, int k) const;
+  //! The same without allocating: fills `index` and `d2` (room for k each), returns how many.
+  int nearest(const Eigen::Vector3d& q, int k, unsigned* index, double* d2) const;
 
  private:
   struct Impl;
