@@ -18,6 +18,7 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
     double ribbon_mm = transfer::PaintOptions{}.ribbon_mm;
     double reverse_weight = matching::DeformationOptions{}.reverse_weight;
     bool no_sulcus_pairs = false;
+    bool close_surface_offset = false;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("transfer",
@@ -41,9 +42,13 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
       ->capture_default_str();
   cmd->add_flag("--no-sulcus-pairs", a->no_sulcus_pairs,
                 "pair concave vertices by class alone, not with the atlas sulcus their sulcus matched");
+  cmd->add_flag("--close-surface-offset", a->close_surface_offset,
+                "let the map close the patient and atlas surfaces' common offset along the normals (default: kept "
+                "as one fitted offset; where an isovalue puts a surface is not anatomy)");
   return {cmd, [a, command_line] {
             pipeline::TransferOptions o;
             o.sulcus_pairs = !a->no_sulcus_pairs;
+            o.deformation.keep_surface_offset = !a->close_surface_offset;
             if (!(a->ribbon_mm > 0)) throw InvalidInputError("--ribbon-mm must be positive (millimetres)");
             o.paint.ribbon_mm = a->ribbon_mm;
             if (!(a->reverse_weight >= 0))

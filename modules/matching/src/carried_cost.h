@@ -13,15 +13,18 @@ namespace brainmatch::matching::detail {
 // residuals) or, with a normal, point-to-plane (1 residual). The residual is linear in the
 // node parameters (x = sum_k w_k (A_k (y - g_k) + g_k + t_k)), so its Jacobian is written
 // out: d x_i / d A_k[i + 3 c] = w_k (y - g_k)_c and d x_i / d t_k[i] = w_k (A column-major).
+// A point-to-plane residual may take one more parameter block, an offset s along the normal
+// shared by all pairs: r = (x - q) . n - s, d r / d s = -1.
 class CarriedCost : public ceres::CostFunction {
  public:
   CarriedCost(const Eigen::Vector3d& y, const std::vector<Eigen::Vector3d>& g, const std::vector<double>& w,
-              const Eigen::Vector3d& q, const Eigen::Vector3d& n, bool plane)
-      : y_(y), g_(g), w_(w), q_(q), n_(n), plane_(plane) {
+              const Eigen::Vector3d& q, const Eigen::Vector3d& n, bool plane, bool offset = false)
+      : y_(y), g_(g), w_(w), q_(q), n_(n), plane_(plane), offset_(plane && offset) {
     for (std::size_t k = 0; k < g_.size(); ++k) {
       mutable_parameter_block_sizes()->push_back(9);
       mutable_parameter_block_sizes()->push_back(3);
     }
+    if (offset_) mutable_parameter_block_sizes()->push_back(1);
     set_num_residuals(plane ? 1 : 3);
   }
   bool Evaluate(double const* const* p, double* r, double** jacobians) const override {
@@ -32,11 +35,12 @@ class CarriedCost : public ceres::CostFunction {
       x += w_[k] * (a * (y_ - g_[k]) + g_[k] + t);
     }
     if (plane_) {
-      r[0] = (x - q_).dot(n_);
+      r[0] = (x - q_).dot(n_) - (offset_ ? p[2 * g_.size()][0] : 0.0);
     } else {
       for (int i = 0; i < 3; ++i) r[i] = x[i] - q_[i];
     }
     if (jacobians == nullptr) return true;
+    if (offset_ && jacobians[2 * g_.size()] != nullptr) jacobians[2 * g_.size()][0] = -1.0;
     for (std::size_t k = 0; k < g_.size(); ++k) {
       const Eigen::Vector3d d = y_ - g_[k];
       double* ja = jacobians[2 * k];
@@ -69,7 +73,7 @@ class CarriedCost : public ceres::CostFunction {
   std::vector<Eigen::Vector3d> g_;
   std::vector<double> w_;
   Eigen::Vector3d q_, n_;
-  bool plane_;
+  bool plane_, offset_;
 };
 
 }  // namespace brainmatch::matching::detail

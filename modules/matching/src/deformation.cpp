@@ -103,6 +103,10 @@ void DeformationOptions::validate() const {
     throw InvalidInputError("deformation: the function tolerance must lie in (0, 1)");
   if (!(min_normal_cos >= -1 && min_normal_cos <= 1))
     throw InvalidInputError("deformation: min_normal_cos must lie in [-1, 1] (-1: pairs regardless of normals)");
+  if (!(landmark_weight >= 0) || !std::isfinite(landmark_weight))
+    throw InvalidInputError("deformation: the landmark weight must be a non-negative number");
+  if (!(max_surface_offset_mm > 0 && max_surface_offset_mm <= 5))
+    throw InvalidInputError("deformation: the largest surface offset must lie in (0, 5] mm");
   if (facing_candidates < 1 || facing_candidates > 64)
     throw InvalidInputError("deformation: facing_candidates must lie in 1..64");
 }
@@ -304,6 +308,9 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
   std::vector<Influence> landmark_influence(landmarks.size());
   for (std::size_t l = 0; l < landmarks.size(); ++l)
     graph.influence(pre.apply(landmarks[l].first), &landmark_influence[l].idx, &landmark_influence[l].w);
+  // The surfaces' offset along the normals (keep_surface_offset), one parameter of every
+  // point-to-plane pair, estimated with the map.
+  double offset = 0;
   auto add_carried = [&](ceres::Problem& problem, const Eigen::Vector3d& yi, const Influence& inf,
                          const Eigen::Vector3d& q, const Eigen::Vector3d& n, bool plane, double weight) {
     const auto& idx = inf.idx;
@@ -311,12 +318,14 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     std::vector<Eigen::Vector3d> g;
     g.reserve(idx.size());
     for (int k : idx) g.push_back(graph.nodes()[k]);
-    auto* cost = new CarriedCost(yi, g, w, q, n, plane);
+    const bool shifted = plane && o.keep_surface_offset;
+    auto* cost = new CarriedCost(yi, g, w, q, n, plane, shifted);
     std::vector<double*> blocks;
     for (int k : idx) {
       blocks.push_back(a[k].data());
       blocks.push_back(t[k].data());
     }
+    if (shifted) blocks.push_back(&offset);
     problem.AddResidualBlock(
         cost, new ceres::ScaledLoss(new ceres::HuberLoss(o.huber_mm), weight, ceres::TAKE_OWNERSHIP), blocks);
   };
@@ -340,7 +349,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
                                  a[j].data(), t[j].data(), t[k].data());
       }
     }
-    for (std::size_t l = 0; l < landmarks.size(); ++l) {
+    for (std::size_t l = 0; l < (o.landmark_weight > 0 ? landmarks.size() : 0); ++l) {
       add_carried(problem, pre.apply(landmarks[l].first), landmark_influence[l], landmarks[l].second,
                   Eigen::Vector3d::Zero(), false, o.landmark_weight);
     }
@@ -348,16 +357,19 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     std::vector<Eigen::Vector3d> image(sampled.size());
     for (std::size_t s = 0; s < sampled.size(); ++s)
       image[s] = graph.carry(y[sampled[s]], sample_influence[s].idx, sample_influence[s].w);
-    int dense = 0;
+    // The dense pairs both ways: (moving sample, fixed point, weight).
+    struct Pair {
+      std::size_t sample;
+      std::size_t fixed;
+      double weight;
+    };
+    std::vector<Pair> pairs;
     for (std::size_t s = 0; s < sampled.size(); ++s) {
       const std::size_t i = sampled[s];
       const int f = partner(fixed_by_group, fixed_by_class, grouped ? moving.group[i] : -1,
                             static_cast<int>(moving.cls[i]), image[s], pre.apply_direction(moving.normals[i]),
                             fixed.normals);
-      if (f < 0) continue;
-      add_carried(problem, y[i], sample_influence[s], fixed.points[f], fixed.normals[f], true,
-                  o.dense_weight);
-      ++dense;
+      if (f >= 0) pairs.push_back({s, static_cast<std::size_t>(f), o.dense_weight});
     }
     if (o.reverse_weight > 0) {
       // Reverse pairs: from strided fixed points to the moving samples' current images.
@@ -374,13 +386,18 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
       for (std::size_t f = 0; f < fixed.points.size(); f += fixed_stride) {
         const int m = partner(images_by_group, images_by_class, grouped ? fixed.group[f] : -1,
                               static_cast<int>(fixed.cls[f]), fixed.points[f], fixed.normals[f], sample_normal);
-        if (m < 0) continue;
-        add_carried(problem, y[sampled[m]], sample_influence[m], fixed.points[f], fixed.normals[f], true,
-                    o.reverse_weight);
-        ++dense;
+        if (m >= 0) pairs.push_back({static_cast<std::size_t>(m), f, o.reverse_weight});
       }
     }
-    if (dense + static_cast<int>(landmarks.size()) < 10) break;
+    for (const Pair& p : pairs)
+      add_carried(problem, y[sampled[p.sample]], sample_influence[p.sample], fixed.points[p.fixed],
+                  fixed.normals[p.fixed], true, p.weight);
+    if (o.keep_surface_offset && !pairs.empty()) {
+      problem.SetParameterLowerBound(&offset, 0, -o.max_surface_offset_mm);
+      problem.SetParameterUpperBound(&offset, 0, o.max_surface_offset_mm);
+    }
+    const int dense = static_cast<int>(pairs.size());
+    if (dense + (o.landmark_weight > 0 ? static_cast<int>(landmarks.size()) : 0) < 10) break;
     ceres::Solver::Options so;
     // Conjugate gradients on the normal equations: the dense pairs couple neighbouring nodes
     // so widely that a sparse Cholesky fills in (20 s on a brain); CGNR stays single-threaded
@@ -399,6 +416,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     if (!summary.IsSolutionUsable()) throw SolverError("deformation: Ceres failed: " + summary.BriefReport());
   }
   sync();
+  graph.set_surface_offset(offset);
   return graph;
 }
 

@@ -34,21 +34,24 @@ State three_nodes() {
   return s;
 }
 
-void expect_jacobian_matches(bool plane) {
+void expect_jacobian_matches(bool plane, bool offset = false) {
   const Eigen::Vector3d y(3.0, -2.0, 5.0);
   const std::vector<Eigen::Vector3d> g = {{0, 0, 0}, {10, -4, 2}, {-6, 8, 1}};
   const std::vector<double> w = {0.5, 0.3, 0.2};
   const Eigen::Vector3d q(4.0, 1.0, -3.0);
   const Eigen::Vector3d n = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
-  const detail::CarriedCost cost(y, g, w, q, n, plane);
+  const detail::CarriedCost cost(y, g, w, q, n, plane, offset);
   ASSERT_EQ(cost.num_residuals(), plane ? 1 : 3);
-  ASSERT_EQ(cost.parameter_block_sizes().size(), 6u);
+  ASSERT_EQ(cost.parameter_block_sizes().size(), offset ? 7u : 6u);
   ceres::NumericDiffOptions numeric;
   const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
   const ceres::GradientChecker checker(&cost, no_manifolds, numeric);
   ceres::GradientChecker::ProbeResults results;
   const State s = three_nodes();
-  EXPECT_TRUE(checker.Probe(s.blocks().data(), 1e-7, &results)) << results.error_log;
+  auto blocks = s.blocks();
+  const double shift = 0.7;  // the offset along the normal
+  if (offset) blocks.push_back(&shift);
+  EXPECT_TRUE(checker.Probe(blocks.data(), 1e-7, &results)) << results.error_log;
   EXPECT_LT(results.maximum_relative_error, 1e-7);
   // The analytic Jacobian is not all zeros (a check that compared nothing would pass too).
   double largest = 0;
@@ -57,6 +60,8 @@ void expect_jacobian_matches(bool plane) {
 }
 
 TEST(CarriedCost, PointToPointJacobianMatchesNumericDifferentiation) { expect_jacobian_matches(false); }
+
+TEST(CarriedCost, PointToPlaneWithOffsetJacobianMatchesNumericDifferentiation) { expect_jacobian_matches(true, true); }
 
 TEST(CarriedCost, PointToPlaneJacobianMatchesNumericDifferentiation) { expect_jacobian_matches(true); }
 

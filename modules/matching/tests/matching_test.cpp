@@ -272,7 +272,8 @@ TEST(Deformation, CarriesADeformedPhantomOntoItsTemplate) {
   std::printf("deformation: %zu nodes, %zu landmarks; similarity only: map error median/p90 %.2f/%.2f mm\n",
               graphs[0].nodes().size(), landmarks.size(), b50, b90);
   const char* names[3] = {"one way", "both ways (default)", "both ways, sulcus groups"};
-  // Measured: 0.40/0.75, 0.34/0.63 and 0.34/0.63 mm (similarity 0.54/1.45).
+  // Measured: 0.32/0.83, 0.28/0.66 and 0.27/0.65 mm (similarity 0.58/1.41); before the surface
+  // offset was kept and the landmarks dropped: 0.40/0.75, 0.34/0.63 and 0.34/0.63 mm.
   for (int g = 0; g < 3; ++g) {
     const auto [a50, a90] = median(after[g]);
     std::printf("  %s: map error median/p90 %.2f/%.2f mm\n", names[g], a50, a90);
@@ -347,6 +348,54 @@ TEST(Deformation, SulcusGroupsComeFromTheMatchedSulci) {
   auto spheres = two_spheres(0, true);
   spheres.group.pop_back();
   EXPECT_THROW(matching::fit_deformation(spheres, two_spheres(6, true), {}, {}), InvalidInputError);
+}
+
+namespace {
+
+// A convex Fibonacci sphere of `radius` around `centre`.
+matching::ClassedPoints convex_sphere(const Eigen::Vector3d& centre, double radius, int count) {
+  matching::ClassedPoints p;
+  for (int i = 0; i < count; ++i) {
+    const double z = 1.0 - (i + 0.5) * 2.0 / count, r = std::sqrt(1 - z * z), phi = 2.399963229728653 * i;
+    const Eigen::Vector3d n(r * std::cos(phi), r * std::sin(phi), z);
+    p.points.push_back(centre + radius * n);
+    p.normals.push_back(n);
+    p.cls.push_back(matching::PointClass::kConvex);
+  }
+  return p;
+}
+
+}  // namespace
+
+TEST(Deformation, KeepsTheSurfacesOffsetAlongTheNormals) {
+  // The moving sphere (radius 30 mm) lies 0.4 mm outside the fixed one (radius 29.6): the
+  // same anatomy whose surface another isovalue put 0.4 mm further out. The known answer
+  // keeps the offset (the identity map, offset +0.4 mm); closing it instead shrinks the map
+  // by 0.4 mm along every normal, and deep inside, where a volume atlas's labels are
+  // carried, too.
+  const auto fixed = convex_sphere({0, 0, 0}, 29.6, 4000);
+  const auto same_centre = convex_sphere({0, 0, 0}, 30.0, 4000);
+  matching::DeformationOptions keep, close;
+  close.keep_surface_offset = false;
+  const auto kept = matching::fit_deformation(same_centre, fixed, {}, {}, keep);
+  const auto closed = matching::fit_deformation(same_centre, fixed, {}, {}, close);
+  const double e_kept = mean_map_error(kept, same_centre, 0), e_closed = mean_map_error(closed, same_centre, 0);
+  std::printf("same centre: mean map error %.3f mm keeping the offset (%.3f mm), %.3f mm closing it\n", e_kept,
+              kept.surface_offset(), e_closed);
+  EXPECT_LT(e_kept, 0.05);
+  EXPECT_NEAR(kept.surface_offset(), 0.4, 0.02);
+  EXPECT_GT(e_closed, 0.3);
+  EXPECT_EQ(closed.surface_offset(), 0.0);
+  EXPECT_LT((kept.apply({0, 0, 10}) - Eigen::Vector3d(0, 0, 10)).norm(), 0.02);
+  EXPECT_GT((closed.apply({0, 0, 10}) - Eigen::Vector3d(0, 0, 10)).norm(), 0.1);
+  // Moved 2 mm as well: the map still finds the shift (as well as without the offset:
+  // 0.147 mm measured) and the offset.
+  const auto shifted = convex_sphere({2, 0, 0}, 30.0, 4000);
+  const auto moved = matching::fit_deformation(shifted, fixed, {}, {}, keep);
+  const double e_moved = mean_map_error(moved, shifted, 2);
+  std::printf("moved 2 mm: mean map error %.3f mm (offset %.3f mm)\n", e_moved, moved.surface_offset());
+  EXPECT_LT(e_moved, 0.2);
+  EXPECT_NEAR(moved.surface_offset(), 0.4, 0.05);
 }
 
 TEST(DeformationOptions, FacingPairSettingsAreChecked) {

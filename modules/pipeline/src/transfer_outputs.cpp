@@ -80,6 +80,13 @@ json atlas_json(const AtlasTransfer& a, const Atlas& atlas, const TransferOption
             {"largest_node_translation_mm", a.map.largest_displacement()},
             {"reverse_pair_weight", o.deformation.reverse_weight},
             {"sulcus_consistent_pairs", o.sulcus_pairs},
+            {"surface_offset_mm", a.map.surface_offset()},
+            {"surface_offset_rule",
+             o.deformation.keep_surface_offset
+                 ? "kept: one offset along the normals shared by all point-to-plane pairs, fitted with the map "
+                   "(positive: the patient's surface lies outside the atlas's); where an isovalue puts a surface "
+                   "is not anatomy"
+                 : "closed by the map"},
             {"function_tolerance", o.deformation.function_tolerance}}},
           {"mean_local_fit_weight", mean_fit},
           {"timings_seconds", times}};

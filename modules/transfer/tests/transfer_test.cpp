@@ -105,6 +105,78 @@ TEST(Transfer, PlantedSulcusLabelsReachTheDeformedPhantom) {
   EXPECT_GE(mean, 0.885);
 }
 
+TEST(Transfer, SameBrainOnAnotherGridIsLabelledAsByTheTrueMap) {
+  // Atlas and patient are one anatomy (deform_mm 0: the same world positions) seen through
+  // another grid (anisotropic, oblique by 10 degrees) with 2 % noise: the true map is the
+  // identity. The fitted map must stay near it, and its labels must be as good as the
+  // identity's (the ceiling: what is left is the sampling and the painting).
+  const phantom::PhantomOptions a = brainmatch::testing::atlas_phantom_options(5);
+  phantom::PhantomOptions p = a;
+  p.spacing = {1.3, 1.2, 1.4};
+  p.oblique_deg = 10;
+  p.noise = 0.02;
+  const Subject atlas = make_subject(a, "same_atlas");
+  const Subject patient = make_subject(p, "same_patient");
+  const auto meshes = [](const Subject& s) {
+    matching::SegmentedLevels levels{s.seg, {}};
+    for (const auto& l : s.surface.hierarchy.levels) levels.meshes.emplace_back(l.mesh);
+    return levels;
+  };
+  const auto map = matching::map_onto_atlas(meshes(patient), meshes(atlas)).map;
+  // The map's error at the true white surface and 10 mm inside it (the white matter).
+  std::vector<double> error;
+  const auto& ws = patient.ph.white_surface;
+  for (std::size_t i = 0; i < ws.vertices.size(); i += 20) {
+    error.push_back((map.apply(ws.vertices[i]) - ws.vertices[i]).norm());
+    const Eigen::Vector3d deep = ws.vertices[i] + 10.0 * (Eigen::Vector3d::Zero() - ws.vertices[i]).normalized();
+    error.push_back((map.apply(deep) - deep).norm());
+  }
+  std::sort(error.begin(), error.end());
+  const double e50 = error[error.size() / 2], e90 = error[error.size() * 9 / 10];
+  const auto& am = atlas.surface.hierarchy.levels[0].mesh;
+  const auto atlas_labels = transfer::sample_vertex_labels(am, atlas.seg.levels[0].curvature.normals, atlas.ph.labels);
+  const auto& pm = patient.surface.hierarchy.levels[0].mesh;
+  const auto truth = transfer::sample_vertex_labels(pm, patient.seg.levels[0].curvature.normals, patient.ph.labels);
+  const matching::DeformationGraph identity;
+  const auto score = [&](const matching::DeformationGraph& m, double* agreement) {
+    const auto labels = transfer::transfer_surface_labels(pm, matching::concave_flags(patient.seg.levels[0].curvature), m,
+                                                          am, matching::concave_flags(atlas.seg.levels[0].curvature),
+                                                          atlas_labels);
+    int agree = 0, labelled = 0;
+    for (std::size_t v = 0; v < pm.vertices.size(); ++v) {
+      if (truth[v] == 0 && labels[v] == 0) continue;
+      ++labelled;
+      agree += labels[v] == truth[v] ? 1 : 0;
+    }
+    *agreement = static_cast<double>(agree) / std::max(1, labelled);
+    transfer::PaintOptions po;
+    po.ribbon_low = 0.5 * patient.surface.isovalue.pial;
+    po.ribbon_high = patient.surface.isovalue.white;
+    const auto carry = [&m](const Eigen::Vector3d& x) { return m.apply(x); };
+    const auto painted = transfer::paint_ribbon(patient.ph.t1, pm, labels, po, carry, &atlas.ph.labels);
+    const auto dice = transfer::dice_per_label(painted, patient.ph.labels, a.sulci);
+    double mean = 0;
+    int n = 0;
+    for (int l = 1; l <= a.sulci; ++l)
+      if (!std::isnan(dice[l])) {
+        mean += dice[l];
+        ++n;
+      }
+    return mean / std::max(1, n);
+  };
+  double agree_fit = 0, agree_true = 0;
+  const double dice_fit = score(map, &agree_fit), dice_true = score(identity, &agree_true);
+  std::printf("same brain: map error median %.2f mm, p90 %.2f mm (surface offset kept %.2f mm); labels: fitted map "
+              "agreement %.3f, Dice %.3f; true map %.3f, %.3f\n",
+              e50, e90, map.surface_offset(), agree_fit, dice_fit, agree_true, dice_true);
+  // Measured: map error 0.21 / 0.48 mm; agreement 0.939 against 0.942 by the true map, Dice
+  // 0.900 against 0.903.
+  EXPECT_LT(e50, 0.35);
+  EXPECT_LT(e90, 0.8);
+  EXPECT_GE(agree_fit, agree_true - 0.01);
+  EXPECT_GE(dice_fit, dice_true - 0.01);
+}
+
 // A 20 x 20 triangulated grid, left half label 1, right half label 2, with two isolated
 // vertices (label 3 and label 2) inside the left half: one pass of the 1-ring vote removes
 // the isolated labels and leaves every vertex two or more columns from the boundary alone.

@@ -36,6 +36,11 @@ class DeformationGraph {
   int neighbours() const { return neighbours_; }
   //! Largest |apply(x) - pre(x)| over the nodes: the non-rigid part's size.
   double largest_displacement() const;
+  //! The offset along the normals between the carried surface and the target that the fit
+  //! kept (DeformationOptions::keep_surface_offset; positive: the carried surface lies on the
+  //! normals' side), mm.
+  double surface_offset() const { return surface_offset_; }
+  void set_surface_offset(double mm) { surface_offset_ = mm; }
 
  private:
   Similarity pre_;
@@ -46,6 +51,7 @@ class DeformationGraph {
   std::vector<Eigen::Matrix3d> affine_;
   std::vector<Eigen::Vector3d> translation_;
   int neighbours_ = 4;
+  double surface_offset_ = 0;
 };
 
 //! Options of fit_deformation().
@@ -62,7 +68,13 @@ struct DeformationOptions {
   int samples = 15000;
   double rigidity_weight = 1.0;    //!< A_k near a rotation
   double smoothness_weight = 3.0;  //!< neighbouring nodes agree
-  double landmark_weight = 3.0;    //!< per landmark pair
+  //! Per landmark pair (matched sulcus centroids, point-to-point; 0: none, the matching then
+  //! steers the map through the sulcus groups alone). 0 since the surface offset is kept:
+  //! OASIS-TRT-20, all 20 ordered pairs, restricted agreement 0.7569 with 3 -> 0.7609 with 0
+  //! (worst pair 0.711 -> 0.720); Colin27 moved rigidly (default atlas): agreement 0.966 ->
+  //! 0.974, map error median 0.45 -> 0.33 mm. A centroid depends on where each segmentation
+  //! ends a sulcus, so a pair of them is a few mm off even on the same brain.
+  double landmark_weight = 0.0;
   double dense_weight = 0.2;       //!< per dense pair (point-to-plane to the same-class nearest point)
   //! Per reverse pair: a fixed point (strided, `samples` of them) and the moving point of
   //! its group (else of its class) whose current image is nearest it, point-to-plane at the
@@ -79,6 +91,13 @@ struct DeformationOptions {
   //! label 0.915 -> 0.924, map error median 1.55 -> 1.42 mm.
   double min_normal_cos = 0.5;
   int facing_candidates = 8;
+  //! The point-to-plane pairs keep one offset along the normals, shared by all of them and
+  //! estimated with the map (within +-max_surface_offset_mm), instead of closing it: where
+  //! an image's isovalue puts its surface in the partial-volume layer (noise, contrast,
+  //! bias) is not anatomy, and closing the offset bends the map everywhere (Colin27 moved
+  //! rigidly: its white surface lies 0.34 mm outside the atlas's, median).
+  bool keep_surface_offset = true;
+  double max_surface_offset_mm = 1.0;
   double huber_mm = 1.5;
   double max_pair_mm = 10.0;  //!< dense pairs farther than this are dropped
   //! A Ceres solve stops when an iteration lowers the cost by less than this fraction.
