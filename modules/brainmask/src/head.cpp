@@ -22,6 +22,7 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr double kWorkSpacingMm = 3.0;  // registration grid
+constexpr int kCrownSteps = 2;          // voxel steps by which the envelope regains its tissue
 
 // Means of the three Otsu classes of `values`.
 struct Tissues {
@@ -227,6 +228,15 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, const PriorZones&
   Bits closed = close(joined, grid, 6.0, threads);
   for (std::size_t q = 0; q < n; ++q) closed[q] = closed[q] && zone[q];
   Bits envelope = largest_component(fill_holes(closed, grid), grid);
+  // Gyral crowns the erosion cut off: the seed piece grows back by only 3.5 mm, so a convex
+  // tip of tissue thinner than the erosion stays out unless the prior holds it. The tissue
+  // within two voxel steps of the envelope joins it (OASIS-TRT-20 brains given Colin27's head,
+  // 12 pairs, restricted Dice against the stripped brain's: -0.022 -> -0.012 mean; the moved
+  // Colin27 heads' labels stay >= 97.4 % inside their brains; docs/brainmask.md).
+  {
+    const Bits crowns = grow_within(envelope, tissue, grid, kCrownSteps);
+    for (std::size_t q = 0; q < n; ++q) envelope[q] = envelope[q] || crowns[q];
+  }
   // The tissue the rest of the pipeline sees: the envelope less its CSF open to the outside
   // (dark voxels connected to the envelope's exterior through dark voxels), as in an image
   // stripped at the pial surface; enclosed CSF (the ventricles) stays.
