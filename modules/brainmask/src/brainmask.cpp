@@ -47,9 +47,16 @@ constexpr double kBiasSpacingMm = 10.0;
 // 0.737, without N4 0.734).
 constexpr double kMinBiasSpread = 0.10;
 
-// N4 on the working grid inside `brain`; divides `t1` by the field. Returns the report.
-BiasReport correct_bias(volume::Volume& t1, const Bits& brain, int threads) {
-  BiasReport r;
+// N4's field, fitted on the working grid inside a brain: log field normalised to median 0.
+struct BiasFit {
+  BiasReport report;
+  volume::Volume log_field;  // empty when the field is not applied (report.skipped_because)
+};
+
+// N4 on the working grid inside `brain` (t1 is read only).
+BiasFit fit_bias(const volume::Volume& t1, const Bits& brain) {
+  BiasFit fit;
+  BiasReport& r = fit.report;
   const auto grid = volume::working_grid(t1.geometry, kBiasSpacingMm);
   // The mean over the brain's voxels only in each cell: a plain mean darkens the cells at the
   // brain's edge with the background, a rim N4 would take for part of the field.
@@ -66,7 +73,7 @@ BiasReport correct_bias(volume::Volume& t1, const Bits& brain, int threads) {
   }
   if (n < 100) {
     r.skipped_because = "the brain is too small for N4 on a 10 mm grid";
-    return r;
+    return fit;
   }
   volume::Volume log_field = detail::n4_log_field(work, m);
   // The field's spread over the brain (2nd to 98th percentile), normalised to median 1 so
@@ -79,25 +86,42 @@ BiasReport correct_bias(volume::Volume& t1, const Bits& brain, int threads) {
   r.field_p98 = std::exp(percentile(inside, 98) - median);
   if (r.field_p98 / r.field_p2 - 1.0 < kMinBiasSpread) {
     r.skipped_because = "the estimated field varies by less than 10 % over the brain, within N4's own error";
-    return r;
+    return fit;
   }
   for (auto& v : log_field.voxels) v = static_cast<float>(v - median);
-  const auto& g = t1.geometry;
-  const Eigen::Matrix4d to_work = grid.voxel_to_ras.inverse() * g.voxel_to_ras;
-  run_ranges(g.size[2], 16, threads, [&](long long k0, long long k1) {  // disjoint slabs
-    for (long long k = k0; k < k1; ++k)
-      for (int j = 0; j < g.size[1]; ++j)
-        for (int i = 0; i < g.size[0]; ++i) {
+  fit.log_field = std::move(log_field);
+  r.applied = true;
+  return fit;
+}
+
+// Divides the voxels of `t1` in `where` by the fitted field (the others are not used after:
+// the caller blanks them or reads only `where`); the same values as over the whole grid.
+void apply_bias(const BiasFit& fit, const Bits& where, int threads, volume::Volume* t1) {
+  if (!fit.report.applied) return;
+  const auto& g = t1->geometry;
+  const Eigen::Matrix4d to_work = fit.log_field.geometry.voxel_to_ras.inverse() * g.voxel_to_ras;
+  const detail::Box box = detail::bounding_box(where, grid_of(g));
+  if (box.empty()) return;
+  run_ranges(box.hi[2] - box.lo[2] + 1, 16, threads, [&](long long k0, long long k1) {  // disjoint slabs
+    for (long long k = box.lo[2] + k0; k < box.lo[2] + k1; ++k)
+      for (int j = box.lo[1]; j <= box.hi[1]; ++j)
+        for (int i = box.lo[0]; i <= box.hi[0]; ++i) {
+          const std::size_t q = t1->index(i, j, static_cast<int>(k));
+          if (!where[q]) continue;
           const Eigen::Vector3d ijk =
               to_work.topLeftCorner<3, 3>() * Eigen::Vector3d(i, j, static_cast<double>(k)) +
               to_work.topRightCorner<3, 1>();
-          const double f = std::exp(volume::interpolate_voxel(log_field, ijk));
-          const std::size_t q = t1.index(i, j, static_cast<int>(k));
-          t1.voxels[q] = static_cast<float>(t1.voxels[q] / f);
+          const double f = std::exp(volume::interpolate_voxel(fit.log_field, ijk));
+          t1->voxels[q] = static_cast<float>(t1->voxels[q] / f);
         }
   });
-  r.applied = true;
-  return r;
+}
+
+// N4 inside `brain`, applied to its voxels. Returns the report.
+BiasReport correct_bias(volume::Volume& t1, const Bits& brain, int threads) {
+  const BiasFit fit = fit_bias(t1, brain);
+  apply_bias(fit, brain, threads, &t1);
+  return fit.report;
 }
 
 }  // namespace
@@ -453,10 +477,11 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     if (options.bias_correction) {
       for_refinement = t1;
       const Bits n4_mask = detail::dilate(prior, grid_of(t1.geometry), 3.0, threads);
-      BiasReport first;
-      run_jobs({[&] { first = correct_bias(for_refinement, n4_mask, threads); },
+      BiasFit first;
+      run_jobs({[&] { first = fit_bias(t1, n4_mask); },
                 [&] { zones = detail::prior_zones(t1.geometry, prior, 1); }},
                threads);
+      apply_bias(first, zones.zone, threads, &for_refinement);  // the refinement reads only its zone
       lap("bias_correction_prior");
     } else {
       zones = detail::prior_zones(t1.geometry, prior, threads);
