@@ -41,6 +41,11 @@ namespace {
 // 12 mm. Restricted Dice over all 20 ordered OASIS-TRT-20 pairs: 0.7380 (8 mm), 0.7411
 // (10 mm), 0.7355 (12 mm). 10 mm fits N4 to 2/3 of 8 mm's points.
 constexpr double kBiasSpacingMm = 10.0;
+// A head's first N4 (inside the carried prior, only for the refinement's tissue thresholds) on a
+// coarser grid: 0.87 -> 0.41 s on Colin27's 1 mm head. OASIS-TRT-20 brains given Colin27's
+// head, restricted Dice against the same brains stripped, 12 pairs: -0.013 -> -0.010 mean,
+// worst -0.024 -> -0.019; the moved Colin27 heads' labels 97.9 / 97.4 % -> 97.5 / 97.4 % inside.
+constexpr double kPriorBiasSpacingMm = 15.0;
 // Fields spreading less than this over the brain are not applied: on the planted-sulcus
 // phantoms (bias 0.05) N4 finds 7-8 % and applying it lost 1-3 of their 42 graph edges; on
 // OASIS-TRT-20 it finds 7-24 % (applied from 6 %: bench-transfer restricted 0.741, from 10 %:
@@ -54,10 +59,10 @@ struct BiasFit {
 };
 
 // N4 on the working grid inside `brain` (t1 is read only).
-BiasFit fit_bias(const volume::Volume& t1, const Bits& brain) {
+BiasFit fit_bias(const volume::Volume& t1, const Bits& brain, double spacing_mm = kBiasSpacingMm) {
   BiasFit fit;
   BiasReport& r = fit.report;
-  const auto grid = volume::working_grid(t1.geometry, kBiasSpacingMm);
+  const auto grid = volume::working_grid(t1.geometry, spacing_mm);
   // The mean over the brain's voxels only in each cell: a plain mean darkens the cells at the
   // brain's edge with the background, a rim N4 would take for part of the field.
   volume::Volume inside_only = bits_volume(t1.geometry, brain);
@@ -478,7 +483,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
       for_refinement = t1;
       const Bits n4_mask = detail::dilate(prior, grid_of(t1.geometry), 3.0, threads);
       BiasFit first;
-      run_jobs({[&] { first = fit_bias(t1, n4_mask); },
+      run_jobs({[&] { first = fit_bias(t1, n4_mask, kPriorBiasSpacingMm); },
                 [&] { zones = detail::prior_zones(t1.geometry, prior, 1); }},
                threads);
       apply_bias(first, zones.zone, threads, &for_refinement);  // the refinement reads only its zone
