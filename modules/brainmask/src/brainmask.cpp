@@ -8,6 +8,7 @@
 #include <functional>
 #include <future>
 #include <numeric>
+#include <string>
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/parallel.h"
@@ -77,7 +78,7 @@ BiasFit fit_bias(const volume::Volume& t1, const Bits& brain, double spacing_mm 
     n += m[q];
   }
   if (n < 100) {
-    r.skipped_because = "the brain is too small for N4 on a 10 mm grid";
+    r.skipped_because = "the brain is too small for N4 on a " + std::to_string(static_cast<int>(spacing_mm)) + " mm grid";
     return fit;
   }
   volume::Volume log_field = detail::n4_log_field(work, m);

@@ -231,8 +231,10 @@ Bits refine_prior(const volume::Volume& t1, const Bits& prior, const PriorZones&
   // Gyral crowns the erosion cut off: the seed piece grows back by only 3.5 mm, so a convex
   // tip of tissue thinner than the erosion stays out unless the prior holds it. The tissue
   // within two voxel steps of the envelope joins it (OASIS-TRT-20 brains given Colin27's head,
-  // 12 pairs, restricted Dice against the stripped brain's: -0.022 -> -0.012 mean; the moved
-  // Colin27 heads' labels stay >= 97.4 % inside their brains; docs/brainmask.md).
+  // 12 pairs, restricted Dice against the stripped brain's: -0.023 -> -0.013 mean, worst -0.036
+  // -> -0.024; the moved Colin27 heads' labels stay >= 97.4 % inside their brains; on Colin27's
+  // own head it adds 19 ml, in 1-2 mm shells, the largest 2 ml at the skull base by the medial
+  // temporal lobes and along the midline at the vertex; docs/brainmask.md).
   {
     const Bits crowns = grow_within(envelope, tissue, grid, kCrownSteps);
     for (std::size_t q = 0; q < n; ++q) envelope[q] = envelope[q] || crowns[q];
