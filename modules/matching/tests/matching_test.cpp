@@ -286,21 +286,26 @@ TEST(Deformation, CarriesADeformedPhantomOntoItsTemplate) {
 
 namespace {
 
+// Appends a Fibonacci sphere of `count` points (outward normals) of one class to `p`, each
+// with `group` when it is positive.
+void add_sphere(const Eigen::Vector3d& centre, double radius, int count, matching::PointClass cls, int group,
+                matching::ClassedPoints* p) {
+  for (int i = 0; i < count; ++i) {
+    const double z = 1.0 - (i + 0.5) * 2.0 / count, r = std::sqrt(1 - z * z), phi = 2.399963229728653 * i;
+    const Eigen::Vector3d n(r * std::cos(phi), r * std::sin(phi), z);
+    p->points.push_back(centre + radius * n);
+    p->normals.push_back(n);
+    p->cls.push_back(cls);
+    if (group > 0) p->group.push_back(group);
+  }
+}
+
 // Two concave spheres of radius 3 mm, centres (0,0,0) and (10,0,0), shifted by `dx`.
 // `group` labels sphere 1 and 2 when asked.
 matching::ClassedPoints two_spheres(double dx, bool groups) {
   matching::ClassedPoints p;
-  for (int s = 0; s < 2; ++s) {
-    const Eigen::Vector3d c(10.0 * s + dx, 0, 0);
-    for (int i = 0; i < 400; ++i) {  // a Fibonacci sphere
-      const double z = 1.0 - (i + 0.5) / 200.0, r = std::sqrt(1 - z * z), phi = 2.399963229728653 * i;
-      const Eigen::Vector3d n(r * std::cos(phi), r * std::sin(phi), z);
-      p.points.push_back(c + 3.0 * n);
-      p.normals.push_back(n);
-      p.cls.push_back(matching::PointClass::kConcave);
-      if (groups) p.group.push_back(s + 1);
-    }
-  }
+  for (int s = 0; s < 2; ++s)
+    add_sphere({10.0 * s + dx, 0, 0}, 3.0, 400, matching::PointClass::kConcave, groups ? s + 1 : 0, &p);
   return p;
 }
 
@@ -355,13 +360,7 @@ namespace {
 // A convex Fibonacci sphere of `radius` around `centre`.
 matching::ClassedPoints convex_sphere(const Eigen::Vector3d& centre, double radius, int count) {
   matching::ClassedPoints p;
-  for (int i = 0; i < count; ++i) {
-    const double z = 1.0 - (i + 0.5) * 2.0 / count, r = std::sqrt(1 - z * z), phi = 2.399963229728653 * i;
-    const Eigen::Vector3d n(r * std::cos(phi), r * std::sin(phi), z);
-    p.points.push_back(centre + radius * n);
-    p.normals.push_back(n);
-    p.cls.push_back(matching::PointClass::kConvex);
-  }
+  add_sphere(centre, radius, count, matching::PointClass::kConvex, 0, &p);
   return p;
 }
 
