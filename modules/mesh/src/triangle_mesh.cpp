@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <numeric>
 
@@ -30,8 +31,11 @@ struct DisjointSets {
   }
 };
 
+// A half-edge: its undirected edge (smaller vertex index in the high 32 bits), its face and
+// the vertex it leaves.
 struct HalfEdgeKey {
-  int from, to, face;
+  std::uint64_t key;
+  int face, from;
 };
 
 }  // namespace
@@ -70,7 +74,8 @@ Topology analyze_topology(const TriangleMesh& mesh) {
   Topology t;
   t.vertices = mesh.vertex_count();
   t.faces = mesh.face_count();
-  // Sort half-edges by undirected key to count edges and their incident faces.
+  // Sort half-edges by undirected edge (one 64-bit key, then the face) to count edges and
+  // their incident faces.
   std::vector<HalfEdgeKey> half;
   half.reserve(mesh.faces.size() * 3);
   for (int f = 0; f < t.faces; ++f) {
@@ -79,20 +84,18 @@ Topology analyze_topology(const TriangleMesh& mesh) {
       ++t.degenerate_faces;
       continue;
     }
-    for (int k = 0; k < 3; ++k) half.push_back({fv[k], fv[(k + 1) % 3], f});
+    for (int k = 0; k < 3; ++k) {
+      const int a = fv[k], b = fv[(k + 1) % 3];
+      const auto lo = static_cast<std::uint32_t>(std::min(a, b)), hi = static_cast<std::uint32_t>(std::max(a, b));
+      half.push_back({(static_cast<std::uint64_t>(lo) << 32) | hi, f, a});
+    }
   }
-  auto undirected_less = [](const HalfEdgeKey& a, const HalfEdgeKey& b) {
-    const auto ka = std::minmax(a.from, a.to), kb = std::minmax(b.from, b.to);
-    return ka < kb;
-  };
-  std::sort(half.begin(), half.end(), [&](const HalfEdgeKey& a, const HalfEdgeKey& b) {
-    if (undirected_less(a, b)) return true;
-    if (undirected_less(b, a)) return false;
-    return a.face < b.face;
+  std::sort(half.begin(), half.end(), [](const HalfEdgeKey& a, const HalfEdgeKey& b) {
+    return a.key != b.key ? a.key < b.key : a.face < b.face;
   });
   for (std::size_t i = 0; i < half.size();) {
     std::size_t j = i + 1;
-    while (j < half.size() && !undirected_less(half[i], half[j])) ++j;
+    while (j < half.size() && half[j].key == half[i].key) ++j;
     ++t.edges;
     const std::size_t n = j - i;
     if (n == 1) ++t.boundary_edges;
@@ -110,28 +113,43 @@ Topology analyze_topology(const TriangleMesh& mesh) {
     if (sets.find(v) == v) ++t.components;
   }
   // Vertex manifoldness: the faces around a vertex must form a single fan, i.e. the
-  // "opposite edges" (link) must be connected. Count link components per vertex.
-  std::vector<std::vector<std::pair<int, int>>> link(static_cast<std::size_t>(t.vertices));
-  for (const auto& f : mesh.faces) {
-    for (int k = 0; k < 3; ++k) link[f[k]].emplace_back(f[(k + 1) % 3], f[(k + 2) % 3]);
-  }
+  // "opposite edges" (link) must be connected. Count link components per vertex. The links
+  // are stored vertex by vertex in one array (offsets `start`).
+  std::vector<int> start(static_cast<std::size_t>(t.vertices) + 1, 0);
+  for (const auto& f : mesh.faces)
+    for (int k = 0; k < 3; ++k) ++start[static_cast<std::size_t>(f[k]) + 1];
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<std::pair<int, int>> link(static_cast<std::size_t>(start.back()));
+  std::vector<int> fill(start.begin(), start.end() - 1);
+  for (const auto& f : mesh.faces)
+    for (int k = 0; k < 3; ++k) link[static_cast<std::size_t>(fill[f[k]]++)] = {f[(k + 1) % 3], f[(k + 2) % 3]};
+  std::vector<int> ids, parent;
   for (int v = 0; v < t.vertices; ++v) {
-    auto& l = link[v];
-    if (l.size() < 2) continue;
-    std::vector<int> ids;
-    for (const auto& e : l) {
-      ids.push_back(e.first);
-      ids.push_back(e.second);
+    const int b = start[v], e = start[v + 1];
+    if (e - b < 2) continue;
+    ids.clear();
+    for (int i = b; i < e; ++i) {
+      ids.push_back(link[i].first);
+      ids.push_back(link[i].second);
     }
     std::sort(ids.begin(), ids.end());
     ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
-    DisjointSets ls(static_cast<int>(ids.size()));
-    auto id = [&](int x) {
+    parent.resize(ids.size());
+    std::iota(parent.begin(), parent.end(), 0);
+    const auto root = [&parent](int x) {
+      while (parent[x] != x) x = parent[x] = parent[parent[x]];
+      return x;
+    };
+    const auto id = [&ids](int x) {
       return static_cast<int>(std::lower_bound(ids.begin(), ids.end(), x) - ids.begin());
     };
-    for (const auto& e : l) ls.unite(id(e.first), id(e.second));
-    int roots = 0;
-    for (int i = 0; i < static_cast<int>(ids.size()); ++i) roots += ls.find(i) == i ? 1 : 0;
+    int roots = static_cast<int>(ids.size());
+    for (int i = b; i < e; ++i) {
+      const int x = root(id(link[i].first)), y = root(id(link[i].second));
+      if (x == y) continue;
+      parent[std::max(x, y)] = std::min(x, y);
+      --roots;
+    }
     if (roots > 1) ++t.non_manifold_vertices;
   }
   return t;

@@ -261,6 +261,8 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
       }
     });
   }
+  jobs.emplace_back([&] { write_thickness_files(dir, surface); });  // the pial surface: the longest file
+  jobs.emplace_back([&] { write_brain_mask_outputs(dir, r.surface); });
   for (std::size_t k = 0; k < levels.size(); ++k) {
     const auto& c = levels[k].curvature;
     jobs.emplace_back([&, k] {
@@ -289,7 +291,6 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
       jobs.emplace_back([&, k, density] { write_file_atomically(names.density_sidecar(k), density.dump(2) + "\n"); });
     }
   }
-  jobs.emplace_back([&] { write_thickness_files(dir, surface); });
   run_jobs(jobs, o.surface.threads);
   json hierarchy_json = {{"levels", json::array()}};
   for (std::size_t k = 0; k < levels.size(); ++k) {
@@ -301,7 +302,6 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
                                         {"sulci", sulci}});
   }
   write_file_atomically(dir / "graph" / "hierarchy.json", hierarchy_json.dump(1) + "\n");
-  write_brain_mask_outputs(dir, r.surface);
   const double write_seconds = watch.seconds();
 
   json j = surface_run_json(r.surface, o.surface, command_line);

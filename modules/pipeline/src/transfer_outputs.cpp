@@ -264,14 +264,18 @@ json split_json(const hemisphere::HemisphereSurface& h) {
           {"euler_characteristic", t.euler_characteristic()}};
 }
 
-// The hemisphere files: level 0 cut into its left and right cortex (hemisphere::cortex_mask
-// drops the cerebellum, the brainstem and, for a parcellation, the unlabelled medial wall;
-// hemisphere::split_hemispheres cuts at the mid-sagittal plane), the other surface cut by the
-// hemisphere of each vertex's nearest level-0 vertex, and level 0's per-vertex files and
-// morphometry table restricted to each hemisphere. Returns transfer.json's "hemispheres".
-json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r, const Atlas& atlas,
-                              const mesh::GiftiFile& confidence, const std::vector<double>& depth, bool pictures,
-                              int threads) {
+// The hemispheres the hemisphere files are cut by: level 0 cut into its left and right
+// cortex (hemisphere::cortex_mask drops the cerebellum, the brainstem and, for a
+// parcellation, the unlabelled medial wall; hemisphere::split_hemispheres cuts at the
+// mid-sagittal plane), the other surface cut by the hemisphere of each vertex's nearest
+// level-0 vertex (on `threads` threads), and each part's counts for transfer.json.
+struct HemisphereParts {
+  hemisphere::CortexMask cortex;
+  hemisphere::HemisphereSplit split, second;
+  json left, right;
+};
+
+HemisphereParts split_into_hemispheres(const TransferResult& r, const Atlas& atlas, int threads) {
   const SurfaceResult& s = r.patient.surface;
   const auto& m0 = s.hierarchy.levels.front().mesh;
   const auto& c0 = r.patient.segmentation.levels[0].curvature;
@@ -281,19 +285,44 @@ json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r,
     lut_names.push_back(e.name);
     lut_index.push_back(e.index);
   }
-  const hemisphere::CortexMask cortex = hemisphere::cortex_mask(m0, r.vertex_labels, c0.area, lut_names, lut_index);
-  const hemisphere::HemisphereSplit split = hemisphere::split_hemispheres(m0, s.midsagittal.plane, cortex.keep);
-  hemisphere::HemisphereSplit second;
+  HemisphereParts p;
+  p.cortex = hemisphere::cortex_mask(m0, r.vertex_labels, c0.area, lut_names, lut_index);
+  p.split = hemisphere::split_hemispheres(m0, s.midsagittal.plane, p.cortex.keep);
   if (!s.second_surface.faces.empty()) {
     std::vector<int> white_side(m0.vertices.size(), -1);
-    for (int v : split.left.source_vertex) white_side[static_cast<std::size_t>(v)] = 0;
-    for (int v : split.right.source_vertex) white_side[static_cast<std::size_t>(v)] = 1;
+    for (int v : p.split.left.source_vertex) white_side[static_cast<std::size_t>(v)] = 0;
+    for (int v : p.split.right.source_vertex) white_side[static_cast<std::size_t>(v)] = 1;
     const matching::NearestPoints nearest(m0.vertices);
-    std::vector<int> side(s.second_surface.vertices.size());
-    for (std::size_t i = 0; i < side.size(); ++i)
-      side[i] = white_side[static_cast<std::size_t>(nearest.nearest(s.second_surface.vertices[i]).first)];
-    second = hemisphere::split_by_side(s.second_surface, side);
+    const auto& other = s.second_surface.vertices;
+    std::vector<int> side(other.size());
+    run_ranges(static_cast<long long>(other.size()), 16, threads, [&](long long b, long long e) {
+      for (long long i = b; i < e; ++i)
+        side[static_cast<std::size_t>(i)] =
+            white_side[static_cast<std::size_t>(nearest.nearest(other[static_cast<std::size_t>(i)]).first)];
+    });
+    p.second = hemisphere::split_by_side(s.second_surface, side);
   }
+  const bool has_second = !p.second.left.mesh.faces.empty() || !p.second.right.mesh.faces.empty();
+  p.left = split_json(p.split.left);
+  p.right = split_json(p.split.right);
+  if (has_second) {
+    p.left["second_surface"] = split_json(p.second.left);
+    p.right["second_surface"] = split_json(p.second.right);
+  }
+  return p;
+}
+
+// The hemisphere files of `parts`: level 0's per-vertex files and morphometry table restricted
+// to each hemisphere. Returns transfer.json's "hemispheres".
+json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r, const Atlas& atlas,
+                              const HemisphereParts& parts, const mesh::GiftiFile& confidence,
+                              const std::vector<double>& depth, bool pictures, int threads) {
+  const SurfaceResult& s = r.patient.surface;
+  const auto& m0 = s.hierarchy.levels.front().mesh;
+  const auto& c0 = r.patient.segmentation.levels[0].curvature;
+  const hemisphere::CortexMask& cortex = parts.cortex;
+  const hemisphere::HemisphereSplit& split = parts.split;
+  const hemisphere::HemisphereSplit& second = parts.second;
   const mesh::GiftiFile shape = shape_gifti(c0, s.structure);
   const auto& seg0 = r.patient.segmentation.levels[0];
   const mesh::GiftiFile classes = classes_gifti(c0, s.structure);
@@ -331,7 +360,6 @@ json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r,
     structure.primary = h == 'L' ? "CortexLeft" : "CortexRight";
     const OutputNames hn = names.hemisphere(h);
     const std::vector<int>& rows = part.source_vertex;
-    json part_json = split_json(part);
     jobs.emplace_back([&, h, structure, hn] {
       mesh::GiftiFile surface = mesh::surface_to_gifti(part.mesh, structure);
       surface.metadata["generated_by"] = "brainmatch " + version();
@@ -341,7 +369,6 @@ json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r,
     });
     if (has_second) {
       const hemisphere::HemisphereSurface& other = h == 'L' ? second.left : second.right;
-      part_json["second_surface"] = split_json(other);
       jobs.emplace_back([&, structure, hn] {
         mesh::GiftiStructure other_structure = structure;
         other_structure.secondary = s.surface == volume::SurfaceKind::kWhite ? "Pial" : "GrayWhite";
@@ -375,7 +402,7 @@ json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r,
       for (int v : rows) own[static_cast<std::size_t>(v)] = r.vertex_labels[static_cast<std::size_t>(v)];
       write_morphometry_table(hn.morph(set), r, atlas.lut, own, depth);
     });
-    out[h == 'L' ? "left" : "right"] = part_json;
+    out[h == 'L' ? "left" : "right"] = h == 'L' ? parts.left : parts.right;
   }
   run_jobs(jobs, threads);
   if (pictures) {  // qc/hemispheres.png: each hemisphere's lateral and medial side, by label
@@ -412,6 +439,38 @@ json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r,
   return out;
 }
 
+// stats.tsv: per label, its voxel volume, surface area and area-weighted mean curvature on
+// level 0, and the mean confidence of its voxels.
+void write_label_statistics(const fs::path& path, const TransferResult& r, const std::vector<LutEntry>& lut) {
+  const auto& c0 = r.patient.segmentation.levels[0].curvature;
+  const auto per_label = transfer::label_statistics(r.dseg, r.vertex_labels, c0.area, c0.mean);
+  std::map<int, std::pair<double, long long>> confidence;  // per label: sum over its voxels, count
+  for (std::size_t q = 0; q < r.dseg.voxels.size(); ++q) {
+    const int l = static_cast<int>(std::lround(r.dseg.voxels[q]));
+    if (l == 0) continue;
+    auto& c = confidence[l];
+    c.first += r.confidence.voxels[q];
+    ++c.second;
+  }
+  std::ostringstream stats;
+  stats << "index\tname\tvolume_mm3\tsurface_area_mm2\tmean_curvature_per_mm\tmean_confidence\n";
+  for (const auto& e : lut) {
+    if (e.index == 0) continue;
+    const auto it = per_label.find(e.index);
+    const transfer::LabelStatistics l = it == per_label.end() ? transfer::LabelStatistics{} : it->second;
+    stats << e.index << '\t' << e.name << '\t' << l.volume_mm3 << '\t' << l.surface_area_mm2 << '\t'
+          << (std::isnan(l.mean_curvature_per_mm) ? std::string("n/a") : std::to_string(l.mean_curvature_per_mm))
+          << '\t';
+    const auto c = confidence.find(e.index);
+    if (c == confidence.end()) {
+      stats << "n/a\n";
+    } else {
+      stats << std::to_string(c->second.first / static_cast<double>(c->second.second)) << '\n';
+    }
+  }
+  write_file_atomically(path, stats.str());
+}
+
 // The BIDS sidecar of the label volume: what it is and how it was made.
 json dseg_sidecar(const TransferResult& r, const std::vector<Atlas>& atlases, const TransferOptions& o) {
   json folders = json::array();
@@ -438,59 +497,47 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   fs::create_directories(dir / "match");
   const OutputNames names = output_names(dir, r.patient.surface);
   const std::string& set = atlas.label_set;
-  volume::write_nifti(names.dseg(set, "nii.gz"), r.dseg, label_type(r.dseg));
-  write_file_atomically(names.dseg(set, "tsv"), lut_to_tsv(atlas.lut));
-  write_file_atomically(names.dseg(set, "json"), dseg_sidecar(r, atlases, o).dump(2) + "\n");
-  volume::write_nifti(names.confidence(set), r.confidence, volume::NiftiType::kFloat32);
-  mesh::write_gifti(names.surface_labels(set),
-                    label_gifti(r.vertex_labels, atlas.lut, "atlas label (transferred)", r.patient.surface.structure));
+  const int threads = o.segment.surface.threads;
   mesh::GiftiFile confidence_file;  // also cut into the hemispheres' files below
   confidence_file.metadata["generated_by"] = "brainmatch " + version();
   confidence_file.arrays.push_back(float_array(
       std::vector<double>(r.vertex_confidence.begin(), r.vertex_confidence.end()),
       "label confidence: the share of the (fused) vote that went to the vertex's label"));
   mesh::set_structure(confidence_file, r.patient.surface.structure);
-  mesh::write_gifti(names.surface_confidence(set), confidence_file);
-  if (r.atlases.size() == 1) {
-    write_matches(dir / "match", r.atlases[0]);
-  } else {
-    for (std::size_t k = 0; k < r.atlases.size(); ++k)
-      write_matches(dir / "match" / ("atlas-" + std::to_string(k + 1)), r.atlases[k]);
-  }
-  // Per label: voxel volume, surface area and area-weighted mean curvature on level 0.
-  const auto& c0 = r.patient.segmentation.levels[0].curvature;
-  const auto per_label = transfer::label_statistics(r.dseg, r.vertex_labels, c0.area, c0.mean);
-  std::map<int, std::pair<double, long long>> confidence;  // per label: sum over its voxels, count
-  for (std::size_t q = 0; q < r.dseg.voxels.size(); ++q) {
-    const int l = static_cast<int>(std::lround(r.dseg.voxels[q]));
-    if (l == 0) continue;
-    auto& c = confidence[l];
-    c.first += r.confidence.voxels[q];
-    ++c.second;
-  }
-  std::ostringstream stats;
-  stats << "index\tname\tvolume_mm3\tsurface_area_mm2\tmean_curvature_per_mm\tmean_confidence\n";
-  for (const auto& e : atlas.lut) {
-    if (e.index == 0) continue;
-    const auto it = per_label.find(e.index);
-    const transfer::LabelStatistics l = it == per_label.end() ? transfer::LabelStatistics{} : it->second;
-    stats << e.index << '\t' << e.name << '\t' << l.volume_mm3 << '\t' << l.surface_area_mm2 << '\t'
-          << (std::isnan(l.mean_curvature_per_mm) ? std::string("n/a") : std::to_string(l.mean_curvature_per_mm))
-          << '\t';
-    const auto c = confidence.find(e.index);
-    if (c == confidence.end()) {
-      stats << "n/a\n";
-    } else {
-      stats << std::to_string(c->second.first / static_cast<double>(c->second.second)) << '\n';
-    }
-  }
-  write_file_atomically(names.stats(set), stats.str());
+  // Every file is a job of its own on `threads` threads, the longest first; each job writes
+  // only its own file, so the bytes do not depend on the thread count. The hemisphere split
+  // and the depths are computed beside the first files; the files cut by them come after.
+  HemisphereParts parts;
+  std::vector<double> depth;
   const auto& m0 = r.patient.surface.hierarchy.levels.front().mesh;
-  const std::vector<double> depth = segmentation::convex_hull(m0.vertices).depths(m0.vertices);
+  std::vector<std::function<void()>> jobs;
+  jobs.emplace_back([&] { parts = split_into_hemispheres(r, atlas, 1); });
+  jobs.emplace_back([&] { volume::write_nifti(names.confidence(set), r.confidence, volume::NiftiType::kFloat32); });
+  jobs.emplace_back([&] {
+    volume::write_nifti(names.dseg(set, "nii.gz"), r.dseg, label_type(r.dseg));
+    write_file_atomically(names.dseg(set, "tsv"), lut_to_tsv(atlas.lut));
+    write_file_atomically(names.dseg(set, "json"), dseg_sidecar(r, atlases, o).dump(2) + "\n");
+  });
+  jobs.emplace_back([&] { depth = segmentation::convex_hull(m0.vertices).depths(m0.vertices); });
+  jobs.emplace_back([&] {
+    mesh::write_gifti(names.surface_labels(set),
+                      label_gifti(r.vertex_labels, atlas.lut, "atlas label (transferred)", r.patient.surface.structure));
+  });
+  jobs.emplace_back([&] { mesh::write_gifti(names.surface_confidence(set), confidence_file); });
+  jobs.emplace_back([&] {
+    if (r.atlases.size() == 1) {
+      write_matches(dir / "match", r.atlases[0]);
+    } else {
+      for (std::size_t k = 0; k < r.atlases.size(); ++k)
+        write_matches(dir / "match" / ("atlas-" + std::to_string(k + 1)), r.atlases[k]);
+    }
+  });
+  jobs.emplace_back([&] { write_label_statistics(names.stats(set), r, atlas.lut); });
+  jobs.emplace_back([&] { write_sulcus_table(names.sulcus_table(), r, atlas.lut); });
+  run_jobs(jobs, threads);
   write_morphometry_table(names.morph(set), r, atlas.lut, r.vertex_labels, depth);
-  const json hemispheres = write_hemisphere_outputs(names, r, atlas, confidence_file, depth, o.segment.pictures,
-                                                    o.segment.surface.threads);
-  write_sulcus_table(names.sulcus_table(), r, atlas.lut);
+  const json hemispheres =
+      write_hemisphere_outputs(names, r, atlas, parts, confidence_file, depth, o.segment.pictures, threads);
   if (o.segment.pictures) {
     std::map<int, Rgb> colour;
     for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
