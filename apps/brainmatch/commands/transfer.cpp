@@ -72,7 +72,7 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
             std::string dseg, surface_labels;
             write_as_unit(out, inputs, [&](const std::filesystem::path& dir) {
               std::vector<pipeline::Atlas> atlases;
-              const auto r = pipeline::run_transfer(a->image.image, dirs, o, &atlases);
+              const auto r = pipeline::run_transfer(a->image.image, dirs, o, &atlases, dir);
               pipeline::write_transfer_outputs(dir, r, atlases, o, command_line);
               write_report(dir);
               matched = r.atlases[0].levels.back().matches.size();

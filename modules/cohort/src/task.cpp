@@ -107,13 +107,17 @@ int run_task(const fs::path& out, std::size_t index, int threads, bool force, co
     auto o = transfer_options(plan.options, threads);
     o.segment.surface.subject = s.id;
     std::vector<pipeline::Atlas> atlases;
-    const auto r = pipeline::run_transfer(s.input, plan.options.atlases, o, &atlases);
+    const auto r = pipeline::run_transfer(s.input, plan.options.atlases, o, &atlases, tmp);
     pipeline::write_transfer_outputs(
         tmp, r, atlases, o, "brainmatch cohort-task " + plan.out.string() + " " + std::to_string(index));
     ok = true;
   } catch (const std::exception& e) {
     status["error"] = one_line(e.what());
     std::fprintf(stderr, "brainmatch: error: %s\n", e.what());
+    // Nothing half-written: the files written before the failure (the patient's, beside the
+    // maps) go; a failed subject holds its status and report.
+    fs::remove_all(tmp, ec);
+    fs::create_directories(tmp);
   }
   status["status"] = ok ? "complete" : "failed";
   status["seconds"] = clock.seconds();

@@ -235,9 +235,8 @@ mesh::GiftiFile shape_gifti(const curvature::Curvature& curvature, const mesh::G
 }
 
 
-void write_segment_files(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
-                         const std::string& command_line, const EncodedFiles* encoded,
-                         const LevelRasters* rasters) {
+double write_segment_data(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
+                          const EncodedFiles* encoded, const LevelRasters* rasters) {
   Stopwatch watch;
   const auto& levels = r.segmentation.levels;
   // Every file of a level is a job of its own, on up to `threads` threads, the longest
@@ -302,8 +301,12 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
                                         {"sulci", sulci}});
   }
   write_file_atomically(dir / "graph" / "hierarchy.json", hierarchy_json.dump(1) + "\n");
-  const double write_seconds = watch.seconds();
+  return watch.seconds();
+}
 
+void write_segment_run_json(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
+                            const std::string& command_line, double write_seconds) {
+  const auto& levels = r.segmentation.levels;
   json j = surface_run_json(r.surface, o.surface, command_line);
   j["options"]["majority_passes"] = o.segment.majority_passes;
   j["options"]["min_sulcus_area_mm2"] = o.segment.min_sulcus_area_mm2;
@@ -327,6 +330,12 @@ void write_segment_files(const fs::path& dir, const SegmentResult& r, const Segm
   }
   j["timings_seconds"]["write_outputs"] = write_seconds;
   write_file_atomically(dir / "run.json", j.dump(2) + "\n");
+}
+
+void write_segment_files(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
+                         const std::string& command_line, const EncodedFiles* encoded,
+                         const LevelRasters* rasters) {
+  write_segment_run_json(dir, r, o, command_line, write_segment_data(dir, r, o, encoded, rasters));
 }
 
 void write_segment_outputs(const fs::path& dir, const SegmentResult& r, const SegmentJobOptions& o,

@@ -52,6 +52,13 @@ mesh::GiftiFile shape_gifti(const curvature::Curvature& curvature, const mesh::G
 // Already encoded output files (path -> bytes), written as they are.
 using EncodedFiles = std::map<std::filesystem::path, std::string>;
 
+//! The files of write_segment_files() but run.json; returns the seconds they took.
+double write_segment_data(const std::filesystem::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
+                          const EncodedFiles* encoded, const LevelRasters* rasters);
+//! run.json of a segment run whose files took `write_seconds` to write.
+void write_segment_run_json(const std::filesystem::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
+                            const std::string& command_line, double write_seconds);
+
 //! write_segment_outputs(); the files `encoded` (when not null) holds are written as they are,
 //! and the sulci pictures are shaded from `rasters` (when not null) where a level has one.
 void write_segment_files(const std::filesystem::path& dir, const SegmentResult& r,

@@ -184,130 +184,157 @@ SurfaceResult run_surface(
   }
   timer.end(brain_line);
 
-  timer.begin("midsagittal_plane");
+  // The mid-sagittal plane, from the image inside the brain. With two threads or more it is
+  // searched (single-threaded) beside the surface's stages and its stage is the wait for it;
+  // the plane does not depend on that. An error of its own is reported first either way.
+  const bool plane_beside = worker_count(options.threads) >= 2;
+  const auto find_plane = [&image](const volume::Volume& brain) {
+    try {
+      return hemisphere::find_midsagittal_plane(brain);
+    } catch (const InvalidInputError& e) {
+      throw InvalidInputError(image.string() + ": " + e.what());
+    }
+  };
+  std::future<hemisphere::MidSagittalPlane> plane;
   {
     const volume::Volume mask = brainmask::mask_volume(r.brain.mask);
     volume::Volume brain = original;
     for (std::size_t q = 0; q < brain.voxels.size(); ++q)
       if (mask.voxels[q] <= 0.5f) brain.voxels[q] = 0.0f;
-    try {
-      r.midsagittal = hemisphere::find_midsagittal_plane(brain);
-    } catch (const InvalidInputError& e) {
-      throw InvalidInputError(image.string() + ": " + e.what());
+    if (plane_beside) {
+      plane = std::async(std::launch::async, [find_plane, brain = std::move(brain)] { return find_plane(brain); });
+    } else {
+      timer.begin("midsagittal_plane");
+      std::promise<hemisphere::MidSagittalPlane> found;
+      found.set_value(find_plane(brain));
+      plane = found.get_future();
     }
   }
-  {
+  const auto plane_found = [&] {
+    if (plane_beside) timer.begin("midsagittal_plane");  // the wait for it
+    r.midsagittal = plane.get();
     char line[160];
-    std::snprintf(line, sizeof line, "tilt %.1f deg, offset %.1f mm, symmetry %.3f",
-                  r.midsagittal.tilt_deg, r.midsagittal.plane.offset, r.midsagittal.correlation);
+    std::snprintf(line, sizeof line, "tilt %.1f deg, offset %.1f mm, symmetry %.3f", r.midsagittal.tilt_deg,
+                  r.midsagittal.plane.offset, r.midsagittal.correlation);
     timer.end(line);
-  }
-
-  timer.begin("smooth");
-  volume::Volume smoothed = volume::smooth(original, options.smooth);
-  timer.end();
-
-  timer.begin("isovalue");
+  };
+  if (!plane_beside) plane_found();
   try {
-    r.isovalue = volume::choose_isovalue(original, smoothed, options.isovalue);
-  } catch (const InvalidInputError& e) {
-    throw InvalidInputError(image.string() + ": " + e.what());  // which image had no isovalue
-  }
-  if (options.pictures) {
-    // The paper's Fig. 4 check: the smoothed image's contour at the isovalue over the image.
-    constexpr int kZoom = 2;
-    const RgbImage slices = render::with_slice_labels(
-        render::render_contour_check(original, smoothed, r.isovalue.iso, kZoom), original.geometry, kZoom);
-    char line[200];
-    std::snprintf(line, sizeof line, "isovalue %.2f (%s): the isosurface's cross-section (red) over the image",
-                  r.isovalue.iso, r.isovalue.method.c_str());
-    r.isovalue_picture_png = encode_png(render::with_header(slices, r.subject + ": isovalue (Fig. 4 check)", line));
-  }
-  timer.end("iso " + std::to_string(r.isovalue.iso) + " (" + r.isovalue.method + ")");
-  if (original_out) *original_out = std::move(original);
-  original = volume::Volume{};  // release memory early
+    timer.begin("smooth");
+    volume::Volume smoothed = volume::smooth(original, options.smooth);
+    timer.end();
 
-  timer.begin("marching_cubes");
-  const auto extract = [&](double iso) {
-    return volume::touches_edge(smoothed, iso)
-               ? isosurface::marching_cubes(volume::padded_below(smoothed, iso), iso, options.threads)
-               : isosurface::marching_cubes(smoothed, iso, options.threads);
-  };
-  mesh::TriangleMesh surface = extract(r.isovalue.iso);
-  r.marching_cubes_vertices = surface.vertex_count();
-  r.marching_cubes_faces = surface.face_count();
-  timer.end(std::to_string(surface.vertex_count()) + " vertices, " + std::to_string(surface.face_count()) +
-            " faces");
-  if (surface.faces.empty()) {
-    throw InvalidInputError(image.string() + ": no surface at isovalue " + std::to_string(r.isovalue.iso) +
-                            "; choose an isovalue inside the intensity range with --iso");
-  }
+    timer.begin("isovalue");
+    try {
+      r.isovalue = volume::choose_isovalue(original, smoothed, options.isovalue);
+    } catch (const InvalidInputError& e) {
+      throw InvalidInputError(image.string() + ": " + e.what());  // which image had no isovalue
+    }
+    if (options.pictures) {
+      // The paper's Fig. 4 check: the smoothed image's contour at the isovalue over the image.
+      constexpr int kZoom = 2;
+      const RgbImage slices = render::with_slice_labels(
+          render::render_contour_check(original, smoothed, r.isovalue.iso, kZoom), original.geometry, kZoom);
+      char line[200];
+      std::snprintf(line, sizeof line,
+                    "isovalue %.2f (%s): the isosurface's cross-section (red) over the image", r.isovalue.iso,
+                    r.isovalue.method.c_str());
+      r.isovalue_picture_png =
+          encode_png(render::with_header(slices, r.subject + ": isovalue (Fig. 4 check)", line));
+    }
+    timer.end("iso " + std::to_string(r.isovalue.iso) + " (" + r.isovalue.method + ")");
+    if (original_out) *original_out = std::move(original);
+    original = volume::Volume{};  // release memory early
 
-  timer.begin("largest_component");
-  surface = mesh::keep_largest_component(surface, &r.components);
-  timer.end("kept " + std::to_string(surface.face_count()) + " faces; dropped " +
-            std::to_string(r.components.dropped_components) + " components, " +
-            std::to_string(r.components.dropped_faces) + " faces");
-  // The kept surface must hold the tissue above the isovalue: a white matter in pieces (a
-  // wrong isovalue, an image that is not a T1) gives a largest piece that holds little of it.
-  r.enclosed_share = enclosed_share(surface, smoothed, r.isovalue.iso);
-  if (r.enclosed_share < kMinEnclosedShare) {
-    char buf[400];
-    std::snprintf(buf, sizeof buf,
-                  "the surface at isovalue %.4g encloses only %.0f %% of the brain's voxels above it (the "
-                  "rest is in %d other pieces): the tissue above the isovalue is not one body; check the "
-                  "isovalue (brainmatch isovalue-check) and that the image is a T1",
-                  r.isovalue.iso, 100 * r.enclosed_share, r.components.dropped_components);
-    if (options.refuse_unlabelable && !options.force)
-      throw InvalidInputError(image.string() + ": " + buf + " (--force goes on anyway)");
-    r.warnings.push_back(buf);
-    if (!options.quiet) std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", image.c_str(), buf);
-  }
-  timer.release();
+    timer.begin("marching_cubes");
+    const auto extract = [&](double iso) {
+      return volume::touches_edge(smoothed, iso)
+                 ? isosurface::marching_cubes(volume::padded_below(smoothed, iso), iso, options.threads)
+                 : isosurface::marching_cubes(smoothed, iso, options.threads);
+    };
+    mesh::TriangleMesh surface = extract(r.isovalue.iso);
+    r.marching_cubes_vertices = surface.vertex_count();
+    r.marching_cubes_faces = surface.face_count();
+    timer.end(std::to_string(surface.vertex_count()) + " vertices, " + std::to_string(surface.face_count()) +
+              " faces");
+    if (surface.faces.empty()) {
+      throw InvalidInputError(image.string() + ": no surface at isovalue " + std::to_string(r.isovalue.iso) +
+                              "; choose an isovalue inside the intensity range with --iso");
+    }
 
-  // The other boundary, at its own isovalue, and the thickness between the two. With two
-  // threads or more and a full-resolution level 0 (the kept surface itself), this runs beside
-  // the hierarchy's collapses (single-threaded); the values do not depend on it.
-  const bool white_drives = options.isovalue.surface == volume::SurfaceKind::kWhite;
-  r.second_isovalue = white_drives ? r.isovalue.pial : r.isovalue.white;
-  const auto measure = [&](const mesh::TriangleMesh& level0) {
-    r.second_surface = mesh::keep_largest_component(extract(r.second_isovalue));
-    r.thickness = morphometry::cortical_thickness(level0, r.second_surface, options.threads);
-  };
-  const bool beside = worker_count(options.threads) >= 2 && !options.hierarchy.fractions.empty() &&
-                      options.hierarchy.fractions.front() == 1.0;
-  std::future<void> measured;
-  if (beside) measured = std::async(std::launch::async, measure, std::cref(surface));
+    timer.begin("largest_component");
+    surface = mesh::keep_largest_component(surface, &r.components);
+    timer.end("kept " + std::to_string(surface.face_count()) + " faces; dropped " +
+              std::to_string(r.components.dropped_components) + " components, " +
+              std::to_string(r.components.dropped_faces) + " faces");
+    // The kept surface must hold the tissue above the isovalue: a white matter in pieces (a
+    // wrong isovalue, an image that is not a T1) gives a largest piece that holds little of it.
+    r.enclosed_share = enclosed_share(surface, smoothed, r.isovalue.iso);
+    if (r.enclosed_share < kMinEnclosedShare) {
+      char buf[400];
+      std::snprintf(buf, sizeof buf,
+                    "the surface at isovalue %.4g encloses only %.0f %% of the brain's voxels above it (the "
+                    "rest is in %d other pieces): the tissue above the isovalue is not one body; check the "
+                    "isovalue (brainmatch isovalue-check) and that the image is a T1",
+                    r.isovalue.iso, 100 * r.enclosed_share, r.components.dropped_components);
+      if (options.refuse_unlabelable && !options.force)
+        throw InvalidInputError(image.string() + ": " + buf + " (--force goes on anyway)");
+      r.warnings.push_back(buf);
+      if (!options.quiet) std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", image.c_str(), buf);
+    }
+    timer.release();
 
-  timer.begin("hierarchy");
-  r.hierarchy = hierarchy::build_hierarchy(surface, options.hierarchy, on_level);
-  std::string counts;
-  for (const auto& l : r.hierarchy.levels)
-    counts += (counts.empty() ? "" : ", ") + std::to_string(l.mesh.vertex_count());
-  timer.end("levels of " + counts + " vertices");
+    // The other boundary, at its own isovalue, and the thickness between the two. With two
+    // threads or more and a full-resolution level 0 (the kept surface itself), this runs beside
+    // the hierarchy's collapses (single-threaded); the values do not depend on it.
+    const bool white_drives = options.isovalue.surface == volume::SurfaceKind::kWhite;
+    r.second_isovalue = white_drives ? r.isovalue.pial : r.isovalue.white;
+    const auto measure = [&](const mesh::TriangleMesh& level0) {
+      r.second_surface = mesh::keep_largest_component(extract(r.second_isovalue));
+      r.thickness = morphometry::cortical_thickness(level0, r.second_surface, options.threads);
+    };
+    const bool beside = worker_count(options.threads) >= 2 && !options.hierarchy.fractions.empty() &&
+                        options.hierarchy.fractions.front() == 1.0;
+    std::future<void> measured;
+    if (beside) measured = std::async(std::launch::async, measure, std::cref(surface));
 
-  timer.begin("thickness");  // with `beside`, only the wait for it
-  if (beside) {
-    measured.get();
-  } else {
-    measure(r.hierarchy.levels.front().mesh);
+    timer.begin("hierarchy");
+    r.hierarchy = hierarchy::build_hierarchy(surface, options.hierarchy, on_level);
+    std::string counts;
+    for (const auto& l : r.hierarchy.levels)
+      counts += (counts.empty() ? "" : ", ") + std::to_string(l.mesh.vertex_count());
+    timer.end("levels of " + counts + " vertices");
+
+    if (plane_beside) plane_found();
+
+    timer.begin("thickness");  // with `beside`, only the wait for it
+    if (beside) {
+      measured.get();
+    } else {
+      measure(r.hierarchy.levels.front().mesh);
+    }
+    {
+      std::vector<double> sorted = r.thickness;
+      const auto mid = sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2);
+      std::nth_element(sorted.begin(), mid, sorted.end());
+      char buf[160];
+      std::snprintf(buf, sizeof buf, "%s surface at %.4g: %d vertices; median thickness %.2f mm",
+                    white_drives ? "pial" : "white", r.second_isovalue, r.second_surface.vertex_count(),
+                    sorted.empty() ? 0.0 : *mid);
+      timer.end(buf);
+    }
+    if (thickness_capped_share(r.thickness) > kMaxCappedShare && !options.quiet)
+      std::fprintf(stderr, "[brainmatch] warning: %s: thickness: %s\n", image.c_str(),
+                   thickness_warning(r.thickness).c_str());
+    r.stage_seconds = timer.stages();
+    r.peak_rss_bytes = peak_rss_bytes();
+    if (smoothed_out != nullptr) *smoothed_out = std::move(smoothed);
+    return r;
+  } catch (...) {
+    // A failure of the plane's search comes first, as when it ran before the surface.
+    if (plane.valid()) plane.get();
+    throw;
   }
-  {
-    std::vector<double> sorted = r.thickness;
-    const auto mid = sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2);
-    std::nth_element(sorted.begin(), mid, sorted.end());
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "%s surface at %.4g: %d vertices; median thickness %.2f mm",
-                  white_drives ? "pial" : "white", r.second_isovalue, r.second_surface.vertex_count(),
-                  sorted.empty() ? 0.0 : *mid);
-    timer.end(buf);
-  }
-  if (thickness_capped_share(r.thickness) > kMaxCappedShare && !options.quiet)
-    std::fprintf(stderr, "[brainmatch] warning: %s: thickness: %s\n", image.c_str(), thickness_warning(r.thickness).c_str());
-  r.stage_seconds = timer.stages();
-  r.peak_rss_bytes = peak_rss_bytes();
-  if (smoothed_out != nullptr) *smoothed_out = std::move(smoothed);
-  return r;
 }
 
 double thickness_capped_share(const std::vector<double>& t) {

@@ -493,7 +493,11 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   if (atlases.empty() || atlases.size() != r.atlases.size())
     throw InvalidInputError("transfer outputs: one loaded atlas per atlas of the result needed");
   const Atlas& atlas = atlases.front();
-  write_segment_outputs(dir, r.patient, o.segment, command_line);
+  if (r.segment_files_seconds >= 0) {  // written beside the maps
+    write_segment_run_json(dir, r.patient, o.segment, command_line, r.segment_files_seconds);
+  } else {
+    write_segment_outputs(dir, r.patient, o.segment, command_line);
+  }
   fs::create_directories(dir / "match");
   const OutputNames names = output_names(dir, r.patient.surface);
   const std::string& set = atlas.label_set;
@@ -512,7 +516,8 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   const auto& m0 = r.patient.surface.hierarchy.levels.front().mesh;
   std::vector<std::function<void()>> jobs;
   jobs.emplace_back([&] { parts = split_into_hemispheres(r, atlas, 1); });
-  jobs.emplace_back([&] { volume::write_nifti(names.confidence(set), r.confidence, volume::NiftiType::kFloat32); });
+  jobs.emplace_back(
+      [&] { volume::write_nifti(names.confidence(set), r.confidence, volume::NiftiType::kFloat32); });
   jobs.emplace_back([&] {
     volume::write_nifti(names.dseg(set, "nii.gz"), r.dseg, label_type(r.dseg));
     write_file_atomically(names.dseg(set, "tsv"), lut_to_tsv(atlas.lut));
@@ -520,8 +525,9 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   });
   jobs.emplace_back([&] { depth = segmentation::convex_hull(m0.vertices).depths(m0.vertices); });
   jobs.emplace_back([&] {
-    mesh::write_gifti(names.surface_labels(set),
-                      label_gifti(r.vertex_labels, atlas.lut, "atlas label (transferred)", r.patient.surface.structure));
+    mesh::write_gifti(
+        names.surface_labels(set),
+        label_gifti(r.vertex_labels, atlas.lut, "atlas label (transferred)", r.patient.surface.structure));
   });
   jobs.emplace_back([&] { mesh::write_gifti(names.surface_confidence(set), confidence_file); });
   jobs.emplace_back([&] {

@@ -17,6 +17,8 @@
 #include "brainmatch/render/slices.h"
 #include "brainmatch/render/text.h"
 
+#include "segment_outputs.h"
+
 namespace brainmatch::pipeline {
 
 namespace fs = std::filesystem;
@@ -167,8 +169,9 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p, con
 }
 
 // Everything after the patient's segmentation: each atlas's map and vote, then the labels.
+// With a non-empty `out_dir`, the patient's segment files are written there beside the maps.
 void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const std::vector<const Atlas*>& atlases,
-                        const TransferOptions& o, TransferResult* result) {
+                        const TransferOptions& o, TransferResult* result, const fs::path& out_dir = {}) {
   TransferResult& r = *result;
   check_compatible(atlases);
   StageTimer timer(o.segment.surface.quiet);
@@ -187,6 +190,16 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   if (std::any_of(atlases.begin(), atlases.end(), [](const Atlas* a) { return !a->vertex_side.empty(); }))
     patient_side = hemisphere::vertex_sides(
         hemisphere::split_hemispheres(patient_mesh, r.patient.surface.midsagittal.plane), patient_mesh.vertex_count());
+  // The patient's files do not depend on the maps: written beside them (the map of one atlas
+  // is mostly single-threaded), while nothing changes r.patient.
+  // On one thread of its own: the maps keep theirs.
+  std::future<double> segment_files;
+  if (!out_dir.empty())
+    segment_files = std::async(std::launch::async, [&] {
+      SegmentJobOptions one = o.segment;
+      one.surface.threads = 1;
+      return write_segment_data(out_dir, r.patient, one, nullptr, nullptr);
+    });
   timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");
   if (count == 1) {
     r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads, !r.gated);
@@ -197,6 +210,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
     run_jobs(jobs, threads);
   }
   timer.end();
+  if (segment_files.valid()) r.segment_files_seconds = segment_files.get();
   for (std::size_t k = 0; k < count; ++k) {
     if (r.atlases[k].alignment_agreement >= kMinAlignmentAgreement) continue;
     const std::string problem = "the global alignment onto the atlas " + atlases[k]->dir.string() +
@@ -284,7 +298,7 @@ TransferResult run_transfer(const fs::path& patient, const std::vector<const Atl
 }
 
 TransferResult run_transfer(const fs::path& patient, const std::vector<fs::path>& atlas_dirs,
-                            const TransferOptions& o, std::vector<Atlas>* atlases) {
+                            const TransferOptions& o, std::vector<Atlas>* atlases, const fs::path& out_dir) {
   if (atlas_dirs.empty()) throw InvalidInputError("transfer: no atlas given");
   // A wrong atlas, or atlases of different label tables, fail before any work.
   std::vector<LutEntry> first_lut;
@@ -320,7 +334,7 @@ TransferResult run_transfer(const fs::path& patient, const std::vector<fs::path>
   }
   std::vector<const Atlas*> view;
   for (const auto& a : *atlases) view.push_back(&a);
-  match_and_transfer(patient, t1, view, o, &r);
+  match_and_transfer(patient, t1, view, o, &r, out_dir);
   return r;
 }
 

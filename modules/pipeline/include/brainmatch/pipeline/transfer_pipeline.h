@@ -134,6 +134,10 @@ struct TransferResult {
   RgbImage label_slices;               //!< dseg over five slices per axis of the T1 (when pictures are on)
   RgbImage confidence_slices;          //!< several atlases: the confidence over the same slices
   bool gated = false;                  //!< painting limited to the atlas label extent
+  //! >= 0: the patient's segment files (all but run.json) were written into run_transfer's
+  //! `out_dir` beside the atlas maps, in that many seconds; write_transfer_outputs() then
+  //! writes the rest.
+  double segment_files_seconds = -1;
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
 
@@ -146,8 +150,11 @@ TransferResult run_transfer(const std::filesystem::path& patient, const std::vec
 //! The same, the atlases loaded from `atlas_dirs` into *atlases (for write_transfer_outputs)
 //! on a second thread while the patient is segmented when two or more threads are allowed.
 //! The manifests are checked first, so an atlas of another format fails before any work.
+//! With a non-empty `out_dir` (the folder write_transfer_outputs() will write), the patient's
+//! segment files are written into it while the atlases are mapped (the same bytes).
 TransferResult run_transfer(const std::filesystem::path& patient, const std::vector<std::filesystem::path>& atlas_dirs,
-                            const TransferOptions& o, std::vector<Atlas>* atlases);
+                            const TransferOptions& o, std::vector<Atlas>* atlases,
+                            const std::filesystem::path& out_dir = {});
 
 //! The atlas folders of `--atlas-list FILE`: one folder a line (blank lines and lines starting
 //! with # skipped; relative paths are relative to the list's folder). InvalidInputError naming
