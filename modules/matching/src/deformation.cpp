@@ -113,7 +113,7 @@ void DeformationOptions::validate() const {
 
 namespace {
 
-// Parameters per node: A (9, column-major) and t (3).
+// Parameters per node, one block of 12: A (9, column-major), then t (3).
 struct Rigidity {
   template <typename T>
   bool operator()(const T* const a, T* r) const {
@@ -135,7 +135,10 @@ struct Rigidity {
 struct Smoothness {
   Smoothness(const Eigen::Vector3d& gj, const Eigen::Vector3d& gk) : gj_(gj), gk_(gk) {}
   template <typename T>
-  bool operator()(const T* const aj, const T* const tj, const T* const tk, T* r) const {
+  bool operator()(const T* const pj, const T* const pk, T* r) const {  // node blocks: A, then t
+    const T* aj = pj;
+    const T* tj = pj + 9;
+    const T* tk = pk + 9;
     const Eigen::Vector3d d = gk_ - gj_;
     for (int i = 0; i < 3; ++i) {
       r[i] =
@@ -258,9 +261,10 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
   for (std::size_t i = 0; i < y.size(); ++i) y[i] = pre.apply(moving.points[i]);
   DeformationGraph graph(pre, spaced_sample(y, o.node_spacing_mm), o.neighbours);
   const int nn = static_cast<int>(graph.nodes().size());
-  std::vector<std::array<double, 9>> a(static_cast<std::size_t>(nn));
-  std::vector<std::array<double, 3>> t(static_cast<std::size_t>(nn), {0, 0, 0});
-  for (auto& m : a) m = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  // One parameter block per node: A_k column-major (0-8), then t_k (9-11). One block of 12
+  // instead of two (9 and 3) halves the Jacobian's cells and gives the Jacobi preconditioner
+  // the node's whole 12 x 12 block.
+  std::vector<std::array<double, 12>> params(static_cast<std::size_t>(nn), {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0});
   // Node neighbourhoods for the smoothness term: each node's `neighbours` nearest nodes.
   std::vector<std::vector<int>> near(static_cast<std::size_t>(nn));
   if (nn > 1) {
@@ -321,32 +325,29 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     const bool shifted = plane && o.keep_surface_offset;
     auto* cost = new CarriedCost(yi, g, w, q, n, plane, shifted);
     std::vector<double*> blocks;
-    for (int k : idx) {
-      blocks.push_back(a[k].data());
-      blocks.push_back(t[k].data());
-    }
+    for (int k : idx) blocks.push_back(params[k].data());
     if (shifted) blocks.push_back(&offset);
     problem.AddResidualBlock(
         cost, new ceres::ScaledLoss(new ceres::HuberLoss(o.huber_mm), weight, ceres::TAKE_OWNERSHIP), blocks);
   };
   const auto sync = [&] {  // the parameter blocks into the graph
     for (int k = 0; k < nn; ++k) {
-      graph.affine()[k] = Eigen::Map<const Eigen::Matrix3d>(a[k].data());
-      graph.translation()[k] = Eigen::Vector3d(t[k][0], t[k][1], t[k][2]);
+      graph.affine()[k] = Eigen::Map<const Eigen::Matrix3d>(params[k].data());
+      graph.translation()[k] = Eigen::Vector3d(params[k][9], params[k][10], params[k][11]);
     }
   };
   for (int outer = 0; outer < o.outer_iterations; ++outer) {
     sync();
     ceres::Problem problem;
     for (int j = 0; j < nn; ++j) {
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Rigidity, 6, 9>(new Rigidity),
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Rigidity, 6, 12>(new Rigidity),
                                new ceres::ScaledLoss(nullptr, o.rigidity_weight, ceres::TAKE_OWNERSHIP),
-                               a[j].data());
+                               params[j].data());
       for (int k : near[j]) {
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Smoothness, 3, 9, 3, 3>(
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Smoothness, 3, 12, 12>(
                                      new Smoothness(graph.nodes()[j], graph.nodes()[k])),
                                  new ceres::ScaledLoss(nullptr, o.smoothness_weight, ceres::TAKE_OWNERSHIP),
-                                 a[j].data(), t[j].data(), t[k].data());
+                                 params[j].data(), params[k].data());
       }
     }
     for (std::size_t l = 0; l < (o.landmark_weight > 0 ? landmarks.size() : 0); ++l) {

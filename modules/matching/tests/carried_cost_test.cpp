@@ -15,11 +15,14 @@ namespace {
 struct State {
   std::vector<std::array<double, 9>> a;
   std::vector<std::array<double, 3>> t;
-  std::vector<const double*> blocks() const {
+  std::vector<std::array<double, 12>> node;  // A column-major, then t: one block per node
+  std::vector<const double*> blocks() {
+    node.resize(a.size());
     std::vector<const double*> p;
     for (std::size_t k = 0; k < a.size(); ++k) {
-      p.push_back(a[k].data());
-      p.push_back(t[k].data());
+      std::copy(a[k].begin(), a[k].end(), node[k].begin());
+      std::copy(t[k].begin(), t[k].end(), node[k].begin() + 9);
+      p.push_back(node[k].data());
     }
     return p;
   }
@@ -42,12 +45,12 @@ void expect_jacobian_matches(bool plane, bool offset = false) {
   const Eigen::Vector3d n = Eigen::Vector3d(0.3, -0.5, 0.8).normalized();
   const detail::CarriedCost cost(y, g, w, q, n, plane, offset);
   ASSERT_EQ(cost.num_residuals(), plane ? 1 : 3);
-  ASSERT_EQ(cost.parameter_block_sizes().size(), offset ? 7u : 6u);
+  ASSERT_EQ(cost.parameter_block_sizes().size(), offset ? 4u : 3u);
   ceres::NumericDiffOptions numeric;
   const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
   const ceres::GradientChecker checker(&cost, no_manifolds, numeric);
   ceres::GradientChecker::ProbeResults results;
-  const State s = three_nodes();
+  State s = three_nodes();
   auto blocks = s.blocks();
   const double shift = 0.7;  // the offset along the normal
   if (offset) blocks.push_back(&shift);
