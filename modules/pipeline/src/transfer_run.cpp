@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <future>
 #include <map>
 #include <set>
+#include <string>
 #include <utility>
 
 #include "atlas_files.h"
@@ -99,10 +101,11 @@ void check_compatible(const std::vector<const Atlas*>& atlases) {
 }
 
 // One atlas: alignment, matching, map and its vote on the patient's level 0. `threads` are
-// this atlas's (1 when several atlases run side by side).
+// this atlas's (1 when several atlases run side by side); `on_deform` (when set) is called as
+// the deformation, which is single-threaded, begins.
 AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p, const std::vector<int>& patient_concave,
                             const std::vector<int>& patient_side, const Atlas& atlas, const TransferOptions& o,
-                            int threads, bool whole_ribbon) {
+                            int threads, bool whole_ribbon, const std::function<void()>& on_deform = {}) {
   const auto& ps = p.segmentation;
   const int levels = static_cast<int>(ps.levels.size());
   if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
@@ -136,10 +139,11 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p, con
   bool timing = false;
   matching::AtlasMap mapped;
   try {
-    mapped = matching::map_onto_atlas(patient_levels, atlas_levels, recipe, [&timer, &timing](const char* stage) {
+    mapped = matching::map_onto_atlas(patient_levels, atlas_levels, recipe, [&](const char* stage) {
       if (timing) timer.end();
       timer.begin(stage);
       timing = true;
+      if (on_deform && std::string(stage) == "deform") on_deform();
     });
   } catch (const matching::AlignmentFailedError& e) {
     throw InvalidInputError(patient.string() + ": " + e.what() + " (atlas " + atlas.dir.string() +
@@ -190,20 +194,25 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   if (std::any_of(atlases.begin(), atlases.end(), [](const Atlas* a) { return !a->vertex_side.empty(); }))
     patient_side = hemisphere::vertex_sides(
         hemisphere::split_hemispheres(patient_mesh, r.patient.surface.midsagittal.plane), patient_mesh.vertex_count());
-  // The patient's files do not depend on the maps: written beside them (the map of one atlas
-  // is mostly single-threaded), while nothing changes r.patient.
-  // On one thread of its own: the maps keep theirs.
+  // The patient's files do not depend on the maps: written beside them while nothing changes
+  // r.patient, on one thread of their own. With one atlas they start with its deformation
+  // (single-threaded; the alignment before it and the vote after it take all the threads);
+  // with several, at once (each atlas has one thread).
   std::future<double> segment_files;
-  if (!out_dir.empty())
+  const auto write_segment_files = [&] {
+    if (out_dir.empty()) return;
     segment_files = std::async(std::launch::async, [&] {
       SegmentJobOptions one = o.segment;
       one.surface.threads = 1;
       return write_segment_data(out_dir, r.patient, one, nullptr, nullptr);
     });
+  };
   timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");
   if (count == 1) {
-    r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads, !r.gated);
+    r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads, !r.gated,
+                                 write_segment_files);
   } else {
+    write_segment_files();
     std::vector<std::function<void()>> jobs;
     for (std::size_t k = 0; k < count; ++k)
       jobs.emplace_back([&, k] { r.atlases[k] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[k], o, 1, !r.gated); });
