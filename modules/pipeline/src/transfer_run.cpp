@@ -194,13 +194,13 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   if (std::any_of(atlases.begin(), atlases.end(), [](const Atlas* a) { return !a->vertex_side.empty(); }))
     patient_side = hemisphere::vertex_sides(
         hemisphere::split_hemispheres(patient_mesh, r.patient.surface.midsagittal.plane), patient_mesh.vertex_count());
-  // The patient's files do not depend on the maps: written beside them while nothing changes
-  // r.patient, on one thread of their own. With one atlas they start with its deformation
-  // (single-threaded; the alignment before it and the vote after it take all the threads);
-  // with several, at once (each atlas has one thread).
+  // The patient's files do not depend on the maps: with two threads or more they are written
+  // beside them while nothing changes r.patient, on one thread of their own. With one atlas
+  // they start with its deformation (single-threaded; the alignment before it and the vote
+  // after it take all the threads); with several, at once (each atlas has one thread).
   std::future<double> segment_files;
-  const auto write_segment_files = [&] {
-    if (out_dir.empty()) return;
+  const auto start_patient_files = [&] {
+    if (out_dir.empty() || worker_count(threads) < 2) return;
     segment_files = std::async(std::launch::async, [&] {
       SegmentJobOptions one = o.segment;
       one.surface.threads = 1;
@@ -210,9 +210,9 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");
   if (count == 1) {
     r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads, !r.gated,
-                                 write_segment_files);
+                                 start_patient_files);
   } else {
-    write_segment_files();
+    start_patient_files();
     std::vector<std::function<void()>> jobs;
     for (std::size_t k = 0; k < count; ++k)
       jobs.emplace_back([&, k] { r.atlases[k] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[k], o, 1, !r.gated); });

@@ -150,8 +150,9 @@ TransferResult run_transfer(const std::filesystem::path& patient, const std::vec
 //! The same, the atlases loaded from `atlas_dirs` into *atlases (for write_transfer_outputs)
 //! on a second thread while the patient is segmented when two or more threads are allowed.
 //! The manifests are checked first, so an atlas of another format fails before any work.
-//! With a non-empty `out_dir` (the folder write_transfer_outputs() will write), the patient's
-//! segment files are written into it while the atlases are mapped (the same bytes).
+//! With a non-empty `out_dir` (the folder write_transfer_outputs() will write) and two
+//! threads or more, the patient's segment files are written into it while the atlases are
+//! mapped (the same bytes).
 TransferResult run_transfer(const std::filesystem::path& patient, const std::vector<std::filesystem::path>& atlas_dirs,
                             const TransferOptions& o, std::vector<Atlas>* atlases,
                             const std::filesystem::path& out_dir = {});
