@@ -14,7 +14,10 @@ namespace {
 // Union-find with path halving.
 struct DisjointSets {
   std::vector<int> parent;
-  explicit DisjointSets(int n) : parent(static_cast<std::size_t>(n)) {
+  explicit DisjointSets(int n = 0) { reset(n); }
+  // n singletons again, keeping the storage.
+  void reset(int n) {
+    parent.resize(static_cast<std::size_t>(n));
     std::iota(parent.begin(), parent.end(), 0);
   }
   int find(int x) {
@@ -123,7 +126,8 @@ Topology analyze_topology(const TriangleMesh& mesh) {
   std::vector<int> fill(start.begin(), start.end() - 1);
   for (const auto& f : mesh.faces)
     for (int k = 0; k < 3; ++k) link[static_cast<std::size_t>(fill[f[k]]++)] = {f[(k + 1) % 3], f[(k + 2) % 3]};
-  std::vector<int> ids, parent;
+  std::vector<int> ids;
+  DisjointSets ls;
   for (int v = 0; v < t.vertices; ++v) {
     const int b = start[v], e = start[v + 1];
     if (e - b < 2) continue;
@@ -134,22 +138,13 @@ Topology analyze_topology(const TriangleMesh& mesh) {
     }
     std::sort(ids.begin(), ids.end());
     ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
-    parent.resize(ids.size());
-    std::iota(parent.begin(), parent.end(), 0);
-    const auto root = [&parent](int x) {
-      while (parent[x] != x) x = parent[x] = parent[parent[x]];
-      return x;
-    };
+    ls.reset(static_cast<int>(ids.size()));
     const auto id = [&ids](int x) {
       return static_cast<int>(std::lower_bound(ids.begin(), ids.end(), x) - ids.begin());
     };
-    int roots = static_cast<int>(ids.size());
-    for (int i = b; i < e; ++i) {
-      const int x = root(id(link[i].first)), y = root(id(link[i].second));
-      if (x == y) continue;
-      parent[std::max(x, y)] = std::min(x, y);
-      --roots;
-    }
+    for (int i = b; i < e; ++i) ls.unite(id(link[i].first), id(link[i].second));
+    int roots = 0;
+    for (int i = 0; i < static_cast<int>(ids.size()); ++i) roots += ls.find(i) == i ? 1 : 0;
     if (roots > 1) ++t.non_manifold_vertices;
   }
   return t;

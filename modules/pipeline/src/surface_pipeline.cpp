@@ -195,7 +195,13 @@ SurfaceResult run_surface(
       throw InvalidInputError(image.string() + ": " + e.what());
     }
   };
-  std::future<hemisphere::MidSagittalPlane> plane;
+  const auto plane_line = [&r] {
+    char line[160];
+    std::snprintf(line, sizeof line, "tilt %.1f deg, offset %.1f mm, symmetry %.3f", r.midsagittal.tilt_deg,
+                  r.midsagittal.plane.offset, r.midsagittal.correlation);
+    return std::string(line);
+  };
+  std::future<hemisphere::MidSagittalPlane> plane;  // valid while searched beside
   {
     const volume::Volume mask = brainmask::mask_volume(r.brain.mask);
     volume::Volume brain = original;
@@ -205,20 +211,10 @@ SurfaceResult run_surface(
       plane = std::async(std::launch::async, [find_plane, brain = std::move(brain)] { return find_plane(brain); });
     } else {
       timer.begin("midsagittal_plane");
-      std::promise<hemisphere::MidSagittalPlane> found;
-      found.set_value(find_plane(brain));
-      plane = found.get_future();
+      r.midsagittal = find_plane(brain);
+      timer.end(plane_line());
     }
   }
-  const auto plane_found = [&] {
-    if (plane_beside) timer.begin("midsagittal_plane");  // the wait for it
-    r.midsagittal = plane.get();
-    char line[160];
-    std::snprintf(line, sizeof line, "tilt %.1f deg, offset %.1f mm, symmetry %.3f", r.midsagittal.tilt_deg,
-                  r.midsagittal.plane.offset, r.midsagittal.correlation);
-    timer.end(line);
-  };
-  if (!plane_beside) plane_found();
   try {
     timer.begin("smooth");
     volume::Volume smoothed = volume::smooth(original, options.smooth);
@@ -305,7 +301,11 @@ SurfaceResult run_surface(
       counts += (counts.empty() ? "" : ", ") + std::to_string(l.mesh.vertex_count());
     timer.end("levels of " + counts + " vertices");
 
-    if (plane_beside) plane_found();
+    if (plane_beside) {
+      timer.begin("midsagittal_plane");  // the wait for it
+      r.midsagittal = plane.get();
+      timer.end(plane_line());
+    }
 
     timer.begin("thickness");  // with `beside`, only the wait for it
     if (beside) {

@@ -268,14 +268,14 @@ json split_json(const hemisphere::HemisphereSurface& h) {
 // cortex (hemisphere::cortex_mask drops the cerebellum, the brainstem and, for a
 // parcellation, the unlabelled medial wall; hemisphere::split_hemispheres cuts at the
 // mid-sagittal plane), the other surface cut by the hemisphere of each vertex's nearest
-// level-0 vertex (on `threads` threads), and each part's counts for transfer.json.
+// level-0 vertex, and each part's counts for transfer.json (one job of write_transfer_outputs).
 struct HemisphereParts {
   hemisphere::CortexMask cortex;
   hemisphere::HemisphereSplit split, second;
   json left, right;
 };
 
-HemisphereParts split_into_hemispheres(const TransferResult& r, const Atlas& atlas, int threads) {
+HemisphereParts split_into_hemispheres(const TransferResult& r, const Atlas& atlas) {
   const SurfaceResult& s = r.patient.surface;
   const auto& m0 = s.hierarchy.levels.front().mesh;
   const auto& c0 = r.patient.segmentation.levels[0].curvature;
@@ -293,13 +293,9 @@ HemisphereParts split_into_hemispheres(const TransferResult& r, const Atlas& atl
     for (int v : p.split.left.source_vertex) white_side[static_cast<std::size_t>(v)] = 0;
     for (int v : p.split.right.source_vertex) white_side[static_cast<std::size_t>(v)] = 1;
     const matching::NearestPoints nearest(m0.vertices);
-    const auto& other = s.second_surface.vertices;
-    std::vector<int> side(other.size());
-    run_ranges(static_cast<long long>(other.size()), 16, threads, [&](long long b, long long e) {
-      for (long long i = b; i < e; ++i)
-        side[static_cast<std::size_t>(i)] =
-            white_side[static_cast<std::size_t>(nearest.nearest(other[static_cast<std::size_t>(i)]).first)];
-    });
+    std::vector<int> side(s.second_surface.vertices.size());
+    for (std::size_t i = 0; i < side.size(); ++i)
+      side[i] = white_side[static_cast<std::size_t>(nearest.nearest(s.second_surface.vertices[i]).first)];
     p.second = hemisphere::split_by_side(s.second_surface, side);
   }
   const bool has_second = !p.second.left.mesh.faces.empty() || !p.second.right.mesh.faces.empty();
@@ -515,7 +511,7 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   std::vector<double> depth;
   const auto& m0 = r.patient.surface.hierarchy.levels.front().mesh;
   std::vector<std::function<void()>> jobs;
-  jobs.emplace_back([&] { parts = split_into_hemispheres(r, atlas, 1); });
+  jobs.emplace_back([&] { parts = split_into_hemispheres(r, atlas); });
   jobs.emplace_back(
       [&] { volume::write_nifti(names.confidence(set), r.confidence, volume::NiftiType::kFloat32); });
   jobs.emplace_back([&] {
