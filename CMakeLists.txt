@@ -45,6 +45,8 @@ endif()
 # Third-party libraries, all from Debian packages (see scripts/setup).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(ZLIB REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 find_package(Threads REQUIRED)
 find_package(OpenMesh REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

@@ -497,24 +497,23 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     for_refinement = volume::Volume{};
     r.registration.dice_with_prior = dice(make_mask(t1.geometry, prior), make_mask(t1.geometry, brain));
     lap("refinement");
-    if (options.bias_correction) {
-      r.bias = correct_bias(t1, tissue, threads);
-      lap("bias_correction");
-    }
-  }
-  if (!head) {
-    if (options.bias_correction) {
-      r.bias = correct_bias(t1, brain, threads);
-      lap("bias_correction");
-    } else {
-      r.bias.skipped_because = "--no-bias-correction";
-    }
-  } else if (!options.bias_correction) {
-    r.bias.skipped_because = "--no-bias-correction";
   }
   r.mask = make_mask(t1.geometry, std::move(brain));
   r.brain_ml = r.mask.volume_ml();
-  r.contrast = assess_contrast(as_read, r.mask, threads);
+  // The contrast is judged on the image as read, so it runs beside N4, whose fit is
+  // single-threaded (ITK's, one work unit): OASIS-02, the check's 0.5 s came off the stage.
+  // Each job writes only its own report; N4 corrects inside the tissue a head keeps, or the
+  // stripped brain.
+  if (options.bias_correction) {
+    const Bits& region = head ? tissue : r.mask.inside;
+    run_jobs({[&] { r.bias = correct_bias(t1, region, threads); },
+              [&] { r.contrast = assess_contrast(as_read, r.mask, threads); }},
+             threads);
+    lap("bias_correction");
+  } else {
+    r.bias.skipped_because = "--no-bias-correction";
+    r.contrast = assess_contrast(as_read, r.mask, threads);
+  }
   const auto& keep = tissue.empty() ? r.mask.inside : tissue;
   r.tissue_ml =
       static_cast<double>(std::count(keep.begin(), keep.end(), std::uint8_t{1})) * voxel_ml(t1.geometry);

@@ -3,6 +3,7 @@
 #include <zlib.h>
 
 #include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/deflate.h"
 #include "brainmatch/core/error.h"
 
 namespace brainmatch {
@@ -46,13 +47,7 @@ std::string encode_png(const RgbImage& image) {
     raw.push_back('\0');  // filter type: none
     raw.append(reinterpret_cast<const char*>(image.pixels.data()) + y * row, row);
   }
-  uLongf size = ::compressBound(static_cast<uLong>(raw.size()));
-  std::string z(size, '\0');
-  if (::compress2(reinterpret_cast<Bytef*>(z.data()), &size, reinterpret_cast<const Bytef*>(raw.data()),
-                  static_cast<uLong>(raw.size()), 6) != Z_OK) {
-    throw IoError("encode_png: zlib compression failed");
-  }
-  z.resize(size);
+  const std::string z = deflate_bytes(raw.data(), raw.size(), 6, DeflateFormat::kZlib);
   put_chunk(out, "IDAT", z);
   put_chunk(out, "IEND", "");
   return out;

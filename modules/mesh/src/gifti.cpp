@@ -1,7 +1,5 @@
 #include "brainmatch/mesh/gifti.h"
 
-#include <zlib.h>
-
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -9,10 +7,13 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/deflate.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/input_file.h"
 
@@ -69,23 +70,13 @@ std::string base64_decode(const std::string& in) {
 }
 
 std::string zlib_compress(const void* in, std::size_t in_size) {
-  uLongf size = ::compressBound(static_cast<uLong>(in_size));
-  std::string out(size, '\0');
-  if (::compress2(reinterpret_cast<Bytef*>(out.data()), &size, static_cast<const Bytef*>(in),
-                  static_cast<uLong>(in_size), 1) != Z_OK) {
-    throw IoError("GIFTI: zlib compression failed");
-  }
-  out.resize(size);
-  return out;
+  return deflate_bytes(in, in_size, 1, DeflateFormat::kZlib);
 }
 
 std::string zlib_decompress(const std::string& in, std::size_t expected) {
-  std::string out(expected, '\0');
-  uLongf size = expected;
-  const int rc = ::uncompress(reinterpret_cast<Bytef*>(out.data()), &size,
-                              reinterpret_cast<const Bytef*>(in.data()), static_cast<uLong>(in.size()));
-  if (rc != Z_OK || size != expected) throw IoError("corrupt compressed data array");
-  return out;
+  std::optional<std::string> out = inflate_zlib(in.data(), in.size(), expected);
+  if (!out) throw IoError("corrupt compressed data array");
+  return std::move(*out);
 }
 
 std::string cdata(const std::string& s) { return "<![CDATA[" + s + "]]>"; }

@@ -14,6 +14,7 @@
 #include <limits>
 
 #include "brainmatch/core/atomic_file.h"
+#include "brainmatch/core/deflate.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/version.h"
 
@@ -590,9 +591,13 @@ std::string encode_nifti_impl(const Volume& volume, NiftiType type, const NiftiH
   }
   std::memcpy(h + 344, "n+1\0", 4);
 
-  std::string bytes(reinterpret_cast<const char*>(h), sizeof(h));
+  // Header and voxels in one buffer (the first volume's voxels written in place, the others
+  // copied from it), so that no second volume-sized block is made.
   const std::size_t n = volume.voxels.size();
-  std::string data(n * static_cast<std::size_t>(bitpix / 8), '\0');
+  const std::size_t volume_bytes = n * static_cast<std::size_t>(bitpix / 8);
+  std::string bytes(sizeof(h) + volume_bytes * static_cast<std::size_t>(volumes), '\0');
+  std::memcpy(bytes.data(), h, sizeof(h));
+  char* data = bytes.data() + sizeof(h);
   for (std::size_t i = 0; i < n; ++i) {
     const float x = volume.voxels[i];
     switch (type) {
@@ -616,24 +621,11 @@ std::string encode_nifti_impl(const Volume& volume, NiftiType type, const NiftiH
         break;
     }
   }
-  for (int k = 0; k < volumes; ++k) bytes += data;
+  for (int k = 1; k < volumes; ++k) std::memcpy(data + k * volume_bytes, data, volume_bytes);
 
   if (gzip_level == 0) return bytes;
-  // gzip container (deflate with a gzip header), written through zlib's deflate.
-  z_stream zs{};
-  if (::deflateInit2(&zs, gzip_level, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) {
-    throw IoError(name + ": zlib initialisation failed");
-  }
-  std::string out(::deflateBound(&zs, static_cast<uLong>(bytes.size())), '\0');
-  zs.next_in = reinterpret_cast<Bytef*>(bytes.data());
-  zs.avail_in = static_cast<uInt>(bytes.size());
-  zs.next_out = reinterpret_cast<Bytef*>(out.data());
-  zs.avail_out = static_cast<uInt>(out.size());
-  const int rc = ::deflate(&zs, Z_FINISH);
-  out.resize(zs.total_out);
-  ::deflateEnd(&zs);
-  if (rc != Z_STREAM_END) throw IoError(name + ": gzip compression failed");
-  return out;
+  // A gzip stream (deflate with a gzip header; libdeflate's level scale, 1..12).
+  return deflate_bytes(bytes.data(), bytes.size(), gzip_level, DeflateFormat::kGzip);
 }
 
 void write_nifti_impl(const fs::path& path, const Volume& volume, NiftiType type,
