@@ -6,5 +6,5 @@ brainmatch_module(matching
   PRIVATE_DEPS brainmatch::core Ceres::ceres nanoflann::nanoflann
   TEST_DEPS brainmatch::pipeline brainmatch::phantom)
 
-brainmatch_test(matching_tests SOURCES tests/matching_test.cpp tests/carried_cost_test.cpp
+brainmatch_test(matching_tests SOURCES tests/matching_test.cpp tests/carried_cost_test.cpp tests/nearest_test.cpp
   DEPS brainmatch::testing brainmatch::testing_phantom Ceres::ceres)

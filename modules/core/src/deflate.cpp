@@ -38,7 +38,8 @@ std::optional<std::string> inflate_zlib(const void* data, std::size_t size, std:
   if (!d) throw IoError("inflate: cannot allocate a decompressor (out of memory)");
   std::string out(expected, '\0');
   // A null actual size asks for exactly `expected` bytes: fewer is LIBDEFLATE_SHORT_OUTPUT.
-  if (libdeflate_zlib_decompress(d.get(), data, size, out.data(), out.size(), nullptr) != LIBDEFLATE_SUCCESS) {
+  if (libdeflate_zlib_decompress(d.get(), data, size, out.data(), out.size(), nullptr) !=
+      LIBDEFLATE_SUCCESS) {
     return std::nullopt;
   }
   return out;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <numeric>
 
 #include "brainmatch/core/error.h"
@@ -100,6 +101,10 @@ IcpOutcome run_icp(const std::vector<Eigen::Vector3d>& sample,
   SimilarityParameters params(start);
   std::vector<std::pair<double, int>> order(sample.size());
   std::vector<int> match(sample.size());
+  // Each sample's previous position and nearest distance bound its next search (the same
+  // nearest point): the transform moves little from one iteration to the next.
+  std::vector<Eigen::Vector3d> last_x(sample.size());
+  std::vector<double> last_d2(sample.size(), -1.0);
   for (int it = 0; it < o.max_iterations; ++it) {
     const Similarity cur = params.similarity();
     // Correspondences: nearest fixed point; pairs whose normals disagree are dropped, then
@@ -107,8 +112,14 @@ IcpOutcome run_icp(const std::vector<Eigen::Vector3d>& sample,
     std::size_t kept = 0;
     for (std::size_t i = 0; i < sample.size(); ++i) {
       const Eigen::Vector3d x = cur.apply(sample[i]);
-      const auto [j, d2] = tree.nearest(x);
-      match[i] = j;
+      unsigned j = 0;
+      double d2 = 0;
+      const double bound =
+          last_d2[i] >= 0 ? knn_bound(x, last_x[i], last_d2[i]) : std::numeric_limits<double>::max();
+      if (tree.nearest(x, 1, &j, &d2, bound) == 0) tree.nearest(x, 1, &j, &d2);  // rounding safeguard
+      last_x[i] = x;
+      last_d2[i] = d2;
+      match[i] = static_cast<int>(j);
       if (fixed.normals[j].dot(cur.apply_direction(sample_normals[i])) < 0.3) continue;
       order[kept++] = {d2, static_cast<int>(i)};
     }

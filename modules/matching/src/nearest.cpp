@@ -1,5 +1,6 @@
 #include "brainmatch/matching/nearest.h"
 
+#include <algorithm>
 #include <nanoflann.hpp>
 
 #include "brainmatch/core/error.h"
@@ -18,6 +19,23 @@ struct Cloud {
 };
 using Tree =
     nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3, unsigned>;
+
+// nanoflann's k-nearest result set, whose worst distance (the radius beyond which the tree
+// skips branches and leaves' points) is at most `bound` from the start. Points at the bound or
+// beyond are never added; the others come in the tree's order, as without the bound.
+class BoundedKnn {
+ public:
+  BoundedKnn(std::size_t k, double bound) : set_(k), bound_(bound) {}
+  void init(unsigned* index, double* d2) { set_.init(index, d2); }
+  std::size_t size() const { return set_.size(); }
+  bool full() const { return set_.full(); }
+  bool addPoint(double d2, unsigned index) { return set_.addPoint(d2, index); }
+  double worstDist() const { return std::min(bound_, set_.worstDist()); }
+
+ private:
+  nanoflann::KNNResultSet<double, unsigned, std::size_t> set_;
+  double bound_;
+};
 }  // namespace
 
 struct NearestPoints::Impl {
@@ -57,6 +75,14 @@ std::vector<std::pair<int, double>> NearestPoints::nearest(const Eigen::Vector3d
 
 int NearestPoints::nearest(const Eigen::Vector3d& q, int k, unsigned* index, double* d2) const {
   return static_cast<int>(impl_->tree.knnSearch(q.data(), static_cast<std::size_t>(k), index, d2));
+}
+
+int NearestPoints::nearest(const Eigen::Vector3d& q, int k, unsigned* index, double* d2,
+                           double bound_d2) const {
+  BoundedKnn set(static_cast<std::size_t>(k), bound_d2);
+  set.init(index, d2);
+  impl_->tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
+  return static_cast<int>(set.size());
 }
 
 }  // namespace brainmatch::matching

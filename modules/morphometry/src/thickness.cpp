@@ -53,21 +53,36 @@ struct ClosestPointOnSurface::Impl {
 };
 
 ClosestPointOnSurface::ClosestPointOnSurface(const mesh::TriangleMesh& surface, int candidates)
-    : impl_(new Impl(surface, std::max(1, candidates))) {}
+    : impl_(new Impl(surface, std::clamp(candidates, 1, kMaxCandidates))) {}
 
 ClosestPointOnSurface::~ClosestPointOnSurface() { delete impl_; }
 
 Vector3d ClosestPointOnSurface::closest(const Vector3d& q) const {
+  Walk fresh;
+  return closest(q, &fresh);
+}
+
+Vector3d ClosestPointOnSurface::closest(const Vector3d& q, Walk* walk) const {
   const Impl& m = *impl_;
+  unsigned index[kMaxCandidates];
+  double dist2[kMaxCandidates];
+  const int k = m.candidates;
+  const double bound = walk->last_d2 >= 0 ? matching::knn_bound(q, walk->q, walk->last_d2)
+                                          : std::numeric_limits<double>::max();
+  int found = m.tree.nearest(q, k, index, dist2, bound);
+  if (found < k && walk->last_d2 >= 0) found = m.tree.nearest(q, k, index, dist2);  // rounding safeguard
+  walk->q = q;
+  walk->last_d2 = found == k ? dist2[k - 1] : -1;
   Vector3d best = q;
   double best_d2 = std::numeric_limits<double>::infinity();
-  for (const auto& [v, d2] : m.tree.nearest(q, m.candidates)) {
-    if (d2 < best_d2) {  // the vertex itself
-      best_d2 = d2;
-      best = m.surface.vertices[static_cast<std::size_t>(v)];
+  for (int c = 0; c < found; ++c) {
+    const auto v = static_cast<std::size_t>(index[c]);
+    if (dist2[c] < best_d2) {  // the vertex itself
+      best_d2 = dist2[c];
+      best = m.surface.vertices[v];
     }
-    for (int k = m.first[static_cast<std::size_t>(v)]; k < m.first[static_cast<std::size_t>(v) + 1]; ++k) {
-      const auto& f = m.surface.faces[static_cast<std::size_t>(m.around[static_cast<std::size_t>(k)])];
+    for (int i = m.first[v]; i < m.first[v + 1]; ++i) {
+      const auto& f = m.surface.faces[static_cast<std::size_t>(m.around[static_cast<std::size_t>(i)])];
       const Vector3d p = closest_point_on_triangle(q, m.surface.vertices[f[0]], m.surface.vertices[f[1]],
                                                    m.surface.vertices[f[2]]);
       const double e2 = (p - q).squaredNorm();
@@ -85,10 +100,11 @@ std::vector<double> cortical_thickness(const mesh::TriangleMesh& from, const mes
   if (from.vertices.empty() || to.vertices.empty()) return t;
   const ClosestPointOnSurface on_to(to), on_from(from);
   run_ranges(static_cast<long long>(t.size()), 64, threads, [&](long long begin, long long end) {
+    ClosestPointOnSurface::Walk to_walk, from_walk;  // consecutive vertices are near each other
     for (long long i = begin; i < end; ++i) {
       const Vector3d& v = from.vertices[static_cast<std::size_t>(i)];
-      const Vector3d p = on_to.closest(v);
-      const Vector3d w = on_from.closest(p);
+      const Vector3d p = on_to.closest(v, &to_walk);
+      const Vector3d w = on_from.closest(p, &from_walk);
       t[static_cast<std::size_t>(i)] = std::min(kMaxThicknessMm, 0.5 * ((p - v).norm() + (w - p).norm()));
     }
   });

@@ -70,5 +70,20 @@ TEST(Thickness, FindsTheClosestPointInsideLargeTriangles) {
   EXPECT_LT(worst, 1e-9);
 }
 
+// Along a walk (the vertices in order, each search bounded by the previous answer) the closest
+// points are those of independent queries, bit for bit.
+TEST(Thickness, AWalkFindsTheSameClosestPoints) {
+  const mesh::TriangleMesh white = shapes::icosphere(5, 20.0);
+  mesh::TriangleMesh pial = shapes::icosphere(4, 22.5);
+  for (auto& v : pial.vertices) v += Vector3d(0.4, 0.1, -0.6);
+  const ClosestPointOnSurface on_pial(pial);
+  ClosestPointOnSurface::Walk walk;
+  for (const auto& v : white.vertices) {
+    const Vector3d a = on_pial.closest(v), b = on_pial.closest(v, &walk);
+    ASSERT_EQ(a, b);
+  }
+  EXPECT_GE(walk.last_d2, 0.0);
+}
+
 }  // namespace
 }  // namespace brainmatch::morphometry

@@ -146,11 +146,23 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
             std::vector<std::pair<int, double>> votes;  // (label, weight), ascending labels once sorted
             votes.reserve(static_cast<std::size_t>(k));
             counts[c].reserve(static_cast<std::size_t>(first[c + 1] - first[c]));
+            // The previous vertex's k-th distance bounds this one's search (same neighbours).
+            Eigen::Vector3d last_x = Eigen::Vector3d::Zero();
+            int last_side = -2, last_found = 0;
             for (long long v = first[c]; v < first[c + 1]; ++v) {
               const Eigen::Vector3d x = map.apply(patient.vertices[v]);
               votes.clear();
               const int side = own_side(static_cast<std::size_t>(v));
-              const int found = (side >= 0 ? *side_tree[side] : *tree).nearest(x, k, index.data(), d2.data());
+              const double bound = side == last_side && last_found == k
+                                       ? matching::knn_bound(x, last_x, d2[static_cast<std::size_t>(k - 1)])
+                                       : std::numeric_limits<double>::max();
+              const matching::NearestPoints& in = side >= 0 ? *side_tree[side] : *tree;
+              int found = in.nearest(x, k, index.data(), d2.data(), bound);
+              if (found < k && last_found == k)
+                found = in.nearest(x, k, index.data(), d2.data());  // rounding safeguard
+              last_x = x;
+              last_side = side;
+              last_found = found;
               for (int i = 0; i < found; ++i) {
                 const int j = side >= 0 ? side_index[side][index[i]] : static_cast<int>(index[i]);
                 const double w = (1.0 / (std::sqrt(d2[i]) + 0.5)) *
@@ -218,7 +230,12 @@ void for_each_ribbon_voxel(const volume::Volume& t1, const mesh::TriangleMesh& s
   const double r2 = o.ribbon_mm * o.ribbon_mm;
   const Eigen::Vector3d sp = t1.geometry.spacing();
   const double pv = 0.5 * (sp[0] + sp[1] + sp[2]) / 3.0, pv2 = pv * pv;
+  // Only a vertex within the ribbon's reach counts, and the previous voxel's nearest vertex
+  // bounds this one's search too: the tree skips everything farther (the same vertices).
+  const double reach = r2 * (1 + 1e-9);
   const auto slab = [&](int k0, int k1) {
+    Eigen::Vector3d last_x = Eigen::Vector3d::Zero();
+    double last_d2 = -1;  // < 0: the previous voxel had no vertex within reach
     for (int k = k0; k < k1; ++k) {
       for (int j = 0; j < s[1]; ++j) {
         for (int i = 0; i < s[0]; ++i) {
@@ -226,11 +243,18 @@ void for_each_ribbon_voxel(const volume::Volume& t1, const mesh::TriangleMesh& s
           const double value = t1.voxels[q];
           if (!(value >= o.ribbon_low)) continue;
           const Eigen::Vector3d x = t1.geometry.to_world(Eigen::Vector3d(i, j, k));
-          const auto [v, d2] = tree.nearest(x);
-          if (d2 > r2) continue;
+          unsigned v = 0;
+          double d2 = 0;
+          const double bound =
+              last_d2 >= 0 ? std::min(reach, matching::knn_bound(x, last_x, last_d2)) : reach;
+          bool found = tree.nearest(x, 1, &v, &d2, bound) == 1;
+          if (!found && bound < reach) found = tree.nearest(x, 1, &v, &d2, reach) == 1;  // rounding safeguard
+          last_x = x;
+          last_d2 = found ? d2 : -1;
+          if (!found || d2 > r2) continue;
           // Above the white isovalue only the voxels the white surface passes through.
           if (value >= o.ribbon_high && d2 > pv2) continue;
-          visit(q, x, v);
+          visit(q, x, static_cast<int>(v));
         }
       }
     }

@@ -13,15 +13,25 @@ constexpr double kMaxThicknessMm = 5.0;
 //! Closest points on a fixed triangle mesh, which must outlive it. The candidates are the
 //! triangles around the `candidates` mesh vertices nearest to the query (a k-d tree of the
 //! vertices), searched exactly; on a marching-cubes surface (edges shorter than a voxel) the
-//! closest triangle is among them.
+//! closest triangle is among them. `candidates` is clamped to 1..kMaxCandidates.
 class ClosestPointOnSurface {
  public:
+  static constexpr int kMaxCandidates = 16;
   explicit ClosestPointOnSurface(const mesh::TriangleMesh& surface, int candidates = 4);
   ~ClosestPointOnSurface();
   ClosestPointOnSurface(const ClosestPointOnSurface&) = delete;
   ClosestPointOnSurface& operator=(const ClosestPointOnSurface&) = delete;
   //! The closest point of the surface to `q`.
   Eigen::Vector3d closest(const Eigen::Vector3d& q) const;
+
+  //! The previous query of a sequence of nearby ones (a mesh's vertices in order) and the
+  //! squared distance of its last candidate vertex, which bounds the next candidates' search.
+  struct Walk {
+    Eigen::Vector3d q = Eigen::Vector3d::Zero();
+    double last_d2 = -1;  //!< < 0: no previous query
+  };
+  //! The same closest point, faster along a walk (the same candidates; `walk` is updated).
+  Eigen::Vector3d closest(const Eigen::Vector3d& q, Walk* walk) const;
 
  private:
   struct Impl;
