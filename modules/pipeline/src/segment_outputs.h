@@ -55,6 +55,16 @@ using EncodedFiles = std::map<std::filesystem::path, std::string>;
 //! The files of write_segment_files() but run.json; returns the seconds they took.
 double write_segment_data(const std::filesystem::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
                           const EncodedFiles* encoded, const LevelRasters* rasters);
+//! What the transfer's outputs need of the patient alone (no label): level 0's depth below
+//! its convex hull, and the nearest level-0 vertex of each vertex of the second (pial) surface
+//! (empty without one). Computed beside the maps with the patient's files, or by the output
+//! writing when they were not (the same values either way).
+struct PatientGeometry {
+  std::vector<double> level0_depth;
+  std::vector<int> second_nearest;
+};
+PatientGeometry patient_geometry(const SegmentResult& r);
+
 //! run.json of a segment run whose files took `write_seconds` to write.
 void write_segment_run_json(const std::filesystem::path& dir, const SegmentResult& r, const SegmentJobOptions& o,
                             const std::string& command_line, double write_seconds);

@@ -275,7 +275,8 @@ struct HemisphereParts {
   json left, right;
 };
 
-HemisphereParts split_into_hemispheres(const TransferResult& r, const Atlas& atlas) {
+HemisphereParts split_into_hemispheres(const TransferResult& r, const Atlas& atlas,
+                                       const std::vector<int>& second_nearest) {
   const SurfaceResult& s = r.patient.surface;
   const auto& m0 = s.hierarchy.levels.front().mesh;
   const auto& c0 = r.patient.segmentation.levels[0].curvature;
@@ -292,10 +293,9 @@ HemisphereParts split_into_hemispheres(const TransferResult& r, const Atlas& atl
     std::vector<int> white_side(m0.vertices.size(), -1);
     for (int v : p.split.left.source_vertex) white_side[static_cast<std::size_t>(v)] = 0;
     for (int v : p.split.right.source_vertex) white_side[static_cast<std::size_t>(v)] = 1;
-    const matching::NearestPoints nearest(m0.vertices);
     std::vector<int> side(s.second_surface.vertices.size());
     for (std::size_t i = 0; i < side.size(); ++i)
-      side[i] = white_side[static_cast<std::size_t>(nearest.nearest(s.second_surface.vertices[i]).first)];
+      side[i] = white_side[static_cast<std::size_t>(second_nearest[i])];
     p.second = hemisphere::split_by_side(s.second_surface, side);
   }
   const bool has_second = !p.second.left.mesh.faces.empty() || !p.second.right.mesh.faces.empty();
@@ -484,6 +484,31 @@ json dseg_sidecar(const TransferResult& r, const std::vector<Atlas>& atlases, co
 
 }  // namespace
 
+PatientGeometry patient_geometry(const SegmentResult& r) {
+  const SurfaceResult& s = r.surface;
+  const auto& m0 = s.hierarchy.levels.front().mesh;
+  PatientGeometry g;
+  g.level0_depth = segmentation::convex_hull(m0.vertices).depths(m0.vertices);
+  if (!s.second_surface.faces.empty()) {
+    // The vertices in order, each search bounded by the previous answer (the same vertices).
+    const matching::NearestPoints nearest(m0.vertices);
+    const auto& second = s.second_surface.vertices;
+    g.second_nearest.resize(second.size());
+    double last_d2 = -1;
+    for (std::size_t i = 0; i < second.size(); ++i) {
+      unsigned v = 0;
+      double d2 = 0;
+      const bool bounded =
+          last_d2 >= 0 &&
+          nearest.nearest(second[i], 1, &v, &d2, matching::knn_bound(second[i], second[i - 1], last_d2)) == 1;
+      if (!bounded) nearest.nearest(second[i], 1, &v, &d2);
+      g.second_nearest[i] = static_cast<int>(v);
+      last_d2 = d2;
+    }
+  }
+  return g;
+}
+
 void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const std::vector<Atlas>& atlases,
                             const TransferOptions& o, const std::string& command_line) {
   if (atlases.empty() || atlases.size() != r.atlases.size())
@@ -508,10 +533,17 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   // only its own file, so the bytes do not depend on the thread count. The hemisphere split
   // and the depths are computed beside the first files; the files cut by them come after.
   HemisphereParts parts;
-  std::vector<double> depth;
+  // The patient's label-free parts: computed beside the maps, or here before the split.
+  const bool have_geometry = !r.level0_depth.empty();
+  PatientGeometry computed;
+  const std::vector<double>& depth = have_geometry ? r.level0_depth : computed.level0_depth;
+  const std::vector<int>& second_nearest = have_geometry ? r.second_nearest : computed.second_nearest;
   const auto& m0 = r.patient.surface.hierarchy.levels.front().mesh;
   std::vector<std::function<void()>> jobs;
-  jobs.emplace_back([&] { parts = split_into_hemispheres(r, atlas); });
+  jobs.emplace_back([&] {
+    if (!have_geometry) computed = patient_geometry(r.patient);
+    parts = split_into_hemispheres(r, atlas, second_nearest);
+  });
   jobs.emplace_back(
       [&] { volume::write_nifti(names.confidence(set), r.confidence, volume::NiftiType::kFloat32); });
   jobs.emplace_back([&] {
@@ -519,7 +551,6 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
     write_file_atomically(names.dseg(set, "tsv"), lut_to_tsv(atlas.lut));
     write_file_atomically(names.dseg(set, "json"), dseg_sidecar(r, atlases, o).dump(2) + "\n");
   });
-  jobs.emplace_back([&] { depth = segmentation::convex_hull(m0.vertices).depths(m0.vertices); });
   jobs.emplace_back([&] {
     mesh::write_gifti(
         names.surface_labels(set),

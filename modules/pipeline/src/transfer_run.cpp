@@ -204,7 +204,11 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
     segment_files = std::async(std::launch::async, [&] {
       SegmentJobOptions one = o.segment;
       one.surface.threads = 1;
-      return write_segment_data(out_dir, r.patient, one, nullptr, nullptr);
+      const double seconds = write_segment_data(out_dir, r.patient, one, nullptr, nullptr);
+      PatientGeometry g = patient_geometry(r.patient);  // nothing else writes these two until .get()
+      r.level0_depth = std::move(g.level0_depth);
+      r.second_nearest = std::move(g.second_nearest);
+      return seconds;
     });
   };
   timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");

@@ -138,6 +138,11 @@ struct TransferResult {
   //! `out_dir` beside the atlas maps, in that many seconds; write_transfer_outputs() then
   //! writes the rest.
   double segment_files_seconds = -1;
+  //! Computed beside the maps with the patient's files (empty otherwise; the output writing
+  //! then computes them): level 0's depth below its convex hull, and the nearest level-0
+  //! vertex of each second-surface vertex.
+  std::vector<double> level0_depth;
+  std::vector<int> second_nearest;
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
 
