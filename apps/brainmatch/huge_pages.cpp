@@ -35,8 +35,8 @@ constexpr std::size_t kLarge = 4 * kHugePage;            // blocks from 8 MiB (u
 constexpr std::size_t kCacheBytes = std::size_t{256} << 20;
 constexpr int kCacheSlots = 32;
 
-// The freed large blocks kept for reuse, oldest first. Only a few hundred large blocks are
-// allocated in a whole transfer, so a scan under one lock costs nothing measurable.
+// The freed large blocks kept for reuse, oldest first: at most kCacheSlots, scanned under one
+// lock (large blocks are rare next to the small ones, which never take it).
 struct Cache {
   std::mutex lock;
   void* block[kCacheSlots] = {};

@@ -501,7 +501,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   r.mask = make_mask(t1.geometry, std::move(brain));
   r.brain_ml = r.mask.volume_ml();
   // The contrast is judged on the image as read, so it runs beside N4, whose fit is
-  // single-threaded (ITK's, one work unit): OASIS-02, the check's 0.5 s came off the stage.
+  // single-threaded (ITK's, one work unit): OASIS-02, the stage 1.56 -> 1.44-1.48 s.
   // Each job writes only its own report; N4 corrects inside the tissue a head keeps, or the
   // stripped brain.
   if (options.bias_correction) {
