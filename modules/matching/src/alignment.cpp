@@ -114,9 +114,7 @@ IcpOutcome run_icp(const std::vector<Eigen::Vector3d>& sample,
       const Eigen::Vector3d x = cur.apply(sample[i]);
       unsigned j = 0;
       double d2 = 0;
-      const double bound =
-          last_d2[i] >= 0 ? knn_bound(x, last_x[i], last_d2[i]) : std::numeric_limits<double>::max();
-      if (tree.nearest(x, 1, &j, &d2, bound) == 0) tree.nearest(x, 1, &j, &d2);  // rounding safeguard
+      tree.nearest_from(x, last_x[i], last_d2[i], 1, &j, &d2);
       last_x[i] = x;
       last_d2[i] = d2;
       match[i] = static_cast<int>(j);

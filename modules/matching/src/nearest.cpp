@@ -85,4 +85,14 @@ int NearestPoints::nearest(const Eigen::Vector3d& q, int k, unsigned* index, dou
   return static_cast<int>(set.size());
 }
 
+int NearestPoints::nearest_from(const Eigen::Vector3d& q, const Eigen::Vector3d& p, double p_kth_d2, int k,
+                                unsigned* index, double* d2, double cap_d2) const {
+  if (p_kth_d2 >= 0) {
+    const double bound = std::min(cap_d2, knn_bound(q, p, p_kth_d2));
+    const int found = nearest(q, k, index, d2, bound);
+    if (found == k || bound >= cap_d2) return found;
+  }
+  return nearest(q, k, index, d2, cap_d2);
+}
+
 }  // namespace brainmatch::matching

@@ -84,3 +84,27 @@ TEST(NearestPoints, KnnBoundCoversTheNeighboursOfTheEarlierQuery) {
   EXPECT_GE(knn_bound(q, p, 4.0), 49.0);         // (2 + 5)^2
   EXPECT_LE(knn_bound(q, p, 4.0), 49.0 * (1 + 1e-8));
 }
+
+TEST(NearestPoints, NearestFromANearbyAnswerEqualsTheCappedQuery) {
+  std::mt19937 rng(5);
+  const auto points = sheet(8000, rng);
+  const NearestPoints tree(points);
+  const int k = 8;
+  std::vector<unsigned> a(k), b(k);
+  std::vector<double> da(k), db(k);
+  Eigen::Vector3d last(-30, 0, 0);
+  double last_kth = -1;
+  for (int i = 0; i < 500; ++i) {
+    const Eigen::Vector3d q(-30 + 0.12 * i, 3 * std::sin(i / 40.0), 1.0);
+    const double cap = i % 3 == 0 ? 4.0 : std::numeric_limits<double>::max();  // some queries capped at 2 mm
+    const int na = tree.nearest(q, k, a.data(), da.data(), cap);
+    const int nb = tree.nearest_from(q, last, last_kth, k, b.data(), db.data(), cap);
+    ASSERT_EQ(na, nb) << "query " << i;
+    for (int j = 0; j < na; ++j) {
+      EXPECT_EQ(a[j], b[j]) << "query " << i;
+      EXPECT_EQ(da[j], db[j]) << "query " << i;
+    }
+    last = q;
+    last_kth = nb == k ? db[k - 1] : -1;
+  }
+}

@@ -67,10 +67,7 @@ Vector3d ClosestPointOnSurface::closest(const Vector3d& q, Walk* walk) const {
   unsigned index[kMaxCandidates];
   double dist2[kMaxCandidates];
   const int k = m.candidates;
-  const double bound = walk->last_d2 >= 0 ? matching::knn_bound(q, walk->q, walk->last_d2)
-                                          : std::numeric_limits<double>::max();
-  int found = m.tree.nearest(q, k, index, dist2, bound);
-  if (found < k && walk->last_d2 >= 0) found = m.tree.nearest(q, k, index, dist2);  // rounding safeguard
+  const int found = m.tree.nearest_from(q, walk->q, walk->last_d2, k, index, dist2);
   walk->q = q;
   walk->last_d2 = found == k ? dist2[k - 1] : -1;
   Vector3d best = q;

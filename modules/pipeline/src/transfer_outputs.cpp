@@ -498,10 +498,7 @@ PatientGeometry patient_geometry(const SegmentResult& r) {
     for (std::size_t i = 0; i < second.size(); ++i) {
       unsigned v = 0;
       double d2 = 0;
-      const bool bounded =
-          last_d2 >= 0 &&
-          nearest.nearest(second[i], 1, &v, &d2, matching::knn_bound(second[i], second[i - 1], last_d2)) == 1;
-      if (!bounded) nearest.nearest(second[i], 1, &v, &d2);
+      nearest.nearest_from(second[i], i > 0 ? second[i - 1] : second[i], last_d2, 1, &v, &d2);
       g.second_nearest[i] = static_cast<int>(v);
       last_d2 = d2;
     }
@@ -530,8 +527,8 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
       "label confidence: the share of the (fused) vote that went to the vertex's label"));
   mesh::set_structure(confidence_file, r.patient.surface.structure);
   // Every file is a job of its own on `threads` threads, the longest first; each job writes
-  // only its own file, so the bytes do not depend on the thread count. The hemisphere split
-  // and the depths are computed beside the first files; the files cut by them come after.
+  // only its own file, so the bytes do not depend on the thread count. The hemisphere split is
+  // computed beside the first files; the files cut by it come after.
   HemisphereParts parts;
   // The patient's label-free parts: computed beside the maps, or here before the split.
   const bool have_geometry = !r.level0_depth.empty();

@@ -153,13 +153,10 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
               const Eigen::Vector3d x = map.apply(patient.vertices[v]);
               votes.clear();
               const int side = own_side(static_cast<std::size_t>(v));
-              const double bound = side == last_side && last_found == k
-                                       ? matching::knn_bound(x, last_x, d2[static_cast<std::size_t>(k - 1)])
-                                       : std::numeric_limits<double>::max();
-              const matching::NearestPoints& in = side >= 0 ? *side_tree[side] : *tree;
-              int found = in.nearest(x, k, index.data(), d2.data(), bound);
-              if (found < k && last_found == k)
-                found = in.nearest(x, k, index.data(), d2.data());  // rounding safeguard
+              const double last_kth =
+                  side == last_side && last_found == k ? d2[static_cast<std::size_t>(k - 1)] : -1;
+              const int found = (side >= 0 ? *side_tree[side] : *tree)
+                                    .nearest_from(x, last_x, last_kth, k, index.data(), d2.data());
               last_x = x;
               last_side = side;
               last_found = found;
@@ -245,10 +242,7 @@ void for_each_ribbon_voxel(const volume::Volume& t1, const mesh::TriangleMesh& s
           const Eigen::Vector3d x = t1.geometry.to_world(Eigen::Vector3d(i, j, k));
           unsigned v = 0;
           double d2 = 0;
-          const double bound =
-              last_d2 >= 0 ? std::min(reach, matching::knn_bound(x, last_x, last_d2)) : reach;
-          bool found = tree.nearest(x, 1, &v, &d2, bound) == 1;
-          if (!found && bound < reach) found = tree.nearest(x, 1, &v, &d2, reach) == 1;  // rounding safeguard
+          const bool found = tree.nearest_from(x, last_x, last_d2, 1, &v, &d2, reach) == 1;
           last_x = x;
           last_d2 = found ? d2 : -1;
           if (!found || d2 > r2) continue;

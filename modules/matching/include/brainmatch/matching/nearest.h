@@ -2,6 +2,7 @@
 //! \file Nearest-neighbour queries on a fixed 3-D point set (nanoflann k-d tree).
 #include <Eigen/Core>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -31,6 +32,12 @@ class NearestPoints {
   //! fewer points lie within). When the bound is above the k-th squared distance (see
   //! knn_bound()), the answer is that of the unbounded query.
   int nearest(const Eigen::Vector3d& q, int k, unsigned* index, double* d2, double bound_d2) const;
+  //! The same k nearest of `q` (those within sqrt(`cap_d2`)), found faster from the answer of
+  //! a nearby query at `p`: `p_kth_d2` is the k-th squared distance found there (< 0: none
+  //! known, an unbounded search). The search is bounded by knn_bound(); should rounding ever
+  //! leave it short, it is asked again without that bound. Returns how many.
+  int nearest_from(const Eigen::Vector3d& q, const Eigen::Vector3d& p, double p_kth_d2, int k,
+                   unsigned* index, double* d2, double cap_d2 = std::numeric_limits<double>::max()) const;
 
  private:
   struct Impl;
