@@ -52,6 +52,9 @@ void AlignmentOptions::validate() const {
   if (!(trim_fraction > 0.1 && trim_fraction <= 1.0))
     throw InvalidInputError("alignment: trim_fraction must lie in (0.1, 1]");
   if (!(huber_mm > 0)) throw InvalidInputError("alignment: huber_mm must be positive");
+  if (prune_after < 1) throw InvalidInputError("alignment: prune_after must be at least 1");
+  if (!(prune_ratio >= 0 && prune_ratio <= 1))
+    throw InvalidInputError("alignment: prune_ratio must lie in [0, 1]");
 }
 
 namespace {
@@ -92,68 +95,105 @@ struct IcpOutcome {
   double trimmed_rms = 0;
   int iterations = 0;
   bool usable = false;
+  bool finished = false;  //!< converged, or a solve failed: no further iteration
 };
 
-IcpOutcome run_icp(const std::vector<Eigen::Vector3d>& sample,
-                   const std::vector<Eigen::Vector3d>& sample_normals, const OrientedPoints& fixed,
-                   const NearestPoints& tree, const Similarity& start, const AlignmentOptions& o) {
-  IcpOutcome out;
-  SimilarityParameters params(start);
-  std::vector<std::pair<double, int>> order(sample.size());
-  std::vector<int> match(sample.size());
+// One start's ICP, resumable: run(n) iterates until n iterations in all, so that the starts can
+// be compared part way (the state carried between iterations is kept here).
+class Icp {
+ public:
+  Icp(const std::vector<Eigen::Vector3d>& sample, const std::vector<Eigen::Vector3d>& sample_normals,
+      const OrientedPoints& fixed, const NearestPoints& tree, const Similarity& start,
+      const AlignmentOptions& o)
+      : sample_(sample),
+        sample_normals_(sample_normals),
+        fixed_(fixed),
+        tree_(tree),
+        o_(o),
+        params_(start),
+        order_(sample.size()),
+        match_(sample.size()),
+        last_x_(sample.size()),
+        last_d2_(sample.size(), -1.0) {
+    out_.transform = start;
+  }
+
+  const IcpOutcome& run(int iterations);
+  const IcpOutcome& outcome() const { return out_; }
+
+ private:
+  const std::vector<Eigen::Vector3d>& sample_;
+  const std::vector<Eigen::Vector3d>& sample_normals_;
+  const OrientedPoints& fixed_;
+  const NearestPoints& tree_;
+  const AlignmentOptions& o_;
+  SimilarityParameters params_;
+  std::vector<std::pair<double, int>> order_;
+  std::vector<int> match_;
   // Each sample's previous position and nearest distance bound its next search (the same
   // nearest point): the transform moves little from one iteration to the next.
-  std::vector<Eigen::Vector3d> last_x(sample.size());
-  std::vector<double> last_d2(sample.size(), -1.0);
-  for (int it = 0; it < o.max_iterations; ++it) {
-    const Similarity cur = params.similarity();
+  std::vector<Eigen::Vector3d> last_x_;
+  std::vector<double> last_d2_;
+  int done_ = 0;  // iterations run, usable or not
+  IcpOutcome out_;
+};
+
+const IcpOutcome& Icp::run(int iterations) {
+  for (; done_ < iterations && !out_.finished; ++done_) {
+    const Similarity cur = params_.similarity();
     // Correspondences: nearest fixed point; pairs whose normals disagree are dropped, then
     // the farthest (1 - trim) of the rest.
     std::size_t kept = 0;
-    for (std::size_t i = 0; i < sample.size(); ++i) {
-      const Eigen::Vector3d x = cur.apply(sample[i]);
+    for (std::size_t i = 0; i < sample_.size(); ++i) {
+      const Eigen::Vector3d x = cur.apply(sample_[i]);
       unsigned j = 0;
       double d2 = 0;
-      tree.nearest_from(x, last_x[i], last_d2[i], 1, &j, &d2);
-      last_x[i] = x;
-      last_d2[i] = d2;
-      match[i] = static_cast<int>(j);
-      if (fixed.normals[j].dot(cur.apply_direction(sample_normals[i])) < 0.3) continue;
-      order[kept++] = {d2, static_cast<int>(i)};
+      tree_.nearest_from(x, last_x_[i], last_d2_[i], 1, &j, &d2);
+      last_x_[i] = x;
+      last_d2_[i] = d2;
+      match_[i] = static_cast<int>(j);
+      if (fixed_.normals[j].dot(cur.apply_direction(sample_normals_[i])) < 0.3) continue;
+      order_[kept++] = {d2, static_cast<int>(i)};
     }
-    if (kept < 10) break;
+    if (kept < 10) {
+      out_.finished = true;
+      break;
+    }
     const std::size_t keep =
-        std::max<std::size_t>(10, static_cast<std::size_t>(o.trim_fraction * static_cast<double>(kept)));
-    std::nth_element(order.begin(), order.begin() + static_cast<long>(keep - 1),
-                     order.begin() + static_cast<long>(kept));
+        std::max<std::size_t>(10, static_cast<std::size_t>(o_.trim_fraction * static_cast<double>(kept)));
+    std::nth_element(order_.begin(), order_.begin() + static_cast<long>(keep - 1),
+                     order_.begin() + static_cast<long>(kept));
     ceres::Problem problem;
     double ss = 0;
     for (std::size_t r = 0; r < keep; ++r) {
-      const int i = order[r].second;
-      ss += order[r].first;
+      const int i = order_[r].second;
+      ss += order_[r].first;
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PairCost, 4, 3, 1, 3>(new PairCost(
-                                   sample[i], fixed.points[match[i]], fixed.normals[match[i]], 0.1)),
-                               new ceres::HuberLoss(o.huber_mm), params.aa, &params.log_scale, params.t);
+                                   sample_[i], fixed_.points[match_[i]], fixed_.normals[match_[i]], 0.1)),
+                               new ceres::HuberLoss(o_.huber_mm), params_.aa, &params_.log_scale, params_.t);
     }
-    if (!o.fit_scale) problem.SetParameterBlockConstant(&params.log_scale);
+    if (!o_.fit_scale) problem.SetParameterBlockConstant(&params_.log_scale);
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_QR;
     so.max_num_iterations = 10;
     so.num_threads = 1;
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
-    if (!summary.IsSolutionUsable()) break;
-    out.usable = true;
-    out.trimmed_rms = std::sqrt(ss / static_cast<double>(keep));
-    out.iterations = it + 1;
-    const Similarity next = params.similarity();
+    if (!summary.IsSolutionUsable()) {
+      out_.finished = true;
+      break;
+    }
+    out_.usable = true;
+    out_.trimmed_rms = std::sqrt(ss / static_cast<double>(keep));
+    out_.iterations = done_ + 1;
+    const Similarity next = params_.similarity();
     double move = 0;
-    for (std::size_t i = 0; i < sample.size(); i += 97)
-      move = std::max(move, (next.apply(sample[i]) - cur.apply(sample[i])).norm());
-    if (move < 0.01) break;
+    for (std::size_t i = 0; i < sample_.size(); i += 97)
+      move = std::max(move, (next.apply(sample_[i]) - cur.apply(sample_[i])).norm());
+    if (move < 0.01) out_.finished = true;
   }
-  out.transform = params.similarity();
-  return out;
+  out_.transform = params_.similarity();
+  return out_;
 }
 
 // Share of `sample` carried by `s` within 2 mm of a fixed point whose normal agrees (dot > 0.8).
@@ -216,36 +256,70 @@ AlignmentResult align_surfaces(const OrientedPoints& moving, const OrientedPoint
     return agreement(tree, fixed.normals, sample, sample_normals, s);
   };
   AlignmentResult result;
-  double best = -std::numeric_limits<double>::infinity();
   if (o.initial) starts.resize(1);
-  // The starts are independent: each runs on its own thread (up to o.threads), then they are
-  // taken in start order, so the choice does not depend on the thread count.
-  std::vector<IcpOutcome> icp(starts.size());
-  std::vector<double> score(starts.size(), 0.0);
-  std::vector<std::function<void()>> jobs;
-  for (std::size_t k = 0; k < starts.size(); ++k) {
-    jobs.emplace_back([&, k] {
-      const Eigen::Vector3d& deg = starts[k];
-      const double angle = deg.norm() * M_PI / 180.0;
-      Similarity start;
-      start.rotation = angle > 0 ? Eigen::AngleAxisd(angle, deg.normalized()).toRotationMatrix()
-                                 : Eigen::Matrix3d::Identity();
-      start.scale = scale0;
-      start.translation = cf - scale0 * (start.rotation * cm);
-      if (o.initial) start = *o.initial;
-      icp[k] = run_icp(sample, sample_normals, fixed, tree, start, o);
-      if (icp[k].usable && !o.score) score[k] = default_score(icp[k].transform);
-    });
+  // The starts are independent: each runs on its own thread (up to o.threads). They stop at
+  // o.prune_after iterations, are scored, and those scoring below o.prune_ratio of the best are
+  // left there; the rest go on to o.max_iterations. The decisions and the final choice are taken
+  // in start order from the scores alone, so they do not depend on the thread count.
+  std::vector<Icp> icp;
+  icp.reserve(starts.size());
+  for (const Eigen::Vector3d& deg : starts) {
+    const double angle = deg.norm() * M_PI / 180.0;
+    Similarity start;
+    start.rotation = angle > 0 ? Eigen::AngleAxisd(angle, deg.normalized()).toRotationMatrix()
+                               : Eigen::Matrix3d::Identity();
+    start.scale = scale0;
+    start.translation = cf - scale0 * (start.rotation * cm);
+    if (o.initial) start = *o.initial;
+    icp.emplace_back(sample, sample_normals, fixed, tree, start, o);
   }
-  run_jobs(jobs, o.score ? 1 : o.threads);  // a caller's score need not be thread-safe
-  for (std::size_t k = 0; k < starts.size(); ++k) {
-    if (!icp[k].usable) continue;
+  const std::size_t n = starts.size();
+  std::vector<double> score(n, 0.0);
+  std::vector<char> going(n, 1), stopped(n, 0);
+  const auto run_to = [&](int iterations) {
+    std::vector<std::function<void()>> jobs;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (!going[k]) continue;
+      jobs.emplace_back([&, k, iterations] {
+        const IcpOutcome& r = icp[k].run(iterations);
+        if (r.usable && !o.score) score[k] = default_score(r.transform);
+      });
+    }
+    run_jobs(jobs, o.score ? 1 : o.threads);  // a caller's score need not be thread-safe
+    if (o.score) {
+      for (std::size_t k = 0; k < n; ++k) {
+        const IcpOutcome& r = icp[k].outcome();
+        if (going[k] && r.usable) score[k] = o.score(r.transform);
+      }
+    }
+  };
+  const bool prune = n > 1 && o.prune_ratio > 0 && o.prune_after < o.max_iterations;
+  run_to(prune ? o.prune_after : o.max_iterations);
+  if (prune) {
+    double lead = -std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < n; ++k)
+      if (icp[k].outcome().usable) lead = std::max(lead, score[k]);
+    for (std::size_t k = 0; k < n; ++k) {
+      const IcpOutcome& r = icp[k].outcome();
+      if (r.finished) going[k] = 0;
+      if (r.usable && !r.finished && score[k] < o.prune_ratio * lead) {
+        going[k] = 0;
+        stopped[k] = 1;
+      }
+    }
+    run_to(o.max_iterations);
+  }
+  double best = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < n; ++k) {
+    const IcpOutcome& r = icp[k].outcome();
+    if (!r.usable) continue;
     AlignmentStart s;
     s.start_axis_angle_deg = starts[k];
-    s.transform = icp[k].transform;
-    s.trimmed_rms_mm = icp[k].trimmed_rms;
-    s.iterations = icp[k].iterations;
-    s.score = o.score ? o.score(icp[k].transform) : score[k];
+    s.transform = r.transform;
+    s.trimmed_rms_mm = r.trimmed_rms;
+    s.iterations = r.iterations;
+    s.stopped_early = stopped[k] != 0;
+    s.score = score[k];
     result.starts.push_back(s);
     if (s.score > best) {  // strict: ties keep the earlier start, so the choice is deterministic
       best = s.score;

@@ -98,25 +98,38 @@ std::vector<int> planted_of(const Subject& s) {
   return out;
 }
 
-}  // namespace
+// The phantom's white surface (fixed) and the same surface moved by `truth` (30 degrees about
+// an oblique axis, scale 1.08, 15 mm shift).
+struct MovedPhantom {
+  matching::Similarity truth;
+  matching::OrientedPoints fixed, moving;
+};
 
-// The phantom's white surface moved by a known similarity (30 degrees about an oblique axis,
-// scale 1.08, 15 mm shift): the alignment recovers its inverse.
-TEST(Alignment, RecoversAKnownSimilarityOfAPhantomSurface) {
+MovedPhantom moved_phantom() {
   phantom::PhantomOptions po;
   po.seed = 5;
   po.sulci = 12;
   const auto ph = phantom::make_phantom(po);
   const auto c = curvature::compute_curvature(ph.white_surface);
-  matching::Similarity truth;
-  truth.rotation = shapes::rotation(30, {1, -2, 1});
-  truth.scale = 1.08;
-  truth.translation = {15, -6, 9};
-  matching::OrientedPoints fixed = oriented(ph.white_surface, c), moving = fixed;
-  for (std::size_t i = 0; i < moving.points.size(); ++i) {
-    moving.points[i] = truth.apply(fixed.points[i]);
-    moving.normals[i] = truth.apply_direction(fixed.normals[i]);
+  MovedPhantom m;
+  m.truth.rotation = shapes::rotation(30, {1, -2, 1});
+  m.truth.scale = 1.08;
+  m.truth.translation = {15, -6, 9};
+  m.fixed = oriented(ph.white_surface, c);
+  m.moving = m.fixed;
+  for (std::size_t i = 0; i < m.moving.points.size(); ++i) {
+    m.moving.points[i] = m.truth.apply(m.fixed.points[i]);
+    m.moving.normals[i] = m.truth.apply_direction(m.fixed.normals[i]);
   }
+  return m;
+}
+
+}  // namespace
+
+// The phantom's white surface moved by a known similarity (30 degrees about an oblique axis,
+// scale 1.08, 15 mm shift): the alignment recovers its inverse.
+TEST(Alignment, RecoversAKnownSimilarityOfAPhantomSurface) {
+  const auto [truth, fixed, moving] = moved_phantom();
   const auto r = matching::align_surfaces(moving, fixed);
   const matching::Similarity want = truth.inverse();
   double worst = 0;
@@ -141,6 +154,68 @@ TEST(Alignment, RecoversAKnownSimilarityOfAPhantomSurface) {
         std::max(worst_guess, (g.transform.apply(moving.points[i]) - want.apply(moving.points[i])).norm());
   std::printf("alignment from a guess: worst point error %.3f mm\n", worst_guess);
   EXPECT_LT(worst_guess, 0.5);
+}
+
+// The starts are scored after prune_after iterations and those behind are left there. Known
+// answers from the same phantom: the scores at that point are those of a run capped there, the
+// stopped starts are exactly those below the ratio, and a start that goes on ends where an
+// unpruned run of the same start ends (resuming an ICP equals running it straight through).
+TEST(Alignment, StartsFarBehindStopEarlyAndTheOthersEndAsWithoutPruning) {
+  const auto [truth, fixed, moving] = moved_phantom();
+  matching::AlignmentOptions o;
+  o.samples = 800;
+  o.max_iterations = 12;
+  o.prune_after = 4;
+  o.threads = 2;
+  matching::AlignmentOptions capped = o, full = o;
+  capped.max_iterations = o.prune_after;
+  capped.prune_ratio = 0;
+  full.prune_ratio = 0;
+  const auto at4 = matching::align_surfaces(moving, fixed, capped);
+  const auto unpruned = matching::align_surfaces(moving, fixed, full);
+  ASSERT_EQ(at4.starts.size(), 7u);
+  ASSERT_EQ(unpruned.starts.size(), 7u);
+  // A ratio between the scores at 4 iterations, so that some starts stop and some go on.
+  std::vector<double> s4;
+  for (const auto& s : at4.starts) s4.push_back(s.score);
+  const double lead = *std::max_element(s4.begin(), s4.end());
+  std::vector<double> sorted(s4);
+  std::sort(sorted.begin(), sorted.end());
+  o.prune_ratio = 0.5 * (sorted[2] + sorted[3]) / lead;
+  const auto pruned = matching::align_surfaces(moving, fixed, o);
+  ASSERT_EQ(pruned.starts.size(), 7u);
+  int stopped = 0;
+  for (std::size_t k = 0; k < 7; ++k) {
+    const auto& p = pruned.starts[k];
+    const bool behind = s4[k] < o.prune_ratio * lead;
+    EXPECT_EQ(p.stopped_early, behind) << "start " << k;
+    if (behind) {
+      ++stopped;
+      EXPECT_EQ(p.iterations, at4.starts[k].iterations);
+      EXPECT_EQ(p.score, s4[k]);
+      EXPECT_EQ(p.transform.matrix(), at4.starts[k].transform.matrix());
+    } else {
+      EXPECT_EQ(p.iterations, unpruned.starts[k].iterations);
+      EXPECT_EQ(p.score, unpruned.starts[k].score);
+      EXPECT_EQ(p.transform.matrix(), unpruned.starts[k].transform.matrix()) << "start " << k;
+    }
+  }
+  std::printf("pruning at ratio %.3f: %d of 7 starts stopped after %d iterations, chosen %d (unpruned %d)\n",
+              o.prune_ratio, stopped, o.prune_after, pruned.chosen, unpruned.chosen);
+  EXPECT_GE(stopped, 3);
+  EXPECT_LE(stopped, 4);
+  // The default options keep the winner here: the truth is recovered as without pruning.
+  const auto r = matching::align_surfaces(moving, fixed);
+  full = matching::AlignmentOptions{};
+  full.prune_ratio = 0;
+  const auto r_full = matching::align_surfaces(moving, fixed, full);
+  EXPECT_EQ(r.transform.matrix(), r_full.transform.matrix());
+  // Bad values are refused.
+  o.prune_ratio = 1.5;
+  EXPECT_THROW(matching::align_surfaces(moving, fixed, o), InvalidInputError);
+  o.prune_ratio = 0.5;
+  o.prune_after = 0;
+  EXPECT_THROW(matching::align_surfaces(moving, fixed, o), InvalidInputError);
 }
 
 // Atlas: a phantom without deformation on a 1.5 mm grid. Patient: the same anatomy (seed)

@@ -116,6 +116,7 @@ void write_compare_outputs(const fs::path& dir, const CompareResult& r, const st
                       {"trimmed_rms_mm", s.trimmed_rms_mm},
                       {"score", s.score},
                       {"iterations", s.iterations},
+                      {"stopped_early", s.stopped_early},
                       {"matrix", matrix(s.transform)}});
   }
   json j = {{"brainmatch_version", version()},

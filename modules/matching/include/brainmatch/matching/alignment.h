@@ -30,6 +30,11 @@ struct Similarity {
 struct AlignmentOptions {
   int samples = 2000;              //!< moving vertices used (evenly strided, deterministic)
   int max_iterations = 40;         //!< ICP iterations per start
+  //! After this many iterations every start is scored, and those below prune_ratio times the
+  //! best score stop there; the rest run to max_iterations. prune_ratio 0 (or prune_after >=
+  //! max_iterations) runs every start to the end.
+  int prune_after = 15;
+  double prune_ratio = 0.5;
   double trim_fraction = 0.9;      //!< keep this fraction of the closest pairs
   double huber_mm = 1.0;           //!< robust loss scale
   double start_rotation_deg = 30;  //!< starts: identity and +-this about each axis (7 starts)
@@ -52,6 +57,7 @@ struct AlignmentStart {
   double trimmed_rms_mm = 0;
   double score = 0;
   int iterations = 0;
+  bool stopped_early = false;  //!< left at prune_after iterations, its score too far behind
 };
 
 struct AlignmentResult {
