@@ -36,7 +36,12 @@ struct AtlasManifest {
   std::set<int> volume_labels;
   std::string label_set;
   std::optional<hemisphere::Plane> midsagittal;  //!< absent in atlases built before the split
+  int vote_shortcut_neighbours = 0;              //!< 0: no kVoteShortcutFile (an atlas built before it)
 };
+
+//! The atlas file of the vote's shortcut (transfer::VoteShortcut): two float arrays per
+//! level-0 vertex, reach and gap (mm), for the manifest's `vote_shortcut_neighbours`.
+inline constexpr const char* kVoteShortcutFile = "vote-shortcut.shape.gii";
 
 //! The manifest checked in full (format, version, every field load_atlas() reads) and every
 //! atlas file it records checked for its size and CRC-32: the cheap part of load_atlas(), which

@@ -176,18 +176,45 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
       {"volume_labels", volume_labels}};
   // Every file of the atlas with its size and CRC-32, so that load_atlas() can tell a file
   // changed since the build (it checks the ones it reads).
-  std::vector<std::string> files;
-  for (const auto& e : fs::recursive_directory_iterator(out))
-    if (e.is_regular_file()) files.push_back(fs::relative(e.path(), out).generic_string());
-  std::sort(files.begin(), files.end());
-  json digests = json::object();
-  for (const auto& f : files) {
-    const FileDigest d = digest_path(out / f);
-    digests[f] = {{"bytes", d.bytes}, {"crc32", d.hex()}};
+  const auto write_manifest = [&] {
+    std::vector<std::string> files;
+    for (const auto& e : fs::recursive_directory_iterator(out))
+      if (e.is_regular_file() && e.path().filename() != "manifest.json")
+        files.push_back(fs::relative(e.path(), out).generic_string());
+    std::sort(files.begin(), files.end());
+    json digests = json::object();
+    for (const auto& f : files) {
+      const FileDigest d = digest_path(out / f);
+      digests[f] = {{"bytes", d.bytes}, {"crc32", d.hex()}};
+    }
+    manifest["files"] = digests;
+    // The manifest is written last: an atlas folder without one is incomplete.
+    write_file_atomically(out / "manifest.json", manifest.dump(2) + "\n");
+  };
+  write_manifest();
+  // The vote's shortcut, from the atlas as transfer loads it (float32 vertices, the sides from
+  // the manifest's plane); the manifest is written again with it (without it, the atlas is
+  // still whole: the vote searches every vertex).
+  const Atlas loaded = load_atlas(out);
+  const int shortcut_k = transfer::SurfaceTransferOptions{}.parcellation_neighbours;
+  const transfer::VoteShortcut shortcut = transfer::vote_shortcut(
+      loaded.meshes[0], loaded.vertex_labels, loaded.vertex_side, shortcut_k, o.segment.surface.threads);
+  mesh::GiftiFile g;
+  g.metadata["Description"] =
+      "brainmatch vote shortcut: per level-0 vertex, the distance of its " + std::to_string(shortcut_k) +
+      " nearest vertices (reach) and of the nearest vertex of another label (gap), mm";
+  for (const auto* values : {&shortcut.reach, &shortcut.gap}) {
+    mesh::GiftiArray a;
+    a.intent = "NIFTI_INTENT_SHAPE";
+    a.rows = static_cast<int>(values->size());
+    a.floats = *values;
+    a.metadata["Name"] = values == &shortcut.reach ? "reach_mm" : "gap_mm";
+    g.arrays.push_back(std::move(a));
   }
-  manifest["files"] = digests;
-  // The manifest is written last: an atlas folder without one is incomplete.
-  write_file_atomically(out / "manifest.json", manifest.dump(2) + "\n");
+  mesh::set_structure(g, seg.surface.structure);
+  mesh::write_gifti(out / kVoteShortcutFile, g);
+  manifest["vote_shortcut_neighbours"] = shortcut_k;
+  write_manifest();
 }
 
 // The manifest of an atlas folder, checked for the format and version.
@@ -260,6 +287,7 @@ void verify_atlas_files(const fs::path& dir, const json& manifest, int levels, c
     read.push_back(names.sulci(K).generic_string());
     read.push_back("graph/level-" + std::to_string(k) + ".json");
   }
+  if (manifest.contains("vote_shortcut_neighbours")) read.push_back(kVoteShortcutFile);
   for (const auto& f : read) {
     const fs::path path = dir / f;
     if (!files.contains(f))
@@ -320,6 +348,9 @@ AtlasManifest check_atlas_manifest(const fs::path& dir) {
     throw InvalidInputError((dir / "manifest.json").string() +
                             ": volume_labels is not a list of integers; rebuild the atlas");
   }
+  if (manifest.contains("vote_shortcut_neighbours"))
+    m.vote_shortcut_neighbours =
+        static_cast<int>(manifest_number(manifest, dir, "vote_shortcut_neighbours", 1, 100000, true));
   // Atlases built before the hemisphere split have no plane: their vote ignores hemispheres.
   if (const auto it = manifest.find("midsagittal_plane"); it != manifest.end()) {
     const auto bad = [&dir] {
@@ -375,6 +406,19 @@ Atlas load_atlas(const fs::path& dir) {
     a.midsagittal = *m.midsagittal;
     a.vertex_side = hemisphere::vertex_sides(hemisphere::split_hemispheres(a.meshes[0], *m.midsagittal),
                                              a.meshes[0].vertex_count());
+  }
+  if (m.vote_shortcut_neighbours > 0) {
+    const fs::path sp = dir / kVoteShortcutFile;
+    const auto sf = mesh::read_gifti(sp);
+    const std::size_t n = a.meshes[0].vertices.size();
+    if (sf.arrays.size() != 2 || !sf.arrays[0].is_float || !sf.arrays[1].is_float ||
+        sf.arrays[0].floats.size() != n || sf.arrays[1].floats.size() != n)
+      throw InvalidInputError(
+          sp.string() +
+          ": does not hold two float arrays of one value per level-0 vertex; rebuild the atlas");
+    a.vote_shortcut.neighbours = m.vote_shortcut_neighbours;
+    a.vote_shortcut.reach = sf.arrays[0].floats;
+    a.vote_shortcut.gap = sf.arrays[1].floats;
   }
   return a;
 }

@@ -100,12 +100,16 @@ void check_compatible(const std::vector<const Atlas*>& atlases) {
   }
 }
 
-// One atlas: alignment, matching, map and its vote on the patient's level 0. `threads` are
-// this atlas's (1 when several atlases run side by side); `on_deform` (when set) is called as
-// the deformation, which is single-threaded, begins.
-AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p, const std::vector<int>& patient_concave,
-                            const std::vector<int>& patient_side, const Atlas& atlas, const TransferOptions& o,
-                            int threads, bool whole_ribbon, const std::function<void()>& on_deform = {}) {
+// One atlas: alignment, matching, map and its vote on the patient's level 0, and with
+// `fit_adjacency` (the patient level 0's, for a weighted fusion) its local fit there.
+// `threads` are this atlas's alignment's and vote's (several atlases side by side each get
+// them all too, so that the last atlas's vote and fit use every core); `on_deform` (when
+// set) is called as the deformation, which is single-threaded, begins.
+AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
+                            const std::vector<int>& patient_concave, const std::vector<int>& patient_side,
+                            const Atlas& atlas, const TransferOptions& o, int threads, bool whole_ribbon,
+                            const mesh::VertexAdjacency* fit_adjacency,
+                            const std::function<void()>& on_deform = {}) {
   const auto& ps = p.segmentation;
   const int levels = static_cast<int>(ps.levels.size());
   if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
@@ -164,10 +168,20 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p, con
   transfer::VertexSides sides;
   const bool by_side = !atlas.vertex_side.empty();
   if (by_side) sides = {patient_side, atlas.vertex_side};
-  r.votes = transfer::surface_label_votes(pm[0].mesh, patient_concave, r.map, atlas.meshes[0], atlas_concave,
-                                          atlas.vertex_labels, surface, by_side ? &sides : nullptr);
+  r.votes = transfer::surface_label_votes(
+      pm[0].mesh, patient_concave, r.map, atlas.meshes[0], atlas_concave, atlas.vertex_labels, surface,
+      by_side ? &sides : nullptr, atlas.vote_shortcut.neighbours > 0 ? &atlas.vote_shortcut : nullptr);
   r.hemisphere_vote = by_side;
   timer.end();
+  if (fit_adjacency != nullptr) {
+    timer.begin("fit");
+    transfer::FitOptions fit = o.fit;
+    fit.threads = threads;
+    r.fit =
+        transfer::local_fit({pm[0].mesh, p.segmentation.levels[0].curvature.normals, fit_adjacency}, r.map,
+                            {atlas.meshes[0], atlas.segmentation.levels[0].curvature.normals}, fit);
+    timer.end();
+  }
   r.stage_seconds = timer.stages();
   return r;
 }
@@ -197,7 +211,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   // The patient's files do not depend on the maps: with two threads or more they are written
   // beside them while nothing changes r.patient, on one thread of their own. With one atlas
   // they start with its deformation (single-threaded; the alignment before it and the vote
-  // after it take all the threads); with several, at once (each atlas has one thread).
+  // after it take all the threads); with several, at once.
   std::future<double> segment_files;
   const auto start_patient_files = [&] {
     if (out_dir.empty() || worker_count(threads) < 2) return;
@@ -213,13 +227,18 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   };
   timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");
   if (count == 1) {
-    r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads, !r.gated,
-                                 start_patient_files);
+    r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads,
+                                 !r.gated, nullptr, start_patient_files);
   } else {
     start_patient_files();
+    const bool weighted = o.fusion.method == transfer::FusionMethod::kWeighted;
+    const auto adjacency = weighted ? mesh::build_adjacency(patient_mesh) : mesh::VertexAdjacency{};
     std::vector<std::function<void()>> jobs;
     for (std::size_t k = 0; k < count; ++k)
-      jobs.emplace_back([&, k] { r.atlases[k] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[k], o, 1, !r.gated); });
+      jobs.emplace_back([&, k] {
+        r.atlases[k] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[k], o,
+                                     threads, !r.gated, weighted ? &adjacency : nullptr);
+      });
     run_jobs(jobs, threads);
   }
   timer.end();
@@ -235,29 +254,14 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
       std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", patient.c_str(), problem.c_str());
   }
   const auto& pm = r.patient.surface.hierarchy.levels;
-  const auto& pc = r.patient.segmentation.levels[0].curvature;
   timer.begin("fuse");
   std::vector<const transfer::LabelVotes*> votes;
   for (const auto& a : r.atlases) votes.push_back(&a.votes);
   transfer::FusionOptions fusion = o.fusion;
   fusion.smoothing_passes = o.surface.smoothing_passes;
-  std::vector<std::vector<double>> weights;
-  if (count > 1 && fusion.method == transfer::FusionMethod::kWeighted) {
-    const auto adjacency = mesh::build_adjacency(pm[0].mesh);
-    std::vector<std::function<void()>> jobs;
-    for (std::size_t k = 0; k < count; ++k) {
-      jobs.emplace_back([&, k] {
-        const Atlas& a = *atlases[k];
-        const auto& ac = a.segmentation.levels[0].curvature;
-        transfer::FitOptions fit = o.fit;
-        fit.threads = 1;
-        r.atlases[k].fit = transfer::local_fit({pm[0].mesh, pc.normals, &adjacency}, r.atlases[k].map,
-                                               {a.meshes[0], ac.normals}, fit);
-      });
-    }
-    run_jobs(jobs, threads);
+  std::vector<std::vector<double>> weights;  // each atlas's local fit, computed with its map
+  if (count > 1 && fusion.method == transfer::FusionMethod::kWeighted)
     for (const auto& a : r.atlases) weights.push_back(a.fit);
-  }
   if (count == 1) {
     // One atlas: its own labels (the same as before fusion existed), its vote share as the confidence.
     r.vertex_labels = transfer::smooth_vertex_labels(pm[0].mesh, r.atlases[0].votes.best, fusion.smoothing_passes);

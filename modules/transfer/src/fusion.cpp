@@ -20,9 +20,16 @@ std::vector<double> local_fit(const FitSurface& p, const matching::DeformationGr
   const matching::NearestPoints tree(a.mesh.vertices);
   std::vector<double> z(n, 0.0);
   run_ranges(static_cast<long long>(n), 32, o.threads, [&](long long v0, long long v1) {
+    // The previous vertex's nearest distance bounds this one's search (the same answer).
+    Eigen::Vector3d last_x = Eigen::Vector3d::Zero();
+    double last_d2 = -1;
     for (long long v = v0; v < v1; ++v) {
       const Eigen::Vector3d x = map.apply(p.mesh.vertices[v]);
-      const auto [j, d2] = tree.nearest(x);
+      unsigned j = 0;
+      double d2 = 0;
+      tree.nearest_from(x, last_x, last_d2, 1, &j, &d2);
+      last_x = x;
+      last_d2 = d2;
       const Eigen::Vector3d carried = map.apply(p.mesh.vertices[v] + p.normals[v]) - x;
       const double norm = carried.norm();
       const double along = norm > 0 ? carried.dot(a.normals[j]) / norm : 0.0;

@@ -90,10 +90,121 @@ std::vector<int> smooth_vertex_labels(const mesh::TriangleMesh& mesh, std::vecto
   return labels;
 }
 
+VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<int>& atlas_labels,
+                           const std::vector<int>& atlas_sides, int neighbours, int threads) {
+  const std::size_t n = atlas.vertices.size();
+  if (atlas_labels.size() != n || (!atlas_sides.empty() && atlas_sides.size() != n))
+    throw InvalidInputError("vote shortcut: one label (and side) per atlas vertex needed");
+  if (neighbours < 1) throw InvalidInputError("vote shortcut: neighbours must be at least 1");
+  VoteShortcut out;
+  out.neighbours = neighbours;
+  std::vector<double> reach(n, 0.0), gap(n, std::numeric_limits<double>::infinity());
+  // reach: the k-th nearest distance of each vertex in every voter set that holds it (all
+  // vertices; each side with the cut), the largest.
+  const auto walk = [&](const std::vector<int>& set) {
+    std::vector<Eigen::Vector3d> points;
+    for (int j : set) points.push_back(atlas.vertices[j]);
+    const matching::NearestPoints tree(points);
+    const int k = std::min<int>(neighbours, static_cast<int>(points.size()));
+    run_ranges(static_cast<long long>(set.size()), 32, threads, [&](long long s0, long long s1) {
+      std::vector<unsigned> index(static_cast<std::size_t>(k));
+      std::vector<double> d2(static_cast<std::size_t>(k));
+      Eigen::Vector3d last = Eigen::Vector3d::Zero();
+      double last_kth = -1;
+      for (long long s = s0; s < s1; ++s) {
+        const Eigen::Vector3d& x = points[s];
+        const int found = tree.nearest_from(x, last, last_kth, k, index.data(), d2.data());
+        last = x;
+        last_kth = found == k ? d2[static_cast<std::size_t>(k - 1)] : -1;
+        // Fewer points than `neighbours` in the set: the vote takes them all, however far.
+        const double r = found == neighbours ? std::sqrt(d2[static_cast<std::size_t>(k - 1)])
+                                             : std::numeric_limits<double>::infinity();
+        const int j = set[s];
+        reach[j] = std::max(reach[j], r);  // ranges of one set are disjoint; sets run one by one
+      }
+    });
+  };
+  std::vector<int> all(n);
+  for (std::size_t j = 0; j < n; ++j) all[j] = static_cast<int>(j);
+  walk(all);
+  if (!atlas_sides.empty()) {
+    for (int side = 0; side < 2; ++side) {
+      std::vector<int> set;
+      for (std::size_t j = 0; j < n; ++j)
+        if (atlas_sides[j] == side || atlas_sides[j] < 0) set.push_back(static_cast<int>(j));
+      if (!set.empty()) walk(set);
+    }
+  }
+  // gap: per label, a tree of its vertices and their bounding box; a vertex asks the trees of
+  // the other labels whose box lies within the bound (the previous vertex's gap plus the step
+  // between them, or that step alone when the previous vertex has another label).
+  std::map<int, std::vector<int>> by_label;
+  for (std::size_t j = 0; j < n; ++j) by_label[atlas_labels[j]].push_back(static_cast<int>(j));
+  struct LabelTree {
+    int label;
+    std::vector<Eigen::Vector3d> points;
+    Eigen::Vector3d lo, hi;
+    std::unique_ptr<matching::NearestPoints> tree;
+  };
+  std::vector<LabelTree> trees;
+  for (const auto& [label, members] : by_label) {
+    LabelTree t;
+    t.label = label;
+    t.lo = t.hi = atlas.vertices[members.front()];
+    for (int j : members) {
+      t.points.push_back(atlas.vertices[j]);
+      t.lo = t.lo.cwiseMin(atlas.vertices[j]);
+      t.hi = t.hi.cwiseMax(atlas.vertices[j]);
+    }
+    trees.push_back(std::move(t));
+  }
+  for (auto& t : trees) t.tree = std::make_unique<matching::NearestPoints>(t.points);
+  if (trees.size() > 1) {
+    run_ranges(static_cast<long long>(n), 32, threads, [&](long long v0, long long v1) {
+      double last_gap = -1;
+      for (long long j = v0; j < v1; ++j) {
+        const Eigen::Vector3d& x = atlas.vertices[j];
+        double bound = std::numeric_limits<double>::infinity();
+        if (last_gap >= 0) {
+          const double step = (x - atlas.vertices[j - 1]).norm();
+          bound = atlas_labels[j - 1] == atlas_labels[j] ? last_gap + step : step;
+          bound = bound * (1 + 1e-9) + 1e-12;
+        }
+        double best = std::numeric_limits<double>::infinity();
+        for (int pass = 0; pass < 2 && !(best < std::numeric_limits<double>::infinity()); ++pass) {
+          const double b2 = pass == 0 ? bound * bound : std::numeric_limits<double>::max();
+          for (const auto& t : trees) {
+            if (t.label == atlas_labels[j]) continue;
+            const double box2 = (x - x.cwiseMax(t.lo).cwiseMin(t.hi)).squaredNorm();
+            const double lim = std::min(b2, best * best);
+            if (box2 >= lim) continue;
+            unsigned idx = 0;
+            double d2 = 0;
+            if (t.tree->nearest(x, 1, &idx, &d2, lim) == 1) best = std::min(best, std::sqrt(d2));
+          }
+        }
+        gap[j] = best;
+        last_gap = best;
+      }
+    });
+  }
+  out.reach.resize(n);
+  out.gap.resize(n);
+  for (std::size_t j = 0; j < n; ++j) {
+    float r = static_cast<float>(reach[j]), g = static_cast<float>(gap[j]);
+    if (static_cast<double>(r) < reach[j]) r = std::nextafter(r, std::numeric_limits<float>::infinity());
+    if (static_cast<double>(g) > gap[j]) g = std::nextafter(g, 0.0f);
+    out.reach[j] = r;
+    out.gap[j] = g;
+  }
+  return out;
+}
+
 LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vector<int>& patient_concave,
                                const matching::DeformationGraph& map, const mesh::TriangleMesh& atlas,
                                const std::vector<int>& atlas_concave, const std::vector<int>& atlas_labels,
-                               const SurfaceTransferOptions& o, const VertexSides* sides) {
+                               const SurfaceTransferOptions& o, const VertexSides* sides,
+                               const VoteShortcut* shortcut) {
   if (patient_concave.size() != patient.vertices.size() || atlas_concave.size() != atlas.vertices.size() ||
       atlas_labels.size() != atlas.vertices.size()) {
     throw InvalidInputError("label transfer: per-vertex arrays do not match their surfaces");
@@ -136,6 +247,9 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
   std::vector<long long> first(kPieces + 1, 0);
   for (int c = 0; c <= kPieces; ++c) first[c] = static_cast<long long>(n) * c / kPieces;
   const int k = std::max(1, o.neighbours);
+  const bool short_cut = shortcut != nullptr && shortcut->neighbours >= k && o.other_class_weight > 0 &&
+                         shortcut->reach.size() == atlas.vertices.size() &&
+                         shortcut->gap.size() == atlas.vertices.size();
   run_jobs(
       [&] {
         std::vector<std::function<void()>> jobs;
@@ -149,10 +263,31 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
             // The previous vertex's k-th distance bounds this one's search (same neighbours).
             Eigen::Vector3d last_x = Eigen::Vector3d::Zero();
             int last_side = -2, last_found = 0;
+            // The same for the shortcut's nearest voter.
+            Eigen::Vector3d near_x = Eigen::Vector3d::Zero();
+            int near_side = -2;
+            double near_d2 = -1;
             for (long long v = first[c]; v < first[c + 1]; ++v) {
               const Eigen::Vector3d x = map.apply(patient.vertices[v]);
               votes.clear();
               const int side = own_side(static_cast<std::size_t>(v));
+              if (short_cut) {
+                unsigned i1 = 0;
+                double e2 = 0;
+                (side >= 0 ? *side_tree[side] : *tree)
+                    .nearest_from(x, near_x, side == near_side ? near_d2 : -1, 1, &i1, &e2);
+                near_x = x;
+                near_side = side;
+                near_d2 = e2;
+                const int j = side >= 0 ? side_index[side][i1] : static_cast<int>(i1);
+                if (2 * std::sqrt(e2) + static_cast<double>(shortcut->reach[j]) <
+                    static_cast<double>(shortcut->gap[j])) {
+                  out.best[v] = atlas_labels[j];  // every voter has this label: share 1
+                  counts[c].push_back(1);
+                  rows[c].emplace_back(atlas_labels[j], 1.0);
+                  continue;
+                }
+              }
               const double last_kth =
                   side == last_side && last_found == k ? d2[static_cast<std::size_t>(k - 1)] : -1;
               const int found = (side >= 0 ? *side_tree[side] : *tree)

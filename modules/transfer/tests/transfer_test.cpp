@@ -14,6 +14,7 @@
 #include "brainmatch/curvature/curvature.h"
 #include "brainmatch/matching/atlas_map.h"
 #include "brainmatch/matching/deformation.h"
+#include "brainmatch/matching/nearest.h"
 #include "brainmatch/phantom/phantom.h"
 #include "brainmatch/pipeline/surface_pipeline.h"
 #include "brainmatch/segmentation/segmentation.h"
@@ -282,4 +283,106 @@ TEST(Transfer, TheHemisphereVoteKeepsEachHemispheresLabels) {
   const std::vector<int> short_side(3, 0);
   const transfer::VertexSides bad{short_side, side};
   EXPECT_THROW(transfer::surface_label_votes(two, concave, map, two, concave, labels, {}, &bad), InvalidInputError);
+}
+
+// The vote's shortcut on a flat grid of 1 mm spacing, labelled 1 for x < 0 and 2 for x > 0
+// (columns at x = +-0.5, +-1.5, ...): known answers. The gap of a vertex at x is |x| + 0.5
+// (the nearest vertex across x = 0 on its row); with 5 neighbours the reach is 1 (itself and
+// its four grid neighbours) inside, 2 at a corner.
+TEST(Transfer, TheVoteShortcutKnowsEachVertexsGapAndReach) {
+  mesh::TriangleMesh grid;
+  std::vector<int> labels;
+  const int n = 20;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const double x = i - n / 2 + 0.5;
+      grid.vertices.emplace_back(x, j, 0);
+      labels.push_back(x < 0 ? 1 : 2);
+    }
+  const auto s = transfer::vote_shortcut(grid, labels, {}, 5, 2);
+  ASSERT_EQ(s.reach.size(), grid.vertices.size());
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      const std::size_t v = static_cast<std::size_t>(i * n + j);
+      const double x = grid.vertices[v].x();
+      EXPECT_NEAR(s.gap[v], std::abs(x) + 0.5, 1e-6) << i << " " << j;
+      EXPECT_GE(static_cast<double>(s.gap[v]), 0.0);
+      if (i > 0 && j > 0 && i < n - 1 && j < n - 1) {
+        EXPECT_NEAR(s.reach[v], 1.0, 1e-6) << i << " " << j;
+      }
+      if ((i == 0 || i == n - 1) && (j == 0 || j == n - 1)) {  // itself, 1, 1, sqrt 2, then 2
+        EXPECT_NEAR(s.reach[v], 2.0, 1e-6);
+      }
+    }
+  // One side of the grid (x > 0) and the cut: a vertex's reach is the larger of the two sets'.
+  std::vector<int> sides(grid.vertices.size());
+  for (std::size_t v = 0; v < sides.size(); ++v) sides[v] = grid.vertices[v].x() < 0 ? 0 : 1;
+  const auto by_side = transfer::vote_shortcut(grid, labels, sides, 5, 1);
+  EXPECT_EQ(by_side.gap, s.gap);
+  for (std::size_t v = 0; v < sides.size(); ++v) EXPECT_GE(by_side.reach[v], s.reach[v]);
+  // On the side's edge (x = -0.5), the set of its own side has no neighbour across x = 0.
+  EXPECT_NEAR(by_side.reach[static_cast<std::size_t>((n / 2 - 1) * n + n / 2)], std::sqrt(2.0), 1e-6);
+  EXPECT_THROW(transfer::vote_shortcut(grid, {1, 2}, {}, 5), InvalidInputError);
+  EXPECT_THROW(transfer::vote_shortcut(grid, labels, {}, 0), InvalidInputError);
+}
+
+// The vote with the shortcut equals the vote without it, exactly, on a labelled sphere (eight
+// octant labels) seen through a rotation and scaling, with and without hemispheres, for the
+// vote's two widths; and it certifies most vertices of regions this large.
+TEST(Transfer, TheVoteShortcutGivesTheSameVotes) {
+  const mesh::TriangleMesh atlas = shapes::icosphere(5, 40);
+  std::vector<int> labels(atlas.vertices.size()), concave(atlas.vertices.size()),
+      sides(atlas.vertices.size());
+  for (std::size_t v = 0; v < atlas.vertices.size(); ++v) {
+    const Eigen::Vector3d& p = atlas.vertices[v];
+    labels[v] = 1 + (p.x() > 0) + 2 * (p.y() > 0) + 4 * (p.z() > 0);
+    concave[v] = std::sin(p.x() / 3) > 0.2;
+    sides[v] = std::abs(p.x()) < 0.3 ? -1 : p.x() > 0;
+  }
+  const mesh::TriangleMesh patient = shapes::icosphere(4, 38);
+  std::vector<int> patient_concave(patient.vertices.size()), patient_sides(patient.vertices.size());
+  for (std::size_t v = 0; v < patient.vertices.size(); ++v) {
+    patient_concave[v] = std::cos(patient.vertices[v].y() / 4) > 0;
+    patient_sides[v] = std::abs(patient.vertices[v].x()) < 0.5 ? -1 : patient.vertices[v].x() > 0;
+  }
+  matching::Similarity turn;
+  turn.rotation = shapes::rotation(7, {1, 2, 0});
+  turn.scale = 40.0 / 38.0;
+  const matching::DeformationGraph map(turn, {}, 4);
+  const transfer::VertexSides vs{patient_sides, sides};
+  for (const int k : {6, 64}) {
+    transfer::SurfaceTransferOptions o;
+    o.neighbours = k;
+    o.threads = 2;
+    for (const transfer::VertexSides* with : {static_cast<const transfer::VertexSides*>(nullptr), &vs}) {
+      const auto shortcut = transfer::vote_shortcut(atlas, labels, with ? sides : std::vector<int>{}, 64, 2);
+      const auto plain =
+          transfer::surface_label_votes(patient, patient_concave, map, atlas, concave, labels, o, with);
+      const auto fast = transfer::surface_label_votes(patient, patient_concave, map, atlas, concave, labels,
+                                                      o, with, &shortcut);
+      EXPECT_EQ(fast.best, plain.best) << k;
+      EXPECT_EQ(fast.offsets, plain.offsets) << k;
+      EXPECT_EQ(fast.labels, plain.labels) << k;
+      EXPECT_EQ(fast.shares, plain.shares) << k;
+      // Certified vertices: those whose nearest voter's 2 d + reach is below its gap.
+      const matching::NearestPoints tree(atlas.vertices);
+      int certified = 0;
+      for (const auto& p : patient.vertices) {
+        const auto [j, d2] = tree.nearest(map.apply(p));
+        certified += 2 * std::sqrt(d2) + shortcut.reach[j] < shortcut.gap[j];
+      }
+      std::printf("k %d, %s: %d of %d patient vertices certified\n", k, with ? "by side" : "whole", certified,
+                  patient.vertex_count());
+      EXPECT_GT(certified, patient.vertex_count() / 2);
+    }
+  }
+  // A shortcut for fewer neighbours than the vote's is not used: the same votes.
+  const auto narrow = transfer::vote_shortcut(atlas, labels, {}, 6, 1);
+  transfer::SurfaceTransferOptions wide;
+  wide.neighbours = 64;
+  EXPECT_EQ(
+      transfer::surface_label_votes(patient, patient_concave, map, atlas, concave, labels, wide, nullptr,
+                                    &narrow)
+          .shares,
+      transfer::surface_label_votes(patient, patient_concave, map, atlas, concave, labels, wide).shares);
 }

@@ -86,6 +86,8 @@ struct Atlas {
   //! (hemisphere::vertex_sides); empty for an atlas built before the hemisphere split.
   hemisphere::Plane midsagittal;
   std::vector<int> vertex_side;
+  //! What lets the vote skip most vertices' search (empty in an atlas built before it).
+  transfer::VoteShortcut vote_shortcut;
 };
 
 //! Loads ATLASDIR; a missing file or another format version is an InvalidInputError naming

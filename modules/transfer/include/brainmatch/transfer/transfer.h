@@ -63,10 +63,30 @@ struct LabelVotes {
   std::vector<double> shares;
   std::vector<int> best;
 };
+//! What lets surface_label_votes() skip the k-nearest search of a patient vertex whose voters
+//! all carry one label, with the same result. Per atlas level-0 vertex j: `reach[j]`, the
+//! distance within which its `neighbours` nearest atlas vertices lie (the largest over the
+//! voter sets the vote may search: all atlas vertices, and each hemisphere's with the cut),
+//! and `gap[j]`, the distance to the nearest atlas vertex of another label. When a patient
+//! vertex's image x has j as its nearest voter at distance d, its k <= `neighbours` voters lie
+//! within d + reach[j] of x, so within 2 d + reach[j] of j: if that is below gap[j], they all
+//! carry j's label, and the vote is that label with share 1. Both are stored as float32,
+//! rounded outwards (reach up, gap down).
+struct VoteShortcut {
+  int neighbours = 0;
+  std::vector<float> reach, gap;
+};
+//! The shortcut of an atlas surface with `atlas_labels`, and with `atlas_sides` (one side per
+//! vertex, or empty) as the vote will see them; `threads` as in SurfaceTransferOptions.
+VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<int>& atlas_labels,
+                           const std::vector<int>& atlas_sides, int neighbours, int threads = 1);
+//! With `shortcut` (of this atlas, its labels and sides, and neighbours >= the vote's), the
+//! vertices it certifies skip the search; the votes are the same.
 LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vector<int>& patient_concave,
                                const matching::DeformationGraph& map, const mesh::TriangleMesh& atlas,
                                const std::vector<int>& atlas_concave, const std::vector<int>& atlas_labels,
-                               const SurfaceTransferOptions& options = {}, const VertexSides* sides = nullptr);
+                               const SurfaceTransferOptions& options = {}, const VertexSides* sides = nullptr,
+                               const VoteShortcut* shortcut = nullptr);
 //! smooth_vertex_labels() of surface_label_votes()' winners.
 std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
                                          const std::vector<int>& patient_concave,
