@@ -96,6 +96,8 @@ VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<in
   if (atlas_labels.size() != n || (!atlas_sides.empty() && atlas_sides.size() != n))
     throw InvalidInputError("vote shortcut: one label (and side) per atlas vertex needed");
   if (neighbours < 1) throw InvalidInputError("vote shortcut: neighbours must be at least 1");
+  for (int side : atlas_sides)
+    if (side < -1 || side > 1) throw InvalidInputError("vote shortcut: a side is 0, 1 or -1 (neither)");
   VoteShortcut out;
   out.neighbours = neighbours;
   std::vector<double> reach(n, 0.0), gap(n, std::numeric_limits<double>::infinity());
@@ -124,10 +126,13 @@ VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<in
       }
     });
   };
-  std::vector<int> all(n);
-  for (std::size_t j = 0; j < n; ++j) all[j] = static_cast<int>(j);
-  walk(all);
-  if (!atlas_sides.empty()) {
+  // With sides, every vertex lies in a side's set, and all vertices hold that set: the k-th
+  // distance among all of them is no larger, so the sides' walks alone give the same reach.
+  if (atlas_sides.empty()) {
+    std::vector<int> all(n);
+    for (std::size_t j = 0; j < n; ++j) all[j] = static_cast<int>(j);
+    walk(all);
+  } else {
     for (int side = 0; side < 2; ++side) {
       std::vector<int> set;
       for (std::size_t j = 0; j < n; ++j)

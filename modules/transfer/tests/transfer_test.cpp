@@ -324,6 +324,9 @@ TEST(Transfer, TheVoteShortcutKnowsEachVertexsGapAndReach) {
   EXPECT_NEAR(by_side.reach[static_cast<std::size_t>((n / 2 - 1) * n + n / 2)], std::sqrt(2.0), 1e-6);
   EXPECT_THROW(transfer::vote_shortcut(grid, {1, 2}, {}, 5), InvalidInputError);
   EXPECT_THROW(transfer::vote_shortcut(grid, labels, {}, 0), InvalidInputError);
+  std::vector<int> bad_sides(sides);
+  bad_sides[3] = 2;
+  EXPECT_THROW(transfer::vote_shortcut(grid, labels, bad_sides, 5), InvalidInputError);
 }
 
 // The vote with the shortcut equals the vote without it, exactly, on a labelled sphere (eight
