@@ -1,7 +1,5 @@
 #include "brainmatch/matching/deformation.h"
 
-#include <ceres/ceres.h>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -11,7 +9,7 @@
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/matching/nearest.h"
-#include "carried_cost.h"
+#include "graph_solver.h"
 
 namespace brainmatch::matching {
 
@@ -113,43 +111,11 @@ void DeformationOptions::validate() const {
 
 namespace {
 
-// Parameters per node, one block of 12: A (9, column-major), then t (3).
-struct Rigidity {
-  template <typename T>
-  bool operator()(const T* const a, T* r) const {
-    const T* c1 = a;
-    const T* c2 = a + 3;
-    const T* c3 = a + 6;
-    auto dot = [](const T* x, const T* y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; };
-    r[0] = dot(c1, c2);
-    r[1] = dot(c1, c3);
-    r[2] = dot(c2, c3);
-    r[3] = dot(c1, c1) - T(1);
-    r[4] = dot(c2, c2) - T(1);
-    r[5] = dot(c3, c3) - T(1);
-    return true;
-  }
-};
-
-// A_j (g_k - g_j) + g_j + t_j - (g_k + t_k).
-struct Smoothness {
-  Smoothness(const Eigen::Vector3d& gj, const Eigen::Vector3d& gk) : gj_(gj), gk_(gk) {}
-  template <typename T>
-  bool operator()(const T* const pj, const T* const pk, T* r) const {  // node blocks: A, then t
-    const T* aj = pj;
-    const T* tj = pj + 9;
-    const T* tk = pk + 9;
-    const Eigen::Vector3d d = gk_ - gj_;
-    for (int i = 0; i < 3; ++i) {
-      r[i] =
-          aj[i] * T(d[0]) + aj[3 + i] * T(d[1]) + aj[6 + i] * T(d[2]) + T(gj_[i]) + tj[i] - T(gk_[i]) - tk[i];
-    }
-    return true;
-  }
-  Eigen::Vector3d gj_, gk_;
-};
-
-using detail::CarriedCost;
+using detail::GraphProblem;
+using detail::GraphSolveOptions;
+using detail::GraphSolveSummary;
+using detail::GraphTerm;
+using detail::solve_graph;
 
 // Points split by an integer key (keys below 0 left out), a k-d tree per key.
 class KeyedTrees {
@@ -315,20 +281,21 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
   // The surfaces' offset along the normals (keep_surface_offset), one parameter of every
   // point-to-plane pair, estimated with the map.
   double offset = 0;
-  auto add_carried = [&](ceres::Problem& problem, const Eigen::Vector3d& yi, const Influence& inf,
-                         const Eigen::Vector3d& q, const Eigen::Vector3d& n, bool plane, double weight) {
-    const auto& idx = inf.idx;
-    const auto& w = inf.w;
-    std::vector<Eigen::Vector3d> g;
-    g.reserve(idx.size());
-    for (int k : idx) g.push_back(graph.nodes()[k]);
-    const bool shifted = plane && o.keep_surface_offset;
-    auto* cost = new CarriedCost(yi, g, w, q, n, plane, shifted);
-    std::vector<double*> blocks;
-    for (int k : idx) blocks.push_back(params[k].data());
-    if (shifted) blocks.push_back(&offset);
-    problem.AddResidualBlock(
-        cost, new ceres::ScaledLoss(new ceres::HuberLoss(o.huber_mm), weight, ceres::TAKE_OWNERSHIP), blocks);
+  const auto add_carried = [&](GraphProblem* problem, const Eigen::Vector3d& yi, const Influence& inf,
+                               const Eigen::Vector3d& q, const Eigen::Vector3d& n, bool plane,
+                               double weight) {
+    GraphTerm t;
+    t.first = static_cast<int>(problem->influence_node.size());
+    t.count = static_cast<int>(inf.idx.size());
+    problem->influence_node.insert(problem->influence_node.end(), inf.idx.begin(), inf.idx.end());
+    problem->influence_weight.insert(problem->influence_weight.end(), inf.w.begin(), inf.w.end());
+    t.y = yi;
+    t.q = q;
+    t.n = n;
+    t.plane = plane;
+    t.offset = plane && o.keep_surface_offset;
+    t.weight = weight;
+    problem->terms.push_back(t);
   };
   const auto sync = [&] {  // the parameter blocks into the graph
     for (int k = 0; k < nn; ++k) {
@@ -338,20 +305,16 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
   };
   for (int outer = 0; outer < o.outer_iterations; ++outer) {
     sync();
-    ceres::Problem problem;
-    for (int j = 0; j < nn; ++j) {
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Rigidity, 6, 12>(new Rigidity),
-                               new ceres::ScaledLoss(nullptr, o.rigidity_weight, ceres::TAKE_OWNERSHIP),
-                               params[j].data());
-      for (int k : near[j]) {
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<Smoothness, 3, 12, 12>(
-                                     new Smoothness(graph.nodes()[j], graph.nodes()[k])),
-                                 new ceres::ScaledLoss(nullptr, o.smoothness_weight, ceres::TAKE_OWNERSHIP),
-                                 params[j].data(), params[k].data());
-      }
-    }
+    GraphProblem problem;
+    problem.nodes = graph.nodes();
+    for (int j = 0; j < nn; ++j)
+      for (int k : near[j]) problem.edges.emplace_back(j, k);
+    problem.rigidity_weight = o.rigidity_weight;
+    problem.smoothness_weight = o.smoothness_weight;
+    problem.huber = o.huber_mm;
+    problem.offset_bound = o.max_surface_offset_mm;
     for (std::size_t l = 0; l < (o.landmark_weight > 0 ? landmarks.size() : 0); ++l) {
-      add_carried(problem, pre.apply(landmarks[l].first), landmark_influence[l], landmarks[l].second,
+      add_carried(&problem, pre.apply(landmarks[l].first), landmark_influence[l], landmarks[l].second,
                   Eigen::Vector3d::Zero(), false, o.landmark_weight);
     }
     // The strided samples' current images (used by the pairs both ways), in sample order.
@@ -391,30 +354,20 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
       }
     }
     for (const Pair& p : pairs)
-      add_carried(problem, y[sampled[p.sample]], sample_influence[p.sample], fixed.points[p.fixed],
+      add_carried(&problem, y[sampled[p.sample]], sample_influence[p.sample], fixed.points[p.fixed],
                   fixed.normals[p.fixed], true, p.weight);
-    if (o.keep_surface_offset && !pairs.empty()) {
-      problem.SetParameterLowerBound(&offset, 0, -o.max_surface_offset_mm);
-      problem.SetParameterUpperBound(&offset, 0, o.max_surface_offset_mm);
-    }
     const int dense = static_cast<int>(pairs.size());
     if (dense + (o.landmark_weight > 0 ? static_cast<int>(landmarks.size()) : 0) < 10) break;
-    ceres::Solver::Options so;
-    // Conjugate gradients on the normal equations: the dense pairs couple neighbouring nodes
-    // so widely that a sparse Cholesky fills in (20 s on a brain); CGNR stays single-threaded
-    // and deterministic.
-    so.linear_solver_type = ceres::CGNR;
-    so.preconditioner_type = ceres::JACOBI;
-    so.max_linear_solver_iterations = 100;
-    so.max_num_iterations = 15;
-    // Stop when an iteration lowers the cost by less than 1e-4 of it (Ceres's default 1e-6
+    GraphSolveOptions so;
+    so.max_iterations = 15;
+    so.max_linear_iterations = 100;
+    // Stop when an iteration lowers the cost by less than 1e-4 of it (1e-6, Ceres's default,
     // took 8-10 iterations instead of 4-6 per solve on OASIS-TRT-20 for the same Dice to
     // 0.001).
     so.function_tolerance = o.function_tolerance;
-    so.num_threads = 1;
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
-    if (!summary.IsSolutionUsable()) throw SolverError("deformation: Ceres failed: " + summary.BriefReport());
+    const GraphSolveSummary summary = solve_graph(problem, so, &params, &offset);
+    if (!std::isfinite(summary.final_cost))
+      throw SolverError("deformation: the fit diverged (a non-finite cost)");
   }
   sync();
   graph.set_surface_offset(offset);
