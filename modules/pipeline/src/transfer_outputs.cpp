@@ -400,38 +400,45 @@ json write_hemisphere_outputs(const OutputNames& names, const TransferResult& r,
     });
     out[h == 'L' ? "left" : "right"] = h == 'L' ? parts.left : parts.right;
   }
-  run_jobs(jobs, threads);
-  if (pictures) {  // qc/hemispheres.png: each hemisphere's lateral and medial side, by label
-    std::map<int, Rgb> colour;
-    for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
-    render::RenderOptions ro;
-    ro.width = 480;
-    ro.height = 360;
-    ro.supersample = 1;
-    std::vector<RgbImage> rows;
-    for (const char h : {'L', 'R'}) {
-      const hemisphere::HemisphereSurface& part = h == 'L' ? split.left : split.right;
-      std::vector<Rgb> colours;
-      for (int v : part.source_vertex) {
-        const int l = r.vertex_labels[static_cast<std::size_t>(v)];
-        colours.push_back(l == 0 || !colour.count(l) ? Rgb{200, 200, 200} : colour[l]);
+  if (pictures) {  // qc/hemispheres.png: each hemisphere's lateral and medial side, by label (the longest
+                   // job: first)
+    jobs.insert(jobs.begin(), [&] {
+      std::map<int, Rgb> colour;
+      for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
+      render::RenderOptions ro;
+      ro.width = 480;
+      ro.height = 360;
+      ro.supersample = 1;
+      std::vector<RgbImage> rows;
+      for (const char h : {'L', 'R'}) {
+        const hemisphere::HemisphereSurface& part = h == 'L' ? split.left : split.right;
+        std::vector<Rgb> colours;
+        for (int v : part.source_vertex) {
+          const int l = r.vertex_labels[static_cast<std::size_t>(v)];
+          colours.push_back(l == 0 || !colour.count(l) ? Rgb{200, 200, 200} : colour[l]);
+        }
+        const std::vector<render::View> views =
+            h == 'L' ? std::vector<render::View>{render::View::kLeft, render::View::kRight}
+                     : std::vector<render::View>{render::View::kRight, render::View::kLeft};
+        const std::string name = h == 'L' ? "left" : "right";
+        rows.push_back(render::labelled_row(
+            {render::render_view(part.mesh, colours, views[0], ro),
+             render::render_view(part.mesh, colours, views[1], ro)},
+            {"hemi-" + std::string(1, h) + ": " + name + " hemisphere, lateral", "medial"}));
       }
-      const std::vector<render::View> views = h == 'L' ? std::vector<render::View>{render::View::kLeft, render::View::kRight}
-                                                       : std::vector<render::View>{render::View::kRight, render::View::kLeft};
-      const std::string name = h == 'L' ? "left" : "right";
-      rows.push_back(render::labelled_row(
-          {render::render_view(part.mesh, colours, views[0], ro), render::render_view(part.mesh, colours, views[1], ro)},
-          {"hemi-" + std::string(1, h) + ": " + name + " hemisphere, lateral", "medial"}));
-    }
-    char line[240];
-    std::snprintf(line, sizeof line,
-                  "left %d, right %d vertices; cerebellum, brainstem and medial wall dropped: %.0f mm2; mid-sagittal "
-                  "plane tilt %.1f deg",
-                  split.left.mesh.vertex_count(), split.right.mesh.vertex_count(), cortex.dropped_area_mm2,
-                  s.midsagittal.tilt_deg);
-    write_png(names.dir / "qc" / "hemispheres.png",
-              render::with_header(render::vstack(rows), s.subject + ": the two hemispheres (labels)", line));
+      char line[240];
+      std::snprintf(
+          line, sizeof line,
+          "left %d, right %d vertices; cerebellum, brainstem and medial wall dropped: %.0f mm2; mid-sagittal "
+          "plane tilt %.1f deg",
+          split.left.mesh.vertex_count(), split.right.mesh.vertex_count(), cortex.dropped_area_mm2,
+          s.midsagittal.tilt_deg);
+      write_png(
+          names.dir / "qc" / "hemispheres.png",
+          render::with_header(render::vstack(rows), s.subject + ": the two hemispheres (labels)", line));
+    });
   }
+  run_jobs(jobs, threads);
   return out;
 }
 
@@ -564,30 +571,40 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   });
   jobs.emplace_back([&] { write_label_statistics(names.stats(set), r, atlas.lut); });
   jobs.emplace_back([&] { write_sulcus_table(names.sulcus_table(), r, atlas.lut); });
-  run_jobs(jobs, threads);
-  write_morphometry_table(names.morph(set), r, atlas.lut, r.vertex_labels, depth);
-  const json hemispheres =
-      write_hemisphere_outputs(names, r, atlas, parts, confidence_file, depth, o.segment.pictures, threads);
-  if (o.segment.pictures) {
+  jobs.emplace_back([&] { write_morphometry_table(names.morph(set), r, atlas.lut, r.vertex_labels, depth); });
+  if (o.segment.pictures) {  // each picture a job of its own too, right after the split (the longest)
     std::map<int, Rgb> colour;
     for (const auto& e : atlas.lut) colour[e.index] = e.rgb;
-    std::vector<Rgb> colours;
-    for (int l : r.vertex_labels)
-      colours.push_back(l == 0 || !colour.count(l) ? Rgb{200, 200, 200} : colour[l]);
-    render::RenderOptions ro;
-    ro.width = 640;
-    ro.height = 520;
-    ro.supersample = 1;
-    if (r.label_slices.width > 0) write_png(dir / "qc" / "labels-slices.png", r.label_slices);
-    if (r.confidence_slices.width > 0) write_png(dir / "qc" / "confidence-slices.png", r.confidence_slices);
-    write_png(dir / "qc" / "level-0-atlas-labels.png",
-              framed_views(render::render_views(m0, colours, {render::View::kLeft, render::View::kRight, render::View::kTop}, ro),
-                           r.patient.surface.subject + ": transferred labels on the surface",
-                           std::to_string(m0.vertex_count()) + " vertices (level 0); unlabelled vertices grey; label "
+    const auto picture = [&jobs](std::function<void()> job) {
+      jobs.insert(jobs.begin() + 1, std::move(job));
+    };
+    picture([&] {
+      if (r.label_slices.width > 0) write_png(dir / "qc" / "labels-slices.png", r.label_slices);
+      if (r.confidence_slices.width > 0) write_png(dir / "qc" / "confidence-slices.png", r.confidence_slices);
+    });
+    picture([&, colour] { write_png(dir / "qc" / "thumbnail.png", thumbnail(r, colour)); });
+    picture([&] { write_png(dir / "qc" / "matched-sulci.png", matched_sulci_picture(r, atlas)); });
+    picture([&, colour] {
+      std::vector<Rgb> colours;
+      for (int l : r.vertex_labels)
+        colours.push_back(l == 0 || !colour.count(l) ? Rgb{200, 200, 200} : colour.at(l));
+      render::RenderOptions ro;
+      ro.width = 640;
+      ro.height = 520;
+      ro.supersample = 1;
+      write_png(
+          dir / "qc" / "level-0-atlas-labels.png",
+          framed_views(render::render_views(
+                           m0, colours, {render::View::kLeft, render::View::kRight, render::View::kTop}, ro),
+                       r.patient.surface.subject + ": transferred labels on the surface",
+                       std::to_string(m0.vertex_count()) +
+                           " vertices (level 0); unlabelled vertices grey; label "
                            "legend in qc/labels-slices.png"));
-    write_png(dir / "qc" / "matched-sulci.png", matched_sulci_picture(r, atlas));
-    write_png(dir / "qc" / "thumbnail.png", thumbnail(r, colour));
+    });
   }
+  run_jobs(jobs, threads);
+  const json hemispheres =
+      write_hemisphere_outputs(names, r, atlas, parts, confidence_file, depth, o.segment.pictures, threads);
   json times = json::object();
   for (const auto& [name, s] : r.stage_seconds) times[name] = s;
   json j = {{"brainmatch_version", version()}, {"command_line", command_line}, {"subject", r.patient.surface.subject}};
