@@ -58,7 +58,12 @@ class DeformationGraph {
 
 //! Options of fit_deformation().
 struct DeformationOptions {
-  double node_spacing_mm = 12.0;  //!< graph nodes: a greedy spacing-sampling of the moving points
+  //! Graph nodes: a greedy spacing-sampling of the moving points. 8 mm, measured (2026-12-22):
+  //! OASIS-TRT-20's 20 pairs 0.761 -> 0.763 (13 up, 6 down, worst 0.720 -> 0.713), leave-one-out
+  //! fusion 0.826 -> 0.830 (none lower), same brain smooth 0.932 -> 0.944 but rigid 0.974 ->
+  //! 0.970, the deformation 0.56 -> 0.80 s per atlas of a fusion; not taken while five atlases
+  //! are just within 15 s.
+  double node_spacing_mm = 12.0;
   int neighbours = 4;
   //! Correspondence updates. OASIS-TRT-20 restricted agreement 0.718 with 5, 0.716 with 3
   //! (the deformation stage takes ~40 % less time).
@@ -67,6 +72,8 @@ struct DeformationOptions {
   //! agreement: 3000 samples of weight 1: 0.702; 15000 of weight 0.2 (the same total, so the
   //! same balance against the regularisers, less noise): 0.718; 15000 of weight 1: 0.720
   //! but twice the phantom's map error.
+  //! 30000 (measured 2026-12-22): 20 pairs 0.761 -> 0.763, fusion 0.826 -> 0.829, same brain
+  //! smooth 0.932 -> 0.942, at twice the deformation's time.
   int samples = 15000;
   double rigidity_weight = 1.0;    //!< A_k near a rotation
   double smoothness_weight = 3.0;  //!< neighbouring nodes agree
