@@ -194,9 +194,7 @@ class Solver {
       const auto rows = rigidity_rows(a);
       const double* vj = vp + 12 * j;
       for (int q = 0; q < 6; ++q) {
-        double u = 0;
-        for (int m = 0; m < 9; ++m) u += rows[q][m] * vj[m];
-        u *= p_.rigidity_weight;
+        const double u = p_.rigidity_weight * row_product(rows[q], vj);
         for (int m = 0; m < 9; ++m) out[12 * j + m] += u * rows[q][m];
       }
     }
@@ -205,8 +203,7 @@ class Solver {
       const double* vj = vp + 12 * j;
       const double* vk = vp + 12 * k;
       for (int i = 0; i < 3; ++i) {
-        const double u = p_.smoothness_weight *
-                         (vj[i] * d[0] + vj[i + 3] * d[1] + vj[i + 6] * d[2] + vj[i + 9] - vk[i + 9]);
+        const double u = p_.smoothness_weight * smoothness_row(d, vj, vk, i);
         out[12 * j + i] += u * d[0];
         out[12 * j + i + 3] += u * d[1];
         out[12 * j + i + 6] += u * d[2];
@@ -238,8 +235,7 @@ class Solver {
       const auto r = rigidity(a);
       const auto rows = rigidity_rows(a);
       for (int q = 0; q < 6; ++q) {
-        double u = 0;
-        for (int m = 0; m < 9; ++m) u += rows[q][m] * dp[12 * j + m];
+        const double u = row_product(rows[q], dp + 12 * j);
         fj += p_.rigidity_weight * r[static_cast<std::size_t>(q)] * u;
         jj += p_.rigidity_weight * u * u;
       }
@@ -251,7 +247,7 @@ class Solver {
       const double* vj = dp + 12 * j;
       const double* vk = dp + 12 * k;
       for (int i = 0; i < 3; ++i) {
-        const double u = vj[i] * d3[0] + vj[i + 3] * d3[1] + vj[i + 6] * d3[2] + vj[i + 9] - vk[i + 9];
+        const double u = smoothness_row(d3, vj, vk, i);
         fj += p_.smoothness_weight * r[i] * u;
         jj += p_.smoothness_weight * u * u;
       }
@@ -279,6 +275,17 @@ class Solver {
   int nodes() const { return nn_; }
 
  private:
+  // A rigidity row (of rigidity_rows) times a node's first 9 entries of v.
+  static double row_product(const std::array<double, 9>& row, const double* v) {
+    double u = 0;
+    for (int m = 0; m < 9; ++m) u += row[m] * v[m];
+    return u;
+  }
+  // Row i of a smoothness residual's Jacobian times v (vj, vk: the edge's two nodes in v).
+  static double smoothness_row(const Eigen::Vector3d& d, const double* vj, const double* vk, int i) {
+    return vj[i] * d[0] + vj[i + 3] * d[1] + vj[i + 6] * d[2] + vj[i + 9] - vk[i + 9];
+  }
+
   // The rigidity residuals' derivatives with respect to A's 9 entries (rows of 9).
   static std::array<std::array<double, 9>, 6> rigidity_rows(const double* a) {
     std::array<std::array<double, 9>, 6> rows{};
