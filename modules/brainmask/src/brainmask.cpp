@@ -423,7 +423,7 @@ std::string labelling_problem(const BrainMask& b) {
 }
 
 BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads,
-                        volume::Volume* as_read_out) {
+                        volume::Volume* as_read_out, const MaskReady& on_mask) {
   options.validate();
   BrainMask r;
   Stopwatch watch;
@@ -500,6 +500,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   }
   r.mask = make_mask(t1.geometry, std::move(brain));
   r.brain_ml = r.mask.volume_ml();
+  if (on_mask) on_mask(as_read, r);
   // The contrast is judged on the image as read, so it runs beside N4, whose fit is
   // single-threaded (ITK's, one work unit): OASIS-02, the stage 1.56 -> 1.44-1.48 s.
   // Each job writes only its own report; N4 corrects inside the tissue a head keeps, or the

@@ -30,24 +30,46 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// The outline picture of the brain mask over the image as read (with its skull, before N4),
+// and the report viewer's copy of that image (when `viewer_t1` is not null).
+void draw_brain_mask(const volume::Volume& as_read, const volume::Volume& mask, const std::string& title,
+                     const std::string& line, std::string* picture, std::string* viewer_t1) {
+  constexpr int kZoom = 2;
+  const RgbImage slices = render::with_slice_labels(render::render_contour_check(as_read, mask, 0.5, kZoom),
+                                                    as_read.geometry, kZoom);
+  *picture = encode_png(render::with_header(slices, title, line));
+  if (viewer_t1 != nullptr) *viewer_t1 = report::encode_viewer_t1(as_read, &mask);
+}
+
 // Finds the brain, corrects the bias field and masks `image` in place; returns the progress
-// line. The outline picture shows the image as read (with its skull, before N4), and so does
-// the report viewer's copy of the T1 (when `viewer_t1` is not null).
+// line. With `beside` (not null) and two threads or more, the pictures are drawn on a thread
+// of their own from the moment the mask is decided, beside N4's single-threaded fit; *beside
+// then holds that thread, and nothing after the front end reads the pictures until it is
+// waited for. They are the same bytes either way.
 std::string front_end(volume::Volume& image, const SurfaceOptions& options, const std::string& subject,
-                      brainmask::BrainMask* brain, std::string* picture, std::string* viewer_t1 = nullptr) {
-  volume::Volume as_read;
-  *brain = brainmask::prepare_brain(image, options.brainmask, options.threads, &as_read);
-  if (options.pictures) {
-    constexpr int kZoom = 2;
-    const volume::Volume mask = brainmask::mask_volume(brain->mask);
-    const RgbImage slices =
-        render::with_slice_labels(render::render_contour_check(as_read, mask, 0.5, kZoom), as_read.geometry, kZoom);
+                      brainmask::BrainMask* brain, std::string* picture, std::string* viewer_t1 = nullptr,
+                      std::future<void>* beside = nullptr) {
+  const std::string title = subject + ": brain mask";
+  const auto caption = [](const brainmask::BrainMask& b) {
     char line[160];
-    std::snprintf(line, sizeof line, "%s, %.0f ml: the mask's outline (red) over the image as read", brain->decision.c_str(),
-                  brain->brain_ml);
-    *picture = encode_png(render::with_header(slices, subject + ": brain mask", line));
-    if (viewer_t1 != nullptr) *viewer_t1 = report::encode_viewer_t1(as_read, &mask);
+    std::snprintf(line, sizeof line, "%s, %.0f ml: the mask's outline (red) over the image as read",
+                  b.decision.c_str(), b.brain_ml);
+    return std::string(line);
+  };
+  const bool early = options.pictures && beside != nullptr && worker_count(options.threads) >= 2;
+  brainmask::MaskReady on_mask;
+  if (early) {
+    on_mask = [&](const volume::Volume& as_read, const brainmask::BrainMask& decided) {
+      *beside = std::async(std::launch::async, [as_read, mask = brainmask::mask_volume(decided.mask), title,
+                                                text = caption(decided), picture, viewer_t1] {
+        draw_brain_mask(as_read, mask, title, text, picture, viewer_t1);
+      });
+    };
   }
+  volume::Volume as_read;
+  *brain = brainmask::prepare_brain(image, options.brainmask, options.threads, &as_read, on_mask);
+  if (options.pictures && !early)
+    draw_brain_mask(as_read, brainmask::mask_volume(brain->mask), title, caption(*brain), picture, viewer_t1);
   char ml[32];
   std::snprintf(ml, sizeof ml, "%.0f ml", brain->brain_ml);
   return brain->decision + ", " + ml + "; " + brain->evidence.reason +
@@ -172,8 +194,9 @@ SurfaceResult run_surface(
 
   // Silent until checked, so that a refused image gets exactly one line.
   timer.begin("brain_mask", false);
-  const std::string brain_line =
-      front_end(original, options, r.subject, &r.brain, &r.brain_picture_png, &r.viewer_t1_js);
+  std::future<void> brain_pictures;  // declared after r: waited for before r goes, also on a throw
+  const std::string brain_line = front_end(original, options, r.subject, &r.brain, &r.brain_picture_png,
+                                           &r.viewer_t1_js, &brain_pictures);
   if (const std::string problem = brainmask::labelling_problem(r.brain); !problem.empty()) {
     if (options.refuse_unlabelable && !options.force)
       throw InvalidInputError(image.string() + ": " + problem +
@@ -326,6 +349,7 @@ SurfaceResult run_surface(
     if (thickness_capped_share(r.thickness) > kMaxCappedShare && !options.quiet)
       std::fprintf(stderr, "[brainmatch] warning: %s: thickness: %s\n", image.c_str(),
                    thickness_warning(r.thickness).c_str());
+    if (brain_pictures.valid()) brain_pictures.get();
     r.stage_seconds = timer.stages();
     r.peak_rss_bytes = peak_rss_bytes();
     if (smoothed_out != nullptr) *smoothed_out = std::move(smoothed);
