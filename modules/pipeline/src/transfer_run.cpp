@@ -242,14 +242,16 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
     run_jobs(jobs, threads);
   }
   timer.end();
-  if (segment_files.valid()) r.segment_files_seconds = segment_files.get();
+  // The patient's files may still be written (they read r.patient): their wait comes after
+  // the painting, which reads r.patient too but writes only the labels; so do these warnings.
+  std::vector<std::string> failed_alignments;
   for (std::size_t k = 0; k < count; ++k) {
     if (r.atlases[k].alignment_agreement >= kMinAlignmentAgreement) continue;
     const std::string problem = "the global alignment onto the atlas " + atlases[k]->dir.string() +
                                 " looks failed (" +
                                 std::to_string(static_cast<int>(std::lround(100 * r.atlases[k].alignment_agreement))) +
                                 " % of the surface carried onto the atlas's); the labels are unreliable";
-    r.patient.surface.warnings.push_back(problem);
+    failed_alignments.push_back(problem);
     if (!o.segment.surface.quiet)
       std::fprintf(stderr, "[brainmatch] warning: %s: %s\n", patient.c_str(), problem.c_str());
   }
@@ -293,6 +295,8 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   transfer::paint_volume_labels(t1, paint, views, volume_labels, &r.dseg, &r.confidence);
   if (o.segment.pictures) draw_label_pictures(t1, atlases[0]->lut, count, &r);
   timer.end();
+  if (segment_files.valid()) r.segment_files_seconds = segment_files.get();
+  for (auto& problem : failed_alignments) r.patient.surface.warnings.push_back(std::move(problem));
   r.stage_seconds = timer.stages();
   if (count == 1) {  // one atlas: its own stages in place of "map"
     auto stages = r.atlases[0].stage_seconds;
