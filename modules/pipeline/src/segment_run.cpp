@@ -1,7 +1,6 @@
 // The segment job's runs: run_segment() and run_and_write_segment(), which overlaps the
 // per-level work (curvature, encoded files, rasterisations) with building the hierarchy.
 #include <exception>
-#include <functional>
 #include <future>
 #include <memory>
 #include <mutex>
@@ -31,18 +30,8 @@ void segment_surfaces(SegmentResult& r, const SegmentJobOptions& options,
                       std::vector<curvature::Curvature> curvatures = {}) {
   StageTimer timer(options.surface.quiet);
   timer.begin("segment");
-  if (curvatures.empty()) {
-    // Each level's curvature on a job of its own (the same values on any thread), the finest
-    // level first: it has about as many vertices as the others together.
-    const auto& levels = r.surface.hierarchy.levels;
-    curvatures.resize(levels.size());
-    std::vector<std::function<void()>> jobs;
-    for (std::size_t k = 0; k < levels.size(); ++k)
-      jobs.emplace_back([&, k] { curvatures[k] = curvature::compute_curvature(levels[k].mesh); });
-    run_jobs(jobs, options.surface.threads);
-  }
-  r.segmentation =
-      segmentation::segment_hierarchy(r.surface.hierarchy, options.segment, std::move(curvatures));
+  r.segmentation = segmentation::segment_hierarchy(r.surface.hierarchy, options.segment,
+                                                   std::move(curvatures), options.surface.threads);
   std::string counts;
   for (const auto& l : r.segmentation.levels) {
     counts +=

@@ -1,10 +1,12 @@
 // segment_hierarchy(): the level pass (coarsest level first, each finer level under its
 // parents), the coarsest-level correction by the finest level, then the node attributes.
 #include <algorithm>
+#include <functional>
 #include <utility>
 #include <vector>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/parallel.h"
 #include "brainmatch/segmentation/segmentation.h"
 #include "segmentation_steps.h"
 
@@ -210,7 +212,7 @@ void describe_levels(const LevelPass& p, std::vector<double>& fine_depth) {
 
 HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
                                            const SegmentOptions& options,
-                                           std::vector<curvature::Curvature> curvatures) {
+                                           std::vector<curvature::Curvature> curvatures, int threads) {
   options.validate();
   const int levels = static_cast<int>(h.levels.size());
   HierarchicalSegmentation out;
@@ -218,17 +220,24 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
   if (!curvatures.empty() && curvatures.size() != h.levels.size()) {
     throw InvalidInputError("segment_hierarchy: give the curvature of every level or of none");
   }
-  for (int k = 0; k < levels; ++k) {
-    out.levels[k].curvature =
-        curvatures.empty() ? curvature::compute_curvature(h.levels[k].mesh) : std::move(curvatures[k]);
-  }
   const auto& fine = h.levels[0].mesh;
   // Depth reference: the convex hull of the coarsest level's vertices (fewer facets than the
   // finest level's hull and within the vertex displacement of the collapses of it).
-  const ConvexHull hull = convex_hull(h.levels.back().mesh.vertices);
+  ConvexHull hull;
   std::vector<long long> orphans(static_cast<std::size_t>(levels), 0);
   std::vector<mesh::VertexAdjacency> adjacency(static_cast<std::size_t>(levels));
-  for (int k = 0; k < levels; ++k) adjacency[k] = mesh::build_adjacency(h.levels[k].mesh);
+  {
+    std::vector<std::function<void()>> jobs;  // the finest level's first: the largest
+    for (int k = 0; k < levels; ++k) {
+      jobs.emplace_back([&, k] {
+        out.levels[k].curvature =
+            curvatures.empty() ? curvature::compute_curvature(h.levels[k].mesh) : std::move(curvatures[k]);
+      });
+      jobs.emplace_back([&, k] { adjacency[k] = mesh::build_adjacency(h.levels[k].mesh); });
+    }
+    jobs.emplace_back([&] { hull = convex_hull(h.levels.back().mesh.vertices); });
+    run_jobs(jobs, threads);
+  }
   const LevelPass pass{h, options, hull, adjacency, out, orphans};
   for (int k = levels - 1; k >= 0; --k) segment_level(pass, k, true);
   const int nf = fine.vertex_count();
@@ -237,10 +246,14 @@ HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& h,
       correct_coarsest(pass, fine_depth)) {
     for (int k = levels - 2; k >= 0; --k) segment_level(pass, k, false);
   }
-  for (int k = levels - 2; k >= 0; --k) {
-    const auto& m = h.levels[k].mesh;
-    out.levels[k].edges =
-        grow_contours(m, adjacency[k], out.levels[k].sulcus, hull, options.graph_steps, options.graph_gap_mm);
+  {
+    std::vector<std::function<void()>> jobs;
+    for (int k = 0; k + 1 < levels; ++k)
+      jobs.emplace_back([&, k] {
+        out.levels[k].edges = grow_contours(h.levels[k].mesh, adjacency[k], out.levels[k].sulcus, hull,
+                                            options.graph_steps, options.graph_gap_mm);
+      });
+    run_jobs(jobs, threads);
   }
   for (const long long o : orphans) out.orphan_vertices += o;
   describe_levels(pass, fine_depth);

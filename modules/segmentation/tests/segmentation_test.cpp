@@ -115,6 +115,41 @@ TEST(Segmentation, NearbyPitsAreRelatedFarOnesAreNot) {
   EXPECT_NE(segmentation::to_json(g, 3).find("\"steps\""), std::string::npos);
 }
 
+TEST(Segmentation, TheSameOnOneAndTwoThreads) {
+  // Pits close enough for edges at the finer levels, whose edges are grown level by level.
+  std::vector<Eigen::Vector3d> pits;
+  for (double t : {0.0, 0.5, 1.0, 2.0, 2.6})
+    pits.push_back(on_sphere(Eigen::Vector3d(std::cos(t), std::sin(t), 0.3 * t - 0.2)));
+  const auto h = pitted_sphere(pits, 5.0, 4.0);
+  segmentation::SegmentOptions o;
+  o.min_sulcus_area_mm2 = 15;
+  o.graph_gap_mm = 25;
+  const auto one = segmentation::segment_hierarchy(h, o, {}, 1);
+  const auto two = segmentation::segment_hierarchy(h, o, {}, 2);
+  ASSERT_EQ(one.levels.size(), two.levels.size());
+  std::size_t edges = 0;
+  for (std::size_t k = 0; k < one.levels.size(); ++k) {
+    const auto& a = one.levels[k];
+    const auto& b = two.levels[k];
+    EXPECT_EQ(a.sulcus, b.sulcus) << "level " << k;
+    EXPECT_EQ(a.gyrus, b.gyrus) << "level " << k;
+    EXPECT_EQ(a.curvature.mean, b.curvature.mean) << "level " << k;
+    ASSERT_EQ(a.nodes.size(), b.nodes.size()) << "level " << k;
+    for (std::size_t i = 0; i < a.nodes.size(); ++i) {
+      EXPECT_EQ(a.nodes[i].parent, b.nodes[i].parent);
+      EXPECT_EQ(a.nodes[i].depth_mm, b.nodes[i].depth_mm);
+    }
+    ASSERT_EQ(a.edges.size(), b.edges.size()) << "level " << k;
+    for (std::size_t i = 0; i < a.edges.size(); ++i) {
+      EXPECT_EQ(a.edges[i].a, b.edges[i].a);
+      EXPECT_EQ(a.edges[i].b, b.edges[i].b);
+      EXPECT_EQ(a.edges[i].contact_length_mm, b.edges[i].contact_length_mm);
+    }
+    edges += a.edges.size();
+  }
+  EXPECT_GT(edges, 0u);  // the edges' step ran on the threads
+}
+
 TEST(Segmentation, SmoothSphereHasNoSulci) {
   const auto h = pitted_sphere({}, 0.0, 1.0);
   const auto seg = segmentation::segment_hierarchy(h);

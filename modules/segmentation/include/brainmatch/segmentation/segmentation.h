@@ -80,9 +80,12 @@ struct HierarchicalSegmentation {
 //! meet after at most `graph_steps` steps in total.
 //!
 //! `curvatures` is empty or holds compute_curvature() of every level, finest first, already
-//! computed by the caller (then used instead of computing them again).
+//! computed by the caller (then used instead of computing them again). The steps that are
+//! independent per level (curvature, adjacency, the finer levels' graph edges) run on
+//! `threads` threads (0: one per core); the result does not depend on it.
 HierarchicalSegmentation segment_hierarchy(const hierarchy::SurfaceHierarchy& hierarchy,
                                            const SegmentOptions& options = {},
-                                           std::vector<curvature::Curvature> curvatures = {});
+                                           std::vector<curvature::Curvature> curvatures = {},
+                                           int threads = 1);
 
 }  // namespace brainmatch::segmentation
