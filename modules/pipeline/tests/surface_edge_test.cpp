@@ -35,3 +35,36 @@ TEST(SurfaceEdge, ABallCutByTheImageEdgeGivesAClosedSurface) {
   EXPECT_GE(low, -1.0 - 1e-6);  // on the padding plane at most
   EXPECT_LT(low, 0.0);          // the cut face lies between the edge voxel and the padding
 }
+
+// The brain-mask picture and the viewer's T1 are drawn beside N4 with two threads and in line
+// with one: the same bytes either way, also where the front end has no mask step (an image
+// with negative intensities) and for a magnitude image whose mask it decides.
+TEST(SurfaceEdge, TheBrainMaskPicturesAreTheSameOnOneAndTwoThreads) {
+  const auto geometry =
+      shapes::oblique_geometry({48, 48, 44}, {1.0, 1.1, 1.0}, shapes::rotation(9.0, {2, 1, 1}), {1, 2, -3});
+  const Eigen::Vector3d centre = geometry.to_world(Eigen::Vector3d(24, 24, 22));
+  for (const double offset : {0.0, 20.0}) {  // signed field; all positive (a bright ball)
+    auto v = shapes::sample(geometry, [&](const Eigen::Vector3d& p) {
+      const double f = shapes::sphere_field(p, centre, 16.0);
+      return offset > 0 ? std::max(f, -offset) + offset : f;
+    });
+    const auto path = brainmatch::testing::scratch_path("picture_ball.nii.gz");
+    volume::write_nifti(path, v);
+    std::string picture[2], viewer[2];
+    for (int t = 0; t < 2; ++t) {
+      pipeline::SurfaceOptions o;
+      o.quiet = true;
+      o.pictures = true;
+      o.threads = t + 1;
+      o.isovalue.iso = offset;
+      const auto r = pipeline::run_surface(path, o);
+      picture[t] = r.brain_picture_png;
+      viewer[t] = r.viewer_t1_js;
+    }
+    std::filesystem::remove(path);
+    EXPECT_FALSE(picture[0].empty()) << "offset " << offset;
+    EXPECT_FALSE(viewer[0].empty()) << "offset " << offset;
+    EXPECT_EQ(picture[0], picture[1]) << "offset " << offset;
+    EXPECT_EQ(viewer[0], viewer[1]) << "offset " << offset;
+  }
+}
