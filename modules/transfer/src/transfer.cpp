@@ -369,7 +369,9 @@ void for_each_ribbon_voxel(const volume::Volume& t1, const mesh::TriangleMesh& s
   const double pv = 0.5 * (sp[0] + sp[1] + sp[2]) / 3.0, pv2 = pv * pv;
   // Only a vertex within the ribbon's reach counts, and the previous voxel's nearest vertex
   // bounds this one's search too: the tree skips everything farther (the same vertices).
-  const double reach = r2 * (1 + 1e-9);
+  // Above the white isovalue a voxel counts only within pv of a vertex: its search is bounded
+  // by that (the same nearest vertex where it counts; the tree keeps the first of equals).
+  const double reach = r2 * (1 + 1e-9), white_reach = std::min(r2, pv2) * (1 + 1e-9);
   const auto slab = [&](int k0, int k1) {
     Eigen::Vector3d last_x = Eigen::Vector3d::Zero();
     double last_d2 = -1;  // < 0: the previous voxel had no vertex within reach
@@ -382,12 +384,14 @@ void for_each_ribbon_voxel(const volume::Volume& t1, const mesh::TriangleMesh& s
           const Eigen::Vector3d x = t1.geometry.to_world(Eigen::Vector3d(i, j, k));
           unsigned v = 0;
           double d2 = 0;
-          const bool found = tree.nearest_from(x, last_x, last_d2, 1, &v, &d2, reach) == 1;
+          const bool white = value >= o.ribbon_high;
+          const bool found =
+              tree.nearest_from(x, last_x, last_d2, 1, &v, &d2, white ? white_reach : reach) == 1;
           last_x = x;
           last_d2 = found ? d2 : -1;
           if (!found || d2 > r2) continue;
           // Above the white isovalue only the voxels the white surface passes through.
-          if (value >= o.ribbon_high && d2 > pv2) continue;
+          if (white && d2 > pv2) continue;
           visit(q, x, static_cast<int>(v));
         }
       }
