@@ -439,6 +439,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     r.bias.skipped_because = "not an MR magnitude image";
     r.mask = make_mask(t1.geometry, Bits(t1.voxels.size(), 1));
     r.brain_ml = r.mask.volume_ml();
+    if (on_mask) on_mask(t1, r);  // the image is left as it was given
     if (as_read_out) *as_read_out = t1;
     return r;
   }

@@ -68,9 +68,7 @@ std::string front_end(volume::Volume& image, const SurfaceOptions& options, cons
   }
   volume::Volume as_read;
   *brain = brainmask::prepare_brain(image, options.brainmask, options.threads, &as_read, on_mask);
-  // Drawn here when no thread took them: one thread, or a decision without a mask step (an
-  // image with negative intensities, prepare_brain's "none").
-  if (options.pictures && !(early && beside->valid()))
+  if (options.pictures && !early)
     draw_brain_mask(as_read, brainmask::mask_volume(brain->mask), title, caption(*brain), picture, viewer_t1);
   char ml[32];
   std::snprintf(ml, sizeof ml, "%.0f ml", brain->brain_ml);

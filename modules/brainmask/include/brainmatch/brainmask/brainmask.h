@@ -117,8 +117,9 @@ struct BrainMask {
 //! Throws InvalidInputError for an unreadable or empty --brain-mask, or a template that is
 //! missing when a head must be stripped.
 //! `as_read`, when not null, receives the image as it was given (for pictures over it).
-//! `on_mask`, when set, is called once the mask is decided (BrainMask::decision, mask and
-//! brain_ml are final) and before the bias correction, with the image as it was given: work
+//! `on_mask`, when set, is called once on every path that returns, when the mask is decided
+//! (BrainMask::decision, mask and brain_ml are final) and before the bias correction, with
+//! the image as it was given: work
 //! that needs only these can start there, beside N4's single-threaded fit.
 using MaskReady = std::function<void(const volume::Volume& as_read, const BrainMask& decided)>;
 BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads = 0,
