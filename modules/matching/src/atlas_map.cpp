@@ -10,7 +10,8 @@
 namespace brainmatch::matching {
 
 AtlasMap map_onto_atlas(const SegmentedLevels& patient, const SegmentedLevels& atlas,
-                        const AtlasMapOptions& o, const std::function<void(const char* stage)>& stage) {
+                        const AtlasMapOptions& o, const std::function<void(const char* stage)>& stage,
+                        const IntensityPairs* intensity) {
   const auto& ps = patient.segmentation.levels;
   const auto& as = atlas.segmentation.levels;
   const int levels = static_cast<int>(ps.size());
@@ -46,7 +47,7 @@ AtlasMap map_onto_atlas(const SegmentedLevels& patient, const SegmentedLevels& a
   auto fixed = classed_points(atlas.meshes[dense], as[dense].curvature);
   if (o.sulcus_pairs)
     assign_sulcus_groups(ps[dense].sulcus, as[dense].sulcus, r.levels[dense], &moving, &fixed);
-  r.map = fit_deformation(moving, fixed, r.levels.back().transform, landmarks, o.deformation);
+  r.map = fit_deformation(moving, fixed, r.levels.back().transform, landmarks, o.deformation, intensity);
   return r;
 }
 

@@ -105,6 +105,10 @@ void DeformationOptions::validate() const {
     throw InvalidInputError("deformation: the landmark weight must be a non-negative number");
   if (!(max_surface_offset_mm > 0 && max_surface_offset_mm <= 5))
     throw InvalidInputError("deformation: the largest surface offset must lie in (0, 5] mm");
+  if (intensity_iterations < 0 || !(intensity_weight >= 0) || !std::isfinite(intensity_weight) ||
+      !(max_intensity_step_mm > 0) || !std::isfinite(max_intensity_step_mm))
+    throw InvalidInputError(
+        "deformation: bad intensity pair settings (iterations >= 0, weight >= 0, step > 0)");
   if (facing_candidates < 1 || facing_candidates > 64)
     throw InvalidInputError("deformation: facing_candidates must lie in 1..64");
 }
@@ -216,8 +220,11 @@ void assign_sulcus_groups(const std::vector<int>& patient_sulcus, const std::vec
 DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoints& fixed,
                                  const Similarity& pre,
                                  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& landmarks,
-                                 const DeformationOptions& o) {
+                                 const DeformationOptions& o, const IntensityPairs* intensity) {
   o.validate();
+  const bool imaged = intensity != nullptr && o.intensity_iterations > 0 && !intensity->points.empty();
+  if (imaged && (intensity->values.size() != intensity->points.size() || !intensity->atlas))
+    throw InvalidInputError("deformation: intensity pairs need a value per point and the atlas image");
   for (const ClassedPoints* p : {&moving, &fixed}) {
     if (p->normals.size() != p->points.size() || p->cls.size() != p->points.size() ||
         (!p->group.empty() && p->group.size() != p->points.size()))
@@ -282,8 +289,8 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
   // point-to-plane pair, estimated with the map.
   double offset = 0;
   const auto add_carried = [&](GraphProblem* problem, const Eigen::Vector3d& yi, const Influence& inf,
-                               const Eigen::Vector3d& q, const Eigen::Vector3d& n, bool plane,
-                               double weight) {
+                               const Eigen::Vector3d& q, const Eigen::Vector3d& n, bool plane, double weight,
+                               bool shared_offset = true) {
     GraphTerm t;
     t.first = static_cast<int>(problem->influence_node.size());
     t.count = static_cast<int>(inf.idx.size());
@@ -293,7 +300,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     t.q = q;
     t.n = n;
     t.plane = plane;
-    t.offset = plane && o.keep_surface_offset;
+    t.offset = plane && shared_offset && o.keep_surface_offset;
     t.weight = weight;
     problem->terms.push_back(t);
   };
@@ -303,7 +310,22 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
       graph.translation()[k] = Eigen::Vector3d(params[k][9], params[k][10], params[k][11]);
     }
   };
-  for (int outer = 0; outer < o.outer_iterations; ++outer) {
+  // The intensity pairs' patient points, their influences, and the linear intensity map
+  // (patient -> atlas scale) with the gradient scale, fitted at the first intensity iteration.
+  std::vector<Influence> voxel_influence;
+  std::vector<Eigen::Vector3d> voxel_y;
+  if (imaged) {
+    voxel_influence.resize(intensity->points.size());
+    voxel_y.resize(intensity->points.size());
+    for (std::size_t i = 0; i < intensity->points.size(); ++i) {
+      voxel_y[i] = pre.apply(intensity->points[i]);
+      graph.influence(voxel_y[i], &voxel_influence[i].idx, &voxel_influence[i].w);
+    }
+  }
+  double gain = 1, bias = 0, gradient_scale = 1;
+  IntensityFit intensity_fit;
+  const int total_iterations = o.outer_iterations + (imaged ? o.intensity_iterations : 0);
+  for (int outer = 0; outer < total_iterations; ++outer) {
     sync();
     GraphProblem problem;
     problem.nodes = graph.nodes();
@@ -356,6 +378,58 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     for (const Pair& p : pairs)
       add_carried(&problem, y[sampled[p.sample]], sample_influence[p.sample], fixed.points[p.fixed],
                   fixed.normals[p.fixed], true, p.weight);
+    if (outer >= o.outer_iterations) {
+      // Intensity pairs at the voxels' current images: r = (I_a(x0) + g . (x - x0) - I_p) / G.
+      const std::size_t count = intensity->points.size();
+      std::vector<double> value(count, 0.0);
+      std::vector<Eigen::Vector3d> grad(count, Eigen::Vector3d::Zero()), at(count);
+      std::vector<char> inside(count, 0);
+      for (std::size_t i = 0; i < count; ++i) {
+        at[i] = graph.carry(voxel_y[i], voxel_influence[i].idx, voxel_influence[i].w);
+        inside[i] = intensity->atlas(at[i], &value[i], &grad[i]) ? 1 : 0;
+      }
+      if (outer == o.outer_iterations) {
+        // I_a = gain I_p + bias matching the two sides' means and spreads over the voxels
+        // inside (a regression would shrink the gain by the map's remaining error), and G the
+        // median |g|.
+        double n = 0, sp = 0, sa = 0, spp = 0, saa = 0;
+        std::vector<double> len;
+        for (std::size_t i = 0; i < count; ++i) {
+          if (!inside[i]) continue;
+          const double xp = intensity->values[i], xa = value[i];
+          n += 1;
+          sp += xp;
+          sa += xa;
+          spp += xp * xp;
+          saa += xa * xa;
+          len.push_back(grad[i].norm());
+        }
+        if (n < 10) break;
+        const double mp = sp / n, ma = sa / n;
+        const double vp = spp / n - mp * mp, va = saa / n - ma * ma;
+        if (!(vp > 0) || !(va > 0)) break;
+        gain = std::sqrt(va / vp);
+        bias = ma - gain * mp;
+        std::nth_element(len.begin(), len.begin() + static_cast<std::ptrdiff_t>(len.size() / 2), len.end());
+        gradient_scale = len[len.size() / 2];
+        if (!(gradient_scale > 0)) break;
+        intensity_fit.gain = gain;
+        intensity_fit.bias = bias;
+        intensity_fit.gradient_scale = gradient_scale;
+      }
+      intensity_fit.pairs = 0;
+      ++intensity_fit.iterations;
+      for (std::size_t i = 0; i < count; ++i) {
+        if (!inside[i]) continue;
+        const double g2 = grad[i].squaredNorm();
+        if (!(g2 > 0)) continue;
+        const double dv = value[i] - (gain * intensity->values[i] + bias);
+        if (std::abs(dv) > o.max_intensity_step_mm * std::sqrt(g2)) continue;
+        add_carried(&problem, voxel_y[i], voxel_influence[i], at[i] - (dv / g2) * grad[i],
+                    grad[i] / gradient_scale, true, o.intensity_weight, false);
+        ++intensity_fit.pairs;
+      }
+    }
     const int dense = static_cast<int>(pairs.size());
     if (dense + (o.landmark_weight > 0 ? static_cast<int>(landmarks.size()) : 0) < 10) break;
     GraphSolveOptions so;
@@ -371,6 +445,7 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
   }
   sync();
   graph.set_surface_offset(offset);
+  graph.set_intensity_fit(intensity_fit);
   return graph;
 }
 

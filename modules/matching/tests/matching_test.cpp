@@ -487,3 +487,59 @@ TEST(DeformationOptions, FacingPairSettingsAreChecked) {
   none.facing_candidates = 0;
   EXPECT_THROW(none.validate(), brainmatch::InvalidInputError);
 }
+
+TEST(Deformation, IntensityPairsFindATurnTheSurfacesCannotSee) {
+  // The patient is the atlas turned by 4 degrees about z through the centre of a sphere:
+  // every surface pair is satisfied by the identity, so only the image inside can tell the
+  // turn (the aperture problem of point-to-plane pairs along a surface). The atlas image is
+  // a smooth pattern; the patient's intensities are it at the turned points, on another
+  // scale (patient = (atlas - 10) / 2).
+  const double turn = 4.0 * std::acos(-1.0) / 180.0;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const auto pattern = [](const Eigen::Vector3d& x, Eigen::Vector3d* g) {
+    const double a = x.x() / 7, b = x.y() / 9, c = x.z() / 8;
+    if (g != nullptr)
+      *g = Eigen::Vector3d(30 * std::cos(a) * std::cos(b) / 7, -30 * std::sin(a) * std::sin(b) / 9,
+                           20 * std::cos(c) / 8);
+    return 100 + 30 * std::sin(a) * std::cos(b) + 20 * std::sin(c);
+  };
+  const auto sphere = convex_sphere({0, 0, 0}, 40.0, 6000);
+  matching::IntensityPairs pairs;
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1), r(34, 46);
+  while (pairs.points.size() < 20000) {
+    const Eigen::Vector3d d(u(rng), u(rng), u(rng));
+    if (d.norm() < 0.1 || d.norm() > 1) continue;
+    const Eigen::Vector3d x = r(rng) * d.normalized();
+    pairs.points.push_back(x);
+    pairs.values.push_back((pattern(R * x, nullptr) - 10) / 2);
+  }
+  pairs.atlas = [&pattern](const Eigen::Vector3d& x, double* v, Eigen::Vector3d* g) {
+    *v = pattern(x, g);
+    return true;
+  };
+  matching::DeformationOptions o;
+  o.intensity_iterations = 4;
+  const auto surface_only = matching::fit_deformation(sphere, sphere, {}, {}, o);
+  const auto with_image = matching::fit_deformation(sphere, sphere, {}, {}, o, &pairs);
+  double e_surface = 0, e_image = 0;
+  for (const auto& x : sphere.points) {
+    e_surface += (surface_only.apply(x) - R * x).norm();
+    e_image += (with_image.apply(x) - R * x).norm();
+  }
+  e_surface /= static_cast<double>(sphere.points.size());
+  e_image /= static_cast<double>(sphere.points.size());
+  const auto& fit = with_image.intensity_fit();
+  std::printf(
+      "a 4 degree turn (%.2f mm at the surface): mean map error %.3f mm with surface pairs only, %.3f mm "
+      "with intensity pairs (%d pairs, gain %.3f, bias %.2f)\n",
+      turn * 40, e_surface, e_image, fit.pairs, fit.gain, fit.bias);
+  // The identity's error: 40 mm x 4 degrees x the mean sine of the colatitude (pi / 4), 2.19 mm.
+  EXPECT_GT(e_surface, 2.0);
+  EXPECT_LT(e_image, 0.2);
+  EXPECT_EQ(fit.iterations, 4);
+  EXPECT_GT(fit.pairs, 10000);
+  EXPECT_NEAR(fit.gain, 2.0, 0.1);
+  EXPECT_NEAR(fit.bias, 10.0, 3.0);
+  EXPECT_EQ(surface_only.intensity_fit().iterations, 0);
+}

@@ -37,6 +37,7 @@ struct AtlasManifest {
   std::string label_set;
   std::optional<hemisphere::Plane> midsagittal;  //!< absent in atlases built before the split
   int vote_shortcut_neighbours = 0;              //!< 0: no kVoteShortcutFile (an atlas built before it)
+  std::string brain_image;  //!< relative path of the brain T1; empty in an atlas built before it was stored
 };
 
 //! The atlas file of the vote's shortcut (transfer::VoteShortcut): two float arrays per

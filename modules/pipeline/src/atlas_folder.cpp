@@ -127,8 +127,11 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
     for (const auto& e : lut)
       if (e.index != 0) volume_labels.insert(e.index);
   }
-  const SegmentResult seg = run_segment(t1, o.segment);
+  volume::Volume brain_image;  // bias-corrected, zero outside the brain: the intensity pairs' atlas side
+  const SegmentResult seg = run_segment(t1, o.segment, &brain_image);
   write_segment_outputs(out, seg, o.segment, command_line);
+  const fs::path brain_image_path = output_names(out, seg.surface).brain_image();
+  volume::write_nifti(brain_image_path, brain_image, volume::NiftiType::kFloat32);
   const auto& m0 = seg.surface.hierarchy.levels[0].mesh;
   const auto vertex_labels =
       transfer::sample_vertex_labels(m0, seg.segmentation.levels[0].curvature.normals, labels, o.sampling);
@@ -167,12 +170,14 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
       {"label_kind", volume_atlas ? "volume" : "surface"},
       {"label_set", label_set},
       {"midsagittal_plane",
-       {{"normal", {seg.surface.midsagittal.plane.normal.x(), seg.surface.midsagittal.plane.normal.y(),
-                    seg.surface.midsagittal.plane.normal.z()}},
+       {{"normal",
+         {seg.surface.midsagittal.plane.normal.x(), seg.surface.midsagittal.plane.normal.y(),
+          seg.surface.midsagittal.plane.normal.z()}},
         {"offset_mm", seg.surface.midsagittal.plane.offset},
         {"symmetry_correlation", seg.surface.midsagittal.correlation}}},
       {"label_kind_decision", o.label_kind == Kind::kAuto ? "auto" : "given"},
       {"label_interior_share", interior},
+      {"brain_image", fs::relative(brain_image_path, out).generic_string()},
       {"volume_labels", volume_labels}};
   // Every file of the atlas with its size and CRC-32, so that load_atlas() can tell a file
   // changed since the build (it checks the ones it reads).
@@ -288,6 +293,8 @@ void verify_atlas_files(const fs::path& dir, const json& manifest, int levels, c
     read.push_back("graph/level-" + std::to_string(k) + ".json");
   }
   if (manifest.contains("vote_shortcut_neighbours")) read.push_back(kVoteShortcutFile);
+  if (manifest.contains("brain_image") && manifest.at("brain_image").is_string())
+    read.push_back(manifest.at("brain_image").get<std::string>());
   for (const auto& f : read) {
     const fs::path path = dir / f;
     if (!files.contains(f))
@@ -351,6 +358,13 @@ AtlasManifest check_atlas_manifest(const fs::path& dir) {
   if (manifest.contains("vote_shortcut_neighbours"))
     m.vote_shortcut_neighbours =
         static_cast<int>(manifest_number(manifest, dir, "vote_shortcut_neighbours", 1, 100000, true));
+  if (const auto it = manifest.find("brain_image"); it != manifest.end()) {
+    const fs::path rel = it->is_string() ? fs::path(it->get<std::string>()) : fs::path();
+    if (rel.empty() || rel.is_absolute() || rel.lexically_normal().string().rfind("..", 0) == 0)
+      throw InvalidInputError((dir / "manifest.json").string() +
+                              ": `brain_image` is not a path inside the atlas folder; rebuild the atlas");
+    m.brain_image = rel.generic_string();
+  }
   // Atlases built before the hemisphere split have no plane: their vote ignores hemispheres.
   if (const auto it = manifest.find("midsagittal_plane"); it != manifest.end()) {
     const auto bad = [&dir] {
@@ -402,6 +416,7 @@ Atlas load_atlas(const fs::path& dir) {
   if (!fs::exists(lv)) throw InvalidInputError(lv.string() + ": missing from the atlas; rebuild it");
   a.labels = volume::read_volume(lv);
   a.lut = read_lut(dir / "lut.tsv");
+  if (!m.brain_image.empty()) a.brain_image = volume::read_volume(dir / m.brain_image);
   if (m.midsagittal) {
     a.midsagittal = *m.midsagittal;
     a.vertex_side = hemisphere::vertex_sides(hemisphere::split_hemispheres(a.meshes[0], *m.midsagittal),
@@ -421,6 +436,12 @@ Atlas load_atlas(const fs::path& dir) {
     a.vote_shortcut.gap = sf.arrays[1].floats;
   }
   return a;
+}
+
+void prepare_atlas_image(Atlas* atlas, const volume::SmoothOptions& smooth) {
+  if (atlas->brain_image.voxels.empty() || atlas->image) return;
+  atlas->image = std::make_shared<const volume::GradientSampler>(volume::smooth(atlas->brain_image, smooth));
+  atlas->brain_image = volume::Volume{};
 }
 
 }  // namespace brainmatch::pipeline

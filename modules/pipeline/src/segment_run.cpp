@@ -44,12 +44,13 @@ void segment_surfaces(SegmentResult& r, const SegmentJobOptions& options,
 
 }  // namespace
 
-SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& options, volume::Volume* original) {
+SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& options, volume::Volume* original,
+                          volume::Volume* smoothed) {
   options.validate();
   SegmentResult r;
   SurfaceOptions surface = options.surface;
   surface.pictures = options.pictures;
-  r.surface = run_surface(image, surface, nullptr, original);
+  r.surface = run_surface(image, surface, smoothed, original);
   segment_surfaces(r, options);
   return r;
 }

@@ -38,6 +38,26 @@ json matrix_json(const Eigen::Matrix4d& m) {
 }
 
 // One atlas's alignment, matching and map, as transfer.json reports them.
+
+// What the deformation's intensity pairs did (DeformationOptions::intensity_iterations).
+json intensity_json(const matching::IntensityFit& f, const TransferOptions& o) {
+  if (o.deformation.intensity_iterations == 0)
+    return {{"used", false}, {"why", "off (intensity iterations 0)"}};
+  if (f.iterations == 0)
+    return {{"used", false},
+            {"why",
+             "the atlas stores no brain image (built before brainmatch stored one): surface pairs only; "
+             "rebuild the atlas with `brainmatch atlas build` for the intensity pairs"}};
+  return {{"used", true},
+          {"iterations", f.iterations},
+          {"pairs_last_iteration", f.pairs},
+          {"weight", o.deformation.intensity_weight},
+          {"patient_voxels_requested", o.intensity_voxels},
+          {"steepest_share", o.intensity_voxel_share},
+          {"atlas_from_patient_intensity", {{"gain", f.gain}, {"bias", f.bias}}},
+          {"median_atlas_gradient_per_mm", f.gradient_scale}};
+}
+
 json atlas_json(const AtlasTransfer& a, const Atlas& atlas, const TransferOptions& o) {
   json levels = json::array();
   for (std::size_t k = 0; k < a.levels.size(); ++k) {
@@ -62,34 +82,37 @@ json atlas_json(const AtlasTransfer& a, const Atlas& atlas, const TransferOption
     for (double w : a.fit) sum += w;
     mean_fit = sum / static_cast<double>(a.fit.size());
   }
-  return {{"atlas", fs::absolute(atlas.dir).string()},
-          {"hemisphere_vote", a.hemisphere_vote ? "each patient hemisphere voted on by the atlas's same hemisphere"
-                                                : "off: the atlas records no mid-sagittal plane (built before the "
-                                                  "hemisphere split; rebuild it)"},
-          {"alignment",
-           {{"patient_to_atlas_matrix", matrix_json(a.alignment.transform.matrix())},
-            {"chosen_start", a.alignment.chosen},
-            {"score", a.alignment.starts[a.alignment.chosen].score},
-            {"dense_level_agreement", a.alignment_agreement},
-            {"runner_up_score", runner_up},
-            {"trimmed_rms_mm", a.alignment.starts[a.alignment.chosen].trimmed_rms_mm},
-            {"scale", a.alignment.transform.scale}}},
-          {"levels", levels},
-          {"deformation",
-           {{"nodes", a.map.nodes().size()},
-            {"largest_node_translation_mm", a.map.largest_displacement()},
-            {"reverse_pair_weight", o.deformation.reverse_weight},
-            {"sulcus_consistent_pairs", o.sulcus_pairs},
-            {"surface_offset_mm", a.map.surface_offset()},
-            {"surface_offset_rule",
-             o.deformation.keep_surface_offset
-                 ? "kept: one offset along the normals shared by all point-to-plane pairs, fitted with the map "
-                   "(positive: the patient's surface lies outside the atlas's); where an isovalue puts a surface "
-                   "is not anatomy"
-                 : "closed by the map"},
-            {"function_tolerance", o.deformation.function_tolerance}}},
-          {"mean_local_fit_weight", mean_fit},
-          {"timings_seconds", times}};
+  return {
+      {"atlas", fs::absolute(atlas.dir).string()},
+      {"hemisphere_vote", a.hemisphere_vote
+                              ? "each patient hemisphere voted on by the atlas's same hemisphere"
+                              : "off: the atlas records no mid-sagittal plane (built before the "
+                                "hemisphere split; rebuild it)"},
+      {"alignment",
+       {{"patient_to_atlas_matrix", matrix_json(a.alignment.transform.matrix())},
+        {"chosen_start", a.alignment.chosen},
+        {"score", a.alignment.starts[a.alignment.chosen].score},
+        {"dense_level_agreement", a.alignment_agreement},
+        {"runner_up_score", runner_up},
+        {"trimmed_rms_mm", a.alignment.starts[a.alignment.chosen].trimmed_rms_mm},
+        {"scale", a.alignment.transform.scale}}},
+      {"levels", levels},
+      {"deformation",
+       {{"nodes", a.map.nodes().size()},
+        {"largest_node_translation_mm", a.map.largest_displacement()},
+        {"reverse_pair_weight", o.deformation.reverse_weight},
+        {"sulcus_consistent_pairs", o.sulcus_pairs},
+        {"surface_offset_mm", a.map.surface_offset()},
+        {"surface_offset_rule",
+         o.deformation.keep_surface_offset
+             ? "kept: one offset along the normals shared by all point-to-plane pairs, fitted with the map "
+               "(positive: the patient's surface lies outside the atlas's); where an isovalue puts a surface "
+               "is not anatomy"
+             : "closed by the map"},
+        {"function_tolerance", o.deformation.function_tolerance},
+        {"intensity_pairs", intensity_json(a.map.intensity_fit(), o)}}},
+      {"mean_local_fit_weight", mean_fit},
+      {"timings_seconds", times}};
 }
 
 void write_matches(const fs::path& dir, const AtlasTransfer& a) {

@@ -6,6 +6,7 @@
 #include <functional>
 #include <future>
 #include <map>
+#include <memory>
 #include <set>
 #include <string>
 #include <utility>
@@ -18,7 +19,8 @@
 #include "brainmatch/matching/atlas_map.h"
 #include "brainmatch/render/slices.h"
 #include "brainmatch/render/text.h"
-
+#include "brainmatch/volume/sample.h"
+#include "brainmatch/volume/smooth.h"
 #include "segment_outputs.h"
 
 namespace brainmatch::pipeline {
@@ -109,7 +111,8 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
                             const std::vector<int>& patient_concave, const std::vector<int>& patient_side,
                             const Atlas& atlas, const TransferOptions& o, int threads, bool whole_ribbon,
                             const mesh::VertexAdjacency* fit_adjacency,
-                            const std::function<void()>& on_deform = {}) {
+                            const std::function<void()>& on_deform = {},
+                            const volume::SteepVoxels* patient_voxels = nullptr) {
   const auto& ps = p.segmentation;
   const int levels = static_cast<int>(ps.levels.size());
   if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
@@ -140,15 +143,35 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
   matching::SegmentedLevels atlas_levels{atlas.segmentation, {atlas.meshes.begin(), atlas.meshes.end()}};
   const bool refuse = o.segment.surface.refuse_unlabelable && !o.segment.surface.force;
   recipe.min_agreement = refuse ? kMinAlignmentAgreement : 0.0;
+  // The intensity pairs: the patient's steep voxels against the atlas's smoothed brain image
+  // (an atlas built before it stored one has none: surface pairs only).
+  std::shared_ptr<const volume::GradientSampler> atlas_image = atlas.image;
+  matching::IntensityPairs intensity;
+  if (patient_voxels != nullptr && !patient_voxels->points.empty() &&
+      o.deformation.intensity_iterations > 0 && (atlas_image || !atlas.brain_image.voxels.empty())) {
+    timer.begin("atlas image");
+    if (!atlas_image)
+      atlas_image = std::make_shared<const volume::GradientSampler>(
+          volume::smooth(atlas.brain_image, o.segment.surface.smooth));
+    intensity.points = patient_voxels->points;
+    intensity.values = patient_voxels->values;
+    intensity.atlas = [&atlas_image](const Eigen::Vector3d& x, double* v, Eigen::Vector3d* g) {
+      return atlas_image->sample(x, v, g);
+    };
+    timer.end();
+  }
   bool timing = false;
   matching::AtlasMap mapped;
   try {
-    mapped = matching::map_onto_atlas(patient_levels, atlas_levels, recipe, [&](const char* stage) {
-      if (timing) timer.end();
-      timer.begin(stage);
-      timing = true;
-      if (on_deform && std::string(stage) == "deform") on_deform();
-    });
+    mapped = matching::map_onto_atlas(
+        patient_levels, atlas_levels, recipe,
+        [&](const char* stage) {
+          if (timing) timer.end();
+          timer.begin(stage);
+          timing = true;
+          if (on_deform && std::string(stage) == "deform") on_deform();
+        },
+        atlas_image ? &intensity : nullptr);
   } catch (const matching::AlignmentFailedError& e) {
     throw InvalidInputError(patient.string() + ": " + e.what() + " (atlas " + atlas.dir.string() +
                             "); check the image's orientation header and that it is a whole brain (--force "
@@ -188,8 +211,9 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
 
 // Everything after the patient's segmentation: each atlas's map and vote, then the labels.
 // With a non-empty `out_dir`, the patient's segment files are written there beside the maps.
-void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const std::vector<const Atlas*>& atlases,
-                        const TransferOptions& o, TransferResult* result, const fs::path& out_dir = {}) {
+void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const volume::Volume& smoothed,
+                        const std::vector<const Atlas*>& atlases, const TransferOptions& o,
+                        TransferResult* result, const fs::path& out_dir = {}) {
   TransferResult& r = *result;
   check_compatible(atlases);
   StageTimer timer(o.segment.surface.quiet);
@@ -225,10 +249,15 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
       return seconds;
     });
   };
+  // The patient's side of the intensity pairs, shared by every atlas.
+  volume::SteepVoxels steep;
+  if (o.deformation.intensity_iterations > 0)
+    steep =
+        volume::steep_voxels(smoothed, o.intensity_voxel_share, static_cast<std::size_t>(o.intensity_voxels));
   timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");
   if (count == 1) {
     r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads,
-                                 !r.gated, nullptr, start_patient_files);
+                                 !r.gated, nullptr, start_patient_files, &steep);
   } else {
     start_patient_files();
     const bool weighted = o.fusion.method == transfer::FusionMethod::kWeighted;
@@ -237,7 +266,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
     for (std::size_t k = 0; k < count; ++k)
       jobs.emplace_back([&, k] {
         r.atlases[k] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[k], o,
-                                     threads, !r.gated, weighted ? &adjacency : nullptr);
+                                     threads, !r.gated, weighted ? &adjacency : nullptr, {}, &steep);
       });
     run_jobs(jobs, threads);
   }
@@ -312,9 +341,9 @@ TransferResult run_transfer(const fs::path& patient, const std::vector<const Atl
                             const TransferOptions& o) {
   if (atlases.empty()) throw InvalidInputError("transfer: no atlas given");
   TransferResult r;
-  volume::Volume t1;  // the patient image as read, for the ribbon painting
-  r.patient = run_segment(patient, o.segment, &t1);
-  match_and_transfer(patient, t1, atlases, o, &r);
+  volume::Volume t1, smoothed;  // the patient image as read, for the ribbon painting; smoothed
+  r.patient = run_segment(patient, o.segment, &t1, &smoothed);
+  match_and_transfer(patient, t1, smoothed, atlases, o, &r);
   return r;
 }
 
@@ -333,20 +362,24 @@ TransferResult run_transfer(const fs::path& patient, const std::vector<fs::path>
     }
   }
   TransferResult r;
-  volume::Volume t1;
+  volume::Volume t1, smoothed;
   atlases->clear();
-  const auto load_all = [&atlas_dirs] {
+  const auto load_all = [&atlas_dirs, &o] {
     std::vector<Atlas> loaded;
-    for (const auto& d : atlas_dirs) loaded.push_back(load_atlas(d));
+    for (const auto& d : atlas_dirs) {
+      loaded.push_back(load_atlas(d));
+      if (o.deformation.intensity_iterations > 0)
+        prepare_atlas_image(&loaded.back(), o.segment.surface.smooth);
+    }
     return loaded;
   };
   if (worker_count(o.segment.surface.threads) < 2) {
     *atlases = load_all();
-    r.patient = run_segment(patient, o.segment, &t1);
+    r.patient = run_segment(patient, o.segment, &t1, &smoothed);
   } else {
     auto loading = std::async(std::launch::async, load_all);
     try {
-      r.patient = run_segment(patient, o.segment, &t1);
+      r.patient = run_segment(patient, o.segment, &t1, &smoothed);
     } catch (...) {
       loading.wait();
       throw;
@@ -355,7 +388,7 @@ TransferResult run_transfer(const fs::path& patient, const std::vector<fs::path>
   }
   std::vector<const Atlas*> view;
   for (const auto& a : *atlases) view.push_back(&a);
-  match_and_transfer(patient, t1, view, o, &r, out_dir);
+  match_and_transfer(patient, t1, smoothed, view, o, &r, out_dir);
   return r;
 }
 

@@ -60,6 +60,7 @@ struct AtlasMap {
 //! number of levels and one mesh per level (InvalidInputError otherwise).
 AtlasMap map_onto_atlas(const SegmentedLevels& patient, const SegmentedLevels& atlas,
                         const AtlasMapOptions& options = {},
-                        const std::function<void(const char* stage)>& stage = {});
+                        const std::function<void(const char* stage)>& stage = {},
+                        const IntensityPairs* intensity = nullptr);
 
 }  // namespace brainmatch::matching

@@ -4,6 +4,7 @@
 //! module's own solver for this one structure, src/graph_solver.h; Ceres's steps, 3.4 times
 //! faster).
 #include <Eigen/Core>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -14,6 +15,18 @@
 #include "brainmatch/mesh/triangle_mesh.h"
 
 namespace brainmatch::matching {
+
+//! What fit_deformation()'s intensity pairs did: pairs in the last iteration (0: none), the
+//! linear map of patient intensities onto the atlas's (atlas = gain * patient + bias, the same
+//! mean and spread) and the
+//! median atlas gradient G that scales their residuals.
+struct IntensityFit {
+  int pairs = 0;
+  int iterations = 0;
+  double gain = 1;
+  double bias = 0;
+  double gradient_scale = 0;
+};
 
 //! x -> sum_k w_k(y) [A_k (y - g_k) + g_k + t_k], y = pre(x) (the global similarity), over
 //! the `neighbours` nearest graph nodes g_k of y, w_k = (1 - d_k / d_max)^2 normalised, d_max
@@ -43,6 +56,8 @@ class DeformationGraph {
   //! normals' side), mm.
   double surface_offset() const { return surface_offset_; }
   void set_surface_offset(double mm) { surface_offset_ = mm; }
+  const IntensityFit& intensity_fit() const { return intensity_fit_; }
+  void set_intensity_fit(const IntensityFit& f) { intensity_fit_ = f; }
 
  private:
   Similarity pre_;
@@ -54,6 +69,7 @@ class DeformationGraph {
   std::vector<Eigen::Vector3d> translation_;
   int neighbours_ = 4;
   double surface_offset_ = 0;
+  IntensityFit intensity_fit_;
 };
 
 //! Options of fit_deformation().
@@ -75,8 +91,11 @@ struct DeformationOptions {
   //! 30000 (measured 2026-12-22): 20 pairs 0.761 -> 0.763, fusion 0.826 -> 0.829, same brain
   //! smooth 0.932 -> 0.942, at twice the deformation's time.
   int samples = 15000;
-  double rigidity_weight = 1.0;    //!< A_k near a rotation
-  double smoothness_weight = 3.0;  //!< neighbouring nodes agree
+  double rigidity_weight = 1.0;  //!< A_k near a rotation
+  //! Neighbouring nodes agree. 1 since the intensity pairs (it was 3): with them, OASIS-TRT-20
+  //! 20 pairs 0.761 -> 0.763 and the same-brain smooth case 0.956 -> 0.969 against weight 3
+  //! (measured 2026-12-24 with intensity weight 2 and 80000 voxels).
+  double smoothness_weight = 1.0;
   //! Per landmark pair (matched sulcus centroids, point-to-point; 0: none, the matching then
   //! steers the map through the sulcus groups alone). 0 since the surface offset is kept:
   //! OASIS-TRT-20, all 20 ordered pairs, restricted agreement 0.7569 with 3 -> 0.7609 with 0
@@ -109,9 +128,44 @@ struct DeformationOptions {
   double max_surface_offset_mm = 1.0;
   double huber_mm = 1.5;
   double max_pair_mm = 10.0;  //!< dense pairs farther than this are dropped
+  //! Intensity pairs (fit_deformation's `intensity`): after the outer_iterations of surface
+  //! pairs, this many more with the intensity pairs beside them (0: none). Point-to-plane
+  //! pairs fix the map across the surface only; the image's edges in every direction (the
+  //! pial boundary, the ventricles, the deep nuclei, the folds' walls) fix it along the
+  //! surface too. Measured 2026-12-24 (default atlas, same brain: agreement where both label;
+  //! OASIS-TRT-20: restricted agreement, 20 ordered pairs and leave-one-out fusion):
+  //! - none (surface pairs only, smoothness 3): rigid 0.974, smooth 0.932, 20 pairs 0.761
+  //!   (worst 0.720), fusion 0.826 / 0.845 / 0.817 / 0.829 / 0.811;
+  //! - 3 of weight 2, smoothness 1, 80000 voxels (the default): rigid 0.984 (map error median
+  //!   0.33 -> 0.22 mm), smooth 0.969 (1.24 -> 0.48 mm), 20 pairs 0.763 (worst 0.720),
+  //!   fusion 0.835 / 0.844 / 0.819 / 0.829 / 0.820;
+  //! - weight 3: same brain 0.984 / 0.970, 20 pairs 0.761 (18 of 20 lower than weight 2);
+  //!   4 iterations of weight 2: 0.985 / 0.970, 20 pairs lower on 15 of 19;
+  //! - 2 surface iterations before 3 intensity ones: 0.985 / 0.970 but 20 pairs 0.757;
+  //! - weight 1 with smoothness 3 and 40000 voxels: 0.985 / 0.956.
+  //! Curvature pairs (the smoothed mean curvature matched along its surface gradient) were
+  //! measured before these and lost: rigid 0.974 -> 0.958, smooth 0.932 -> 0.927 (weight 0.2;
+  //! the two sides' curvatures correlate 0.91 at the true map, too noisy for sub-mm steps).
+  int intensity_iterations = 3;
+  //! Per intensity pair: the carried patient voxel is pulled along the atlas image's
+  //! gradient to where the atlas intensity, linearised, equals the patient's (the residual
+  //! in mm at the median gradient, so that it counts like a point-to-plane pair).
+  double intensity_weight = 2.0;
+  double max_intensity_step_mm = 2.0;  //!< farther targets are dropped
   //! A solve stops when an iteration lowers the cost by less than this fraction.
   double function_tolerance = 1e-4;
   void validate() const;
+};
+
+//! The image side of fit_deformation()'s intensity pairs: patient points (world mm, near
+//! tissue boundaries), the patient's intensity there, and the atlas image (its value and
+//! world gradient at a world point; false outside it). The patient's intensities are put on
+//! the atlas's scale at the start of the intensity iterations by the linear map that matches
+//! the two sides' means and spreads.
+struct IntensityPairs {
+  std::vector<Eigen::Vector3d> points;
+  std::vector<double> values;
+  std::function<bool(const Eigen::Vector3d& x, double* value, Eigen::Vector3d* gradient)> atlas;
 };
 
 //! The class a point pairs within: convex (Kdir . n <= 0) or concave.
@@ -147,6 +201,7 @@ ClassedPoints classed_points(const mesh::TriangleMesh& m, const curvature::Curva
 DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoints& fixed,
                                  const Similarity& pre,
                                  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>& landmarks,
-                                 const DeformationOptions& options = {});
+                                 const DeformationOptions& options = {},
+                                 const IntensityPairs* intensity = nullptr);
 
 }  // namespace brainmatch::matching

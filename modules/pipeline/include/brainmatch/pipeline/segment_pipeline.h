@@ -25,9 +25,11 @@ struct SegmentResult {
 };
 
 //! Runs the surface job, then segments every level (stage timings on stderr).
-//! `original`, when not null, receives the image as read (for jobs that need its intensities).
+//! `original`, when not null, receives the image as read (for jobs that need its intensities;
+//! bias-corrected and zero outside the brain when the front end did so), `smoothed` the
+//! smoothed image the isosurface was drawn from.
 SegmentResult run_segment(const std::filesystem::path& image, const SegmentJobOptions& options,
-                          volume::Volume* original = nullptr);
+                          volume::Volume* original = nullptr, volume::Volume* smoothed = nullptr);
 
 //! Writes everything write_surface_outputs() writes, plus per level K
 //! label/level-K.{classes,sulci,gyri}.label.gii, shape/level-K.curv.shape.gii,

@@ -3,6 +3,7 @@
 //! `brainmatch transfer PATIENT --atlas DIR -o OUT` segments the patient, matches its sulcus
 //! graphs to the atlas's coarse to fine, fits the non-rigid map and transfers the labels.
 #include <filesystem>
+#include <memory>
 #include <set>
 #include <string>
 #include <vector>
@@ -15,6 +16,8 @@
 #include "brainmatch/pipeline/segment_pipeline.h"
 #include "brainmatch/transfer/fusion.h"
 #include "brainmatch/transfer/transfer.h"
+#include "brainmatch/volume/sample.h"
+#include "brainmatch/volume/smooth.h"
 
 namespace brainmatch::pipeline {
 
@@ -88,7 +91,17 @@ struct Atlas {
   std::vector<int> vertex_side;
   //! What lets the vote skip most vertices' search (empty in an atlas built before it).
   transfer::VoteShortcut vote_shortcut;
+  //! The atlas T1 as its surfaces were drawn from (bias-corrected, zero outside the brain),
+  //! for the deformation's intensity pairs; empty in an atlas built before it was stored.
+  volume::Volume brain_image;
+  //! brain_image smoothed as the transfer smooths the patient, ready to sample
+  //! (prepare_atlas_image(); null: map_one_atlas smooths it itself).
+  std::shared_ptr<const volume::GradientSampler> image;
 };
+
+//! Smooths the atlas's brain image (when it has one) into Atlas::image and releases the
+//! unsmoothed copy.
+void prepare_atlas_image(Atlas* atlas, const volume::SmoothOptions& smooth);
 
 //! Loads ATLASDIR; a missing file or another format version is an InvalidInputError naming
 //! the file and what to do.
@@ -107,6 +120,13 @@ struct TransferOptions {
   //! Several atlases: how their votes are fused (smoothing_passes comes from `surface`).
   transfer::FusionOptions fusion;
   transfer::FitOptions fit;  //!< the local fit weights of kWeighted fusion
+  //! The patient's side of the intensity pairs (DeformationOptions::intensity_iterations):
+  //! about this many of the brain voxels whose smoothed-image gradient is among the steepest
+  //! `intensity_voxel_share`.
+  //! 80000: the same-brain smooth case 0.966 -> 0.969 against 40000 (weight 2 and 3 iterations
+  //! with 80000; 40000 measured with weight 3 and 3 iterations, 0.967 with 4).
+  int intensity_voxels = 80000;
+  double intensity_voxel_share = 0.4;
 };
 
 //! Below this AtlasMap::agreement the global alignment failed: the transfer is refused (a
