@@ -37,17 +37,18 @@ json matrix_json(const Eigen::Matrix4d& m) {
   return rows;
 }
 
-// One atlas's alignment, matching and map, as transfer.json reports them.
-
 // What the deformation's intensity pairs did (DeformationOptions::intensity_iterations).
-json intensity_json(const matching::IntensityFit& f, const TransferOptions& o) {
+json intensity_json(const AtlasTransfer& a, const TransferOptions& o) {
+  const matching::IntensityFit& f = a.map.intensity_fit();
   if (o.deformation.intensity_iterations == 0)
     return {{"used", false}, {"why", "off (intensity iterations 0)"}};
-  if (f.iterations == 0)
+  if (!a.atlas_image)
     return {{"used", false},
             {"why",
              "the atlas stores no brain image (built before brainmatch stored one): surface pairs only; "
              "rebuild the atlas with `brainmatch atlas build` for the intensity pairs"}};
+  if (f.iterations == 0)
+    return {{"used", false}, {"why", "too few patient voxels inside the atlas image: surface pairs only"}};
   return {{"used", true},
           {"iterations", f.iterations},
           {"pairs_last_iteration", f.pairs},
@@ -58,6 +59,7 @@ json intensity_json(const matching::IntensityFit& f, const TransferOptions& o) {
           {"median_atlas_gradient_per_mm", f.gradient_scale}};
 }
 
+// One atlas's alignment, matching and map, as transfer.json reports them.
 json atlas_json(const AtlasTransfer& a, const Atlas& atlas, const TransferOptions& o) {
   json levels = json::array();
   for (std::size_t k = 0; k < a.levels.size(); ++k) {
@@ -110,7 +112,7 @@ json atlas_json(const AtlasTransfer& a, const Atlas& atlas, const TransferOption
                "is not anatomy"
              : "closed by the map"},
         {"function_tolerance", o.deformation.function_tolerance},
-        {"intensity_pairs", intensity_json(a.map.intensity_fit(), o)}}},
+        {"intensity_pairs", intensity_json(a, o)}}},
       {"mean_local_fit_weight", mean_fit},
       {"timings_seconds", times}};
 }

@@ -159,6 +159,13 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
       return atlas_image->sample(x, v, g);
     };
     timer.end();
+  } else if (o.deformation.intensity_iterations > 0 && !atlas_image && atlas.brain_image.voxels.empty() &&
+             !o.segment.surface.quiet) {
+    std::fprintf(
+        stderr,
+        "[brainmatch] note: %s stores no brain image (built before brainmatch stored one): its map uses "
+        "the surface pairs only; rebuild it with `brainmatch atlas build` for the intensity pairs\n",
+        atlas.dir.c_str());
   }
   bool timing = false;
   matching::AtlasMap mapped;
@@ -179,6 +186,7 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
   }
   timer.end();
   r.alignment_agreement = mapped.agreement;
+  r.atlas_image = atlas_image != nullptr;
   r.alignment = std::move(mapped.alignment);
   r.levels = std::move(mapped.levels);
   r.map = std::move(mapped.map);

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/volume/resample.h"
 
 namespace brainmatch::volume {
 
@@ -43,20 +44,6 @@ GradientSampler::GradientSampler(const Volume& v, int margin) {
   index_to_world_gradient_ = to_index_.transpose();
 }
 
-double GradientSampler::at(const Eigen::Vector3d& c) const {
-  const int i = static_cast<int>(std::floor(c.x())), j = static_cast<int>(std::floor(c.y())),
-            k = static_cast<int>(std::floor(c.z()));
-  const double fx = c.x() - i, fy = c.y() - j, fz = c.z() - k;
-  const std::size_t nx = static_cast<std::size_t>(v_.geometry.size[0]);
-  const std::size_t nxy = nx * static_cast<std::size_t>(v_.geometry.size[1]);
-  const float* p = v_.voxels.data() + v_.index(i, j, k);
-  const double c00 = p[0] + fx * (p[1] - p[0]), c10 = p[nx] + fx * (p[nx + 1] - p[nx]);
-  const double c01 = p[nxy] + fx * (p[nxy + 1] - p[nxy]);
-  const double c11 = p[nxy + nx] + fx * (p[nxy + nx + 1] - p[nxy + nx]);
-  const double c0 = c00 + fy * (c10 - c00), c1 = c01 + fy * (c11 - c01);
-  return c0 + fz * (c1 - c0);
-}
-
 bool GradientSampler::sample(const Eigen::Vector3d& world, double* value, Eigen::Vector3d* gradient) const {
   const Eigen::Vector3d c = to_index_ * world + to_index_offset_;
   const auto& n = v_.geometry.size;
@@ -67,9 +54,9 @@ bool GradientSampler::sample(const Eigen::Vector3d& world, double* value, Eigen:
   for (int a = 0; a < 3; ++a) {
     Eigen::Vector3d step = Eigen::Vector3d::Zero();
     step[a] = 0.5;
-    g[a] = at(c + step) - at(c - step);
+    g[a] = interpolate_voxel(v_, c + step) - interpolate_voxel(v_, c - step);
   }
-  *value = at(c);
+  *value = interpolate_voxel(v_, c);
   *gradient = index_to_world_gradient_ * g;
   return true;
 }

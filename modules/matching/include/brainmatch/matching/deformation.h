@@ -92,9 +92,9 @@ struct DeformationOptions {
   //! smooth 0.932 -> 0.942, at twice the deformation's time.
   int samples = 15000;
   double rigidity_weight = 1.0;  //!< A_k near a rotation
-  //! Neighbouring nodes agree. 1 since the intensity pairs (it was 3): with them, OASIS-TRT-20
-  //! 20 pairs 0.761 -> 0.763 and the same-brain smooth case 0.956 -> 0.969 against weight 3
-  //! (measured 2026-12-24 with intensity weight 2 and 80000 voxels).
+  //! Neighbouring nodes agree. 1 since the intensity pairs (it was 3): the same-brain smooth
+  //! case 0.965 with 1.5, 0.969 with 1 (intensity weight 2, 80000 voxels; 0.956 with weight 3,
+  //! intensity weight 1 and 40000 voxels); see intensity_iterations.
   double smoothness_weight = 1.0;
   //! Per landmark pair (matched sulcus centroids, point-to-point; 0: none, the matching then
   //! steers the map through the sulcus groups alone). 0 since the surface offset is kept:
@@ -137,8 +137,10 @@ struct DeformationOptions {
   //! - none (surface pairs only, smoothness 3): rigid 0.974, smooth 0.932, 20 pairs 0.761
   //!   (worst 0.720), fusion 0.826 / 0.845 / 0.817 / 0.829 / 0.811;
   //! - 3 of weight 2, smoothness 1, 80000 voxels (the default): rigid 0.984 (map error median
-  //!   0.33 -> 0.22 mm), smooth 0.969 (1.24 -> 0.48 mm), 20 pairs 0.763 (worst 0.720),
-  //!   fusion 0.835 / 0.844 / 0.819 / 0.829 / 0.820;
+  //!   0.33 -> 0.19 mm), smooth 0.969 (1.24 -> 0.45 mm), 20 pairs 0.762 (worst 0.719),
+  //!   fusion 0.832 / 0.843 / 0.818 / 0.827 / 0.819 (with the sampler's own trilinear
+  //!   arithmetic before it used volume::interpolate_voxel: 0.763 and 0.835 / 0.844 / 0.819 /
+  //!   0.829 / 0.820, so differences of 0.003 here are rounding);
   //! - weight 3: same brain 0.984 / 0.970, 20 pairs 0.761 (18 of 20 lower than weight 2);
   //!   4 iterations of weight 2: 0.985 / 0.970, 20 pairs lower on 15 of 19;
   //! - 2 surface iterations before 3 intensity ones: 0.985 / 0.970 but 20 pairs 0.757;

@@ -139,6 +139,7 @@ struct AtlasTransfer {
   matching::AlignmentResult alignment;
   double alignment_agreement = 0;  //!< matching::AtlasMap::agreement
   bool hemisphere_vote = false;    //!< the vote kept each hemisphere's labels on it (the atlas has its plane)
+  bool atlas_image = false;        //!< the atlas stores its brain image (the intensity pairs could run)
   std::vector<matching::GraphMatch> levels;
   matching::DeformationGraph map;
   transfer::LabelVotes votes;  //!< its vote on the patient's level 0

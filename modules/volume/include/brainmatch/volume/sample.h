@@ -9,8 +9,8 @@
 
 namespace brainmatch::volume {
 
-//! Trilinear samples of a volume at world points, with the world gradient of the
-//! interpolant by central differences at +-half a voxel along each voxel axis.
+//! Trilinear samples of a volume at world points (interpolate_voxel()), with the world
+//! gradient of the interpolant by central differences at +-half a voxel along each voxel axis.
 class GradientSampler {
  public:
   //! Keeps a copy of `v` cropped to the box of its non-zero voxels plus `margin` voxels (a
@@ -21,7 +21,6 @@ class GradientSampler {
   const Volume& volume() const { return v_; }
 
  private:
-  double at(const Eigen::Vector3d& ijk) const;  // trilinear, inside
   Volume v_;
   Eigen::Matrix3d to_index_ = Eigen::Matrix3d::Identity();  // world -> continuous index
   Eigen::Vector3d to_index_offset_ = Eigen::Vector3d::Zero();
