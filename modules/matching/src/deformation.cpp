@@ -325,6 +325,13 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
   double gain = 1, bias = 0, gradient_scale = 1;
   IntensityFit intensity_fit;
   const int total_iterations = o.outer_iterations + (imaged ? o.intensity_iterations : 0);
+  // The dense pairs both ways: (moving sample, fixed point, weight).
+  struct Pair {
+    std::size_t sample;
+    std::size_t fixed;
+    double weight;
+  };
+  std::vector<Pair> pairs;
   for (int outer = 0; outer < total_iterations; ++outer) {
     sync();
     GraphProblem problem;
@@ -339,40 +346,40 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
       add_carried(&problem, pre.apply(landmarks[l].first), landmark_influence[l], landmarks[l].second,
                   Eigen::Vector3d::Zero(), false, o.landmark_weight);
     }
-    // The strided samples' current images (used by the pairs both ways), in sample order.
-    std::vector<Eigen::Vector3d> image(sampled.size());
-    for (std::size_t s = 0; s < sampled.size(); ++s)
-      image[s] = graph.carry(y[sampled[s]], sample_influence[s].idx, sample_influence[s].w);
-    // The dense pairs both ways: (moving sample, fixed point, weight).
-    struct Pair {
-      std::size_t sample;
-      std::size_t fixed;
-      double weight;
-    };
-    std::vector<Pair> pairs;
-    for (std::size_t s = 0; s < sampled.size(); ++s) {
-      const std::size_t i = sampled[s];
-      const int f = partner(fixed_by_group, fixed_by_class, grouped ? moving.group[i] : -1,
-                            static_cast<int>(moving.cls[i]), image[s], pre.apply_direction(moving.normals[i]),
-                            fixed.normals);
-      if (f >= 0) pairs.push_back({s, static_cast<std::size_t>(f), o.dense_weight});
-    }
-    if (o.reverse_weight > 0) {
-      // Reverse pairs: from strided fixed points to the moving samples' current images.
-      std::vector<int> sample_cls(sampled.size()), sample_group(grouped ? sampled.size() : 0);
-      std::vector<Eigen::Vector3d> sample_normal(facing ? sampled.size() : 0);
+    // The surface pairs are re-paired in the surface iterations; the intensity iterations
+    // keep the last ones (the same labels on the same brain and on 5 OASIS-TRT-20 pairs to
+    // 0.001, the deformation 0.88 -> 0.77 s on OASIS-02).
+    if (outer < o.outer_iterations) {
+      // The strided samples' current images (used by the pairs both ways), in sample order.
+      std::vector<Eigen::Vector3d> image(sampled.size());
+      for (std::size_t s = 0; s < sampled.size(); ++s)
+        image[s] = graph.carry(y[sampled[s]], sample_influence[s].idx, sample_influence[s].w);
+      pairs.clear();
       for (std::size_t s = 0; s < sampled.size(); ++s) {
-        sample_cls[s] = static_cast<int>(moving.cls[sampled[s]]);
-        if (grouped) sample_group[s] = moving.group[sampled[s]];
-        if (facing) sample_normal[s] = pre.apply_direction(moving.normals[sampled[s]]);
+        const std::size_t i = sampled[s];
+        const int f = partner(fixed_by_group, fixed_by_class, grouped ? moving.group[i] : -1,
+                              static_cast<int>(moving.cls[i]), image[s],
+                              pre.apply_direction(moving.normals[i]), fixed.normals);
+        if (f >= 0) pairs.push_back({s, static_cast<std::size_t>(f), o.dense_weight});
       }
-      const KeyedTrees images_by_class(image, sample_cls), images_by_group(image, sample_group);
-      const std::size_t fixed_stride =
-          std::max<std::size_t>(1, fixed.points.size() / static_cast<std::size_t>(o.samples));
-      for (std::size_t f = 0; f < fixed.points.size(); f += fixed_stride) {
-        const int m = partner(images_by_group, images_by_class, grouped ? fixed.group[f] : -1,
-                              static_cast<int>(fixed.cls[f]), fixed.points[f], fixed.normals[f], sample_normal);
-        if (m >= 0) pairs.push_back({static_cast<std::size_t>(m), f, o.reverse_weight});
+      if (o.reverse_weight > 0) {
+        // Reverse pairs: from strided fixed points to the moving samples' current images.
+        std::vector<int> sample_cls(sampled.size()), sample_group(grouped ? sampled.size() : 0);
+        std::vector<Eigen::Vector3d> sample_normal(facing ? sampled.size() : 0);
+        for (std::size_t s = 0; s < sampled.size(); ++s) {
+          sample_cls[s] = static_cast<int>(moving.cls[sampled[s]]);
+          if (grouped) sample_group[s] = moving.group[sampled[s]];
+          if (facing) sample_normal[s] = pre.apply_direction(moving.normals[sampled[s]]);
+        }
+        const KeyedTrees images_by_class(image, sample_cls), images_by_group(image, sample_group);
+        const std::size_t fixed_stride =
+            std::max<std::size_t>(1, fixed.points.size() / static_cast<std::size_t>(o.samples));
+        for (std::size_t f = 0; f < fixed.points.size(); f += fixed_stride) {
+          const int m =
+              partner(images_by_group, images_by_class, grouped ? fixed.group[f] : -1,
+                      static_cast<int>(fixed.cls[f]), fixed.points[f], fixed.normals[f], sample_normal);
+          if (m >= 0) pairs.push_back({static_cast<std::size_t>(m), f, o.reverse_weight});
+        }
       }
     }
     for (const Pair& p : pairs)

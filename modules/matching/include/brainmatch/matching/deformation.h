@@ -129,7 +129,8 @@ struct DeformationOptions {
   double huber_mm = 1.5;
   double max_pair_mm = 10.0;  //!< dense pairs farther than this are dropped
   //! Intensity pairs (fit_deformation's `intensity`): after the outer_iterations of surface
-  //! pairs, this many more with the intensity pairs beside them (0: none). Point-to-plane
+  //! pairs, this many more with the intensity pairs beside the last surface pairs (which are
+  //! not re-paired: the same labels to 0.001 and 0.11 s less on OASIS-02) (0: none). Point-to-plane
   //! pairs fix the map across the surface only; the image's edges in every direction (the
   //! pial boundary, the ventricles, the deep nuclei, the folds' walls) fix it along the
   //! surface too. Measured 2026-12-24 (default atlas, same brain: agreement where both label;
@@ -137,10 +138,11 @@ struct DeformationOptions {
   //! - none (surface pairs only, smoothness 3): rigid 0.974, smooth 0.932, 20 pairs 0.761
   //!   (worst 0.720), fusion 0.826 / 0.845 / 0.817 / 0.829 / 0.811;
   //! - 3 of weight 2, smoothness 1, 80000 voxels (the default): rigid 0.984 (map error median
-  //!   0.33 -> 0.19 mm), smooth 0.969 (1.24 -> 0.45 mm), 20 pairs 0.762 (worst 0.719),
-  //!   fusion 0.832 / 0.843 / 0.818 / 0.827 / 0.819 (with the sampler's own trilinear
-  //!   arithmetic before it used volume::interpolate_voxel: 0.763 and 0.835 / 0.844 / 0.819 /
-  //!   0.829 / 0.820, so differences of 0.003 here are rounding);
+  //!   0.33 -> 0.19 mm), smooth 0.969 (1.24 -> 0.46 mm), 20 pairs 0.761 (worst 0.719),
+  //!   fusion 0.831 / 0.842 / 0.818 / 0.827 / 0.819 (with the sampler's own trilinear
+  //!   arithmetic before it used volume::interpolate_voxel, and the surface re-paired in the
+  //!   intensity iterations: 0.763 and 0.835 / 0.844 / 0.819 / 0.829 / 0.820, so differences
+  //!   of 0.003 here are rounding);
   //! - weight 3: same brain 0.984 / 0.970, 20 pairs 0.761 (18 of 20 lower than weight 2);
   //!   4 iterations of weight 2: 0.985 / 0.970, 20 pairs lower on 15 of 19;
   //! - 2 surface iterations before 3 intensity ones: 0.985 / 0.970 but 20 pairs 0.757;
