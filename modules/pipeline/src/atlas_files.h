@@ -37,11 +37,14 @@ struct AtlasManifest {
   std::string label_set;
   std::optional<hemisphere::Plane> midsagittal;  //!< absent in atlases built before the split
   int vote_shortcut_neighbours = 0;              //!< 0: no kVoteShortcutFile (an atlas built before it)
+  double vote_shortcut_voter_spacing_mm =
+      0;                    //!< its voters' spacing; 0: all vertices (and before it was recorded)
   std::string brain_image;  //!< relative path of the brain T1; empty in an atlas built before it was stored
 };
 
 //! The atlas file of the vote's shortcut (transfer::VoteShortcut): two float arrays per
-//! level-0 vertex, reach and gap (mm), for the manifest's `vote_shortcut_neighbours`.
+//! level-0 vertex, reach and gap (mm), for the manifest's `vote_shortcut_neighbours` and
+//! `vote_shortcut_voter_spacing_mm`.
 inline constexpr const char* kVoteShortcutFile = "vote-shortcut.shape.gii";
 
 //! The manifest checked in full (format, version, every field load_atlas() reads) and every

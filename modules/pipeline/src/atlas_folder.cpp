@@ -202,12 +202,15 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
   // still whole: the vote searches every vertex).
   const Atlas loaded = load_atlas(out);
   const int shortcut_k = transfer::SurfaceTransferOptions{}.parcellation_neighbours;
-  const transfer::VoteShortcut shortcut = transfer::vote_shortcut(
-      loaded.meshes[0], loaded.vertex_labels, loaded.vertex_side, shortcut_k, o.segment.surface.threads);
+  const double voter_spacing = transfer::SurfaceTransferOptions{}.parcellation_voter_spacing_mm;
+  const transfer::VoteShortcut shortcut =
+      transfer::vote_shortcut(loaded.meshes[0], loaded.vertex_labels, loaded.vertex_side, shortcut_k,
+                              o.segment.surface.threads, voter_spacing);
   mesh::GiftiFile g;
   g.metadata["Description"] =
-      "brainmatch vote shortcut: per level-0 vertex, the distance of its " + std::to_string(shortcut_k) +
-      " nearest vertices (reach) and of the nearest vertex of another label (gap), mm";
+      "brainmatch vote shortcut: per level-0 vertex that votes (the vertices spread " +
+      json(voter_spacing).dump() + " mm apart), the distance of its " + std::to_string(shortcut_k) +
+      " nearest voters (reach) and of the nearest voter of another label (gap), mm; 0 where it does not vote";
   for (const auto* values : {&shortcut.reach, &shortcut.gap}) {
     mesh::GiftiArray a;
     a.intent = "NIFTI_INTENT_SHAPE";
@@ -219,6 +222,7 @@ void build_atlas(const fs::path& t1, const fs::path& labels_path, const fs::path
   mesh::set_structure(g, seg.surface.structure);
   mesh::write_gifti(out / kVoteShortcutFile, g);
   manifest["vote_shortcut_neighbours"] = shortcut_k;
+  manifest["vote_shortcut_voter_spacing_mm"] = voter_spacing;
   write_manifest();
 }
 
@@ -358,6 +362,9 @@ AtlasManifest check_atlas_manifest(const fs::path& dir) {
   if (manifest.contains("vote_shortcut_neighbours"))
     m.vote_shortcut_neighbours =
         static_cast<int>(manifest_number(manifest, dir, "vote_shortcut_neighbours", 1, 100000, true));
+  if (manifest.contains("vote_shortcut_voter_spacing_mm"))
+    m.vote_shortcut_voter_spacing_mm =
+        manifest_number(manifest, dir, "vote_shortcut_voter_spacing_mm", 0, 1000, false);
   if (const auto it = manifest.find("brain_image"); it != manifest.end()) {
     const fs::path rel = it->is_string() ? fs::path(it->get<std::string>()) : fs::path();
     if (rel.empty() || rel.is_absolute() || rel.lexically_normal().string().rfind("..", 0) == 0)
@@ -432,6 +439,10 @@ Atlas load_atlas(const fs::path& dir) {
           sp.string() +
           ": does not hold two float arrays of one value per level-0 vertex; rebuild the atlas");
     a.vote_shortcut.neighbours = m.vote_shortcut_neighbours;
+    a.vote_shortcut.voter_spacing_mm = m.vote_shortcut_voter_spacing_mm;
+    if (m.vote_shortcut_voter_spacing_mm > 0)  // found once here, in the loading thread
+      a.vote_shortcut.voters =
+          transfer::spread_voters(a.meshes[0].vertices, m.vote_shortcut_voter_spacing_mm);
     a.vote_shortcut.reach = sf.arrays[0].floats;
     a.vote_shortcut.gap = sf.arrays[1].floats;
   }

@@ -656,6 +656,8 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   j["atlas_label_kind"] = atlas.label_kind;
   j["volume_labels_through_the_map"] = atlas.volume_labels;
   j["surface_vote_neighbours"] = r.gated ? o.surface.neighbours : o.surface.parcellation_neighbours;
+  j["surface_vote_voter_spacing_mm"] =
+      r.gated ? o.surface.voter_spacing_mm : o.surface.parcellation_voter_spacing_mm;
   j["surface_label_smoothing_passes"] = o.surface.smoothing_passes;
   j["hemispheres"] = hemispheres;
   j["timings_seconds"] = times;

@@ -193,7 +193,10 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
   timer.begin("vote");
   transfer::SurfaceTransferOptions surface = o.surface;
   surface.threads = threads;
-  if (whole_ribbon) surface.neighbours = o.surface.parcellation_neighbours;
+  if (whole_ribbon) {
+    surface.neighbours = o.surface.parcellation_neighbours;
+    surface.voter_spacing_mm = o.surface.parcellation_voter_spacing_mm;
+  }
   const auto atlas_concave = matching::concave_flags(atlas.segmentation.levels[0].curvature);
   // Each hemisphere's labels stay on it where the atlas knows its hemispheres.
   transfer::VertexSides sides;

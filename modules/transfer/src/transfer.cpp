@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <map>
 #include <memory>
 #include <set>
+#include <unordered_map>
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/parallel.h"
@@ -90,8 +92,51 @@ std::vector<int> smooth_vertex_labels(const mesh::TriangleMesh& mesh, std::vecto
   return labels;
 }
 
+std::vector<int> spread_voters(const std::vector<Eigen::Vector3d>& points, double spacing_mm) {
+  std::vector<int> kept;
+  if (!(spacing_mm > 0)) {
+    kept.resize(points.size());
+    for (std::size_t i = 0; i < points.size(); ++i) kept[i] = static_cast<int>(i);
+    return kept;
+  }
+  // Cells of the spacing: a kept point closer than it lies in the 27 cells around. Cells that
+  // share a key (coordinates beyond 2^20 cells) only cost distance checks.
+  const auto cell = [spacing_mm](const Eigen::Vector3d& x) {
+    return Eigen::Vector3i(static_cast<int>(std::floor(x[0] / spacing_mm)),
+                           static_cast<int>(std::floor(x[1] / spacing_mm)),
+                           static_cast<int>(std::floor(x[2] / spacing_mm)));
+  };
+  const auto key = [](const Eigen::Vector3i& c) {
+    const auto part = [](int v) { return static_cast<std::uint64_t>(v) & 0x1fffffu; };
+    return (part(c[0]) << 42) | (part(c[1]) << 21) | part(c[2]);
+  };
+  std::unordered_map<std::uint64_t, std::vector<int>> grid;
+  const double s2 = spacing_mm * spacing_mm;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d& x = points[i];
+    const Eigen::Vector3i c = cell(x);
+    bool near = false;
+    for (int a = -1; a <= 1 && !near; ++a)
+      for (int b = -1; b <= 1 && !near; ++b)
+        for (int d = -1; d <= 1 && !near; ++d) {
+          const auto it = grid.find(key(c + Eigen::Vector3i(a, b, d)));
+          if (it == grid.end()) continue;
+          for (int j : it->second)
+            if ((points[j] - x).squaredNorm() < s2) {
+              near = true;
+              break;
+            }
+        }
+    if (near) continue;
+    kept.push_back(static_cast<int>(i));
+    grid[key(c)].push_back(static_cast<int>(i));
+  }
+  return kept;
+}
+
 VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<int>& atlas_labels,
-                           const std::vector<int>& atlas_sides, int neighbours, int threads) {
+                           const std::vector<int>& atlas_sides, int neighbours, int threads,
+                           double voter_spacing_mm) {
   const std::size_t n = atlas.vertices.size();
   if (atlas_labels.size() != n || (!atlas_sides.empty() && atlas_sides.size() != n))
     throw InvalidInputError("vote shortcut: one label (and side) per atlas vertex needed");
@@ -100,6 +145,9 @@ VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<in
     if (side < -1 || side > 1) throw InvalidInputError("vote shortcut: a side is 0, 1 or -1 (neither)");
   VoteShortcut out;
   out.neighbours = neighbours;
+  out.voter_spacing_mm = voter_spacing_mm > 0 ? voter_spacing_mm : 0;
+  if (out.voter_spacing_mm > 0) out.voters = spread_voters(atlas.vertices, out.voter_spacing_mm);
+  const std::vector<int> voters = out.voter_spacing_mm > 0 ? out.voters : spread_voters(atlas.vertices, 0);
   std::vector<double> reach(n, 0.0), gap(n, std::numeric_limits<double>::infinity());
   // reach: the k-th nearest distance of each vertex in every voter set that holds it (all
   // vertices; each side with the cut), the largest.
@@ -129,14 +177,12 @@ VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<in
   // With sides, every vertex lies in a side's set, and all vertices hold that set: the k-th
   // distance among all of them is no larger, so the sides' walks alone give the same reach.
   if (atlas_sides.empty()) {
-    std::vector<int> all(n);
-    for (std::size_t j = 0; j < n; ++j) all[j] = static_cast<int>(j);
-    walk(all);
+    walk(voters);
   } else {
     for (int side = 0; side < 2; ++side) {
       std::vector<int> set;
-      for (std::size_t j = 0; j < n; ++j)
-        if (atlas_sides[j] == side || atlas_sides[j] < 0) set.push_back(static_cast<int>(j));
+      for (int j : voters)
+        if (atlas_sides[j] == side || atlas_sides[j] < 0) set.push_back(j);
       if (!set.empty()) walk(set);
     }
   }
@@ -144,7 +190,7 @@ VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<in
   // the other labels whose box lies within the bound (the previous vertex's gap plus the step
   // between them, or that step alone when the previous vertex has another label).
   std::map<int, std::vector<int>> by_label;
-  for (std::size_t j = 0; j < n; ++j) by_label[atlas_labels[j]].push_back(static_cast<int>(j));
+  for (int j : voters) by_label[atlas_labels[j]].push_back(j);
   struct LabelTree {
     int label;
     std::vector<Eigen::Vector3d> points;
@@ -165,14 +211,16 @@ VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<in
   }
   for (auto& t : trees) t.tree = std::make_unique<matching::NearestPoints>(t.points);
   if (trees.size() > 1) {
-    run_ranges(static_cast<long long>(n), 32, threads, [&](long long v0, long long v1) {
+    run_ranges(static_cast<long long>(voters.size()), 32, threads, [&](long long v0, long long v1) {
       double last_gap = -1;
-      for (long long j = v0; j < v1; ++j) {
+      for (long long s = v0; s < v1; ++s) {
+        const int j = voters[s];
         const Eigen::Vector3d& x = atlas.vertices[j];
         double bound = std::numeric_limits<double>::infinity();
         if (last_gap >= 0) {
-          const double step = (x - atlas.vertices[j - 1]).norm();
-          bound = atlas_labels[j - 1] == atlas_labels[j] ? last_gap + step : step;
+          const int before = voters[s - 1];
+          const double step = (x - atlas.vertices[before]).norm();
+          bound = atlas_labels[before] == atlas_labels[j] ? last_gap + step : step;
           bound = bound * (1 + 1e-9) + 1e-12;
         }
         double best = std::numeric_limits<double>::infinity();
@@ -193,9 +241,9 @@ VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<in
       }
     });
   }
-  out.reach.resize(n);
-  out.gap.resize(n);
-  for (std::size_t j = 0; j < n; ++j) {
+  out.reach.assign(n, 0.0f);
+  out.gap.assign(n, 0.0f);  // a vertex that does not vote: never certified
+  for (int j : voters) {
     float r = static_cast<float>(reach[j]), g = static_cast<float>(gap[j]);
     if (static_cast<double>(r) < reach[j]) r = std::nextafter(r, std::numeric_limits<float>::infinity());
     if (static_cast<double>(g) > gap[j]) g = std::nextafter(g, 0.0f);
@@ -220,14 +268,19 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
   // so that a patient vertex of a hemisphere is voted on by that hemisphere's atlas vertices
   // only, however far the map carried it; the tree of all atlas vertices is built only when
   // some patient vertex needs it.
-  std::vector<int> side_index[2];
-  std::vector<Eigen::Vector3d> side_points[2];  // outlive their trees (NearestPoints keeps a reference)
-  std::unique_ptr<matching::NearestPoints> side_tree[2];
+  // Only the voters (all atlas vertices, or a spread subset of them) go into the trees.
+  const double spacing = o.voter_spacing_mm > 0 ? o.voter_spacing_mm : 0;
+  const bool known = spacing > 0 && shortcut != nullptr && shortcut->voter_spacing_mm == spacing &&
+                     !shortcut->voters.empty();
+  const std::vector<int> voters = known ? shortcut->voters : spread_voters(atlas.vertices, spacing);
+  std::vector<int> side_index[3];               // [2]: every voter, whatever its side
+  std::vector<Eigen::Vector3d> side_points[3];  // outlive their trees (NearestPoints keeps a reference)
+  std::unique_ptr<matching::NearestPoints> side_tree[3];
   if (sides != nullptr) {
     for (int s = 0; s < 2; ++s) {
-      for (std::size_t j = 0; j < atlas.vertices.size(); ++j)
+      for (int j : voters)
         if (sides->atlas[j] == s || sides->atlas[j] < 0) {
-          side_index[s].push_back(static_cast<int>(j));
+          side_index[s].push_back(j);
           side_points[s].push_back(atlas.vertices[j]);
         }
       if (!side_points[s].empty()) side_tree[s] = std::make_unique<matching::NearestPoints>(side_points[s]);
@@ -235,12 +288,15 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
   }
   const auto own_side = [&](std::size_t v) {
     const int side = sides != nullptr ? sides->patient[v] : -1;
-    return side >= 0 && side_tree[side] != nullptr ? side : -1;
+    return side >= 0 && side_tree[side] != nullptr ? side : 2;
   };
   const std::size_t n = patient.vertices.size();
-  std::unique_ptr<matching::NearestPoints> tree;
-  for (std::size_t v = 0; v < n && tree == nullptr; ++v)
-    if (own_side(v) < 0) tree = std::make_unique<matching::NearestPoints>(atlas.vertices);
+  for (std::size_t v = 0; v < n && side_tree[2] == nullptr; ++v)
+    if (own_side(v) == 2) {
+      side_index[2] = voters;
+      for (int j : voters) side_points[2].push_back(atlas.vertices[j]);
+      side_tree[2] = std::make_unique<matching::NearestPoints>(side_points[2]);
+    }
   LabelVotes out;
   out.best.assign(n, 0);
   // Each vertex's vote depends on that vertex alone: chunks of vertices on the threads, each
@@ -253,6 +309,7 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
   for (int c = 0; c <= kPieces; ++c) first[c] = static_cast<long long>(n) * c / kPieces;
   const int k = std::max(1, o.neighbours);
   const bool short_cut = shortcut != nullptr && shortcut->neighbours >= k && o.other_class_weight > 0 &&
+                         shortcut->voter_spacing_mm == spacing &&
                          shortcut->reach.size() == atlas.vertices.size() &&
                          shortcut->gap.size() == atlas.vertices.size();
   run_jobs(
@@ -279,12 +336,11 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
               if (short_cut) {
                 unsigned i1 = 0;
                 double e2 = 0;
-                (side >= 0 ? *side_tree[side] : *tree)
-                    .nearest_from(x, near_x, side == near_side ? near_d2 : -1, 1, &i1, &e2);
+                side_tree[side]->nearest_from(x, near_x, side == near_side ? near_d2 : -1, 1, &i1, &e2);
                 near_x = x;
                 near_side = side;
                 near_d2 = e2;
-                const int j = side >= 0 ? side_index[side][i1] : static_cast<int>(i1);
+                const int j = side_index[side][i1];
                 if (2 * std::sqrt(e2) + static_cast<double>(shortcut->reach[j]) <
                     static_cast<double>(shortcut->gap[j])) {
                   out.best[v] = atlas_labels[j];  // every voter has this label: share 1
@@ -295,13 +351,13 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
               }
               const double last_kth =
                   side == last_side && last_found == k ? d2[static_cast<std::size_t>(k - 1)] : -1;
-              const int found = (side >= 0 ? *side_tree[side] : *tree)
-                                    .nearest_from(x, last_x, last_kth, k, index.data(), d2.data());
+              const int found =
+                  side_tree[side]->nearest_from(x, last_x, last_kth, k, index.data(), d2.data());
               last_x = x;
               last_side = side;
               last_found = found;
               for (int i = 0; i < found; ++i) {
-                const int j = side >= 0 ? side_index[side][index[i]] : static_cast<int>(index[i]);
+                const int j = side_index[side][index[i]];
                 const double w = (1.0 / (std::sqrt(d2[i]) + 0.5)) *
                                  (atlas_concave[j] == patient_concave[v] ? 1.0 : o.other_class_weight);
                 const int label = atlas_labels[j];

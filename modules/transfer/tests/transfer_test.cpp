@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/curvature/curvature.h"
@@ -329,6 +330,61 @@ TEST(Transfer, TheVoteShortcutKnowsEachVertexsGapAndReach) {
   EXPECT_THROW(transfer::vote_shortcut(grid, labels, bad_sides, 5), InvalidInputError);
 }
 
+// The spread voters of a sphere's vertices: no two closer than the spacing, every other vertex
+// closer than it to one of them, the first vertex kept, the same subset twice; all of them
+// at spacing 0.
+TEST(Transfer, SpreadVotersAreSpacedAndCoverTheOthers) {
+  const mesh::TriangleMesh sphere = shapes::icosphere(4, 30);  // 2562 vertices, edges ~1.6 mm
+  const double spacing = 2.5;
+  const auto kept = transfer::spread_voters(sphere.vertices, spacing);
+  ASSERT_FALSE(kept.empty());
+  EXPECT_EQ(kept.front(), 0);
+  EXPECT_TRUE(std::is_sorted(kept.begin(), kept.end()));
+  EXPECT_EQ(transfer::spread_voters(sphere.vertices, spacing), kept);
+  std::vector<char> in(sphere.vertices.size(), 0);
+  for (int j : kept) in[j] = 1;
+  for (std::size_t a = 0; a < kept.size(); ++a)
+    for (std::size_t b = a + 1; b < kept.size(); ++b)
+      ASSERT_GE((sphere.vertices[kept[a]] - sphere.vertices[kept[b]]).norm(), spacing)
+          << kept[a] << " " << kept[b];
+  for (std::size_t v = 0; v < sphere.vertices.size(); ++v) {
+    if (in[v]) continue;
+    double nearest = 1e9;
+    for (int j : kept) nearest = std::min(nearest, (sphere.vertices[j] - sphere.vertices[v]).norm());
+    EXPECT_LT(nearest, spacing) << v;
+  }
+  // A real thinning: fewer than half of the vertices, more than a tenth.
+  EXPECT_LT(kept.size(), sphere.vertices.size() / 2);
+  EXPECT_GT(kept.size(), sphere.vertices.size() / 10);
+  EXPECT_EQ(transfer::spread_voters(sphere.vertices, 0).size(), sphere.vertices.size());
+}
+
+// With a voter spacing only the spread voters vote: the atlas vertices left out carry a label
+// of their own (99), which no patient vertex receives; with all vertices voting, it appears.
+TEST(Transfer, OnlyTheSpreadVotersVote) {
+  const mesh::TriangleMesh atlas = shapes::icosphere(5, 40);
+  const mesh::TriangleMesh patient = shapes::icosphere(4, 40);
+  const double spacing = 2.0;
+  const auto kept = transfer::spread_voters(atlas.vertices, spacing);
+  std::vector<int> labels(atlas.vertices.size(), 99), concave(atlas.vertices.size(), 0),
+      patient_concave(patient.vertices.size(), 0);
+  for (int j : kept) labels[j] = 1 + (atlas.vertices[j].x() > 0);
+  const matching::DeformationGraph identity;
+  transfer::SurfaceTransferOptions o;
+  o.neighbours = 16;
+  o.voter_spacing_mm = spacing;
+  const auto spread =
+      transfer::surface_label_votes(patient, patient_concave, identity, atlas, concave, labels, o);
+  EXPECT_EQ(std::count(spread.labels.begin(), spread.labels.end(), 99), 0);
+  EXPECT_EQ(std::count(spread.labels.begin(), spread.labels.end(), 1) +
+                std::count(spread.labels.begin(), spread.labels.end(), 2),
+            static_cast<long>(spread.labels.size()));
+  o.voter_spacing_mm = 0;
+  const auto all =
+      transfer::surface_label_votes(patient, patient_concave, identity, atlas, concave, labels, o);
+  EXPECT_GT(std::count(all.best.begin(), all.best.end(), 99), 0);
+}
+
 // The vote with the shortcut equals the vote without it, exactly, on a labelled sphere (eight
 // octant labels) seen through a rotation and scaling, with and without hemispheres, for the
 // vote's two widths; and it certifies most vertices of regions this large.
@@ -353,12 +409,20 @@ TEST(Transfer, TheVoteShortcutGivesTheSameVotes) {
   turn.scale = 40.0 / 38.0;
   const matching::DeformationGraph map(turn, {}, 4);
   const transfer::VertexSides vs{patient_sides, sides};
-  for (const int k : {6, 64}) {
+  // The vote's two widths over all atlas vertices, and 32 of the voters spread 1.6 mm apart
+  // (37 % of the vertices, which lie 1.4 mm apart): fewer certified, as the nearest voter lies
+  // farther (2 d grows).
+  for (const auto& [k, spacing] : std::vector<std::pair<int, double>>{{6, 0.0}, {64, 0.0}, {32, 1.6}}) {
     transfer::SurfaceTransferOptions o;
     o.neighbours = k;
+    o.voter_spacing_mm = spacing;
     o.threads = 2;
+    const auto voters = transfer::spread_voters(atlas.vertices, spacing);
+    std::vector<Eigen::Vector3d> voter_points;
+    for (int j : voters) voter_points.push_back(atlas.vertices[j]);
     for (const transfer::VertexSides* with : {static_cast<const transfer::VertexSides*>(nullptr), &vs}) {
-      const auto shortcut = transfer::vote_shortcut(atlas, labels, with ? sides : std::vector<int>{}, 64, 2);
+      const auto shortcut = transfer::vote_shortcut(atlas, labels, with ? sides : std::vector<int>{},
+                                                    spacing > 0 ? k : 64, 2, spacing);
       const auto plain =
           transfer::surface_label_votes(patient, patient_concave, map, atlas, concave, labels, o, with);
       const auto fast = transfer::surface_label_votes(patient, patient_concave, map, atlas, concave, labels,
@@ -368,15 +432,16 @@ TEST(Transfer, TheVoteShortcutGivesTheSameVotes) {
       EXPECT_EQ(fast.labels, plain.labels) << k;
       EXPECT_EQ(fast.shares, plain.shares) << k;
       // Certified vertices: those whose nearest voter's 2 d + reach is below its gap.
-      const matching::NearestPoints tree(atlas.vertices);
+      const matching::NearestPoints tree(voter_points);
       int certified = 0;
       for (const auto& p : patient.vertices) {
-        const auto [j, d2] = tree.nearest(map.apply(p));
+        const auto [i, d2] = tree.nearest(map.apply(p));
+        const int j = voters[i];
         certified += 2 * std::sqrt(d2) + shortcut.reach[j] < shortcut.gap[j];
       }
-      std::printf("k %d, %s: %d of %d patient vertices certified\n", k, with ? "by side" : "whole", certified,
-                  patient.vertex_count());
-      EXPECT_GT(certified, patient.vertex_count() / 2);
+      std::printf("k %d, voters %zu of %zu, %s: %d of %d patient vertices certified\n", k, voters.size(),
+                  atlas.vertices.size(), with ? "by side" : "whole", certified, patient.vertex_count());
+      EXPECT_GT(certified, patient.vertex_count() / (spacing > 0 ? 3 : 2));
     }
   }
   // A shortcut for fewer neighbours than the vote's is not used: the same votes.
@@ -388,4 +453,28 @@ TEST(Transfer, TheVoteShortcutGivesTheSameVotes) {
                                     &narrow)
           .shares,
       transfer::surface_label_votes(patient, patient_concave, map, atlas, concave, labels, wide).shares);
+  // Nor is one of other voters than the vote's. A shortcut that certifies every vertex (reach
+  // 0, gap infinite) changes the votes where it is used, and changes nothing with the voters
+  // of another spacing (spread voters against all vertices, and back).
+  transfer::VoteShortcut lying;
+  lying.neighbours = 64;
+  lying.reach.assign(atlas.vertices.size(), 0.0f);
+  lying.gap.assign(atlas.vertices.size(), std::numeric_limits<float>::infinity());
+  transfer::SurfaceTransferOptions spread;
+  spread.neighbours = 32;
+  spread.voter_spacing_mm = 2.0;
+  for (const double lying_spacing : {0.0, 2.0}) {
+    lying.voter_spacing_mm = lying_spacing;
+    for (const auto* vote : {&wide, &spread}) {
+      const auto with = transfer::surface_label_votes(patient, patient_concave, map, atlas, concave, labels,
+                                                      *vote, nullptr, &lying);
+      const auto plain =
+          transfer::surface_label_votes(patient, patient_concave, map, atlas, concave, labels, *vote);
+      if (lying_spacing == vote->voter_spacing_mm) {
+        EXPECT_NE(with.shares, plain.shares) << lying_spacing;
+      } else {
+        EXPECT_EQ(with.shares, plain.shares) << lying_spacing;
+      }
+    }
+  }
 }

@@ -44,7 +44,14 @@ struct SurfaceTransferOptions {
   //! gain from the wider vote (OASIS-TRT-20 restricted agreement 0.727 / 0.732 / 0.734 /
   //! 0.735 with 6 / 32 / 64 / 96, +0.7 s for 64 on 2 threads).
   int neighbours = 6;
-  int parcellation_neighbours = 64;
+  //! With `parcellation_voter_spacing_mm`: 32 nearest of the spread voters cover the disc that
+  //! 64 of all vertices did (OASIS-TRT-20, 20 ordered pairs: restricted agreement 0.761 both,
+  //! better on 8 pairs and worse on 6, none by more than 0.003; the vote 0.57 -> 0.3 s).
+  int parcellation_neighbours = 32;
+  //! The atlas vertices that vote: spread_voters() of them with this spacing (0: all). About
+  //! every other level-0 vertex of a 1 mm marching-cubes surface at 1 mm.
+  double voter_spacing_mm = 0;
+  double parcellation_voter_spacing_mm = 1.0;  //!< `voter_spacing_mm` of a parcellation atlas
   double other_class_weight = 0.3;
   int smoothing_passes = 3;  //!< then smooth_vertex_labels() passes on the patient surface
   int threads = 1;           //!< vertices voted in parallel (0: one per core); labels do not depend on it
@@ -72,16 +79,29 @@ struct LabelVotes {
 //! within d + reach[j] of x, so within 2 d + reach[j] of j: if that is below gap[j], they all
 //! carry j's label, and the vote is that label with share 1. Both are stored as float32,
 //! rounded outwards (reach up, gap down).
+//! With a spacing of the voters (spread_voters()), the same over the voters only: the nearest
+//! voter, the k nearest voters, the nearest voter of another label; a vertex that does not vote
+//! has reach and gap 0 (it is never a nearest voter).
 struct VoteShortcut {
   int neighbours = 0;
+  double voter_spacing_mm = 0;  //!< the voters it was computed for (0: all atlas vertices)
   std::vector<float> reach, gap;
+  //! spread_voters() of the atlas vertices at `voter_spacing_mm`, when not 0 (the vote takes
+  //! them from here instead of finding them again; empty: the vote finds them).
+  std::vector<int> voters;
 };
+//! The indices (ascending) of a spread subset of `points`: greedy in index order, a point is
+//! kept when no point kept before it lies closer than `spacing_mm` (every point dropped has a
+//! kept one closer than that). All of them when the spacing is 0 or less. Deterministic: a
+//! hash grid of cells of the spacing, looked up only.
+std::vector<int> spread_voters(const std::vector<Eigen::Vector3d>& points, double spacing_mm);
 //! The shortcut of an atlas surface with `atlas_labels`, and with `atlas_sides` (one side per
 //! vertex, or empty) as the vote will see them; `threads` as in SurfaceTransferOptions.
 VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<int>& atlas_labels,
-                           const std::vector<int>& atlas_sides, int neighbours, int threads = 1);
-//! With `shortcut` (of this atlas, its labels and sides, and neighbours >= the vote's), the
-//! vertices it certifies skip the search; the votes are the same.
+                           const std::vector<int>& atlas_sides, int neighbours, int threads = 1,
+                           double voter_spacing_mm = 0);
+//! With `shortcut` (of this atlas, its labels and sides, neighbours >= the vote's and the
+//! vote's voter spacing), the vertices it certifies skip the search; the votes are the same.
 LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vector<int>& patient_concave,
                                const matching::DeformationGraph& map, const mesh::TriangleMesh& atlas,
                                const std::vector<int>& atlas_concave, const std::vector<int>& atlas_labels,
