@@ -5,8 +5,10 @@
 #  - brainmask: `auto` says head / stripped; the head's mask against the moved ch2bet mask:
 #    Dice >= 0.95, >= 99 % of the brain kept; the twin's mask likewise.
 #  - transfer (default atlas) on both: >= 97 % of the labelled voxels inside the true brain
-#    (the moved ch2bet mask) and >= 99 % within 2 mm of it; agreement with the moved AAL truth
-#    where both label within 0.03 of the twin's.
+#    (the moved ch2bet mask) or labelled by the moved AAL truth (AAL labels the CSF around the
+#    brain too, and its labels reach 3 mm beyond the brain through the map), >= 99 % within 5 mm
+#    of the brain, at most 0.1 % beyond 8 mm (on the skull and scalp); agreement with the moved
+#    AAL truth where both label within 0.03 of the twin's.
 #  - a clean stripped twin (no noise, no field): the noisy, biased twin's agreement with the AAL
 #    truth lies within 0.02 of the clean one's.
 #  - refusals: a label map, a binary mask, noise and a T2-like image given as the T1 get one
@@ -38,7 +40,8 @@ from scipy import ndimage
 w = sys.argv[1]
 def load(p): return np.asarray(nib.load(p).dataobj)
 truth = load(f"{w}/head/brainmask.nii.gz") > 0
-near = ndimage.distance_transform_edt(~truth, sampling=nib.load(f"{w}/head/brainmask.nii.gz").header.get_zooms()) <= 2.0
+dist = ndimage.distance_transform_edt(~truth, sampling=nib.load(f"{w}/head/brainmask.nii.gz").header.get_zooms())
+near, near8 = dist <= 5.0, dist <= 8.0
 aal = load(f"{w}/head/truth.nii.gz")
 agree = {}
 for kind, decision in (("head", "head"), ("brain", "stripped"), ("clean", "stripped")):
@@ -51,13 +54,15 @@ for kind, decision in (("head", "head"), ("brain", "stripped"), ("clean", "strip
           f"bias applied {run['bias_correction']['applied']}")
     assert dice >= 0.95 and kept >= 0.99, (kind, dice, kept)
     lab = load(glob.glob(f"{w}/tr-{kind}/anat/*_desc-AAL_dseg.nii.gz")[0])
-    inside = (truth & (lab > 0)).sum() / (lab > 0).sum()
+    inside = ((truth | (aal > 0)) & (lab > 0)).sum() / (lab > 0).sum()
     within = (near & (lab > 0)).sum() / (lab > 0).sum()
+    far = (~near8 & (lab > 0)).sum() / (lab > 0).sum()
     both = (lab > 0) & (aal > 0)
     agree[kind] = (lab[both] == aal[both]).mean()
-    print(f"{kind}: transfer labels inside the brain {100 * inside:.2f} %, within 2 mm {100 * within:.2f} %, "
-          f"agreement with AAL {agree[kind]:.4f}")
-    assert inside >= 0.97 and within >= 0.99, (kind, inside, within)
+    print(f"{kind}: transfer labels inside the brain or AAL's extent {100 * inside:.2f} % (inside the brain "
+          f"{100 * (truth & (lab > 0)).sum() / (lab > 0).sum():.2f} %), within 5 mm {100 * within:.2f} %, "
+          f"beyond 8 mm {100 * far:.3f} %, agreement with AAL {agree[kind]:.4f}")
+    assert inside >= 0.97 and within >= 0.99 and far <= 0.001, (kind, inside, within, far)
     tj = json.load(open(f"{w}/tr-{kind}/run.json"))
     assert tj["brain_mask"]["decision"] == decision and tj["warnings"] == [], tj["warnings"]
 assert agree["head"] >= agree["brain"] - 0.03, agree

@@ -16,6 +16,7 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
     std::string fusion = "weighted";
     bool no_pictures = false;
     double ribbon_mm = transfer::PaintOptions{}.ribbon_mm;
+    double volume_reach_mm = transfer::PaintOptions{}.volume_reach_mm;
     double reverse_weight = matching::DeformationOptions{}.reverse_weight;
     bool no_sulcus_pairs = false;
     bool close_surface_offset = false;
@@ -37,6 +38,11 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
   cmd->add_option("--ribbon-mm", a->ribbon_mm,
                   "paint cortical labels up to this far from the white surface, mm")
       ->capture_default_str();
+  cmd->add_option(
+         "--volume-reach-mm", a->volume_reach_mm,
+         "labels carried through the map (a volume atlas's, such as AAL) reach up to this far beyond the "
+         "brain, where the atlas labels them (0: the brain's voxels only), mm")
+      ->capture_default_str();
   cmd->add_option("--reverse-pairs", a->reverse_weight,
                   "weight of dense pairs from the atlas to the patient as well (0: off)")
       ->capture_default_str();
@@ -51,6 +57,9 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
             o.deformation.keep_surface_offset = !a->close_surface_offset;
             if (!(a->ribbon_mm > 0)) throw InvalidInputError("--ribbon-mm must be positive (millimetres)");
             o.paint.ribbon_mm = a->ribbon_mm;
+            if (!(a->volume_reach_mm >= 0))
+              throw InvalidInputError("--volume-reach-mm must be 0 or more (millimetres)");
+            o.paint.volume_reach_mm = a->volume_reach_mm;
             if (!(a->reverse_weight >= 0))
               throw InvalidInputError("--reverse-pairs must be a non-negative weight");
             o.deformation.reverse_weight = a->reverse_weight;

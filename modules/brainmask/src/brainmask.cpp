@@ -167,6 +167,16 @@ double dice(const Mask& a, const Mask& b) {
 
 volume::Volume mask_volume(const Mask& mask) { return bits_volume(mask.geometry, mask.inside); }
 
+Mask dilate(const Mask& mask, double r_mm, int threads) {
+  if (!(r_mm >= 0)) throw InvalidInputError("dilating a mask: the radius must be 0 mm or more");
+  if (mask.inside.size() != mask.geometry.voxel_count())
+    throw InvalidInputError("dilating a mask: one flag per voxel of its grid needed");
+  Mask out;
+  out.geometry = mask.geometry;
+  out.inside = detail::dilate(mask.inside, grid_of(mask.geometry), r_mm, threads);
+  return out;
+}
+
 double estimate_background(const volume::Volume& t1) {
   const auto& s = t1.geometry.size;
   std::vector<float> border;

@@ -112,6 +112,37 @@ TEST(Morphology, ErosionAndDilationEqualBruteForceBalls) {
   EXPECT_EQ(detail::dilate(detail::Bits(g.count(), 0), g, 2.0, 1), detail::Bits(g.count(), 0));
 }
 
+// The public dilation on an oblique, anisotropic grid: one voxel grows into the ball of voxel
+// centres within r mm along the grid's own axes (the spacing is what counts, not the turn).
+TEST(Morphology, ADilatedMaskIsTheBallOfItsVoxel) {
+  brainmask::Mask m;
+  m.geometry.size = {15, 13, 11};
+  const Eigen::Vector3d spacing(1.0, 1.3, 1.7);
+  const Eigen::AngleAxisd turn(0.4, Eigen::Vector3d(1, 2, 3).normalized());
+  m.geometry.voxel_to_ras.topLeftCorner<3, 3>() = turn.toRotationMatrix() * spacing.asDiagonal();
+  m.geometry.voxel_to_ras.topRightCorner<3, 1>() = Eigen::Vector3d(-10, 4, 7);
+  m.inside.assign(m.geometry.voxel_count(), 0);
+  const auto at = [&](int i, int j, int k) { return i + 15 * (j + static_cast<std::size_t>(13) * k); };
+  m.inside[at(7, 6, 5)] = 1;
+  for (const double r : {0.0, 2.0, 3.5}) {
+    const brainmask::Mask d = brainmask::dilate(m, r, 2);
+    EXPECT_EQ(brainmask::dilate(m, r, 1).inside, d.inside);
+    long long wrong = 0, count = 0;
+    for (int k = 0; k < 11; ++k)
+      for (int j = 0; j < 13; ++j)
+        for (int i = 0; i < 15; ++i) {
+          const double mm =
+              (m.geometry.to_world(Eigen::Vector3d(i, j, k)) - m.geometry.to_world(Eigen::Vector3d(7, 6, 5)))
+                  .norm();
+          wrong += d.inside[at(i, j, k)] != (mm <= r + 1e-9);
+          count += d.inside[at(i, j, k)];
+        }
+    EXPECT_EQ(wrong, 0) << r;
+    EXPECT_GT(count, r > 0 ? 10 : 0) << r;
+  }
+  EXPECT_THROW(brainmask::dilate(m, -1, 1), InvalidInputError);
+}
+
 struct HeadCase {
   std::uint64_t seed;
   double oblique_deg;

@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "atlas_files.h"
+#include "brainmatch/brainmask/brainmask.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/input_file.h"
 #include "brainmatch/core/parallel.h"
@@ -332,7 +333,16 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
                                   r.gated ? views : std::vector<transfer::AtlasView>{}, &r.vertex_confidence,
                                   &r.confidence);
   const std::set<int>& volume_labels = atlases[0]->volume_labels;
-  transfer::paint_volume_labels(t1, paint, views, volume_labels, &r.dseg, &r.confidence);
+  // The labels through the map reach as far as the atlas's own do, up to volume_reach_mm
+  // beyond the brain (a volume atlas labels the CSF around the brain as well).
+  brainmask::Mask region;
+  if (!volume_labels.empty()) {
+    region = brainmask::dilate(r.patient.surface.brain.mask, paint.volume_reach_mm, threads);
+    if (region.inside.size() != t1.voxels.size())
+      throw InvalidInputError(patient.string() + ": internal: the brain mask and the image grids differ");
+  }
+  transfer::paint_volume_labels(t1, paint, views, volume_labels, &r.dseg, &r.confidence,
+                                volume_labels.empty() ? nullptr : &region.inside);
   if (o.segment.pictures) draw_label_pictures(t1, atlases[0]->lut, count, &r);
   timer.end();
   if (segment_files.valid()) r.segment_files_seconds = segment_files.get();

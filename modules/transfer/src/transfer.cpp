@@ -503,10 +503,14 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
   paint_volume_labels(t1, o, {{map, &atlas_labels}}, volume_labels, dseg);
 }
 
-void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o, const std::vector<AtlasView>& atlases,
-                         const std::set<int>& volume_labels, volume::Volume* dseg, volume::Volume* confidence) {
-  if (dseg->voxels.size() != t1.voxels.size() || (confidence && confidence->voxels.size() != t1.voxels.size()))
-    throw InvalidInputError("painting through the map: the label map and the T1 grids differ");
+void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
+                         const std::vector<AtlasView>& atlases, const std::set<int>& volume_labels,
+                         volume::Volume* dseg, volume::Volume* confidence,
+                         const std::vector<std::uint8_t>* region) {
+  if (dseg->voxels.size() != t1.voxels.size() ||
+      (confidence && confidence->voxels.size() != t1.voxels.size()) ||
+      (region && region->size() != t1.voxels.size()))
+    throw InvalidInputError("painting through the map: the label map, the region and the T1 grids differ");
   if (volume_labels.empty() || atlases.empty()) return;
   const auto& s = t1.geometry.size;
   const auto slab = [&](int k0, int k1) {
@@ -515,7 +519,7 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o, const 
       for (int j = 0; j < s[1]; ++j) {
         for (int i = 0; i < s[0]; ++i) {
           const std::size_t q = t1.index(i, j, k);
-          if (!(t1.voxels[q] >= o.ribbon_low)) continue;
+          if (region ? (*region)[q] == 0 : !(t1.voxels[q] >= o.ribbon_low)) continue;
           const Eigen::Vector3d x = t1.geometry.to_world(Eigen::Vector3d(i, j, k));
           count.clear();
           for (const auto& a : atlases) {

@@ -252,6 +252,54 @@ TEST(Transfer, VolumeLabelsGoThroughTheMapOntoAnObliqueGrid) {
   EXPECT_EQ(again.voxels, dseg.voxels);
 }
 
+// With a region the labels through the map reach the region's voxels whatever their
+// intensity, and no others: a brain of radius 8 mm (bright), an atlas label ball of 12 mm
+// (as AAL labels the CSF around the brain), a region of 10 mm. Without the region only the
+// brain's voxels are labelled.
+TEST(Transfer, VolumeLabelsReachTheRegionWhateverItsIntensity) {
+  const Eigen::Vector3d o(0, 0, 0);
+  const auto atlas_grid = shapes::oblique_geometry({40, 40, 40}, {1, 1, 1}, Eigen::Matrix3d::Identity(), o);
+  const auto atlas =
+      shapes::sample(atlas_grid, [&](const Eigen::Vector3d& p) { return (p - o).norm() < 12 ? 7.0 : 0.0; });
+  const auto grid = shapes::oblique_geometry({30, 28, 26}, {1.1, 1.2, 1.3},
+                                             shapes::rotation(15, Eigen::Vector3d(0, 1, 1).normalized()), o);
+  const auto t1 =
+      shapes::sample(grid, [&](const Eigen::Vector3d& p) { return (p - o).norm() < 8 ? 1.0 : 0.0; });
+  std::vector<std::uint8_t> region(t1.voxels.size());
+  for (int k = 0; k < grid.size[2]; ++k)
+    for (int j = 0; j < grid.size[1]; ++j)
+      for (int i = 0; i < grid.size[0]; ++i)
+        region[t1.index(i, j, k)] = (grid.to_world(Eigen::Vector3d(i, j, k)) - o).norm() < 10;
+  transfer::PaintOptions po;
+  po.ribbon_low = 0.5;
+  po.ribbon_high = 2.0;
+  const auto identity = [](const Eigen::Vector3d& x) { return x; };
+  volume::Volume brain_only = t1, reach = t1;
+  std::fill(brain_only.voxels.begin(), brain_only.voxels.end(), 0.0f);
+  std::fill(reach.voxels.begin(), reach.voxels.end(), 0.0f);
+  transfer::paint_volume_labels(t1, po, identity, atlas, {7}, &brain_only);
+  transfer::paint_volume_labels(t1, po, {{identity, &atlas}}, {7}, &reach, nullptr, &region);
+  long long wrong_brain = 0, wrong_reach = 0, labelled_beyond_brain = 0;
+  for (int k = 0; k < grid.size[2]; ++k)
+    for (int j = 0; j < grid.size[1]; ++j)
+      for (int i = 0; i < grid.size[0]; ++i) {
+        const std::size_t q = t1.index(i, j, k);
+        const double r = (grid.to_world(Eigen::Vector3d(i, j, k)) - o).norm();
+        if (r > 7.5 && r < 8.5) continue;   // the brain's edge voxels: either way
+        if (r > 9.5 && r < 10.5) continue;  // the region's (the nearest atlas voxel decides at 12)
+        wrong_brain += brain_only.voxels[q] != (r < 8 ? 7.0f : 0.0f);
+        wrong_reach += reach.voxels[q] != (r < 10 ? 7.0f : 0.0f);
+        labelled_beyond_brain += reach.voxels[q] != 0.0f && r > 8.5;
+      }
+  EXPECT_EQ(wrong_brain, 0);
+  EXPECT_EQ(wrong_reach, 0);
+  EXPECT_GT(labelled_beyond_brain, 500);
+  std::vector<std::uint8_t> short_region(10, 1);
+  EXPECT_THROW(
+      transfer::paint_volume_labels(t1, po, {{identity, &atlas}}, {7}, &reach, nullptr, &short_region),
+      InvalidInputError);
+}
+
 // Two spheres stand for the two hemispheres, labelled 1 (left) and 2 (right) in the atlas. A
 // map that carries the patient's left sphere onto the atlas's right one transfers the wrong
 // hemisphere's labels, unless the vote keeps each hemisphere's voters (VertexSides).

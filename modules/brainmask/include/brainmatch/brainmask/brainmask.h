@@ -169,4 +169,8 @@ double dice(const Mask& a, const Mask& b);
 //! The mask as a uint8 volume (for writing).
 volume::Volume mask_volume(const Mask& mask);
 
+//! The voxels within `r_mm` of the mask (exact Euclidean distance between voxel centres, in
+//! mm along the grid's axes), on the mask's grid; `threads` as elsewhere, the same bytes.
+Mask dilate(const Mask& mask, double r_mm, int threads = 1);
+
 }  // namespace brainmatch::brainmask

@@ -2,6 +2,7 @@
 //! \file Label transfer: atlas labels sampled onto the atlas surface, carried to the patient
 //! surface through the matching's map with class-consistent voting, and painted into the
 //! patient's own cortical ribbon on exactly the patient's voxel grid.
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <map>
@@ -135,6 +136,13 @@ struct PaintOptions {
   //! With an atlas gate: paint where the trilinearly interpolated indicator of labelled
   //! atlas voxels at map(x) reaches this.
   double gate_threshold = 0.3;
+  //! How far beyond the patient's brain the labels through the map reach (transfer's region
+  //! for paint_volume_labels: the voxels of at least ribbon_low intensity, dilated by this).
+  //! AAL labels 9.5 % of its voxels outside Colin27's brain (ch2bet), 95 % of them within 3 mm
+  //! of it, 99.9 % within 5. Measured (same-brain cases, mean AAL Dice against the moved AAL
+  //! map; a moved Colin27 head, labelled voxels beyond 8 mm of its true brain): 3 mm 0.948 /
+  //! 0.921, 151 voxels; 5 mm 0.949 / 0.921, 314 voxels; 2 mm on the head 0.860 against 0.863.
+  double volume_reach_mm = 3.0;
   int threads = 1;  //!< slabs of the grid in parallel (0: one per core); the map does not depend on it
 };
 volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
@@ -156,19 +164,23 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
                             const std::vector<AtlasView>& gate, const std::vector<float>* vertex_confidence = nullptr,
                             volume::Volume* confidence = nullptr);
 
-//! Labels that are not cortical (deep nuclei, declared by the atlas: `volume_labels`) go
-//! through the dense map, not the surface: every voxel of the patient's brain (intensity at
-//! least ribbon_low, whatever the tissue) whose image map(x) lands on an atlas voxel of one
-//! of these labels (nearest voxel) takes it, over what paint_ribbon wrote there.
+//! Labels that go through the dense map, not the surface (every label of a volume atlas such
+//! as AAL; a surface atlas's declared deep nuclei: `volume_labels`): every voxel of the
+//! patient's brain (intensity at least ribbon_low, whatever the tissue) whose image map(x)
+//! lands on an atlas voxel of one of these labels (nearest voxel) takes it, over what
+//! paint_ribbon wrote there. With `region` (one flag per voxel of the T1's grid) the voxels
+//! of the region take them instead, whatever their intensity: a volume atlas's labels reach
+//! where its own labels reach (AAL labels the CSF in and around Colin27's brain too).
 void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options,
                          const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map,
                          const volume::Volume& atlas_labels, const std::set<int>& volume_labels,
                          volume::Volume* dseg);
 //! Several atlases: a voxel takes the volume label most of them carry there (ties: the
 //! smaller), when at least half of the atlases do; *confidence (when given) gets that share.
-void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options, const std::vector<AtlasView>& atlases,
-                         const std::set<int>& volume_labels, volume::Volume* dseg,
-                         volume::Volume* confidence = nullptr);
+void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options,
+                         const std::vector<AtlasView>& atlases, const std::set<int>& volume_labels,
+                         volume::Volume* dseg, volume::Volume* confidence = nullptr,
+                         const std::vector<std::uint8_t>* region = nullptr);
 
 //! The fraction of the ribbon voxels (as paint_ribbon selects them) that `labels`, on the
 //! T1's grid, labels: near 1 for a parcellation of the whole cortex (DKT, AAL), small for
