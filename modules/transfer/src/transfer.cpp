@@ -8,7 +8,6 @@
 #include <map>
 #include <memory>
 #include <set>
-#include <unordered_map>
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/parallel.h"
@@ -99,37 +98,46 @@ std::vector<int> spread_voters(const std::vector<Eigen::Vector3d>& points, doubl
     for (std::size_t i = 0; i < points.size(); ++i) kept[i] = static_cast<int>(i);
     return kept;
   }
-  // Cells of the spacing: a kept point closer than it lies in the 27 cells around. Cells that
-  // share a key (coordinates beyond 2^20 cells) only cost distance checks.
-  const auto cell = [spacing_mm](const Eigen::Vector3d& x) {
-    return Eigen::Vector3i(static_cast<int>(std::floor(x[0] / spacing_mm)),
-                           static_cast<int>(std::floor(x[1] / spacing_mm)),
-                           static_cast<int>(std::floor(x[2] / spacing_mm)));
-  };
-  const auto key = [](const Eigen::Vector3i& c) {
-    const auto part = [](int v) { return static_cast<std::uint64_t>(v) & 0x1fffffu; };
-    return (part(c[0]) << 42) | (part(c[1]) << 21) | part(c[2]);
-  };
-  std::unordered_map<std::uint64_t, std::vector<int>> grid;
+  if (points.empty()) return kept;
+  // A dense grid of cells over the points' box, each cell a linked list of the kept points in
+  // it: a kept point closer than the spacing lies in the 27 cells around when a cell is at
+  // least the spacing wide (wider when the box would need more than kMaxCells cells).
+  constexpr double kMaxCells = 3e7;
+  Eigen::Vector3d lo = points.front(), hi = points.front();
+  for (const auto& p : points) {
+    if (!p.allFinite()) throw InvalidInputError("spread voters: a point is not finite");
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Eigen::Vector3d extent = hi - lo;
+  double cell = spacing_mm;
+  const auto cells_of = [&extent](double c) { return ((extent / c).array().floor() + 1).matrix().eval(); };
+  while (cells_of(cell).prod() > kMaxCells) cell *= 1.5;
+  const Eigen::Vector3d n = cells_of(cell);
+  const long long nx = static_cast<long long>(n[0]), ny = static_cast<long long>(n[1]),
+                  nz = static_cast<long long>(n[2]);
+  std::vector<int> head(static_cast<std::size_t>(nx * ny * nz), -1), next(points.size(), -1);
   const double s2 = spacing_mm * spacing_mm;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Eigen::Vector3d& x = points[i];
-    const Eigen::Vector3i c = cell(x);
+    const Eigen::Vector3d f = (x - lo) / cell;
+    const long long ci = std::min(nx - 1, static_cast<long long>(f[0])),
+                    cj = std::min(ny - 1, static_cast<long long>(f[1])),
+                    ck = std::min(nz - 1, static_cast<long long>(f[2]));
     bool near = false;
-    for (int a = -1; a <= 1 && !near; ++a)
-      for (int b = -1; b <= 1 && !near; ++b)
-        for (int d = -1; d <= 1 && !near; ++d) {
-          const auto it = grid.find(key(c + Eigen::Vector3i(a, b, d)));
-          if (it == grid.end()) continue;
-          for (int j : it->second)
+    for (long long c = std::max(0LL, ck - 1); c <= std::min(nz - 1, ck + 1) && !near; ++c)
+      for (long long b = std::max(0LL, cj - 1); b <= std::min(ny - 1, cj + 1) && !near; ++b)
+        for (long long a = std::max(0LL, ci - 1); a <= std::min(nx - 1, ci + 1) && !near; ++a)
+          for (int j = head[static_cast<std::size_t>((c * ny + b) * nx + a)]; j >= 0; j = next[j])
             if ((points[j] - x).squaredNorm() < s2) {
               near = true;
               break;
             }
-        }
     if (near) continue;
     kept.push_back(static_cast<int>(i));
-    grid[key(c)].push_back(static_cast<int>(i));
+    int& h = head[static_cast<std::size_t>((ck * ny + cj) * nx + ci)];
+    next[i] = h;
+    h = static_cast<int>(i);
   }
   return kept;
 }

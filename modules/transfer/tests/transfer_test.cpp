@@ -405,6 +405,23 @@ TEST(Transfer, SpreadVotersAreSpacedAndCoverTheOthers) {
   EXPECT_LT(kept.size(), sphere.vertices.size() / 2);
   EXPECT_GT(kept.size(), sphere.vertices.size() / 10);
   EXPECT_EQ(transfer::spread_voters(sphere.vertices, 0).size(), sphere.vertices.size());
+  // Exactly the greedy rule's subset, also for points spread over kilometres (the grid's cells
+  // then grow past the spacing).
+  const auto greedy = [](const std::vector<Eigen::Vector3d>& p, double d) {
+    std::vector<int> out;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      bool near = false;
+      for (int j : out) near = near || (p[j] - p[i]).squaredNorm() < d * d;
+      if (!near) out.push_back(static_cast<int>(i));
+    }
+    return out;
+  };
+  EXPECT_EQ(kept, greedy(sphere.vertices, spacing));
+  std::vector<Eigen::Vector3d> wide = sphere.vertices;
+  for (int c = 0; c < 200; ++c) wide.emplace_back(1e6 * std::sin(c), 1e6 * std::cos(3.0 * c), 0.5 * c);
+  for (int c = 0; c < 50; ++c)
+    wide.push_back(wide[static_cast<std::size_t>(c) * 7] + Eigen::Vector3d(0.3, 0, 0));
+  EXPECT_EQ(transfer::spread_voters(wide, spacing), greedy(wide, spacing));
 }
 
 // With a voter spacing only the spread voters vote: the atlas vertices left out carry a label

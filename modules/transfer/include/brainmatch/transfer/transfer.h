@@ -93,8 +93,9 @@ struct VoteShortcut {
 };
 //! The indices (ascending) of a spread subset of `points`: greedy in index order, a point is
 //! kept when no point kept before it lies closer than `spacing_mm` (every point dropped has a
-//! kept one closer than that). All of them when the spacing is 0 or less. Deterministic: a
-//! hash grid of cells of the spacing, looked up only.
+//! kept one closer than that). All of them when the spacing is 0 or less. The subset is defined
+//! by that rule alone (a grid of cells finds the candidates), so an atlas's stored shortcut
+//! holds for the voters found again at load.
 std::vector<int> spread_voters(const std::vector<Eigen::Vector3d>& points, double spacing_mm);
 //! The shortcut of an atlas surface with `atlas_labels`, and with `atlas_sides` (one side per
 //! vertex, or empty) as the vote will see them; `threads` as in SurfaceTransferOptions.
