@@ -605,6 +605,8 @@ opt_case("opt_smooth_sigma_1e6", ["surface", T1, "-o", "OUT", "--smooth-sigma", 
 opt_case("opt_ribbon_zero", ["transfer", T1, "--atlas", ATLAS, "-o", "OUT", "--ribbon-mm", "0"], r"--ribbon-mm")
 opt_case("opt_reverse_pairs_negative", ["transfer", T1, "--atlas", ATLAS, "-o", "OUT", "--reverse-pairs", "-1"],
          r"--reverse-pairs")
+opt_case("opt_volume_reach_negative", ["transfer", T1, "--atlas", ATLAS, "-o", "OUT", "--volume-reach-mm", "-1"],
+         r"--volume-reach-mm")
 opt_case("opt_surface_bogus", ["surface", T1, "-o", "OUT", "--surface", "grey"], r"--surface")
 opt_case("opt_phantom_seed_negative", ["phantom", "-o", "OUT", "--seed", "-1"], r"--seed")
 opt_case("opt_phantom_sulci_3", ["phantom", "-o", "OUT", "--sulci", "3"], r"--sulci")

@@ -102,7 +102,7 @@ std::vector<int> spread_voters(const std::vector<Eigen::Vector3d>& points, doubl
   // A dense grid of cells over the points' box, each cell a linked list of the kept points in
   // it: a kept point closer than the spacing lies in the 27 cells around when a cell is at
   // least the spacing wide (wider when the box would need more than kMaxCells cells).
-  constexpr double kMaxCells = 3e7;
+  constexpr double kMaxCells = 8e6;  // 32 MB of list heads; a brain at 1 mm needs about 3.3 M
   Eigen::Vector3d lo = points.front(), hi = points.front();
   for (const auto& p : points) {
     if (!p.allFinite()) throw InvalidInputError("spread voters: a point is not finite");
