@@ -274,9 +274,9 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
     throw InvalidInputError("label transfer: one hemisphere per vertex of each surface needed");
   // With hemispheres: a tree of each side's atlas vertices (and those of neither, on the cut),
   // so that a patient vertex of a hemisphere is voted on by that hemisphere's atlas vertices
-  // only, however far the map carried it; the tree of all atlas vertices is built only when
-  // some patient vertex needs it.
-  // Only the voters (all atlas vertices, or a spread subset of them) go into the trees.
+  // only, however far the map carried it; the tree of every voter, whatever its side, is built
+  // only when some patient vertex needs it. The voters are all atlas vertices, or a spread
+  // subset of them (o.voter_spacing_mm).
   const double spacing = o.voter_spacing_mm > 0 ? o.voter_spacing_mm : 0;
   const bool known = spacing > 0 && shortcut != nullptr && shortcut->voter_spacing_mm == spacing &&
                      !shortcut->voters.empty();
