@@ -607,6 +607,8 @@ opt_case("opt_reverse_pairs_negative", ["transfer", T1, "--atlas", ATLAS, "-o", 
          r"--reverse-pairs")
 opt_case("opt_volume_reach_negative", ["transfer", T1, "--atlas", ATLAS, "-o", "OUT", "--volume-reach-mm", "-1"],
          r"--volume-reach-mm")
+opt_case("opt_volume_fill_nan", ["transfer", T1, "--atlas", ATLAS, "-o", "OUT", "--volume-fill-mm", "nan"],
+         r"--volume-fill-mm")
 opt_case("opt_surface_bogus", ["surface", T1, "-o", "OUT", "--surface", "grey"], r"--surface")
 opt_case("opt_phantom_seed_negative", ["phantom", "-o", "OUT", "--seed", "-1"], r"--seed")
 opt_case("opt_phantom_sulci_3", ["phantom", "-o", "OUT", "--sulci", "3"], r"--sulci")

@@ -1,4 +1,5 @@
 // `brainmatch transfer`: segment a patient, match it to the atlas, transfer the atlas labels.
+#include <cmath>
 #include <cstdio>
 #include <memory>
 
@@ -17,6 +18,7 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
     bool no_pictures = false;
     double ribbon_mm = transfer::PaintOptions{}.ribbon_mm;
     double volume_reach_mm = transfer::PaintOptions{}.volume_reach_mm;
+    double volume_fill_mm = transfer::PaintOptions{}.volume_fill_mm;
     double reverse_weight = matching::DeformationOptions{}.reverse_weight;
     bool no_sulcus_pairs = false;
     bool close_surface_offset = false;
@@ -43,6 +45,12 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
          "labels carried through the map (a volume atlas's, such as AAL) reach up to this far beyond the "
          "brain, where the atlas labels them (0: the brain's voxels only), mm")
       ->capture_default_str();
+  cmd->add_option(
+         "--volume-fill-mm", a->volume_fill_mm,
+         "a volume atlas (such as AAL) leaves unlabelled what it does not label through the map; the "
+         "cortical ribbon keeps its surface label only within this of an atlas label (the map's "
+         "error), mm")
+      ->capture_default_str();
   cmd->add_option("--reverse-pairs", a->reverse_weight,
                   "weight of dense pairs from the atlas to the patient as well (0: off)")
       ->capture_default_str();
@@ -60,6 +68,9 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
             if (!(a->volume_reach_mm >= 0))
               throw InvalidInputError("--volume-reach-mm must be 0 or more (millimetres)");
             o.paint.volume_reach_mm = a->volume_reach_mm;
+            if (!(a->volume_fill_mm >= 0) || !std::isfinite(a->volume_fill_mm))
+              throw InvalidInputError("--volume-fill-mm must be 0 or more (millimetres)");
+            o.paint.volume_fill_mm = a->volume_fill_mm;
             if (!(a->reverse_weight >= 0))
               throw InvalidInputError("--reverse-pairs must be a non-negative weight");
             o.deformation.reverse_weight = a->reverse_weight;

@@ -236,6 +236,9 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   // the narrow vote that does not erode thin labels.
   r.gated = false;
   for (const Atlas* a : atlases) r.gated = r.gated || a->ribbon_coverage < 0.5;
+  // Volume atlases (every one of them) decide where their labels are (PaintOptions::volume_fill_mm).
+  r.volume_atlas = true;
+  for (const Atlas* a : atlases) r.volume_atlas = r.volume_atlas && a->label_kind == "volume";
   r.atlases.resize(count);
   const auto patient_concave = matching::concave_flags(r.patient.segmentation.levels[0].curvature);
   // The patient's hemispheres, for the vote of the atlases that know theirs.
@@ -302,13 +305,21 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   for (const auto& a : r.atlases) votes.push_back(&a.votes);
   transfer::FusionOptions fusion = o.fusion;
   fusion.smoothing_passes = o.surface.smoothing_passes;
+  fusion.diffusion_passes = r.gated ? o.surface.diffusion_passes : o.surface.parcellation_diffusion_passes;
+  fusion.threads = threads;
   std::vector<std::vector<double>> weights;  // each atlas's local fit, computed with its map
   if (count > 1 && fusion.method == transfer::FusionMethod::kWeighted)
     for (const auto& a : r.atlases) weights.push_back(a.fit);
   if (count == 1) {
     // One atlas: its own labels (the same as before fusion existed), its vote share as the confidence.
-    r.vertex_labels = transfer::smooth_vertex_labels(pm[0].mesh, r.atlases[0].votes.best, fusion.smoothing_passes);
     const auto& v0 = r.atlases[0].votes;
+    const auto adjacency = mesh::build_adjacency(pm[0].mesh);
+    r.vertex_labels = transfer::smooth_vertex_labels(
+        adjacency,
+        fusion.diffusion_passes > 0
+            ? transfer::diffuse_label_votes(adjacency, v0, fusion.diffusion_passes, threads).best
+            : v0.best,
+        fusion.smoothing_passes);
     r.vertex_confidence.assign(r.vertex_labels.size(), 0.0f);
     for (std::size_t v = 0; v < r.vertex_labels.size(); ++v)
       for (int i = v0.offsets[v]; i < v0.offsets[v + 1]; ++i)
@@ -342,7 +353,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
       throw InvalidInputError(patient.string() + ": internal: the brain mask and the image grids differ");
   }
   transfer::paint_volume_labels(t1, paint, views, volume_labels, &r.dseg, &r.confidence,
-                                volume_labels.empty() ? nullptr : &region.inside);
+                                volume_labels.empty() ? nullptr : &region.inside, r.volume_atlas);
   if (o.segment.pictures) draw_label_pictures(t1, atlases[0]->lut, count, &r);
   timer.end();
   if (segment_files.valid()) r.segment_files_seconds = segment_files.get();

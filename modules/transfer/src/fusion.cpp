@@ -8,6 +8,7 @@
 #include "brainmatch/core/error.h"
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/matching/nearest.h"
+#include "brainmatch/mesh/adjacency.h"
 
 namespace brainmatch::transfer {
 
@@ -123,8 +124,21 @@ FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient, const std::ve
     for (const auto& [l, x] : f) fused.emplace_back(l, total > 0 ? std::min(1.0, x / total) : 0.0);
     offsets[v + 1] = static_cast<int>(fused.size());
   }
+  const bool diffuse = o.diffusion_passes > 0 && o.method == FusionMethod::kWeighted;
+  const mesh::VertexAdjacency adjacency = diffuse ? mesh::build_adjacency(patient) : mesh::VertexAdjacency{};
+  if (diffuse) {
+    LabelVotes f_votes;
+    f_votes.offsets = offsets;
+    f_votes.best = winner;
+    for (const auto& [l, x] : fused) {
+      f_votes.labels.push_back(l);
+      f_votes.shares.push_back(x);
+    }
+    winner = diffuse_label_votes(adjacency, f_votes, o.diffusion_passes, o.threads).best;
+  }
   FusedLabels out;
-  out.labels = smooth_vertex_labels(patient, std::move(winner), o.smoothing_passes);
+  out.labels = diffuse ? smooth_vertex_labels(adjacency, std::move(winner), o.smoothing_passes)
+                       : smooth_vertex_labels(patient, std::move(winner), o.smoothing_passes);
   out.confidence.assign(n, 0.0f);
   for (std::size_t v = 0; v < n; ++v) {
     const auto b = fused.begin() + offsets[v], e = fused.begin() + offsets[v + 1];

@@ -1,6 +1,7 @@
 #include "brainmatch/transfer/transfer.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -26,6 +27,38 @@ int label_at(const volume::Volume& v, const Eigen::Vector3d& world) {
   const auto& s = v.geometry.size;
   if (i < 0 || j < 0 || k < 0 || i >= s[0] || j >= s[1] || k >= s[2]) return 0;
   return static_cast<int>(std::lround(v.voxels[v.index(i, j, k)]));
+}
+
+// Whether a voxel centre of `v` within `radius` mm of `world` carries a label; `reach` is
+// the half extent, in voxel indices along each axis, of a ball of that radius
+// (index_reach()).
+bool labelled_within(const volume::Volume& v, const Eigen::Vector3d& world, double radius,
+                     const Eigen::Vector3i& reach) {
+  const Eigen::Vector3d c = v.geometry.to_voxel(world);
+  const auto& s = v.geometry.size;
+  std::array<int, 3> lo{}, hi{};
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::max(0, static_cast<int>(std::floor(c[a])) - reach[a]);
+    hi[a] = std::min(s[a] - 1, static_cast<int>(std::ceil(c[a])) + reach[a]);
+    if (lo[a] > hi[a]) return false;
+  }
+  const double r2 = radius * radius * (1 + 1e-12);
+  for (int k = lo[2]; k <= hi[2]; ++k)
+    for (int j = lo[1]; j <= hi[1]; ++j)
+      for (int i = lo[0]; i <= hi[0]; ++i) {
+        if (v.voxels[v.index(i, j, k)] == 0.0f) continue;
+        if ((v.geometry.to_world(Eigen::Vector3d(i, j, k)) - world).squaredNorm() <= r2) return true;
+      }
+  return false;
+}
+
+// The half extents, in voxel indices, of a ball of `radius` mm on the grid: along axis a,
+// radius times the norm of row a of the world-to-index matrix.
+Eigen::Vector3i index_reach(const volume::VolumeGeometry& g, double radius) {
+  const Eigen::Matrix3d to_index = g.voxel_to_ras.topLeftCorner<3, 3>().inverse();
+  Eigen::Vector3i r;
+  for (int a = 0; a < 3; ++a) r[a] = static_cast<int>(std::ceil(radius * to_index.row(a).norm()));
+  return r;
 }
 
 }  // namespace
@@ -62,7 +95,13 @@ std::vector<int> smooth_vertex_labels(const mesh::TriangleMesh& mesh, std::vecto
     throw InvalidInputError("label smoothing: one label per vertex is needed");
   }
   if (passes <= 0) return labels;
-  const auto adj = mesh::build_adjacency(mesh);
+  return smooth_vertex_labels(mesh::build_adjacency(mesh), std::move(labels), passes);
+}
+
+std::vector<int> smooth_vertex_labels(const mesh::VertexAdjacency& adj, std::vector<int> labels, int passes) {
+  if (adj.offsets.size() != labels.size() + 1)
+    throw InvalidInputError("label smoothing: one label per vertex is needed");
+  if (passes <= 0) return labels;
   std::vector<int> next(labels.size());
   std::vector<std::pair<int, int>> counts;  // (label, count), small
   for (int p = 0; p < passes; ++p) {
@@ -415,7 +454,76 @@ std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
                                          const std::vector<int>& atlas_labels,
                                          const SurfaceTransferOptions& o) {
   auto votes = surface_label_votes(patient, patient_concave, map, atlas, atlas_concave, atlas_labels, o);
-  return smooth_vertex_labels(patient, std::move(votes.best), o.smoothing_passes);
+  if (o.diffusion_passes <= 0)
+    return smooth_vertex_labels(patient, std::move(votes.best), o.smoothing_passes);
+  const auto adjacency = mesh::build_adjacency(patient);
+  return smooth_vertex_labels(adjacency,
+                              diffuse_label_votes(adjacency, votes, o.diffusion_passes, o.threads).best,
+                              o.smoothing_passes);
+}
+
+LabelVotes diffuse_label_votes(const mesh::VertexAdjacency& adj, const LabelVotes& votes, int passes,
+                               int threads) {
+  const std::size_t n = votes.best.size();
+  if (votes.offsets.size() != n + 1 || adj.offsets.size() != n + 1 ||
+      votes.labels.size() != static_cast<std::size_t>(votes.offsets.back()) ||
+      votes.shares.size() != votes.labels.size())
+    throw InvalidInputError("vote diffusion: the votes and the surface do not match");
+  if (passes <= 0) return votes;
+  LabelVotes cur = votes, next;
+  constexpr int kPieces = 64;
+  for (int pass = 0; pass < passes; ++pass) {
+    // Fixed pieces, each writing its own rows, joined in order: the same bytes for any thread count.
+    std::vector<std::vector<std::pair<int, double>>> rows(kPieces);
+    std::vector<std::vector<int>> counts(kPieces);
+    std::vector<std::function<void()>> jobs;
+    for (int c = 0; c < kPieces; ++c) {
+      jobs.push_back([&, c] {
+        const std::size_t v0 = n * c / kPieces, v1 = n * (c + 1) / kPieces;
+        std::vector<std::pair<int, double>> acc;  // (label, summed share), ascending labels
+        for (std::size_t v = v0; v < v1; ++v) {
+          acc.clear();
+          const auto add = [&](int u) {
+            for (int i = cur.offsets[u]; i < cur.offsets[u + 1]; ++i) {
+              const int l = cur.labels[i];
+              auto it = std::lower_bound(acc.begin(), acc.end(), l,
+                                         [](const std::pair<int, double>& a, int b) { return a.first < b; });
+              if (it == acc.end() || it->first != l) it = acc.insert(it, {l, 0.0});
+              it->second += cur.shares[i];
+            }
+          };
+          const int vi = static_cast<int>(v);
+          add(vi);
+          for (int i = adj.begin(vi); i < adj.end(vi); ++i) add(adj.indices[i]);
+          const double ring = static_cast<double>(1 + adj.degree(vi));
+          for (const auto& [l, x] : acc) rows[c].emplace_back(l, x / ring);
+          counts[c].push_back(static_cast<int>(acc.size()));
+        }
+      });
+    }
+    run_jobs(jobs, threads);
+    next.offsets.assign(1, 0);
+    next.labels.clear();
+    next.shares.clear();
+    next.best.assign(n, 0);
+    for (int c = 0; c < kPieces; ++c) {
+      for (int m : counts[c]) next.offsets.push_back(next.offsets.back() + m);
+      for (const auto& [l, x] : rows[c]) {
+        next.labels.push_back(l);
+        next.shares.push_back(x);
+      }
+    }
+    std::swap(cur, next);
+  }
+  for (std::size_t v = 0; v < n; ++v) {
+    double most = -1;
+    for (int i = cur.offsets[v]; i < cur.offsets[v + 1]; ++i)  // ascending labels: ties keep the smaller
+      if (cur.shares[i] > most) {
+        most = cur.shares[i];
+        cur.best[v] = cur.labels[i];
+      }
+  }
+  return cur;
 }
 
 namespace {
@@ -514,15 +622,20 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
 void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
                          const std::vector<AtlasView>& atlases, const std::set<int>& volume_labels,
                          volume::Volume* dseg, volume::Volume* confidence,
-                         const std::vector<std::uint8_t>* region) {
+                         const std::vector<std::uint8_t>* region, bool atlas_extent) {
+  if (atlas_extent && !(o.volume_fill_mm >= 0 && std::isfinite(o.volume_fill_mm)))
+    throw InvalidInputError("painting through the map: the fill distance must be 0 mm or more");
   if (dseg->voxels.size() != t1.voxels.size() ||
       (confidence && confidence->voxels.size() != t1.voxels.size()) ||
       (region && region->size() != t1.voxels.size()))
     throw InvalidInputError("painting through the map: the label map, the region and the T1 grids differ");
   if (volume_labels.empty() || atlases.empty()) return;
   const auto& s = t1.geometry.size;
+  std::vector<Eigen::Vector3i> reach;
+  for (const auto& a : atlases) reach.push_back(index_reach(a.labels->geometry, o.volume_fill_mm));
   const auto slab = [&](int k0, int k1) {
     std::vector<std::pair<int, int>> count;  // (label, atlases), few
+    std::vector<Eigen::Vector3d> mapped(atlases.size());
     for (int k = k0; k < k1; ++k) {
       for (int j = 0; j < s[1]; ++j) {
         for (int i = 0; i < s[0]; ++i) {
@@ -530,8 +643,9 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
           if (region ? (*region)[q] == 0 : !(t1.voxels[q] >= o.ribbon_low)) continue;
           const Eigen::Vector3d x = t1.geometry.to_world(Eigen::Vector3d(i, j, k));
           count.clear();
-          for (const auto& a : atlases) {
-            const int l = label_at(*a.labels, a.map(x));
+          for (std::size_t a = 0; a < atlases.size(); ++a) {
+            mapped[a] = atlases[a].map(x);
+            const int l = label_at(*atlases[a].labels, mapped[a]);
             if (l == 0 || volume_labels.count(l) == 0) continue;
             auto it = std::find_if(count.begin(), count.end(), [l](const auto& c) { return c.first == l; });
             if (it == count.end()) {
@@ -548,7 +662,19 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
               best = l;
               most = c;
             }
-          if (best == 0 || 2 * most < static_cast<int>(atlases.size())) continue;
+          if (best == 0 || 2 * most < static_cast<int>(atlases.size())) {
+            if (!atlas_extent || dseg->voxels[q] == 0.0f) continue;
+            // A volume atlas: the ribbon painting's label stays only where at least half of
+            // the atlases label a voxel within volume_fill_mm of the image (the map's error).
+            int near = 0;
+            for (std::size_t a = 0; a < atlases.size(); ++a)
+              near += labelled_within(*atlases[a].labels, mapped[a], o.volume_fill_mm, reach[a]) ? 1 : 0;
+            if (2 * near < static_cast<int>(atlases.size())) {
+              dseg->voxels[q] = 0.0f;
+              if (confidence) confidence->voxels[q] = 0.0f;
+            }
+            continue;
+          }
           dseg->voxels[q] = static_cast<float>(best);
           if (confidence) confidence->voxels[q] = static_cast<float>(most) / static_cast<float>(atlases.size());
         }

@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/mesh/adjacency.h"
 #include "brainmatch/testing/shapes.h"
+#include "brainmatch/transfer/transfer.h"
 
 using namespace brainmatch;
 
@@ -63,6 +65,75 @@ TEST(Fusion, CopiesOfOneAtlasGiveItsSmoothedLabels) {
       EXPECT_NEAR(f.confidence[v], 0.7, 1e-6);
     }
   }
+}
+
+// With the vote diffused before the winners, copies of one atlas still give that atlas's
+// (diffused, smoothed) labels: what the single-atlas transfer does with the same passes.
+TEST(Fusion, CopiesOfOneAtlasGiveItsDiffusedLabels) {
+  const auto m = grid(12);
+  const auto a = votes(
+      m.vertices.size(), [](std::size_t v) { return 1 + static_cast<int>(v % 5 == 0); }, 0.7);
+  transfer::FusionOptions o;
+  o.diffusion_passes = 3;
+  const auto diffused = transfer::diffuse_label_votes(mesh::build_adjacency(m), a, 3);
+  EXPECT_NE(diffused.best, a.best);  // the scattered 2s follow their patches
+  const auto single = transfer::smooth_vertex_labels(m, diffused.best, 3);
+  EXPECT_EQ(transfer::fuse_surface_labels(m, {&a, &a, &a}, {}, o).labels, single);
+}
+
+// Diffusion: a vertex whose own vote is split (0.4 for its patch's label 1, 0.6 for 2) in a
+// patch that votes 1 with all its weight follows the patch after one pass; its share of 2 is
+// 0.6 / (1 + its degree). Shares still sum to 1, labels stay ascending, zero passes change
+// nothing, and 1 and 2 threads give the same bytes.
+TEST(Fusion, DiffusedVotesFollowThePatch) {
+  const auto m = grid(9);
+  const auto adj = mesh::build_adjacency(m);
+  const std::size_t n = m.vertices.size(), centre = 4 * 9 + 4;
+  transfer::LabelVotes a = votes(n, [](std::size_t) { return 1; });
+  {  // the centre votes 2 with 0.6: rebuild its row
+    transfer::LabelVotes b;
+    b.offsets.push_back(0);
+    for (std::size_t v = 0; v < n; ++v) {
+      if (v == centre) {
+        b.labels.insert(b.labels.end(), {1, 2});
+        b.shares.insert(b.shares.end(), {0.4, 0.6});
+      } else {
+        b.labels.push_back(1);
+        b.shares.push_back(1.0);
+      }
+      b.best.push_back(v == centre ? 2 : 1);
+      b.offsets.push_back(static_cast<int>(b.labels.size()));
+    }
+    a = b;
+  }
+  const auto same = transfer::diffuse_label_votes(adj, a, 0);
+  EXPECT_EQ(same.best, a.best);
+  EXPECT_EQ(same.shares, a.shares);
+  const auto d1 = transfer::diffuse_label_votes(adj, a, 1);
+  EXPECT_EQ(d1.best[centre], 1);
+  const int c = static_cast<int>(centre);
+  ASSERT_EQ(d1.offsets[c + 1] - d1.offsets[c], 2);
+  EXPECT_EQ(d1.labels[d1.offsets[c] + 1], 2);
+  EXPECT_NEAR(d1.shares[d1.offsets[c] + 1], 0.6 / (1 + adj.degree(c)), 1e-12);
+  const auto d3 = transfer::diffuse_label_votes(adj, a, 3, 1),
+             d3t = transfer::diffuse_label_votes(adj, a, 3, 2);
+  EXPECT_EQ(d3.offsets, d3t.offsets);
+  EXPECT_EQ(d3.labels, d3t.labels);
+  EXPECT_EQ(d3.shares, d3t.shares);
+  for (std::size_t v = 0; v < n; ++v) {
+    double sum = 0;
+    for (int i = d3.offsets[v]; i < d3.offsets[v + 1]; ++i) {
+      sum += d3.shares[i];
+      if (i > d3.offsets[v]) {
+        EXPECT_LT(d3.labels[i - 1], d3.labels[i]);
+      }
+    }
+    EXPECT_NEAR(sum, 1.0, 1e-12) << "vertex " << v;
+    EXPECT_EQ(d3.best[v], 1) << "vertex " << v;
+  }
+  transfer::LabelVotes bad = a;
+  bad.best.pop_back();
+  EXPECT_THROW(transfer::diffuse_label_votes(adj, bad, 1), InvalidInputError);
 }
 
 // Two right atlases outvote a wrong one in its wrong patch; the confidence there is the right

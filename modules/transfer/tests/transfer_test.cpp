@@ -252,24 +252,44 @@ TEST(Transfer, VolumeLabelsGoThroughTheMapOntoAnObliqueGrid) {
   EXPECT_EQ(again.voxels, dseg.voxels);
 }
 
+// The scene of the region tests: an atlas grid of 1 mm voxels around the origin, a bright
+// brain ball of 8 mm on an oblique anisotropic patient grid, and a region of 10 mm.
+struct RegionScene {
+  const Eigen::Vector3d o{0, 0, 0};
+  const volume::VolumeGeometry atlas_grid =
+      shapes::oblique_geometry({40, 40, 40}, {1, 1, 1}, Eigen::Matrix3d::Identity(), o);
+  const volume::VolumeGeometry grid = shapes::oblique_geometry(
+      {30, 28, 26}, {1.1, 1.2, 1.3}, shapes::rotation(15, Eigen::Vector3d(0, 1, 1).normalized()), o);
+  const volume::Volume t1 =
+      shapes::sample(grid, [this](const Eigen::Vector3d& p) { return (p - o).norm() < 8 ? 1.0 : 0.0; });
+  std::vector<std::uint8_t> region = [this] {
+    std::vector<std::uint8_t> r(t1.voxels.size());
+    for (int k = 0; k < grid.size[2]; ++k)
+      for (int j = 0; j < grid.size[1]; ++j)
+        for (int i = 0; i < grid.size[0]; ++i)
+          r[t1.index(i, j, k)] = (grid.to_world(Eigen::Vector3d(i, j, k)) - o).norm() < 10;
+    return r;
+  }();
+  //! The label 7 on the atlas voxels from `inner` to 12 mm from the origin.
+  volume::Volume atlas_label(double inner) const {
+    return shapes::sample(atlas_grid, [this, inner](const Eigen::Vector3d& p) {
+      const double r = (p - o).norm();
+      return r >= inner && r < 12 ? 7.0 : 0.0;
+    });
+  }
+};
+
 // With a region the labels through the map reach the region's voxels whatever their
 // intensity, and no others: a brain of radius 8 mm (bright), an atlas label ball of 12 mm
 // (as AAL labels the CSF around the brain), a region of 10 mm. Without the region only the
 // brain's voxels are labelled.
 TEST(Transfer, VolumeLabelsReachTheRegionWhateverItsIntensity) {
-  const Eigen::Vector3d o(0, 0, 0);
-  const auto atlas_grid = shapes::oblique_geometry({40, 40, 40}, {1, 1, 1}, Eigen::Matrix3d::Identity(), o);
-  const auto atlas =
-      shapes::sample(atlas_grid, [&](const Eigen::Vector3d& p) { return (p - o).norm() < 12 ? 7.0 : 0.0; });
-  const auto grid = shapes::oblique_geometry({30, 28, 26}, {1.1, 1.2, 1.3},
-                                             shapes::rotation(15, Eigen::Vector3d(0, 1, 1).normalized()), o);
-  const auto t1 =
-      shapes::sample(grid, [&](const Eigen::Vector3d& p) { return (p - o).norm() < 8 ? 1.0 : 0.0; });
-  std::vector<std::uint8_t> region(t1.voxels.size());
-  for (int k = 0; k < grid.size[2]; ++k)
-    for (int j = 0; j < grid.size[1]; ++j)
-      for (int i = 0; i < grid.size[0]; ++i)
-        region[t1.index(i, j, k)] = (grid.to_world(Eigen::Vector3d(i, j, k)) - o).norm() < 10;
+  const RegionScene scene;
+  const Eigen::Vector3d& o = scene.o;
+  const volume::VolumeGeometry& grid = scene.grid;
+  const volume::Volume& t1 = scene.t1;
+  const std::vector<std::uint8_t>& region = scene.region;
+  const auto atlas = scene.atlas_label(0);
   transfer::PaintOptions po;
   po.ribbon_low = 0.5;
   po.ribbon_high = 2.0;
@@ -297,6 +317,74 @@ TEST(Transfer, VolumeLabelsReachTheRegionWhateverItsIntensity) {
   std::vector<std::uint8_t> short_region(10, 1);
   EXPECT_THROW(
       transfer::paint_volume_labels(t1, po, {{identity, &atlas}}, {7}, &reach, nullptr, &short_region),
+      InvalidInputError);
+}
+
+// A volume atlas decides where its labels are. The atlas labels a shell, 5 to 12 mm from the
+// centre (its hole stands for AAL's unlabelled white matter); the ribbon painting wrote 3
+// over the whole region (10 mm). With the atlas's extent, the shell takes the atlas label,
+// the hole keeps 3 only within volume_fill_mm of the shell and is 0 (confidence 0) deeper;
+// without it, the hole keeps 3 everywhere. Two atlases, one of which labels the hole: half
+// of them label it, and the painting stays.
+TEST(Transfer, AVolumeAtlasLeavesUnlabelledWhatItDoesNotLabel) {
+  const RegionScene scene;
+  const Eigen::Vector3d& o = scene.o;
+  const volume::VolumeGeometry& grid = scene.grid;
+  const volume::Volume& t1 = scene.t1;
+  const std::vector<std::uint8_t>& region = scene.region;
+  const auto shell = scene.atlas_label(5), ball = scene.atlas_label(0);
+  transfer::PaintOptions po;
+  po.ribbon_low = 0.5;
+  po.ribbon_high = 2.0;
+  po.volume_fill_mm = 2.0;
+  const auto identity = [](const Eigen::Vector3d& x) { return x; };
+  volume::Volume painted = t1;
+  for (std::size_t q = 0; q < painted.voxels.size(); ++q) painted.voxels[q] = region[q] ? 3.0f : 0.0f;
+  const auto run = [&](const std::vector<transfer::AtlasView>& atlases, bool extent, double fill,
+                       volume::Volume* confidence) {
+    volume::Volume dseg = painted;
+    transfer::PaintOptions p = po;
+    p.volume_fill_mm = fill;
+    *confidence = painted;  // the painting's confidence: 1 wherever it painted
+    for (float& c : confidence->voxels) c = c != 0.0f ? 1.0f : 0.0f;
+    transfer::paint_volume_labels(t1, p, atlases, {7}, &dseg, confidence, &region, extent);
+    return dseg;
+  };
+  volume::Volume c_extent, c_exact, c_all, c_two;
+  const auto extent = run({{identity, &shell}}, true, 2.0, &c_extent);
+  const auto exact = run({{identity, &shell}}, true, 0.0, &c_exact);
+  const auto all = run({{identity, &shell}}, false, 2.0, &c_all);
+  const auto two = run({{identity, &shell}, {identity, &ball}}, true, 0.0, &c_two);
+  long long wrong_extent = 0, wrong_exact = 0, wrong_all = 0, wrong_two = 0, cleared = 0, kept = 0;
+  for (int k = 0; k < grid.size[2]; ++k)
+    for (int j = 0; j < grid.size[1]; ++j)
+      for (int i = 0; i < grid.size[0]; ++i) {
+        const std::size_t q = t1.index(i, j, k);
+        const double r = (grid.to_world(Eigen::Vector3d(i, j, k)) - o).norm();
+        if (r > 9.5) continue;  // the region's edge and beyond: tested above
+        // The nearest atlas voxel decides within half a voxel diagonal of the shell's inner
+        // edge (5 mm), the ball of labelled voxel centres within 2 mm of it.
+        if ((r > 4.0 && r < 6.0) || (r > 2.5 && r < 3.5)) continue;
+        const float in_shell = r >= 5 ? 7.0f : 0.0f;
+        wrong_extent += extent.voxels[q] != (r >= 5 ? 7.0f : r > 3 ? 3.0f : 0.0f);
+        wrong_exact += exact.voxels[q] != (r >= 5 ? 7.0f : 0.0f);
+        wrong_all += all.voxels[q] != (r >= 5 ? 7.0f : 3.0f);
+        wrong_two += two.voxels[q] != 7.0f;  // the ball's label: half of the atlases carry it
+        wrong_exact += c_exact.voxels[q] != (in_shell != 0.0f ? 1.0f : 0.0f);
+        cleared += extent.voxels[q] == 0.0f && r < 2.5;
+        kept += extent.voxels[q] == 3.0f;
+      }
+  EXPECT_EQ(wrong_extent, 0);
+  EXPECT_EQ(wrong_exact, 0);
+  EXPECT_EQ(wrong_all, 0);
+  EXPECT_EQ(wrong_two, 0);
+  EXPECT_GT(cleared, 20);
+  EXPECT_GT(kept, 20);
+  volume::Volume dseg = painted;
+  transfer::PaintOptions bad = po;
+  bad.volume_fill_mm = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(
+      transfer::paint_volume_labels(t1, bad, {{identity, &shell}}, {7}, &dseg, nullptr, &region, true),
       InvalidInputError);
 }
 

@@ -157,6 +157,8 @@ struct TransferResult {
   RgbImage label_slices;               //!< dseg over five slices per axis of the T1 (when pictures are on)
   RgbImage confidence_slices;          //!< several atlases: the confidence over the same slices
   bool gated = false;                  //!< painting limited to the atlas label extent
+  bool volume_atlas =
+      false;  //!< every atlas a volume atlas: its extent decides (PaintOptions::volume_fill_mm)
   //! >= 0: the patient's segment files (all but run.json) were written into run_transfer's
   //! `out_dir` beside the atlas maps, in that many seconds; write_transfer_outputs() then
   //! writes the rest.

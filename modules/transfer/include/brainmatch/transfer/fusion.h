@@ -18,7 +18,11 @@ enum class FusionMethod {
 
 struct FusionOptions {
   FusionMethod method = FusionMethod::kWeighted;
+  //! diffuse_label_votes() passes over the fused vote (kWeighted) before its winners are taken
+  //! (SurfaceTransferOptions::parcellation_diffusion_passes)
+  int diffusion_passes = 0;
   int smoothing_passes = 3;  //!< smooth_vertex_labels() passes on the fused labels
+  int threads = 1;           //!< the diffusion's; the labels do not depend on it
 };
 
 //! The fused labels and, per vertex, the confidence: the share of the total (weighted) vote

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "brainmatch/matching/deformation.h"
+#include "brainmatch/mesh/adjacency.h"
 #include "brainmatch/mesh/triangle_mesh.h"
 #include "brainmatch/volume/volume.h"
 
@@ -31,6 +32,9 @@ std::vector<int> sample_vertex_labels(const mesh::TriangleMesh& m,
 //! among itself and its neighbours (ties keep its own label, then the smaller one); every
 //! round reads the previous round's labels only, so the result is independent of the order.
 std::vector<int> smooth_vertex_labels(const mesh::TriangleMesh& mesh, std::vector<int> labels, int passes);
+//! The same on the mesh's 1-rings when the caller has them.
+std::vector<int> smooth_vertex_labels(const mesh::VertexAdjacency& adjacency, std::vector<int> labels,
+                                      int passes);
 
 //! Patient vertex labels: each patient vertex x is carried to map(x) in atlas space; its
 //! `neighbours` nearest atlas vertices vote with weight 1 / (d + 0.5 mm), times
@@ -54,6 +58,16 @@ struct SurfaceTransferOptions {
   double voter_spacing_mm = 0;
   double parcellation_voter_spacing_mm = 1.0;  //!< `voter_spacing_mm` of a parcellation atlas
   double other_class_weight = 0.3;
+  //! Before the winners are taken: diffuse_label_votes() passes over the vote shares (0:
+  //! none). 0 for an atlas of some structures (a diffusion erodes its thin labels, as a wide
+  //! vote does); `run_transfer` takes `parcellation_diffusion_passes` for a parcellation, one
+  //! atlas or several (their fused vote). Measured (OASIS-TRT-20, restricted agreement): see
+  //! parcellation_diffusion_passes.
+  int diffusion_passes = 0;
+  //! Leave-one-out fusion of four atlases, the winners of the fused vote diffused: 0 passes
+  //! 0.831 / 0.842 / 0.818 / 0.827 / 0.820; 3 passes 0.833 / 0.844 / 0.819 / 0.828 / 0.820;
+  //! 10 passes 0.834 / 0.845 / 0.820 / 0.828 / 0.822 (the fuse stage 0.03 -> 0.2 / 0.8 s serial).
+  int parcellation_diffusion_passes = 3;
   int smoothing_passes = 3;  //!< then smooth_vertex_labels() passes on the patient surface
   int threads = 1;           //!< vertices voted in parallel (0: one per core); labels do not depend on it
 };
@@ -109,7 +123,14 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
                                const std::vector<int>& atlas_concave, const std::vector<int>& atlas_labels,
                                const SurfaceTransferOptions& options = {}, const VertexSides* sides = nullptr,
                                const VoteShortcut* shortcut = nullptr);
-//! smooth_vertex_labels() of surface_label_votes()' winners.
+//! `passes` rounds of 1-ring means of the vote shares on the patient surface (each round
+//! reads the previous one only; a vertex's share of a label is the mean over itself and its
+//! 1-ring), then the winners again (ties: the smaller label): a vertex whose own vote is
+//! split follows its patch's. The same result for any thread count.
+LabelVotes diffuse_label_votes(const mesh::VertexAdjacency& adjacency, const LabelVotes& votes, int passes,
+                               int threads = 1);
+//! smooth_vertex_labels() of surface_label_votes()' winners (after `diffusion_passes` of
+//! diffuse_label_votes()).
 std::vector<int> transfer_surface_labels(const mesh::TriangleMesh& patient,
                                          const std::vector<int>& patient_concave,
                                          const matching::DeformationGraph& map,
@@ -144,6 +165,16 @@ struct PaintOptions {
   //! map; a moved Colin27 head, labelled voxels beyond 8 mm of its true brain): 3 mm 0.948 /
   //! 0.921, 151 voxels; 5 mm 0.949 / 0.921, 314 voxels; 2 mm on the head 0.860 against 0.863.
   double volume_reach_mm = 3.0;
+  //! A volume atlas decides where its labels are: a voxel of the region that the atlases do
+  //! not label through the map keeps the ribbon painting's label only where an atlas voxel
+  //! centre within this of map(x) is labelled (the map's error), and is 0 beyond.
+  //! Measured, the default atlas (Colin27/AAL): same-brain cases, mean AAL Dice rigid / smooth
+  //! against the moved AAL map, and on OASIS-02 / OASIS-04 the share of their manually labelled
+  //! cortex (DKT31 voxels) that gets a label: painting everywhere (before) 0.948 / 0.921,
+  //! 0.999 / 0.999; 2 mm 0.952 / 0.924, 0.993 / 0.992; 1.5 mm 0.955 / 0.927, 0.986 / 0.985;
+  //! 1 mm 0.962 / 0.934, 0.974 / 0.970; 0 mm 0.970 / 0.939, 0.956 / 0.950. 2 mm: the largest
+  //! same-brain gain that leaves less than 1 % of a real patient's cortex unlabelled.
+  double volume_fill_mm = 2.0;
   int threads = 1;  //!< slabs of the grid in parallel (0: one per core); the map does not depend on it
 };
 volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
@@ -171,7 +202,10 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
 //! lands on an atlas voxel of one of these labels (nearest voxel) takes it, over what
 //! paint_ribbon wrote there. With `region` (one flag per voxel of the T1's grid) the voxels
 //! of the region take them instead, whatever their intensity: a volume atlas's labels reach
-//! where its own labels reach (AAL labels the CSF in and around Colin27's brain too).
+//! where its own labels reach (AAL labels the CSF in and around Colin27's brain too). With
+//! `atlas_extent` (a volume atlas), a voxel of the region that fewer than half of the atlases
+//! label there, nor within `volume_fill_mm`, is set to 0 (and its confidence): the ribbon
+//! painting does not label the white matter and CSF the atlas leaves unlabelled.
 void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options,
                          const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map,
                          const volume::Volume& atlas_labels, const std::set<int>& volume_labels,
@@ -181,7 +215,7 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options,
 void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options,
                          const std::vector<AtlasView>& atlases, const std::set<int>& volume_labels,
                          volume::Volume* dseg, volume::Volume* confidence = nullptr,
-                         const std::vector<std::uint8_t>* region = nullptr);
+                         const std::vector<std::uint8_t>* region = nullptr, bool atlas_extent = false);
 
 //! The fraction of the ribbon voxels (as paint_ribbon selects them) that `labels`, on the
 //! T1's grid, labels: near 1 for a parcellation of the whole cortex (DKT, AAL), small for
