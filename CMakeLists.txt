@@ -39,7 +39,10 @@ if(BRAINMATCH_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR NOT BRAINMATCH_SANITIZE STREQUAL "address")
     message(FATAL_ERROR "BRAINMATCH_FUZZ needs clang (CXX=clang++) and BRAINMATCH_SANITIZE=address")
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link)
+  # Coverage for the fuzzers is compiled into the readers they reach only (brainmatch_module's
+  # FUZZED sources): on every source it slowed down the sanitizer suite's geometry, which no
+  # fuzzer reaches.
+  set(BRAINMATCH_FUZZ_COVERAGE -fsanitize=fuzzer-no-link)
 endif()
 
 # Third-party libraries, all from Debian packages (see scripts/setup).
@@ -59,14 +62,16 @@ find_package(GTest REQUIRED)
 
 enable_testing()
 
-#! brainmatch_module(NAME SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...] [TEST_DEPS ...])
+#! brainmatch_module(NAME SOURCES ... [FUZZED ...] [PUBLIC_DEPS ...] [PRIVATE_DEPS ...] [TEST_DEPS ...])
 #! One static library per module, aliased brainmatch::NAME, headers under
 #! modules/NAME/include/brainmatch/NAME/. TEST_DEPS (as ITK's itk_module(... TEST_DEPENDS ...))
 #! names the other modules the module's tests use beyond its own dependencies; the module's
 #! brainmatch_test() links the module and them, and may add only non-module libraries. A
 #! module folder without a README.md (what it takes, returns and must never do) is an error.
+#! FUZZED names the sources (of SOURCES) that the fuzz/ targets reach: the readers; with
+#! -DBRAINMATCH_FUZZ=ON only they are compiled with libFuzzer's coverage.
 function(brainmatch_module name)
-  cmake_parse_arguments(M "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS;TEST_DEPS" ${ARGN})
+  cmake_parse_arguments(M "" "" "SOURCES;FUZZED;PUBLIC_DEPS;PRIVATE_DEPS;TEST_DEPS" ${ARGN})
   if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/README.md)
     message(FATAL_ERROR "module ${name}: ${CMAKE_CURRENT_SOURCE_DIR}/README.md is missing; "
                         "every module says what it takes, what it returns and what it must never do")
@@ -77,6 +82,14 @@ function(brainmatch_module name)
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
   target_link_libraries(brainmatch_${name} PUBLIC ${M_PUBLIC_DEPS} PRIVATE ${M_PRIVATE_DEPS})
   target_compile_options(brainmatch_${name} PRIVATE ${BRAINMATCH_WARNINGS})
+  foreach(src IN LISTS M_FUZZED)
+    if(NOT src IN_LIST M_SOURCES)
+      message(FATAL_ERROR "module ${name}: FUZZED ${src} is not one of its SOURCES")
+    endif()
+  endforeach()
+  if(BRAINMATCH_FUZZ AND M_FUZZED)
+    set_source_files_properties(${M_FUZZED} PROPERTIES COMPILE_OPTIONS "${BRAINMATCH_FUZZ_COVERAGE}")
+  endif()
   set_target_properties(brainmatch_${name} PROPERTIES BRAINMATCH_TEST_DEPS "${M_TEST_DEPS}")
   # For the brainmatch_test() calls of this folder.
   set(BRAINMATCH_CURRENT_MODULE ${name} PARENT_SCOPE)

@@ -1,5 +1,6 @@
 brainmatch_module(core
   SOURCES src/version.cpp src/output_names.cpp src/atomic_file.cpp src/output_folder.cpp src/png.cpp src/progress.cpp src/checksum.cpp src/parallel.cpp src/colour.cpp src/input_file.cpp src/deflate.cpp
+  FUZZED src/input_file.cpp src/deflate.cpp
   PUBLIC_DEPS Threads::Threads
   PRIVATE_DEPS ZLIB::ZLIB PkgConfig::LIBDEFLATE nlohmann_json::nlohmann_json)
 set(BRAINMATCH_CODE_URL "" CACHE STRING "Where brainmatch's source code is published (GeneratedBy CodeURL of cohort outputs)")

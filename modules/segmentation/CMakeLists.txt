@@ -2,6 +2,7 @@ find_package(Boost 1.74 REQUIRED)
 find_package(Qhull REQUIRED)
 brainmatch_module(segmentation
   SOURCES src/segmentation.cpp src/segment_hierarchy.cpp src/graph.cpp src/convex_hull.cpp
+  FUZZED src/graph.cpp
   PUBLIC_DEPS brainmatch::curvature brainmatch::hierarchy Boost::boost
   PRIVATE_DEPS brainmatch::core nlohmann_json::nlohmann_json Qhull::qhull_r
   TEST_DEPS brainmatch::isosurface)

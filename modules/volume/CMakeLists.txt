@@ -1,6 +1,7 @@
 brainmatch_module(volume
   SOURCES src/io.cpp src/nifti.cpp src/itk_io.cpp src/smooth.cpp src/isovalue.cpp
           src/resample.cpp src/pad.cpp src/sample.cpp
+  FUZZED src/io.cpp src/nifti.cpp src/itk_io.cpp
   PUBLIC_DEPS Eigen3::Eigen brainmatch::core
   PRIVATE_DEPS ${ITK_LIBRARIES} ZLIB::ZLIB)
 # ITK stays inside this module's sources (house style, rule 6).

@@ -269,6 +269,9 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   if (o.deformation.intensity_iterations > 0)
     steep =
         volume::steep_voxels(smoothed, o.intensity_voxel_share, static_cast<std::size_t>(o.intensity_voxels));
+  // The patient level 0's adjacency: built once, for the fit weights and then the fusion's
+  // vote diffusion and smoothing (or the single atlas's).
+  mesh::VertexAdjacency adjacency;
   timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");
   if (count == 1) {
     r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads,
@@ -276,7 +279,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   } else {
     start_patient_files();
     const bool weighted = o.fusion.method == transfer::FusionMethod::kWeighted;
-    const auto adjacency = weighted ? mesh::build_adjacency(patient_mesh) : mesh::VertexAdjacency{};
+    if (weighted) adjacency = mesh::build_adjacency(patient_mesh);
     std::vector<std::function<void()>> jobs;
     for (std::size_t k = 0; k < count; ++k)
       jobs.emplace_back([&, k] {
@@ -307,13 +310,13 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   fusion.smoothing_passes = o.surface.smoothing_passes;
   fusion.diffusion_passes = r.gated ? o.surface.diffusion_passes : o.surface.parcellation_diffusion_passes;
   fusion.threads = threads;
+  if (adjacency.offsets.empty()) adjacency = mesh::build_adjacency(pm[0].mesh);
   std::vector<std::vector<double>> weights;  // each atlas's local fit, computed with its map
   if (count > 1 && fusion.method == transfer::FusionMethod::kWeighted)
     for (const auto& a : r.atlases) weights.push_back(a.fit);
   if (count == 1) {
     // One atlas: its own labels (the same as before fusion existed), its vote share as the confidence.
     const auto& v0 = r.atlases[0].votes;
-    const auto adjacency = mesh::build_adjacency(pm[0].mesh);
     r.vertex_labels = transfer::smooth_vertex_labels(
         adjacency,
         fusion.diffusion_passes > 0
@@ -325,7 +328,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
       for (int i = v0.offsets[v]; i < v0.offsets[v + 1]; ++i)
         if (v0.labels[i] == r.vertex_labels[v]) r.vertex_confidence[v] = static_cast<float>(v0.shares[i]);
   } else {
-    auto fused = transfer::fuse_surface_labels(pm[0].mesh, votes, weights, fusion);
+    auto fused = transfer::fuse_surface_labels(pm[0].mesh, votes, weights, fusion, &adjacency);
     r.vertex_labels = std::move(fused.labels);
     r.vertex_confidence = std::move(fused.confidence);
   }

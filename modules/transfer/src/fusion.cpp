@@ -54,8 +54,10 @@ std::vector<double> local_fit(const FitSurface& p, const matching::DeformationGr
   return z;
 }
 
-FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient, const std::vector<const LabelVotes*>& votes,
-                                const std::vector<std::vector<double>>& weights, const FusionOptions& o) {
+FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient,
+                                const std::vector<const LabelVotes*>& votes,
+                                const std::vector<std::vector<double>>& weights, const FusionOptions& o,
+                                const mesh::VertexAdjacency* given_adjacency) {
   const std::size_t n = patient.vertices.size();
   if (votes.empty()) throw InvalidInputError("label fusion: no atlas given");
   if (!weights.empty() && weights.size() != votes.size())
@@ -125,7 +127,11 @@ FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient, const std::ve
     offsets[v + 1] = static_cast<int>(fused.size());
   }
   const bool diffuse = o.diffusion_passes > 0 && o.method == FusionMethod::kWeighted;
-  const mesh::VertexAdjacency adjacency = diffuse ? mesh::build_adjacency(patient) : mesh::VertexAdjacency{};
+  if (given_adjacency != nullptr && given_adjacency->offsets.size() != n + 1)
+    throw InvalidInputError("label fusion: the adjacency given does not match the patient surface");
+  const mesh::VertexAdjacency built =
+      diffuse && given_adjacency == nullptr ? mesh::build_adjacency(patient) : mesh::VertexAdjacency{};
+  const mesh::VertexAdjacency& adjacency = given_adjacency != nullptr ? *given_adjacency : built;
   if (diffuse) {
     LabelVotes f_votes;
     f_votes.offsets = offsets;
@@ -137,8 +143,9 @@ FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient, const std::ve
     winner = diffuse_label_votes(adjacency, f_votes, o.diffusion_passes, o.threads).best;
   }
   FusedLabels out;
-  out.labels = diffuse ? smooth_vertex_labels(adjacency, std::move(winner), o.smoothing_passes)
-                       : smooth_vertex_labels(patient, std::move(winner), o.smoothing_passes);
+  out.labels = diffuse || given_adjacency != nullptr
+                   ? smooth_vertex_labels(adjacency, std::move(winner), o.smoothing_passes)
+                   : smooth_vertex_labels(patient, std::move(winner), o.smoothing_passes);
   out.confidence.assign(n, 0.0f);
   for (std::size_t v = 0; v < n; ++v) {
     const auto b = fused.begin() + offsets[v], e = fused.begin() + offsets[v + 1];

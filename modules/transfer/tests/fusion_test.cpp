@@ -79,6 +79,12 @@ TEST(Fusion, CopiesOfOneAtlasGiveItsDiffusedLabels) {
   EXPECT_NE(diffused.best, a.best);  // the scattered 2s follow their patches
   const auto single = transfer::smooth_vertex_labels(m, diffused.best, 3);
   EXPECT_EQ(transfer::fuse_surface_labels(m, {&a, &a, &a}, {}, o).labels, single);
+  // The caller's adjacency of the same surface gives the same labels, for either method.
+  const auto adjacency = mesh::build_adjacency(m);
+  EXPECT_EQ(transfer::fuse_surface_labels(m, {&a, &a, &a}, {}, o, &adjacency).labels, single);
+  o.method = transfer::FusionMethod::kMajority;
+  EXPECT_EQ(transfer::fuse_surface_labels(m, {&a, &a, &a}, {}, o, &adjacency).labels,
+            transfer::fuse_surface_labels(m, {&a, &a, &a}, {}, o).labels);
 }
 
 // Diffusion: a vertex whose own vote is split (0.4 for its patch's label 1, 0.6 for 2) in a
@@ -180,6 +186,8 @@ TEST(Fusion, RefusesMismatchedInputs) {
   EXPECT_THROW(transfer::fuse_surface_labels(m, {}, {}, {}), InvalidInputError);
   EXPECT_THROW(transfer::fuse_surface_labels(m, {&a, &short_votes}, {}, {}), InvalidInputError);
   EXPECT_THROW(transfer::fuse_surface_labels(m, {&a, &a}, {std::vector<double>(2, 1.0)}, {}), InvalidInputError);
+  const auto other = mesh::build_adjacency(grid(5));
+  EXPECT_THROW(transfer::fuse_surface_labels(m, {&a, &a}, {}, {}, &other), InvalidInputError);
 }
 
 // The local fit: the identity map of a surface onto itself has normal agreement 1 and distance

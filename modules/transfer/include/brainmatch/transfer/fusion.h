@@ -62,8 +62,12 @@ std::vector<double> local_fit(const FitSurface& patient, const matching::Deforma
 
 //! `votes[k]` is atlas k's vote on `patient`'s vertices; `weights[k]` its per-vertex fit
 //! weight (empty: 1 everywhere; ignored by kMajority). InvalidInputError when the sizes do
-//! not match the surface or no atlas is given.
-FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient, const std::vector<const LabelVotes*>& votes,
-                                const std::vector<std::vector<double>>& weights, const FusionOptions& options = {});
+//! not match the surface or no atlas is given. `adjacency`: `patient`'s, when the caller
+//! has it (null: built here when the vote diffusion needs it).
+FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient,
+                                const std::vector<const LabelVotes*>& votes,
+                                const std::vector<std::vector<double>>& weights,
+                                const FusionOptions& options = {},
+                                const mesh::VertexAdjacency* adjacency = nullptr);
 
 }  // namespace brainmatch::transfer
