@@ -32,12 +32,16 @@ namespace {
 
 // The outline picture of the brain mask over the image as read (with its skull, before N4),
 // and the report viewer's copy of that image (when `viewer_t1` is not null).
+// Either may be null: the picture is drawn only with pictures on, the viewer's copy always (the
+// report is written with or without pictures, and would read the input again without it).
 void draw_brain_mask(const volume::Volume& as_read, const volume::Volume& mask, const std::string& title,
                      const std::string& line, std::string* picture, std::string* viewer_t1) {
   constexpr int kZoom = 2;
-  const RgbImage slices = render::with_slice_labels(render::render_contour_check(as_read, mask, 0.5, kZoom),
-                                                    as_read.geometry, kZoom);
-  *picture = encode_png(render::with_header(slices, title, line));
+  if (picture != nullptr) {
+    const RgbImage slices = render::with_slice_labels(render::render_contour_check(as_read, mask, 0.5, kZoom),
+                                                      as_read.geometry, kZoom);
+    *picture = encode_png(render::with_header(slices, title, line));
+  }
   if (viewer_t1 != nullptr) *viewer_t1 = report::encode_viewer_t1(as_read, &mask);
 }
 
@@ -56,20 +60,22 @@ std::string front_end(volume::Volume& image, const SurfaceOptions& options, cons
                   b.decision.c_str(), b.brain_ml);
     return std::string(line);
   };
-  const bool early = options.pictures && beside != nullptr && worker_count(options.threads) >= 2;
+  std::string* const drawn = options.pictures ? picture : nullptr;
+  const bool any = drawn != nullptr || viewer_t1 != nullptr;
+  const bool early = any && beside != nullptr && worker_count(options.threads) >= 2;
   brainmask::MaskReady on_mask;
   if (early) {
     on_mask = [&](const volume::Volume& as_read, const brainmask::BrainMask& decided) {
       *beside = std::async(std::launch::async, [as_read, mask = brainmask::mask_volume(decided.mask), title,
-                                                text = caption(decided), picture, viewer_t1] {
-        draw_brain_mask(as_read, mask, title, text, picture, viewer_t1);
+                                                text = caption(decided), drawn, viewer_t1] {
+        draw_brain_mask(as_read, mask, title, text, drawn, viewer_t1);
       });
     };
   }
   volume::Volume as_read;
   *brain = brainmask::prepare_brain(image, options.brainmask, options.threads, &as_read, on_mask);
-  if (options.pictures && !early)
-    draw_brain_mask(as_read, brainmask::mask_volume(brain->mask), title, caption(*brain), picture, viewer_t1);
+  if (any && !early)
+    draw_brain_mask(as_read, brainmask::mask_volume(brain->mask), title, caption(*brain), drawn, viewer_t1);
   char ml[32];
   std::snprintf(ml, sizeof ml, "%.0f ml", brain->brain_ml);
   return brain->decision + ", " + ml + "; " + brain->evidence.reason +
