@@ -57,11 +57,12 @@ PYEOF
 WB=$(command -v wb_command || true)
 [ -n "$WB" ] || { echo "wb_command missing: run scripts/setup (Debian connectome-workbench)" >&2; exit 1; }
 "$PY" "$(dirname "$0")/check_gifti.py" "$WB" "$work/out" "$work/atlas"
-# Same inputs, same bytes, with one thread and with two.
+# Same inputs, same bytes, with one thread and with two (the report viewer's T1 too: with
+# --no-pictures the run makes it as well, on a thread of its own beside N4 with two threads).
 "$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas" -o "$work/out1" --no-pictures --threads 1 2>/dev/null
 "$BM" transfer "$work/b/t1.nii.gz" --atlas "$work/atlas" -o "$work/out2" --no-pictures --threads 2 2>/dev/null
 for f in anat/sub-t1_desc-lut_dseg.nii.gz anat/sub-t1_desc-lut_dseg.label.gii match/level-3.tsv anat/sub-t1_desc-lut_stats.tsv \
-    anat/sub-t1_white.surf.gii graph/level-3.json; do
+    anat/sub-t1_white.surf.gii graph/level-3.json qc/report-t1.js; do
   cmp "$work/out1/$f" "$work/out2/$f"
   cmp "$work/out/$f" "$work/out2/$f"
 done
