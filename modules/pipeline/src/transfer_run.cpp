@@ -310,7 +310,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   fusion.smoothing_passes = o.surface.smoothing_passes;
   fusion.diffusion_passes = r.gated ? o.surface.diffusion_passes : o.surface.parcellation_diffusion_passes;
   fusion.threads = threads;
-  if (adjacency.offsets.empty()) adjacency = mesh::build_adjacency(pm[0].mesh);
+  if (adjacency.offsets.empty()) adjacency = mesh::build_adjacency(patient_mesh);
   std::vector<std::vector<double>> weights;  // each atlas's local fit, computed with its map
   if (count > 1 && fusion.method == transfer::FusionMethod::kWeighted)
     for (const auto& a : r.atlases) weights.push_back(a.fit);

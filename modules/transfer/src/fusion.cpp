@@ -129,8 +129,10 @@ FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient,
   const bool diffuse = o.diffusion_passes > 0 && o.method == FusionMethod::kWeighted;
   if (given_adjacency != nullptr && given_adjacency->offsets.size() != n + 1)
     throw InvalidInputError("label fusion: the adjacency given does not match the patient surface");
-  const mesh::VertexAdjacency built =
-      diffuse && given_adjacency == nullptr ? mesh::build_adjacency(patient) : mesh::VertexAdjacency{};
+  const bool smooth = o.smoothing_passes > 0;
+  const mesh::VertexAdjacency built = (diffuse || smooth) && given_adjacency == nullptr
+                                          ? mesh::build_adjacency(patient)
+                                          : mesh::VertexAdjacency{};
   const mesh::VertexAdjacency& adjacency = given_adjacency != nullptr ? *given_adjacency : built;
   if (diffuse) {
     LabelVotes f_votes;
@@ -143,9 +145,8 @@ FusedLabels fuse_surface_labels(const mesh::TriangleMesh& patient,
     winner = diffuse_label_votes(adjacency, f_votes, o.diffusion_passes, o.threads).best;
   }
   FusedLabels out;
-  out.labels = diffuse || given_adjacency != nullptr
-                   ? smooth_vertex_labels(adjacency, std::move(winner), o.smoothing_passes)
-                   : smooth_vertex_labels(patient, std::move(winner), o.smoothing_passes);
+  out.labels =
+      smooth ? smooth_vertex_labels(adjacency, std::move(winner), o.smoothing_passes) : std::move(winner);
   out.confidence.assign(n, 0.0f);
   for (std::size_t v = 0; v < n; ++v) {
     const auto b = fused.begin() + offsets[v], e = fused.begin() + offsets[v + 1];
