@@ -24,12 +24,18 @@ int main(int argc, char** argv) {
   const int stride = argc > 4 ? std::stoi(argv[4]) : 2;
   pipeline::TransferOptions o;
   auto& d = o.deformation;
-  const std::map<std::string, double*> fields = {
-      {"node_spacing_mm", &d.node_spacing_mm}, {"rigidity_weight", &d.rigidity_weight},
-      {"smoothness_weight", &d.smoothness_weight}, {"landmark_weight", &d.landmark_weight},
-      {"dense_weight", &d.dense_weight}, {"reverse_weight", &d.reverse_weight},
-      {"huber_mm", &d.huber_mm}, {"min_normal_cos", &d.min_normal_cos}, {"max_pair_mm", &d.max_pair_mm},
-      {"function_tolerance", &d.function_tolerance}};
+  const std::map<std::string, double*> fields = {{"node_spacing_mm", &d.node_spacing_mm},
+                                                 {"rigidity_weight", &d.rigidity_weight},
+                                                 {"smoothness_weight", &d.smoothness_weight},
+                                                 {"landmark_weight", &d.landmark_weight},
+                                                 {"dense_weight", &d.dense_weight},
+                                                 {"reverse_weight", &d.reverse_weight},
+                                                 {"huber_mm", &d.huber_mm},
+                                                 {"min_normal_cos", &d.min_normal_cos},
+                                                 {"max_pair_mm", &d.max_pair_mm},
+                                                 {"function_tolerance", &d.function_tolerance},
+                                                 {"ratio_spacing_mm", &d.ratio_spacing_mm},
+                                                 {"ratio_smoothness", &d.ratio_smoothness}};
   for (int i = 5; i < argc; ++i) {
     const std::string a = argv[i];
     const auto eq = a.find('=');

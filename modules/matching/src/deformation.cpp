@@ -1,6 +1,8 @@
 #include "brainmatch/matching/deformation.h"
 
+#include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -90,6 +92,149 @@ double DeformationGraph::largest_displacement() const {
   return d;
 }
 
+namespace {
+
+// A regular axis-aligned grid of nodes over a point set and each point's trilinear weights.
+class NodeGrid {
+ public:
+  NodeGrid(const std::vector<Eigen::Vector3d>& points, double spacing) : spacing_(spacing) {
+    Eigen::Vector3d lo = points.front(), hi = points.front();
+    for (const auto& p : points) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    // Half a spacing beyond the points on every side, at least two nodes per axis.
+    origin_ = lo.array() - 0.5 * spacing;
+    for (int a = 0; a < 3; ++a)
+      size_[a] = std::max(2, static_cast<int>(std::ceil((hi[a] - origin_[a]) / spacing)) + 1);
+  }
+  int nodes() const { return size_[0] * size_[1] * size_[2]; }
+  const std::array<int, 3>& size() const { return size_; }
+  // The 8 nodes of p's cell and their weights (p inside the grid by construction).
+  void stencil(const Eigen::Vector3d& p, int* node, double* weight) const {
+    int base[3];
+    double frac[3];
+    for (int a = 0; a < 3; ++a) {
+      const double c = std::clamp((p[a] - origin_[a]) / spacing_, 0.0, size_[a] - 1.000001);
+      base[a] = std::min(static_cast<int>(c), size_[a] - 2);
+      frac[a] = c - base[a];
+    }
+    for (int corner = 0; corner < 8; ++corner) {
+      double w = 1;
+      int index = 0;
+      for (int a = 2; a >= 0; --a) {
+        const int bit = (corner >> a) & 1;
+        w *= bit ? frac[a] : 1.0 - frac[a];
+        index = index * size_[a] + base[a] + bit;
+      }
+      node[corner] = index;
+      weight[corner] = w;
+    }
+  }
+
+ private:
+  Eigen::Vector3d origin_;
+  double spacing_;
+  std::array<int, 3> size_{};
+};
+
+// The smooth intensity ratio (DeformationOptions::ratio_spacing_mm) at each point: m
+// trilinear on the grid with I_a ~ m a, a = gain I_p + bias, by robust least squares against
+// a membrane energy and a weak pull to 1 (so that nodes without data stay at 1). `node` and
+// `weight` hold 8 entries per point (NodeGrid::stencil); points not `inside` are left out and
+// get the field's value too.
+std::vector<double> fit_intensity_ratio(const NodeGrid& grid, const std::vector<int>& node,
+                                        const std::vector<double>& weight, const std::vector<double>& patient,
+                                        const std::vector<double>& atlas, const std::vector<char>& inside,
+                                        double smoothness) {
+  constexpr double kPrior = 1e-3;
+  constexpr int kRounds = 3;
+  const std::size_t count = patient.size();
+  const int nodes = grid.nodes();
+  std::vector<double> ratio(count, 1.0);
+  double ref = 0, used = 0;
+  for (std::size_t i = 0; i < count; ++i)
+    if (inside[i]) {
+      ref += std::abs(patient[i]);
+      used += 1;
+    }
+  if (used < 10 || !(ref > 0)) return ratio;
+  ref /= used;
+  const auto& size = grid.size();
+  const int sy = size[0], sz = size[0] * size[1];
+  // The normal matrix by node and neighbour offset: 27 slots, since both ends of an entry are
+  // corners of one cell (NodeGrid::stencil's order: bit 0 of the corner steps i, bit 1 j, bit 2 k).
+  int slot[8][8];
+  for (int c = 0; c < 8; ++c)
+    for (int e = 0; e < 8; ++e)
+      slot[c][e] = (((e >> 2) & 1) - ((c >> 2) & 1) + 1) * 9 + (((e >> 1) & 1) - ((c >> 1) & 1) + 1) * 3 +
+                   ((e & 1) - (c & 1) + 1);
+  std::vector<double> m(static_cast<std::size_t>(nodes), 1.0), band(27 * static_cast<std::size_t>(nodes));
+  Eigen::VectorXd b(nodes);
+  double scale = 0;  // Huber's threshold, from the previous round's residuals
+  std::vector<double> residual;
+  for (int round = 0; round < kRounds; ++round) {
+    std::fill(band.begin(), band.end(), 0.0);
+    b.setZero();
+    residual.clear();
+    for (std::size_t i = 0; i < count; ++i) {
+      if (!inside[i]) continue;
+      const int* nd = &node[8 * i];
+      const double* wt = &weight[8 * i];
+      const double a = patient[i] / ref, t = atlas[i] / ref;
+      double mi = 0;
+      for (int c = 0; c < 8; ++c) mi += wt[c] * m[nd[c]];
+      const double r = std::abs(mi * a - t);
+      residual.push_back(r);
+      const double w = scale > 0 && r > scale ? scale / r : 1.0;
+      for (int c = 0; c < 8; ++c) {
+        b[nd[c]] += w * wt[c] * a * t;
+        for (int e = 0; e < 8; ++e) band[27 * nd[c] + slot[c][e]] += w * wt[c] * wt[e] * a * a;
+      }
+    }
+    std::nth_element(residual.begin(), residual.begin() + static_cast<std::ptrdiff_t>(residual.size() / 2),
+                     residual.end());
+    scale = 1.345 * 1.4826 * residual[residual.size() / 2];
+    std::vector<Eigen::Triplet<double>> entries;
+    entries.reserve(static_cast<std::size_t>(nodes) * 34);
+    for (int k = 0; k < size[2]; ++k)
+      for (int j = 0; j < size[1]; ++j)
+        for (int i = 0; i < size[0]; ++i) {
+          const int p = i + j * sy + k * sz;
+          const int degree =
+              (i > 0) + (i + 1 < size[0]) + (j > 0) + (j + 1 < size[1]) + (k > 0) + (k + 1 < size[2]);
+          entries.emplace_back(p, p, kPrior + smoothness * degree);
+          b[p] += kPrior;
+          if (i > 0) entries.emplace_back(p, p - 1, -smoothness);
+          if (i + 1 < size[0]) entries.emplace_back(p, p + 1, -smoothness);
+          if (j > 0) entries.emplace_back(p, p - sy, -smoothness);
+          if (j + 1 < size[1]) entries.emplace_back(p, p + sy, -smoothness);
+          if (k > 0) entries.emplace_back(p, p - sz, -smoothness);
+          if (k + 1 < size[2]) entries.emplace_back(p, p + sz, -smoothness);
+          for (int dk = -1; dk <= 1; ++dk)
+            for (int dj = -1; dj <= 1; ++dj)
+              for (int di = -1; di <= 1; ++di) {
+                const double v = band[27 * p + (dk + 1) * 9 + (dj + 1) * 3 + (di + 1)];
+                if (v != 0) entries.emplace_back(p, p + di + dj * sy + dk * sz, v);
+              }
+        }
+    Eigen::SparseMatrix<double> A(nodes, nodes);
+    A.setFromTriplets(entries.begin(), entries.end());
+    const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+    if (solver.info() != Eigen::Success) return ratio;
+    const Eigen::VectorXd x = solver.solve(b);
+    for (int p = 0; p < nodes; ++p) m[p] = x[p];
+  }
+  for (std::size_t i = 0; i < count; ++i) {
+    double mi = 0;
+    for (int c = 0; c < 8; ++c) mi += weight[8 * i + c] * m[node[8 * i + c]];
+    ratio[i] = mi;
+  }
+  return ratio;
+}
+
+}  // namespace
+
 void DeformationOptions::validate() const {
   if (!(node_spacing_mm > 1)) throw InvalidInputError("deformation: node spacing must exceed 1 mm");
   if (neighbours < 1 || neighbours > 12) throw InvalidInputError("deformation: neighbours must lie in 1..12");
@@ -106,9 +251,13 @@ void DeformationOptions::validate() const {
   if (!(max_surface_offset_mm > 0 && max_surface_offset_mm <= 5))
     throw InvalidInputError("deformation: the largest surface offset must lie in (0, 5] mm");
   if (intensity_iterations < 0 || !(intensity_weight >= 0) || !std::isfinite(intensity_weight) ||
-      !(max_intensity_step_mm > 0) || !std::isfinite(max_intensity_step_mm))
+      !(max_intensity_step_mm > 0) || !std::isfinite(max_intensity_step_mm) ||
+      !(ratio_spacing_mm == 0 || ratio_spacing_mm >= 2) || !std::isfinite(ratio_spacing_mm) ||
+      !(ratio_smoothness >= 0) || !std::isfinite(ratio_smoothness))
     throw InvalidInputError(
-        "deformation: bad intensity pair settings (iterations >= 0, weight >= 0, step > 0)");
+        "deformation: bad intensity pair settings (iterations >= 0, weight >= 0, step > 0, ratio grid 0 or "
+        ">= 2 mm, "
+        "ratio smoothness >= 0)");
   if (facing_candidates < 1 || facing_candidates > 64)
     throw InvalidInputError("deformation: facing_candidates must lie in 1..64");
 }
@@ -323,6 +472,17 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
     }
   }
   double gain = 1, bias = 0, gradient_scale = 1;
+  // The intensity ratio's grid and the voxels' stencils on it (the pre-aligned points do not move).
+  std::vector<int> ratio_node;
+  std::vector<double> ratio_weight;
+  std::unique_ptr<NodeGrid> ratio_grid;
+  if (imaged && o.ratio_spacing_mm > 0) {
+    ratio_grid = std::make_unique<NodeGrid>(voxel_y, o.ratio_spacing_mm);
+    ratio_node.resize(8 * voxel_y.size());
+    ratio_weight.resize(8 * voxel_y.size());
+    for (std::size_t i = 0; i < voxel_y.size(); ++i)
+      ratio_grid->stencil(voxel_y[i], &ratio_node[8 * i], &ratio_weight[8 * i]);
+  }
   IntensityFit intensity_fit;
   const int total_iterations = o.outer_iterations + (imaged ? o.intensity_iterations : 0);
   // The dense pairs both ways: (moving sample, fixed point, weight).
@@ -426,11 +586,21 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
       }
       intensity_fit.pairs = 0;
       ++intensity_fit.iterations;
+      // The patient's intensities on the atlas's scale: the linear map, then the ratio.
+      std::vector<double> expected(count);
+      for (std::size_t i = 0; i < count; ++i) expected[i] = gain * intensity->values[i] + bias;
+      if (ratio_grid) {
+        const auto ratio = fit_intensity_ratio(*ratio_grid, ratio_node, ratio_weight, expected, value, inside,
+                                               o.ratio_smoothness);
+        intensity_fit.ratio_low = *std::min_element(ratio.begin(), ratio.end());
+        intensity_fit.ratio_high = *std::max_element(ratio.begin(), ratio.end());
+        for (std::size_t i = 0; i < count; ++i) expected[i] *= ratio[i];
+      }
       for (std::size_t i = 0; i < count; ++i) {
         if (!inside[i]) continue;
         const double g2 = grad[i].squaredNorm();
         if (!(g2 > 0)) continue;
-        const double dv = value[i] - (gain * intensity->values[i] + bias);
+        const double dv = value[i] - expected[i];
         if (std::abs(dv) > o.max_intensity_step_mm * std::sqrt(g2)) continue;
         add_carried(&problem, voxel_y[i], voxel_influence[i], at[i] - (dv / g2) * grad[i],
                     grad[i] / gradient_scale, true, o.intensity_weight, false);

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <numeric>
 #include <random>
@@ -488,6 +489,79 @@ TEST(DeformationOptions, FacingPairSettingsAreChecked) {
   EXPECT_THROW(none.validate(), brainmatch::InvalidInputError);
 }
 
+// The atlas image of the turned-sphere tests: a smooth pattern (44-72 mm waves) and its world
+// gradient.
+double turn_pattern(const Eigen::Vector3d& x, Eigen::Vector3d* g) {
+  const double a = x.x() / 7, b = x.y() / 9, c = x.z() / 8;
+  if (g != nullptr)
+    *g = Eigen::Vector3d(30 * std::cos(a) * std::cos(b) / 7, -30 * std::sin(a) * std::sin(b) / 9,
+                         20 * std::cos(c) / 8);
+  return 100 + 30 * std::sin(a) * std::cos(b) + 20 * std::sin(c);
+}
+
+// 20000 patient voxels in a shell of radii 34-46 mm whose intensities are the pattern at the
+// points turned by R, on another scale (patient = bias(x) (atlas - 10) / 2); the atlas side is
+// the pattern.
+matching::IntensityPairs turned_pattern_pairs(const Eigen::Matrix3d& R, unsigned seed,
+                                              const std::function<double(const Eigen::Vector3d&)>& bias) {
+  matching::IntensityPairs pairs;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1), r(34, 46);
+  while (pairs.points.size() < 20000) {
+    const Eigen::Vector3d d(u(rng), u(rng), u(rng));
+    if (d.norm() < 0.1 || d.norm() > 1) continue;
+    const Eigen::Vector3d x = r(rng) * d.normalized();
+    pairs.points.push_back(x);
+    pairs.values.push_back(bias(x) * (turn_pattern(R * x, nullptr) - 10) / 2);
+  }
+  pairs.atlas = [](const Eigen::Vector3d& x, double* v, Eigen::Vector3d* g) {
+    *v = turn_pattern(x, g);
+    return true;
+  };
+  return pairs;
+}
+
+TEST(Deformation, IntensityRatioAbsorbsASlowBiasBetweenTheImages) {
+  // As below (a 4 degree turn only the image inside a sphere can tell), but the patient's
+  // intensities carry a slow bias the atlas's do not, a ramp of +-6 % across the sphere, as two
+  // bias-field corrections leave: the linear intensity map alone reads it as misalignment.
+  const double turn = 4.0 * std::acos(-1.0) / 180.0;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const auto bias = [](const Eigen::Vector3d& x) { return 1.0 + 0.06 * (x.x() + 0.5 * x.z()) / 46.0; };
+  const auto sphere = convex_sphere({0, 0, 0}, 40.0, 6000);
+  const auto pairs = turned_pattern_pairs(R, 7, bias);
+  matching::DeformationOptions o;
+  o.intensity_iterations = 4;
+  o.ratio_spacing_mm = 0;
+  const auto linear = matching::fit_deformation(sphere, sphere, {}, {}, o, &pairs);
+  o.ratio_spacing_mm = 20;
+  const auto with_ratio = matching::fit_deformation(sphere, sphere, {}, {}, o, &pairs);
+  double e_linear = 0, e_ratio = 0;
+  for (const auto& x : sphere.points) {
+    e_linear += (linear.apply(x) - R * x).norm();
+    e_ratio += (with_ratio.apply(x) - R * x).norm();
+  }
+  e_linear /= static_cast<double>(sphere.points.size());
+  e_ratio /= static_cast<double>(sphere.points.size());
+  const auto& fit = with_ratio.intensity_fit();
+  std::printf(
+      "a 4 degree turn under a +-6 %% bias: mean map error %.3f mm with the linear intensity map, %.3f mm "
+      "with "
+      "the ratio field (its range %.3f-%.3f; the planted bias's inverse %.3f-%.3f)\n",
+      e_linear, e_ratio, fit.ratio_low, fit.ratio_high, 1 / bias({46, 0, 23}), 1 / bias({-46, 0, -23}));
+  // Measured: 0.924 mm with the linear map, 0.233 mm with the ratio (range 0.949-1.053; its
+  // membrane energy keeps it flatter than the planted ramp, whose inverse spans 0.930-1.081 at
+  // the sphere's extremes).
+  EXPECT_LT(e_ratio, 0.35 * e_linear);
+  EXPECT_LT(e_ratio, 0.3);
+  EXPECT_LT(fit.ratio_low, 0.97);
+  EXPECT_GT(fit.ratio_high, 1.03);
+  EXPECT_GT(fit.ratio_low, 0.9);
+  EXPECT_LT(fit.ratio_high, 1.1);
+  EXPECT_EQ(linear.intensity_fit().ratio_low, 1.0);
+  EXPECT_EQ(linear.intensity_fit().ratio_high, 1.0);
+}
+
 TEST(Deformation, IntensityPairsFindATurnTheSurfacesCannotSee) {
   // The patient is the atlas turned by 4 degrees about z through the centre of a sphere:
   // every surface pair is satisfied by the identity, so only the image inside can tell the
@@ -496,39 +570,30 @@ TEST(Deformation, IntensityPairsFindATurnTheSurfacesCannotSee) {
   // scale (patient = (atlas - 10) / 2).
   const double turn = 4.0 * std::acos(-1.0) / 180.0;
   const Eigen::Matrix3d R = Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  const auto pattern = [](const Eigen::Vector3d& x, Eigen::Vector3d* g) {
-    const double a = x.x() / 7, b = x.y() / 9, c = x.z() / 8;
-    if (g != nullptr)
-      *g = Eigen::Vector3d(30 * std::cos(a) * std::cos(b) / 7, -30 * std::sin(a) * std::sin(b) / 9,
-                           20 * std::cos(c) / 8);
-    return 100 + 30 * std::sin(a) * std::cos(b) + 20 * std::sin(c);
-  };
   const auto sphere = convex_sphere({0, 0, 0}, 40.0, 6000);
-  matching::IntensityPairs pairs;
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<double> u(-1, 1), r(34, 46);
-  while (pairs.points.size() < 20000) {
-    const Eigen::Vector3d d(u(rng), u(rng), u(rng));
-    if (d.norm() < 0.1 || d.norm() > 1) continue;
-    const Eigen::Vector3d x = r(rng) * d.normalized();
-    pairs.points.push_back(x);
-    pairs.values.push_back((pattern(R * x, nullptr) - 10) / 2);
-  }
-  pairs.atlas = [&pattern](const Eigen::Vector3d& x, double* v, Eigen::Vector3d* g) {
-    *v = pattern(x, g);
-    return true;
-  };
+  const auto pairs = turned_pattern_pairs(R, 5, [](const Eigen::Vector3d&) { return 1.0; });
   matching::DeformationOptions o;
   o.intensity_iterations = 4;
+  // The intensity ratio off first: this pattern is smooth (44-72 mm waves), so a smooth ratio
+  // and the map can trade misalignment for intensity; with the default ratio the turn is still
+  // found, less exactly (measured: 0.026 mm off, 0.158 mm with the default ratio).
+  o.ratio_spacing_mm = 0;
   const auto surface_only = matching::fit_deformation(sphere, sphere, {}, {}, o);
   const auto with_image = matching::fit_deformation(sphere, sphere, {}, {}, o, &pairs);
-  double e_surface = 0, e_image = 0;
+  matching::DeformationOptions ratio_on = o;
+  ratio_on.ratio_spacing_mm = matching::DeformationOptions{}.ratio_spacing_mm;
+  const auto with_ratio = matching::fit_deformation(sphere, sphere, {}, {}, ratio_on, &pairs);
+  double e_surface = 0, e_image = 0, e_ratio = 0;
   for (const auto& x : sphere.points) {
     e_surface += (surface_only.apply(x) - R * x).norm();
     e_image += (with_image.apply(x) - R * x).norm();
+    e_ratio += (with_ratio.apply(x) - R * x).norm();
   }
   e_surface /= static_cast<double>(sphere.points.size());
   e_image /= static_cast<double>(sphere.points.size());
+  e_ratio /= static_cast<double>(sphere.points.size());
+  std::printf("with the default intensity ratio: %.3f mm\n", e_ratio);
+  EXPECT_LT(e_ratio, 0.25);
   const auto& fit = with_image.intensity_fit();
   std::printf(
       "a 4 degree turn (%.2f mm at the surface): mean map error %.3f mm with surface pairs only, %.3f mm "
@@ -536,7 +601,7 @@ TEST(Deformation, IntensityPairsFindATurnTheSurfacesCannotSee) {
       turn * 40, e_surface, e_image, fit.pairs, fit.gain, fit.bias);
   // The identity's error: 40 mm x 4 degrees x the mean sine of the colatitude (pi / 4), 2.19 mm.
   EXPECT_GT(e_surface, 2.0);
-  EXPECT_LT(e_image, 0.2);
+  EXPECT_LT(e_image, 0.05);
   EXPECT_EQ(fit.iterations, 4);
   EXPECT_GT(fit.pairs, 10000);
   EXPECT_NEAR(fit.gain, 2.0, 0.1);

@@ -56,6 +56,12 @@ json intensity_json(const AtlasTransfer& a, const TransferOptions& o) {
           {"patient_voxels_requested", o.intensity_voxels},
           {"steepest_share", o.intensity_voxel_share},
           {"atlas_from_patient_intensity", {{"gain", f.gain}, {"bias", f.bias}}},
+          {"intensity_ratio", o.deformation.ratio_spacing_mm > 0
+                                  ? json{{"grid_mm", o.deformation.ratio_spacing_mm},
+                                         {"smoothness", o.deformation.ratio_smoothness},
+                                         {"lowest", f.ratio_low},
+                                         {"highest", f.ratio_high}}
+                                  : json{{"used", false}}},
           {"median_atlas_gradient_per_mm", f.gradient_scale}};
 }
 

@@ -26,6 +26,10 @@ struct IntensityFit {
   double gain = 1;
   double bias = 0;
   double gradient_scale = 0;
+  //! The smooth intensity ratio m (DeformationOptions::ratio_spacing_mm) at the voxels of the
+  //! last iteration: its lowest and highest value (1 and 1 when off).
+  double ratio_low = 1;
+  double ratio_high = 1;
 };
 
 //! x -> sum_k w_k(y) [A_k (y - g_k) + g_k + t_k], y = pre(x) (the global similarity), over
@@ -156,6 +160,19 @@ struct DeformationOptions {
   //! in mm at the median gradient, so that it counts like a point-to-plane pair).
   double intensity_weight = 2.0;
   double max_intensity_step_mm = 2.0;  //!< farther targets are dropped
+  //! The images' smooth intensity ratio (0 mm: none, the linear map alone): each image's
+  //! bias-field correction (N4) leaves its own slow residue, so after the linear map the atlas
+  //! intensity is m(y) (gain I_p + bias) with m near 1 and smooth, not 1. m is trilinear on a
+  //! grid of this spacing over the voxels, fitted at every intensity iteration by robust least
+  //! squares (Huber at 1.345 robust sigmas, 3 rounds) against a membrane energy
+  //! (ratio_smoothness per grid edge, the data being intensities over their mean) at the
+  //! voxels' current images. Measured 2026-12-25 (default atlas; agreement where both label,
+  //! map error median): Colin27 moved rigidly 0.985 -> 0.989, 0.19 -> 0.12 mm; by a smooth map
+  //! 0.970 -> 0.973, 0.46 -> 0.39 mm (a 30 mm grid 0.395 mm); OASIS-TRT-20's 20 ordered pairs
+  //! 0.763 -> 0.766, higher on all 20; leave-one-out fusion higher on all 5 (mean 0.829 ->
+  //! 0.831). See modules/matching/README.md for what else was tried.
+  double ratio_spacing_mm = 20.0;
+  double ratio_smoothness = 10.0;
   //! A solve stops when an iteration lowers the cost by less than this fraction.
   double function_tolerance = 1e-4;
   void validate() const;
