@@ -35,13 +35,15 @@ int main(int argc, char** argv) {
                                                  {"max_pair_mm", &d.max_pair_mm},
                                                  {"function_tolerance", &d.function_tolerance},
                                                  {"ratio_spacing_mm", &d.ratio_spacing_mm},
-                                                 {"ratio_smoothness", &d.ratio_smoothness}};
+                                                 {"ratio_smoothness", &d.ratio_smoothness}, {"intensity_weight", &d.intensity_weight}};
   for (int i = 5; i < argc; ++i) {
     const std::string a = argv[i];
     const auto eq = a.find('=');
     const std::string key = a.substr(0, eq), value = eq == std::string::npos ? "" : a.substr(eq + 1);
     if (key == "deformation.outer_iterations") {
       d.outer_iterations = std::stoi(value);
+    } else if (key == "deformation.intensity_iterations") {
+      d.intensity_iterations = std::stoi(value);
     } else if (key == "deformation.samples") {
       d.samples = std::stoi(value);
     } else if (key == "deformation.facing_candidates") {
