@@ -35,7 +35,8 @@ int main(int argc, char** argv) {
                                                  {"max_pair_mm", &d.max_pair_mm},
                                                  {"function_tolerance", &d.function_tolerance},
                                                  {"ratio_spacing_mm", &d.ratio_spacing_mm},
-                                                 {"ratio_smoothness", &d.ratio_smoothness}, {"intensity_weight", &d.intensity_weight}};
+                                                 {"ratio_smoothness", &d.ratio_smoothness},
+                                                 {"intensity_weight", &d.intensity_weight}};
   for (int i = 5; i < argc; ++i) {
     const std::string a = argv[i];
     const auto eq = a.find('=');

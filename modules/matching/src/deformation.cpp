@@ -255,9 +255,8 @@ void DeformationOptions::validate() const {
       !(ratio_spacing_mm == 0 || ratio_spacing_mm >= 2) || !std::isfinite(ratio_spacing_mm) ||
       !(ratio_smoothness >= 0) || !std::isfinite(ratio_smoothness))
     throw InvalidInputError(
-        "deformation: bad intensity pair settings (iterations >= 0, weight >= 0, step > 0, ratio grid 0 or "
-        ">= 2 mm, "
-        "ratio smoothness >= 0)");
+        "deformation: bad intensity pair settings (iterations >= 0, weight >= 0, step > 0, ratio grid 0 "
+        "or >= 2 mm, ratio smoothness >= 0)");
   if (facing_candidates < 1 || facing_candidates > 64)
     throw InvalidInputError("deformation: facing_candidates must lie in 1..64");
 }
