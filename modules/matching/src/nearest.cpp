@@ -38,11 +38,29 @@ class BoundedKnn {
 };
 }  // namespace
 
+// The tree is built over the points as given, then its leaves' points are copied in the tree's
+// order and the tree pointed at the copy: a leaf's points are then contiguous in memory
+// instead of scattered over the input. The split values, the bounding boxes and the order in
+// which points are visited and compared do not change, so every query finds the same
+// neighbours at the same distances in the same order; only the indices found are mapped back
+// through `original`.
 struct NearestPoints::Impl {
   Impl(const std::vector<Eigen::Vector3d>& p, int leaf_size)
       : cloud{&p}, tree(3, cloud, {static_cast<std::size_t>(leaf_size)}) {
     tree.buildIndex();
+    original = tree.vAcc;
+    in_tree_order.resize(original.size());
+    for (std::size_t i = 0; i < original.size(); ++i) {
+      in_tree_order[i] = p[original[i]];
+      tree.vAcc[i] = static_cast<unsigned>(i);
+    }
+    cloud.points = &in_tree_order;
   }
+  void map_back(unsigned* index, std::size_t n) const {
+    for (std::size_t i = 0; i < n; ++i) index[i] = original[index[i]];
+  }
+  std::vector<unsigned> original;  // input index of the tree's i-th point
+  std::vector<Eigen::Vector3d> in_tree_order;
   Cloud cloud;
   Tree tree;
 };
@@ -59,6 +77,7 @@ std::pair<int, double> NearestPoints::nearest(const Eigen::Vector3d& q) const {
   unsigned index = 0;
   double d2 = 0;
   impl_->tree.knnSearch(q.data(), 1, &index, &d2);
+  impl_->map_back(&index, 1);
   return {static_cast<int>(index), d2};
 }
 
@@ -67,6 +86,7 @@ std::vector<std::pair<int, double>> NearestPoints::nearest(const Eigen::Vector3d
   std::vector<double> d2(static_cast<std::size_t>(k));
   const std::size_t found =
       impl_->tree.knnSearch(q.data(), static_cast<std::size_t>(k), index.data(), d2.data());
+  impl_->map_back(index.data(), found);
   std::vector<std::pair<int, double>> out;
   out.reserve(found);
   for (std::size_t i = 0; i < found; ++i) out.emplace_back(static_cast<int>(index[i]), d2[i]);
@@ -74,7 +94,9 @@ std::vector<std::pair<int, double>> NearestPoints::nearest(const Eigen::Vector3d
 }
 
 int NearestPoints::nearest(const Eigen::Vector3d& q, int k, unsigned* index, double* d2) const {
-  return static_cast<int>(impl_->tree.knnSearch(q.data(), static_cast<std::size_t>(k), index, d2));
+  const std::size_t found = impl_->tree.knnSearch(q.data(), static_cast<std::size_t>(k), index, d2);
+  impl_->map_back(index, found);
+  return static_cast<int>(found);
 }
 
 int NearestPoints::nearest(const Eigen::Vector3d& q, int k, unsigned* index, double* d2,
@@ -82,6 +104,7 @@ int NearestPoints::nearest(const Eigen::Vector3d& q, int k, unsigned* index, dou
   BoundedKnn set(static_cast<std::size_t>(k), bound_d2);
   set.init(index, d2);
   impl_->tree.findNeighbors(set, q.data(), nanoflann::SearchParams());
+  impl_->map_back(index, set.size());
   return static_cast<int>(set.size());
 }
 
