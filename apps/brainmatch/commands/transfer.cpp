@@ -19,6 +19,7 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
     double ribbon_mm = transfer::PaintOptions{}.ribbon_mm;
     double volume_reach_mm = transfer::PaintOptions{}.volume_reach_mm;
     double volume_fill_mm = transfer::PaintOptions{}.volume_fill_mm;
+    bool fill_anywhere = false;
     double reverse_weight = matching::DeformationOptions{}.reverse_weight;
     bool no_sulcus_pairs = false;
     bool close_surface_offset = false;
@@ -51,6 +52,11 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
          "cortical ribbon keeps its surface label only within this of an atlas label (the map's "
          "error), mm")
       ->capture_default_str();
+  cmd->add_flag(
+      "--fill-anywhere", a->fill_anywhere,
+      "with a volume atlas, keep the ribbon's label within --volume-fill-mm of an atlas label even where "
+      "the atlas's tissue at the map's image is the patient's (default: the atlas's choice not to label "
+      "that tissue stands there)");
   cmd->add_option("--reverse-pairs", a->reverse_weight,
                   "weight of dense pairs from the atlas to the patient as well (0: off)")
       ->capture_default_str();
@@ -71,6 +77,7 @@ Command add_transfer(CLI::App& app, const std::string& command_line) {
             if (!(a->volume_fill_mm >= 0) || !std::isfinite(a->volume_fill_mm))
               throw InvalidInputError("--volume-fill-mm must be 0 or more (millimetres)");
             o.paint.volume_fill_mm = a->volume_fill_mm;
+            o.paint.fill_anywhere = a->fill_anywhere;
             if (!(a->reverse_weight >= 0))
               throw InvalidInputError("--reverse-pairs must be a non-negative weight");
             o.deformation.reverse_weight = a->reverse_weight;

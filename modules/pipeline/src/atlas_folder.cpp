@@ -424,6 +424,19 @@ Atlas load_atlas(const fs::path& dir) {
   a.labels = volume::read_volume(lv);
   a.lut = read_lut(dir / "lut.tsv");
   if (!m.brain_image.empty()) a.brain_image = volume::read_volume(dir / m.brain_image);
+  // The isovalues its segment run chose (run.json's "isovalue"), when it records them.
+  try {
+    const json run = json::parse(read_text(dir / "run.json", "the atlas's run record"));
+    const auto iso = run.find("isovalue");
+    if (iso != run.end() && iso->is_object() && iso->contains("pial") && iso->contains("white") &&
+        iso->at("pial").is_number() && iso->at("white").is_number() &&
+        iso->at("pial").get<double>() < iso->at("white").get<double>()) {
+      a.pial_isovalue = iso->at("pial").get<double>();
+      a.white_isovalue = iso->at("white").get<double>();
+    }
+  } catch (const json::exception&) {
+    throw InvalidInputError((dir / "run.json").string() + ": not valid JSON; rebuild the atlas");
+  }
   if (m.midsagittal) {
     a.midsagittal = *m.midsagittal;
     a.vertex_side = hemisphere::vertex_sides(hemisphere::split_hemispheres(a.meshes[0], *m.midsagittal),

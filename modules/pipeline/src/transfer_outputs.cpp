@@ -662,9 +662,13 @@ void write_transfer_outputs(const fs::path& dir, const TransferResult& r, const 
   j["atlas_label_kind"] = atlas.label_kind;
   j["volume_labels_through_the_map"] = atlas.volume_labels;
   j["volume_labels_reach_mm"] = o.paint.volume_reach_mm;
-  j["volume_atlas_extent"] = r.volume_atlas ? "the atlas's: unlabelled where the atlas labels nothing within "
-                                              "volume_atlas_fill_mm of the map's image"
-                                            : "the ribbon painting's (a surface atlas)";
+  j["volume_atlas_extent"] =
+      !r.volume_atlas    ? "the ribbon painting's (a surface atlas)"
+      : r.fill_by_tissue ? "the atlas's: unlabelled where the atlas labels nothing within "
+                           "volume_atlas_fill_mm of the map's image, "
+                           "or where its tissue there (CSF, grey, white by its isovalues) is the patient's"
+                         : "the atlas's: unlabelled where the atlas labels nothing within "
+                           "volume_atlas_fill_mm of the map's image";
   j["volume_atlas_fill_mm"] = o.paint.volume_fill_mm;
   j["surface_vote_neighbours"] = r.gated ? o.surface.neighbours : o.surface.parcellation_neighbours;
   j["surface_vote_voter_spacing_mm"] =

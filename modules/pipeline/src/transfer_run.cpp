@@ -342,6 +342,24 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   for (std::size_t k = 0; k < count; ++k) {
     const auto* map = &r.atlases[k].map;
     views.push_back({[map](const Eigen::Vector3d& x) { return map->apply(x); }, &atlases[k]->labels});
+    const Atlas* a = atlases[k];
+    if (a->image && std::isfinite(a->pial_isovalue))
+      views.back().tissue = [a](const Eigen::Vector3d& y) {
+        double v = 0;
+        Eigen::Vector3d g;
+        return a->image->sample(y, &v, &g) ? transfer::tissue_class(v, a->pial_isovalue, a->white_isovalue)
+                                           : transfer::kUnknown;
+      };
+  }
+  // The patient's tissue classes (its smoothed image, as the atlas's), for a volume atlas's fill.
+  std::vector<transfer::TissueClass> patient_tissue;
+  r.fill_by_tissue = r.volume_atlas && !o.paint.fill_anywhere && smoothed.voxels.size() == t1.voxels.size() &&
+                     std::all_of(views.begin(), views.end(), [](const auto& v) { return bool(v.tissue); });
+  if (r.fill_by_tissue) {
+    const auto& iso = r.patient.surface.isovalue;
+    patient_tissue.resize(smoothed.voxels.size());
+    for (std::size_t q = 0; q < smoothed.voxels.size(); ++q)
+      patient_tissue[q] = transfer::tissue_class(smoothed.voxels[q], iso.pial, iso.white);
   }
   r.dseg = transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint,
                                   r.gated ? views : std::vector<transfer::AtlasView>{}, &r.vertex_confidence,
@@ -356,7 +374,8 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
       throw InvalidInputError(patient.string() + ": internal: the brain mask and the image grids differ");
   }
   transfer::paint_volume_labels(t1, paint, views, volume_labels, &r.dseg, &r.confidence,
-                                volume_labels.empty() ? nullptr : &region.inside, r.volume_atlas);
+                                volume_labels.empty() ? nullptr : &region.inside, r.volume_atlas,
+                                patient_tissue.empty() ? nullptr : &patient_tissue);
   if (o.segment.pictures) draw_label_pictures(t1, atlases[0]->lut, count, &r);
   timer.end();
   if (segment_files.valid()) r.segment_files_seconds = segment_files.get();

@@ -622,12 +622,14 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
 void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
                          const std::vector<AtlasView>& atlases, const std::set<int>& volume_labels,
                          volume::Volume* dseg, volume::Volume* confidence,
-                         const std::vector<std::uint8_t>* region, bool atlas_extent) {
+                         const std::vector<std::uint8_t>* region, bool atlas_extent,
+                         const std::vector<TissueClass>* patient_tissue) {
   if (atlas_extent && !(o.volume_fill_mm >= 0 && std::isfinite(o.volume_fill_mm)))
     throw InvalidInputError("painting through the map: the fill distance must be 0 mm or more");
   if (dseg->voxels.size() != t1.voxels.size() ||
       (confidence && confidence->voxels.size() != t1.voxels.size()) ||
-      (region && region->size() != t1.voxels.size()))
+      (region && region->size() != t1.voxels.size()) ||
+      (patient_tissue && patient_tissue->size() != t1.voxels.size()))
     throw InvalidInputError("painting through the map: the label map, the region and the T1 grids differ");
   if (volume_labels.empty() || atlases.empty()) return;
   const auto& s = t1.geometry.size;
@@ -666,9 +668,13 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& o,
             if (!atlas_extent || dseg->voxels[q] == 0.0f) continue;
             // A volume atlas: the ribbon painting's label stays only where at least half of
             // the atlases label a voxel within volume_fill_mm of the image (the map's error).
+            // An atlas whose tissue at map(x) is the patient's at x does not count.
+            const TissueClass here = patient_tissue ? (*patient_tissue)[q] : kUnknown;
             int near = 0;
-            for (std::size_t a = 0; a < atlases.size(); ++a)
+            for (std::size_t a = 0; a < atlases.size(); ++a) {
+              if (here != kUnknown && atlases[a].tissue && atlases[a].tissue(mapped[a]) == here) continue;
               near += labelled_within(*atlases[a].labels, mapped[a], o.volume_fill_mm, reach[a]) ? 1 : 0;
+            }
             if (2 * near < static_cast<int>(atlases.size())) {
               dseg->voxels[q] = 0.0f;
               if (confidence) confidence->voxels[q] = 0.0f;

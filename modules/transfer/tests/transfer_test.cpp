@@ -277,6 +277,14 @@ struct RegionScene {
       return r >= inner && r < 12 ? 7.0 : 0.0;
     });
   }
+  //! The painting's intensity bounds for the scene's brain (1 inside, 0 outside).
+  static transfer::PaintOptions paint_options() {
+    transfer::PaintOptions po;
+    po.ribbon_low = 0.5;
+    po.ribbon_high = 2.0;
+    return po;
+  }
+  static Eigen::Vector3d identity(const Eigen::Vector3d& x) { return x; }
 };
 
 // With a region the labels through the map reach the region's voxels whatever their
@@ -290,10 +298,8 @@ TEST(Transfer, VolumeLabelsReachTheRegionWhateverItsIntensity) {
   const volume::Volume& t1 = scene.t1;
   const std::vector<std::uint8_t>& region = scene.region;
   const auto atlas = scene.atlas_label(0);
-  transfer::PaintOptions po;
-  po.ribbon_low = 0.5;
-  po.ribbon_high = 2.0;
-  const auto identity = [](const Eigen::Vector3d& x) { return x; };
+  const transfer::PaintOptions po = RegionScene::paint_options();
+  const auto identity = RegionScene::identity;
   volume::Volume brain_only = t1, reach = t1;
   std::fill(brain_only.voxels.begin(), brain_only.voxels.end(), 0.0f);
   std::fill(reach.voxels.begin(), reach.voxels.end(), 0.0f);
@@ -386,6 +392,57 @@ TEST(Transfer, AVolumeAtlasLeavesUnlabelledWhatItDoesNotLabel) {
   EXPECT_THROW(
       transfer::paint_volume_labels(t1, bad, {{identity, &shell}}, {7}, &dseg, nullptr, &region, true),
       InvalidInputError);
+}
+
+// The same shell over an unlabelled hole, with tissue classes: the patient is grey matter
+// everywhere, the atlas grey on the side x > o.x and white on the other. Within
+// volume_fill_mm of the shell the hole keeps the painting's 3 only where the two tissues
+// differ (the map is taken to be off there); where both are grey the atlas's choice not to
+// label stands (0). An atlas without tissue, or a patient without, fills as before.
+TEST(Transfer, AVolumeAtlasFillsOnlyWhereTheTissuesDiffer) {
+  const RegionScene scene;
+  const auto shell = scene.atlas_label(5);
+  transfer::PaintOptions po = RegionScene::paint_options();
+  po.volume_fill_mm = 2.0;
+  const auto identity = RegionScene::identity;
+  const auto atlas_tissue = [&scene](const Eigen::Vector3d& y) {
+    return y.x() > scene.o.x() ? transfer::kGrey : transfer::kWhite;
+  };
+  const std::vector<transfer::TissueClass> grey(scene.t1.voxels.size(), transfer::kGrey);
+  const std::vector<transfer::TissueClass> unknown(scene.t1.voxels.size(), transfer::kUnknown);
+  volume::Volume painted = scene.t1;
+  for (std::size_t q = 0; q < painted.voxels.size(); ++q) painted.voxels[q] = scene.region[q] ? 3.0f : 0.0f;
+  const auto run = [&](const transfer::AtlasView& atlas, const std::vector<transfer::TissueClass>* patient) {
+    volume::Volume dseg = painted;
+    transfer::paint_volume_labels(scene.t1, po, {atlas}, {7}, &dseg, nullptr, &scene.region, true, patient);
+    return dseg;
+  };
+  const auto tissues = run({identity, &shell, atlas_tissue}, &grey);
+  const auto no_atlas_tissue = run({identity, &shell}, &grey);
+  const auto no_patient_tissue = run({identity, &shell, atlas_tissue}, &unknown);
+  long long wrong = 0, wrong_before = 0, kept = 0, cleared = 0;
+  for (int k = 0; k < scene.grid.size[2]; ++k)
+    for (int j = 0; j < scene.grid.size[1]; ++j)
+      for (int i = 0; i < scene.grid.size[0]; ++i) {
+        const std::size_t q = scene.t1.index(i, j, k);
+        const Eigen::Vector3d x = scene.grid.to_world(Eigen::Vector3d(i, j, k));
+        const double r = (x - scene.o).norm();
+        if (r > 9.5 || (r > 4.0 && r < 6.0) || (r > 2.5 && r < 3.5) || std::abs(x.x() - scene.o.x()) < 0.5)
+          continue;
+        const float before = r >= 5 ? 7.0f : r > 3 ? 3.0f : 0.0f;
+        const float expected = r >= 5 ? 7.0f : (r > 3 && x.x() < scene.o.x()) ? 3.0f : 0.0f;
+        wrong += tissues.voxels[q] != expected;
+        wrong_before += (no_atlas_tissue.voxels[q] != before) + (no_patient_tissue.voxels[q] != before);
+        kept += r < 5 && tissues.voxels[q] == 3.0f;
+        cleared += r > 3 && r < 5 && tissues.voxels[q] == 0.0f;
+      }
+  EXPECT_EQ(wrong, 0);
+  EXPECT_EQ(wrong_before, 0);
+  EXPECT_GT(kept, 10);
+  EXPECT_GT(cleared, 10);
+  EXPECT_EQ(transfer::tissue_class(0.4, 0.5, 2.0), transfer::kCsf);
+  EXPECT_EQ(transfer::tissue_class(0.5, 0.5, 2.0), transfer::kGrey);
+  EXPECT_EQ(transfer::tissue_class(2.0, 0.5, 2.0), transfer::kWhite);
 }
 
 // Two spheres stand for the two hemispheres, labelled 1 (left) and 2 (right) in the atlas. A

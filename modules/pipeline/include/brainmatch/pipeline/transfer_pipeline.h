@@ -3,6 +3,7 @@
 //! `brainmatch transfer PATIENT --atlas DIR -o OUT` segments the patient, matches its sulcus
 //! graphs to the atlas's coarse to fine, fits the non-rigid map and transfers the labels.
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <set>
 #include <string>
@@ -97,6 +98,11 @@ struct Atlas {
   //! brain_image smoothed as the transfer smooths the patient, ready to sample
   //! (prepare_atlas_image(); null: map_one_atlas smooths it itself).
   std::shared_ptr<const volume::GradientSampler> image;
+  //! run.json: the isovalues of the atlas's smoothed brain image between CSF and grey matter
+  //! and between grey and white matter (NaN in an atlas whose run.json lacks them): its tissue
+  //! classes for the fill of a volume atlas (transfer::paint_volume_labels).
+  double pial_isovalue = std::numeric_limits<double>::quiet_NaN();
+  double white_isovalue = std::numeric_limits<double>::quiet_NaN();
 };
 
 //! Smooths the atlas's brain image (when it has one) into Atlas::image and releases the
@@ -159,6 +165,9 @@ struct TransferResult {
   bool gated = false;                  //!< painting limited to the atlas label extent
   bool volume_atlas =
       false;  //!< every atlas a volume atlas: its extent decides (PaintOptions::volume_fill_mm)
+  //! The volume atlas's fill asked the tissues (PaintOptions::fill_anywhere off and every
+  //! atlas records its isovalues; transfer::paint_volume_labels).
+  bool fill_by_tissue = false;
   //! >= 0: the patient's segment files (all but run.json) were written into run_transfer's
   //! `out_dir` beside the atlas maps, in that many seconds; write_transfer_outputs() then
   //! writes the rest.

@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <utility>
 #include <vector>
 
 #include "brainmatch/matching/deformation.h"
@@ -174,7 +175,18 @@ struct PaintOptions {
   //! 0.999 / 0.999; 2 mm 0.952 / 0.924, 0.993 / 0.992; 1.5 mm 0.955 / 0.927, 0.986 / 0.985;
   //! 1 mm 0.962 / 0.934, 0.974 / 0.970; 0 mm 0.970 / 0.939, 0.956 / 0.950. 2 mm: the largest
   //! same-brain gain that leaves less than 1 % of a real patient's cortex unlabelled.
+  //! Since 2026-12-25, an atlas counts for the fill only where its tissue at map(x) differs
+  //! from the patient's at x (unless fill_anywhere): same brain 0.956 / 0.928 -> 0.973 / 0.942
+  //! (0 mm: 0.943 on the smooth case), OASIS-02 / OASIS-04 cortex 0.992 / 0.992 -> 0.972 /
+  //! 0.969. The cortex given up is a one-voxel rim (lateral occipital, lateral orbitofrontal,
+  //! inferior temporal, entorhinal) whose image lands on grey matter that AAL leaves
+  //! unlabelled in Colin27 (9.3 % of its grey voxels): AAL's own extent, as a registration
+  //! of the atlas would carry it.
   double volume_fill_mm = 2.0;
+  //! Fill wherever an atlas labels within volume_fill_mm, whatever the tissues (transfer
+  //! --fill-anywhere; the default counts an atlas only where its tissue at map(x) differs
+  //! from the patient's, see paint_volume_labels).
+  bool fill_anywhere = false;
   int threads = 1;  //!< slabs of the grid in parallel (0: one per core); the map does not depend on it
 };
 volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
@@ -182,10 +194,25 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
                             const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map = nullptr,
                             const volume::Volume* atlas_labels = nullptr);
 
-//! One atlas as the painting sees it: its patient-to-atlas map and its label volume.
+//! Tissue classes of a T1 by its own two isovalues, for a volume atlas's fill
+//! (PaintOptions::volume_fill_mm): kCsf below the pial isovalue (CSF and background), kGrey up
+//! to the white one, kWhite from it. kUnknown: no image there.
+enum TissueClass : std::uint8_t { kCsf = 0, kGrey = 1, kWhite = 2, kUnknown = 255 };
+inline TissueClass tissue_class(double value, double pial, double white) {
+  return value < pial ? kCsf : (value < white ? kGrey : kWhite);
+}
+
+//! One atlas as the painting sees it: its patient-to-atlas map and its label volume, and
+//! optionally the atlas's tissue class at an atlas point (for the fill of a volume atlas).
 struct AtlasView {
-  std::function<Eigen::Vector3d(const Eigen::Vector3d&)> map;
+  using Map = std::function<Eigen::Vector3d(const Eigen::Vector3d&)>;
+  using Tissue = std::function<TissueClass(const Eigen::Vector3d&)>;
+  AtlasView() = default;
+  AtlasView(Map m, const volume::Volume* l, Tissue t = {})
+      : map(std::move(m)), labels(l), tissue(std::move(t)) {}
+  Map map;
   const volume::Volume* labels = nullptr;
+  Tissue tissue;
 };
 //! paint_ribbon() for fused labels: with `gate` non-empty, a ribbon voxel is painted only
 //! where the mean over those atlases of the labelled indicator at map_k(x) reaches
@@ -205,7 +232,11 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
 //! where its own labels reach (AAL labels the CSF in and around Colin27's brain too). With
 //! `atlas_extent` (a volume atlas), a voxel of the region that fewer than half of the atlases
 //! label there, nor within `volume_fill_mm`, is set to 0 (and its confidence): the ribbon
-//! painting does not label the white matter and CSF the atlas leaves unlabelled.
+//! painting does not label the white matter and CSF the atlas leaves unlabelled. With
+//! `patient_tissue` (a TissueClass per voxel of the T1's grid) and the atlases' `tissue`, an
+//! atlas counts for the fill only where its tissue at map(x) differs from the patient's at x:
+//! where both are the same tissue the map is taken to be right there, and the atlas's choice
+//! not to label it stands.
 void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options,
                          const std::function<Eigen::Vector3d(const Eigen::Vector3d&)>& map,
                          const volume::Volume& atlas_labels, const std::set<int>& volume_labels,
@@ -215,7 +246,8 @@ void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options,
 void paint_volume_labels(const volume::Volume& t1, const PaintOptions& options,
                          const std::vector<AtlasView>& atlases, const std::set<int>& volume_labels,
                          volume::Volume* dseg, volume::Volume* confidence = nullptr,
-                         const std::vector<std::uint8_t>* region = nullptr, bool atlas_extent = false);
+                         const std::vector<std::uint8_t>* region = nullptr, bool atlas_extent = false,
+                         const std::vector<TissueClass>* patient_tissue = nullptr);
 
 //! The fraction of the ribbon voxels (as paint_ribbon selects them) that `labels`, on the
 //! T1's grid, labels: near 1 for a parcellation of the whole cortex (DKT, AAL), small for
