@@ -51,6 +51,8 @@ int main(int argc, char** argv) {
       d.facing_candidates = std::stoi(value);
     } else if (key == "deformation.neighbours") {
       d.neighbours = std::stoi(value);
+    } else if (key == "deformation.intensity_offset") {
+      d.intensity_offset = std::stoi(value) != 0;
     } else if (key.rfind("deformation.", 0) == 0 && fields.count(key.substr(12))) {
       *fields.at(key.substr(12)) = std::stod(value);
     } else {

@@ -555,9 +555,9 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
         inside[i] = intensity->atlas(at[i], &value[i], &grad[i]) ? 1 : 0;
       }
       if (outer == o.outer_iterations) {
-        // I_a = gain I_p + bias matching the two sides' means and spreads over the voxels
-        // inside (a regression would shrink the gain by the map's remaining error), and G the
-        // median |g|.
+        // I_a = gain I_p matching the two sides' means over the voxels inside, or with an
+        // offset, I_a = gain I_p + bias matching their means and spreads (a regression would
+        // shrink the gain by the map's remaining error); and G the median |g|.
         double n = 0, sp = 0, sa = 0, spp = 0, saa = 0;
         std::vector<double> len;
         for (std::size_t i = 0; i < count; ++i) {
@@ -573,9 +573,9 @@ DeformationGraph fit_deformation(const ClassedPoints& moving, const ClassedPoint
         if (n < 10) break;
         const double mp = sp / n, ma = sa / n;
         const double vp = spp / n - mp * mp, va = saa / n - ma * ma;
-        if (!(vp > 0) || !(va > 0)) break;
-        gain = std::sqrt(va / vp);
-        bias = ma - gain * mp;
+        if (!(vp > 0) || !(va > 0) || !(mp > 0) || !(ma > 0)) break;
+        gain = o.intensity_offset ? std::sqrt(va / vp) : ma / mp;
+        bias = o.intensity_offset ? ma - gain * mp : 0.0;
         std::nth_element(len.begin(), len.begin() + static_cast<std::ptrdiff_t>(len.size() / 2), len.end());
         gradient_scale = len[len.size() / 2];
         if (!(gradient_scale > 0)) break;

@@ -500,10 +500,11 @@ double turn_pattern(const Eigen::Vector3d& x, Eigen::Vector3d* g) {
 }
 
 // 20000 patient voxels in a shell of radii 34-46 mm whose intensities are the pattern at the
-// points turned by R, on another scale (patient = bias(x) (atlas - 10) / 2); the atlas side is
-// the pattern.
+// points turned by R, on another scale (patient = bias(x) (atlas - offset) / 2); the atlas side
+// is the pattern.
 matching::IntensityPairs turned_pattern_pairs(const Eigen::Matrix3d& R, unsigned seed,
-                                              const std::function<double(const Eigen::Vector3d&)>& bias) {
+                                              const std::function<double(const Eigen::Vector3d&)>& bias,
+                                              double offset = 10) {
   matching::IntensityPairs pairs;
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(-1, 1), r(34, 46);
@@ -512,7 +513,7 @@ matching::IntensityPairs turned_pattern_pairs(const Eigen::Matrix3d& R, unsigned
     if (d.norm() < 0.1 || d.norm() > 1) continue;
     const Eigen::Vector3d x = r(rng) * d.normalized();
     pairs.points.push_back(x);
-    pairs.values.push_back(bias(x) * (turn_pattern(R * x, nullptr) - 10) / 2);
+    pairs.values.push_back(bias(x) * (turn_pattern(R * x, nullptr) - offset) / 2);
   }
   pairs.atlas = [](const Eigen::Vector3d& x, double* v, Eigen::Vector3d* g) {
     *v = turn_pattern(x, g);
@@ -532,6 +533,7 @@ TEST(Deformation, IntensityRatioAbsorbsASlowBiasBetweenTheImages) {
   const auto pairs = turned_pattern_pairs(R, 7, bias);
   matching::DeformationOptions o;
   o.intensity_iterations = 4;
+  o.intensity_offset = true;  // the planted scale has an offset
   o.ratio_spacing_mm = 0;
   const auto linear = matching::fit_deformation(sphere, sphere, {}, {}, o, &pairs);
   o.ratio_spacing_mm = 20;
@@ -574,6 +576,7 @@ TEST(Deformation, IntensityPairsFindATurnTheSurfacesCannotSee) {
   const auto pairs = turned_pattern_pairs(R, 5, [](const Eigen::Vector3d&) { return 1.0; });
   matching::DeformationOptions o;
   o.intensity_iterations = 4;
+  o.intensity_offset = true;  // the planted scale has an offset
   // The intensity ratio off first: this pattern is smooth (44-72 mm waves), so a smooth ratio
   // and the map can trade misalignment for intensity; with the default ratio the turn is still
   // found, less exactly (measured: 0.026 mm off, 0.158 mm with the default ratio).
@@ -607,4 +610,26 @@ TEST(Deformation, IntensityPairsFindATurnTheSurfacesCannotSee) {
   EXPECT_NEAR(fit.gain, 2.0, 0.1);
   EXPECT_NEAR(fit.bias, 10.0, 3.0);
   EXPECT_EQ(surface_only.intensity_fit().iterations, 0);
+  // The default intensity map, a gain alone (no signal on one side is none on the other),
+  // finds the turn as well when the two scales differ by a factor (patient = atlas / 2); given
+  // the offset scale above it cannot fit it, and misses the turn.
+  const auto proportional = turned_pattern_pairs(
+      R, 5, [](const Eigen::Vector3d&) { return 1.0; }, 0.0);
+  matching::DeformationOptions gain_only = o;
+  gain_only.intensity_offset = false;
+  const auto with_gain = matching::fit_deformation(sphere, sphere, {}, {}, gain_only, &proportional);
+  const auto offset_missed = matching::fit_deformation(sphere, sphere, {}, {}, gain_only, &pairs);
+  double e_gain = 0, e_missed = 0;
+  for (const auto& x : sphere.points) {
+    e_gain += (with_gain.apply(x) - R * x).norm();
+    e_missed += (offset_missed.apply(x) - R * x).norm();
+  }
+  e_gain /= static_cast<double>(sphere.points.size());
+  e_missed /= static_cast<double>(sphere.points.size());
+  std::printf("gain alone: %.3f mm on the proportional scales (gain %.3f), %.3f mm on the offset ones\n",
+              e_gain, with_gain.intensity_fit().gain, e_missed);
+  EXPECT_LT(e_gain, 0.05);
+  EXPECT_NEAR(with_gain.intensity_fit().gain, 2.0, 0.1);
+  EXPECT_EQ(with_gain.intensity_fit().bias, 0.0);
+  EXPECT_GT(e_missed, 0.2);
 }

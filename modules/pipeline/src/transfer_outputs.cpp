@@ -55,7 +55,10 @@ json intensity_json(const AtlasTransfer& a, const TransferOptions& o) {
           {"weight", o.deformation.intensity_weight},
           {"patient_voxels_requested", o.intensity_voxels},
           {"steepest_share", o.intensity_voxel_share},
-          {"atlas_from_patient_intensity", {{"gain", f.gain}, {"bias", f.bias}}},
+          {"atlas_from_patient_intensity",
+           {{"gain", f.gain},
+            {"bias", f.bias},
+            {"model", o.deformation.intensity_offset ? "gain and offset" : "gain"}}},
           {"intensity_ratio", o.deformation.ratio_spacing_mm > 0
                                   ? json{{"grid_mm", o.deformation.ratio_spacing_mm},
                                          {"smoothness", o.deformation.ratio_smoothness},

@@ -17,8 +17,8 @@
 namespace brainmatch::matching {
 
 //! What fit_deformation()'s intensity pairs did: pairs in the last iteration (0: none), the
-//! linear map of patient intensities onto the atlas's (atlas = gain * patient + bias, the same
-//! mean and spread) and the
+//! linear map of patient intensities onto the atlas's (atlas = gain * patient, the same mean;
+//! with DeformationOptions::intensity_offset, + bias, the same mean and spread) and the
 //! median atlas gradient G that scales their residuals.
 struct IntensityFit {
   int pairs = 0;
@@ -173,6 +173,16 @@ struct DeformationOptions {
   //! 0.831). See modules/matching/README.md for what else was tried.
   double ratio_spacing_mm = 20.0;
   double ratio_smoothness = 10.0;
+  //! The linear intensity map with an offset (atlas = gain * patient + bias, the same mean and
+  //! spread) instead of a gain alone (the same mean, bias 0). Both images are zero outside
+  //! their brains, no signal on either side, and the offset pulled the brain's edge inward:
+  //! on the smooth same-brain case (bias 4.6 on a brain median near 90) the map's error along
+  //! the brain's outward normal in the first mm outside it was -0.154 mm mean with the offset,
+  //! -0.050 without. Measured 2026-12-25 (default atlas; mean AAL Dice, map error median): rigid
+  //! 0.973 -> 0.978, smooth 0.942 -> 0.945, 0.394 -> 0.373 mm (90th percentile 1.007 -> 0.975);
+  //! OASIS-TRT-20's 20 ordered pairs the same mean (0.766; 16 pairs the same to the third
+  //! decimal, 2 up and 2 down by 0.001). Off by default.
+  bool intensity_offset = false;
   //! A solve stops when an iteration lowers the cost by less than this fraction.
   double function_tolerance = 1e-4;
   void validate() const;
