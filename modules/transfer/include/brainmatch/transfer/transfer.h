@@ -178,10 +178,10 @@ struct PaintOptions {
   //! Since 2026-12-25, an atlas counts for the fill only where its tissue at map(x) differs
   //! from the patient's at x (unless fill_anywhere): same brain 0.956 / 0.928 -> 0.973 / 0.942
   //! (0 mm: 0.943 on the smooth case), OASIS-02 / OASIS-04 cortex 0.992 / 0.992 -> 0.972 /
-  //! 0.969. The cortex given up is a one-voxel rim (lateral occipital, lateral orbitofrontal,
-  //! inferior temporal, entorhinal) whose image lands on grey matter that AAL leaves
-  //! unlabelled in Colin27 (9.3 % of its grey voxels): AAL's own extent, as a registration
-  //! of the atlas would carry it.
+  //! 0.969 (0.970 / 0.968 with the gain-only intensity map of the same day). The cortex given up is a
+  //! one-voxel rim (lateral occipital, lateral orbitofrontal, inferior temporal, entorhinal) whose image
+  //! lands on grey matter that AAL leaves unlabelled in Colin27 (9.3 % of its grey voxels): AAL's own extent,
+  //! as a registration of the atlas would carry it.
   double volume_fill_mm = 2.0;
   //! Fill wherever an atlas labels within volume_fill_mm, whatever the tissues (transfer
   //! --fill-anywhere; the default counts an atlas only where its tissue at map(x) differs
