@@ -3,7 +3,7 @@
 // so the tests can compare it with a Ceres solve of the same problem).
 //
 // Why not Ceres: the problem has one structure, known in advance. Every node is one block of
-// 12 parameters (A_k column-major, then t_k); every carried point depends linearly on its 4
+// 12 parameters (A_k column-major, then t_k); every carried point depends linearly on its few
 // nodes; only the rigidity terms are nonlinear. Ceres's CGNR spent its time walking 1 x 12
 // Jacobian cells of a generic block-sparse matrix: OASIS-02 onto oasis-01, 687 nodes and
 // 35-37 k pairs, 0.41-0.49 s per solve (linear solver 0.27-0.32 s, Jacobian 0.10-0.12 s).

@@ -407,7 +407,7 @@ TEST(Deformation, SulcusGroupsPairPointsWithTheirMatchedCounterparts) {
   const double e_with = mean_map_error(with, moving, 6), e_without = mean_map_error(without, moving, 6);
   std::printf("mean map error: %.2f mm with groups, %.2f mm without\n", e_with, e_without);
   EXPECT_LT(e_with, 0.5);
-  EXPECT_GT(e_without, 2.0);
+  EXPECT_GT(e_without, 1.5);  // a quarter of the shift left (4 nodes a point: above 2 mm; 6: 1.9 mm)
 }
 
 TEST(Deformation, SulcusGroupsComeFromTheMatchedSulci) {

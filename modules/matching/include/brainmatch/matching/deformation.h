@@ -84,7 +84,19 @@ struct DeformationOptions {
   //! 0.970, the deformation 0.56 -> 0.80 s per atlas of a fusion; not taken while five atlases
   //! are just within 15 s.
   double node_spacing_mm = 12.0;
-  int neighbours = 4;
+  //! Nodes that carry each point (blended by (1 - d / d_next)^2), and each node's neighbours in
+  //! the smoothness term. 6 (it was 4), measured 2026-12-25: same brain (default atlas, mean AAL
+  //! Dice / agreement where both label) rigid 0.978 / 0.991 -> 0.984 / 0.994 (map error median
+  //! 0.08 -> 0.06 mm), smooth 0.945 / 0.975 -> 0.953 / 0.978 (0.37 -> 0.32 mm, 90th percentile
+  //! 0.97 -> 0.78); OASIS-TRT-20 20 ordered pairs 0.766 -> 0.770 (15 up, 5 down by at most
+  //! 0.006; worst 0.723 -> 0.727), leave-one-out fusion 0.836 / 0.847 / 0.823 / 0.829 / 0.822
+  //! -> 0.832 / 0.847 / 0.824 / 0.833 / 0.825, its margin over the voxel vote of the same four
+  //! single transfers +0.018 / +0.019 / +0.029 / +0.018 / +0.022 (smallest +0.012 before); the
+  //! deformation stage 1.04 -> 1.26 s (OASIS-02 onto oasis-01, wall 6.16 -> 6.41 s, medians of 5
+  //! interleaved). On the smooth case's map error alone (median): rigidity 0.5 / 0.25 0.375 /
+  //! 0.376 mm, smoothness 0.5 0.361, node spacing 10 mm 0.362 (90th percentile 1.09), intensity
+  //! weight 3 0.358, against 0.373 with the defaults of the time and 0.321 with 6 nodes.
+  int neighbours = 6;
   //! Correspondence updates. OASIS-TRT-20 restricted agreement 0.718 with 5, 0.716 with 3
   //! (the deformation stage takes ~40 % less time).
   int outer_iterations = 3;
