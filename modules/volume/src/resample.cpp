@@ -2,6 +2,7 @@
 #include "brainmatch/volume/resample.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace brainmatch::volume {
@@ -47,6 +48,36 @@ double labelled_fraction(const Volume& v, const Eigen::Vector3d& world) {
     sum += ((c & 1) ? fx : 1 - fx) * (((c >> 1) & 1) ? fy : 1 - fy) * (((c >> 2) & 1) ? fz : 1 - fz);
   }
   return sum;
+}
+
+Volume crop_to_nonzero(const Volume& v, int margin) {
+  const auto& n = v.geometry.size;
+  std::array<int, 3> lo{n[0], n[1], n[2]}, hi{-1, -1, -1};
+  for (int k = 0; k < n[2]; ++k)
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        if (v.at(i, j, k) == 0.0f) continue;
+        const std::array<int, 3> p{i, j, k};
+        for (int a = 0; a < 3; ++a) {
+          lo[a] = std::min(lo[a], p[a]);
+          hi[a] = std::max(hi[a], p[a]);
+        }
+      }
+  if (hi[0] < 0) lo = {0, 0, 0}, hi = {n[0] - 1, n[1] - 1, n[2] - 1};  // all zero: keep the grid
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::max(0, lo[a] - margin);
+    hi[a] = std::min(n[a] - 1, hi[a] + margin);
+  }
+  Volume out;
+  out.geometry.size = {hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1};
+  out.geometry.voxel_to_ras = v.geometry.voxel_to_ras;
+  out.geometry.voxel_to_ras.topRightCorner<3, 1>() =
+      v.geometry.to_world(Eigen::Vector3d(lo[0], lo[1], lo[2]));
+  out.voxels.resize(out.geometry.voxel_count());
+  for (int k = 0; k < out.geometry.size[2]; ++k)
+    for (int j = 0; j < out.geometry.size[1]; ++j)
+      for (int i = 0; i < out.geometry.size[0]; ++i) out.at(i, j, k) = v.at(i + lo[0], j + lo[1], k + lo[2]);
+  return out;
 }
 
 VolumeGeometry working_grid(const VolumeGeometry& g, double spacing_mm) {

@@ -15,29 +15,7 @@ GradientSampler::GradientSampler(const Volume& v, int margin) {
   const auto& n = v.geometry.size;
   if (v.voxels.size() != v.geometry.voxel_count() || n[0] < 2 || n[1] < 2 || n[2] < 2)
     throw InvalidInputError("gradient sampler: an image of at least 2 voxels along each axis is needed");
-  std::array<int, 3> lo{n[0], n[1], n[2]}, hi{-1, -1, -1};
-  for (int k = 0; k < n[2]; ++k)
-    for (int j = 0; j < n[1]; ++j)
-      for (int i = 0; i < n[0]; ++i) {
-        if (v.at(i, j, k) == 0.0f) continue;
-        const std::array<int, 3> p{i, j, k};
-        for (int a = 0; a < 3; ++a) {
-          lo[a] = std::min(lo[a], p[a]);
-          hi[a] = std::max(hi[a], p[a]);
-        }
-      }
-  if (hi[0] < 0) lo = {0, 0, 0}, hi = {n[0] - 1, n[1] - 1, n[2] - 1};  // all zero: keep the grid
-  for (int a = 0; a < 3; ++a) {
-    lo[a] = std::max(0, lo[a] - margin);
-    hi[a] = std::min(n[a] - 1, hi[a] + margin);
-  }
-  v_.geometry.size = {hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1};
-  v_.geometry.voxel_to_ras = v.geometry.voxel_to_ras;
-  v_.geometry.voxel_to_ras.topRightCorner<3, 1>() = v.geometry.to_world(Eigen::Vector3d(lo[0], lo[1], lo[2]));
-  v_.voxels.resize(v_.geometry.voxel_count());
-  for (int k = 0; k < v_.geometry.size[2]; ++k)
-    for (int j = 0; j < v_.geometry.size[1]; ++j)
-      for (int i = 0; i < v_.geometry.size[0]; ++i) v_.at(i, j, k) = v.at(i + lo[0], j + lo[1], k + lo[2]);
+  v_ = crop_to_nonzero(v, margin);
   const Eigen::Matrix3d linear = v_.geometry.voxel_to_ras.topLeftCorner<3, 3>();
   to_index_ = linear.inverse();
   to_index_offset_ = -to_index_ * v_.geometry.voxel_to_ras.topRightCorner<3, 1>();

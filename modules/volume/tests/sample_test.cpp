@@ -5,9 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <array>
 #include <cmath>
 
 #include "brainmatch/core/error.h"
+#include "brainmatch/volume/resample.h"
 
 using namespace brainmatch;
 
@@ -70,6 +72,33 @@ TEST(GradientSampler, CroppingToTheNonZeroBoxChangesNoSample) {
     EXPECT_NEAR(v1, v2, 1e-9);
     EXPECT_LT((g1 - g2).norm(), 1e-9);
   }
+}
+
+TEST(CropToNonzero, KeepsTheLabelledBoxWhereItWasAndEveryLabelledSample) {
+  // A label block at voxels [7, 16) x [5, 17) x [6, 15) of an oblique grid: cropped with a
+  // margin of one voxel it is 11 x 14 x 11 voxels whose world positions and labels are the
+  // originals', and the labelled indicator reads the same everywhere, also beyond the crop.
+  volume::Volume v = oblique_grid(24);
+  for (int k = 6; k < 15; ++k)
+    for (int j = 5; j < 17; ++j)
+      for (int i = 7; i < 16; ++i) v.at(i, j, k) = static_cast<float>(1 + (i + j + k) % 5);
+  const volume::Volume c = volume::crop_to_nonzero(v, 1);
+  EXPECT_EQ(c.geometry.size, (std::array<int, 3>{11, 14, 11}));
+  for (int k = 0; k < c.geometry.size[2]; ++k)
+    for (int j = 0; j < c.geometry.size[1]; ++j)
+      for (int i = 0; i < c.geometry.size[0]; ++i) {
+        const Eigen::Vector3d x = c.geometry.to_world(Eigen::Vector3d(i, j, k));
+        const Eigen::Vector3d ijk = v.geometry.to_voxel(x);
+        ASSERT_LT((ijk - Eigen::Vector3d(i + 6, j + 4, k + 5)).norm(), 1e-9);
+        ASSERT_EQ(c.at(i, j, k), v.at(i + 6, j + 4, k + 5));
+      }
+  for (double a = -2.0; a < 26.0; a += 0.61) {
+    const Eigen::Vector3d x = v.geometry.to_world(Eigen::Vector3d(a + 0.3, 0.8 * a + 2, 0.7 * a + 1.1));
+    EXPECT_NEAR(volume::labelled_fraction(c, x), volume::labelled_fraction(v, x), 1e-9) << a;
+  }
+  // All zero: the grid is kept.
+  const volume::Volume empty = oblique_grid(5);
+  EXPECT_EQ(volume::crop_to_nonzero(empty, 1).geometry.size, empty.geometry.size);
 }
 
 TEST(SteepVoxels, ChoosesTheSteepHalfAndThinsItToTheCount) {

@@ -18,6 +18,12 @@ double sample_world(const Volume& volume, const Eigen::Vector3d& ras, double out
 //! point (RAS mm); voxels beyond the grid count as unlabelled (not clamped).
 double labelled_fraction(const Volume& labels, const Eigen::Vector3d& ras);
 
+//! The part of `volume` within `margin` voxels of the box of its non-zero voxels (the whole grid
+//! when all are zero), its origin moved so every kept voxel keeps its world position: a masked
+//! brain or a label map, of which most of the grid is zero, for samplers that read the voxels
+//! beyond a grid as zero.
+Volume crop_to_nonzero(const Volume& volume, int margin);
+
 //! An axis-aligned RAS grid of isotropic `spacing_mm` covering the world bounding box of
 //! `geometry` (voxel centres; size at least 2 per axis).
 VolumeGeometry working_grid(const VolumeGeometry& geometry, double spacing_mm);
