@@ -2,6 +2,7 @@
 
 #include <libdeflate.h>
 
+#include <algorithm>
 #include <memory>
 
 #include "brainmatch/core/error.h"
@@ -41,6 +42,28 @@ std::optional<std::string> inflate_zlib(const void* data, std::size_t size, std:
   if (libdeflate_zlib_decompress(d.get(), data, size, out.data(), out.size(), nullptr) !=
       LIBDEFLATE_SUCCESS) {
     return std::nullopt;
+  }
+  return out;
+}
+
+std::optional<InflatedBytes> inflate_gzip(const void* data, std::size_t size, std::size_t max_bytes) {
+  const auto* in = static_cast<const unsigned char*>(data);
+  if (size < 18 || in[0] != 0x1f || in[1] != 0x8b) return std::nullopt;
+  const std::unique_ptr<libdeflate_decompressor, void (*)(libdeflate_decompressor*)> d(
+      libdeflate_alloc_decompressor(), libdeflate_free_decompressor);
+  if (!d) throw IoError("inflate: cannot allocate a decompressor (out of memory)");
+  InflatedBytes out;
+  out.data.reset(new unsigned char[std::max<std::size_t>(max_bytes, 1)]);
+  std::size_t used = 0;
+  while (used < size) {  // member after member, each into the room left
+    std::size_t in_used = 0, out_used = 0;
+    if (libdeflate_gzip_decompress_ex(d.get(), in + used, size - used, out.data.get() + out.size,
+                                      max_bytes - out.size, &in_used, &out_used) != LIBDEFLATE_SUCCESS ||
+        in_used == 0) {
+      return std::nullopt;
+    }
+    used += in_used;
+    out.size += out_used;
   }
   return out;
 }

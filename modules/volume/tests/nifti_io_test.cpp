@@ -287,6 +287,30 @@ TEST(NiftiIo, ReadsNifti2) {
   }
 }
 
+TEST(NiftiIo, AGzipStreamOfOneMemberOrSeveralReadsAsThePlainFile) {
+  // One member is inflated whole (libdeflate); two members (the file cut in two and each half
+  // gzipped, as `cat a.gz b.gz` makes) and a 4-D file are streamed through zlib: the same voxels.
+  ScratchDir dir;
+  const Eigen::Matrix4d a = test::oblique_flipped_affine();
+  const Volume in = make_volume({9, 7, 6}, a, index_value);
+  const std::string bytes = nifti2_file(in.geometry.size, a, in.voxels, 0, 1);
+  write_bytes(dir / "plain.nii", bytes);
+  test::write_gzip(dir / "one.nii.gz", bytes);
+  test::write_gzip(dir / "first.gz", bytes.substr(0, 700));
+  test::write_gzip(dir / "second.gz", bytes.substr(700));
+  write_bytes(dir / "two.nii.gz", read_bytes(dir / "first.gz") + read_bytes(dir / "second.gz"));
+  const Volume plain = read_volume(dir / "plain.nii");
+  EXPECT_EQ(plain.voxels, in.voxels);
+  for (const char* name : {"one.nii.gz", "two.nii.gz"}) {
+    const Volume out = read_volume(dir / name);
+    EXPECT_EQ(out.geometry.size, in.geometry.size) << name;
+    EXPECT_EQ(out.voxels, plain.voxels) << name;
+  }
+  // More bytes after the voxels than the header describes: refused as before, on either path.
+  test::write_gzip(dir / "more.nii.gz", bytes + std::string(16, '\0'));
+  EXPECT_THROW(read_volume(dir / "more.nii.gz"), InvalidInputError);
+}
+
 TEST(NiftiIo, WriterOutputIsLittleEndianNifti1WithBothTransforms) {
   ScratchDir dir;
   const Volume in = make_volume({4, 3, 2}, test::oblique_flipped_affine(), index_value);

@@ -3,6 +3,7 @@
 //! libdeflate: about twice as fast as zlib's deflate at the same level and size (measured on
 //! brainmatch's own outputs, see the .cpp).
 #include <cstddef>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -24,5 +25,17 @@ std::string deflate_bytes(const void* data, std::size_t size, int level, Deflate
 //! the stream is corrupt or holds another number of bytes. Bytes after the stream's end are
 //! ignored, as zlib's uncompress() does.
 std::optional<std::string> inflate_zlib(const void* data, std::size_t size, std::size_t expected);
+
+//! Inflated bytes in a buffer that is not zeroed first (only what the stream fills is touched).
+struct InflatedBytes {
+  std::unique_ptr<unsigned char[]> data;
+  std::size_t size = 0;
+};
+
+//! The bytes of a gzip file (RFC 1952: one member or several one after another) that fills all
+//! `size` bytes at `data`, each member's CRC-32 and length checked; nothing when it is not
+//! exactly that (corrupt, cut, other bytes after it) or inflates to more than `max_bytes`. For a
+//! reader that falls back to streaming with zlib, whose error messages it keeps.
+std::optional<InflatedBytes> inflate_gzip(const void* data, std::size_t size, std::size_t max_bytes);
 
 }  // namespace brainmatch
