@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <map>
@@ -71,6 +72,44 @@ int count_flipped_faces(const TriangleMesh& before, const TriangleMesh& after, d
     if (a.dot(b) < c * a.norm() * b.norm()) ++flipped;
   }
   return flipped;
+}
+
+EdgeCounts count_edges(const TriangleMesh& mesh) {
+  // Each half-edge of a face without a repeated vertex is listed under its lower vertex by
+  // its higher one; a run of equal entries in a vertex's sorted list is one edge, of as many
+  // faces as the run is long.
+  const std::size_t n = mesh.vertices.size();
+  std::vector<int> start(n + 1, 0);
+  const auto proper = [](const std::array<int, 3>& f) {
+    return f[0] != f[1] && f[1] != f[2] && f[0] != f[2];
+  };
+  for (const auto& f : mesh.faces) {
+    if (!proper(f)) continue;
+    for (int k = 0; k < 3; ++k) ++start[static_cast<std::size_t>(std::min(f[k], f[(k + 1) % 3])) + 1];
+  }
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<int> higher(static_cast<std::size_t>(start.back()));
+  std::vector<int> fill(start.begin(), start.end() - 1);
+  for (const auto& f : mesh.faces) {
+    if (!proper(f)) continue;
+    for (int k = 0; k < 3; ++k) {
+      const int a = f[k], b = f[(k + 1) % 3];
+      higher[static_cast<std::size_t>(fill[static_cast<std::size_t>(std::min(a, b))]++)] = std::max(a, b);
+    }
+  }
+  EdgeCounts c;
+  for (std::size_t v = 0; v < n; ++v) {
+    const auto b = higher.begin() + start[v], e = higher.begin() + start[v + 1];
+    std::sort(b, e);
+    for (auto i = b; i != e;) {
+      auto j = i + 1;
+      while (j != e && *j == *i) ++j;
+      ++c.edges;
+      if (j - i == 1) ++c.boundary_edges;
+      i = j;
+    }
+  }
+  return c;
 }
 
 Topology analyze_topology(const TriangleMesh& mesh) {

@@ -52,6 +52,26 @@ TEST(Topology, DetectsNonManifoldEdgeAndVertex) {
   EXPECT_EQ(analyze_topology(two).non_manifold_vertices, 1);
 }
 
+TEST(Topology, CountEdgesAgreesWithTheFullAnalysis) {
+  // Closed, open, a non-manifold edge, a degenerate face and a vertex of no face: the edges and
+  // boundary edges of count_edges() are analyze_topology()'s.
+  std::vector<TriangleMesh> meshes(5, tetrahedron());
+  meshes[1].faces.pop_back();
+  meshes[2].vertices.push_back({1, 1, 1});
+  meshes[2].faces.push_back({1, 2, 4});
+  meshes[3].faces.push_back({0, 0, 1});
+  meshes[4].vertices.push_back({5, 5, 5});
+  meshes[4].faces.erase(meshes[4].faces.begin());
+  const std::vector<std::pair<int, int>> expected = {{6, 0}, {6, 3}, {8, 2}, {6, 0}, {6, 3}};
+  for (std::size_t m = 0; m < meshes.size(); ++m) {
+    const Topology t = analyze_topology(meshes[m]);
+    const EdgeCounts c = count_edges(meshes[m]);
+    EXPECT_EQ(c.edges, t.edges) << m;
+    EXPECT_EQ(c.boundary_edges, t.boundary_edges) << m;
+    EXPECT_EQ(std::make_pair(c.edges, c.boundary_edges), expected[m]) << m;
+  }
+}
+
 TEST(LargestComponent, KeepsMostFacesAndReportsDropped) {
   TriangleMesh m = tetrahedron();
   m.vertices.push_back({5, 5, 5});

@@ -290,12 +290,12 @@ mesh::GiftiFile slice_vertices(const mesh::GiftiFile& whole, const std::vector<i
 }
 
 json split_json(const hemisphere::HemisphereSurface& h) {
-  const mesh::Topology t = mesh::analyze_topology(h.mesh);
+  const mesh::EdgeCounts e = mesh::count_edges(h.mesh);
   return {{"vertices", h.mesh.vertex_count()},
           {"faces", h.mesh.face_count()},
           {"area_mm2", mesh::surface_area(h.mesh)},
-          {"boundary_edges", t.boundary_edges},
-          {"euler_characteristic", t.euler_characteristic()}};
+          {"boundary_edges", e.boundary_edges},
+          {"euler_characteristic", h.mesh.vertex_count() - e.edges + h.mesh.face_count()}};
 }
 
 // The hemispheres the hemisphere files are cut by: level 0 cut into its left and right

@@ -40,6 +40,15 @@ struct Topology {
 //! Counts vertices, edges, components and every kind of manifold defect.
 Topology analyze_topology(const TriangleMesh& mesh);
 
+//! The edges of analyze_topology() and its boundary edges (those of one face), alone: no global
+//! sort of the half-edges (transfer.json's counts of the four hemisphere surfaces of OASIS-02:
+//! 0.22 -> 0.02 s of CPU, perf samples).
+struct EdgeCounts {
+  int edges = 0;
+  int boundary_edges = 0;
+};
+EdgeCounts count_edges(const TriangleMesh& mesh);
+
 //! Total surface area in mm².
 double surface_area(const TriangleMesh& mesh);
 
