@@ -63,7 +63,8 @@ int bytes_per_voxel(int datatype) {
 }
 
 // A .nii or .nii.gz file read front to back through zlib; once the header is known, a gzip file
-// of one member may be inflated whole by libdeflate and read from memory (inflate_whole).
+// (one member or several) may be inflated whole by libdeflate and read from memory
+// (inflate_whole).
 class GzFile {
  public:
   explicit GzFile(const fs::path& path) : path_(path), file_(::gzopen(path.c_str(), "rb")) {}
