@@ -392,6 +392,14 @@ double mean_map_error(const matching::DeformationGraph& map, const matching::Cla
   return e / static_cast<double>(moving.points.size());
 }
 
+// The mean distance of map(x) from R x over `points` (a known turn).
+double mean_turn_error(const matching::DeformationGraph& map, const std::vector<Eigen::Vector3d>& points,
+                       const Eigen::Matrix3d& R) {
+  double e = 0;
+  for (const auto& x : points) e += (map.apply(x) - R * x).norm();
+  return e / static_cast<double>(points.size());
+}
+
 }  // namespace
 
 TEST(Deformation, SulcusGroupsPairPointsWithTheirMatchedCounterparts) {
@@ -538,13 +546,8 @@ TEST(Deformation, IntensityRatioAbsorbsASlowBiasBetweenTheImages) {
   const auto linear = matching::fit_deformation(sphere, sphere, {}, {}, o, &pairs);
   o.ratio_spacing_mm = 20;
   const auto with_ratio = matching::fit_deformation(sphere, sphere, {}, {}, o, &pairs);
-  double e_linear = 0, e_ratio = 0;
-  for (const auto& x : sphere.points) {
-    e_linear += (linear.apply(x) - R * x).norm();
-    e_ratio += (with_ratio.apply(x) - R * x).norm();
-  }
-  e_linear /= static_cast<double>(sphere.points.size());
-  e_ratio /= static_cast<double>(sphere.points.size());
+  const double e_linear = mean_turn_error(linear, sphere.points, R);
+  const double e_ratio = mean_turn_error(with_ratio, sphere.points, R);
   const auto& fit = with_ratio.intensity_fit();
   std::printf(
       "a 4 degree turn under a +-6 %% bias: mean map error %.3f mm with the linear intensity map, %.3f mm "
@@ -586,15 +589,9 @@ TEST(Deformation, IntensityPairsFindATurnTheSurfacesCannotSee) {
   matching::DeformationOptions ratio_on = o;
   ratio_on.ratio_spacing_mm = matching::DeformationOptions{}.ratio_spacing_mm;
   const auto with_ratio = matching::fit_deformation(sphere, sphere, {}, {}, ratio_on, &pairs);
-  double e_surface = 0, e_image = 0, e_ratio = 0;
-  for (const auto& x : sphere.points) {
-    e_surface += (surface_only.apply(x) - R * x).norm();
-    e_image += (with_image.apply(x) - R * x).norm();
-    e_ratio += (with_ratio.apply(x) - R * x).norm();
-  }
-  e_surface /= static_cast<double>(sphere.points.size());
-  e_image /= static_cast<double>(sphere.points.size());
-  e_ratio /= static_cast<double>(sphere.points.size());
+  const double e_surface = mean_turn_error(surface_only, sphere.points, R);
+  const double e_image = mean_turn_error(with_image, sphere.points, R);
+  const double e_ratio = mean_turn_error(with_ratio, sphere.points, R);
   std::printf("with the default intensity ratio: %.3f mm\n", e_ratio);
   EXPECT_LT(e_ratio, 0.25);
   const auto& fit = with_image.intensity_fit();
@@ -619,13 +616,8 @@ TEST(Deformation, IntensityPairsFindATurnTheSurfacesCannotSee) {
   gain_only.intensity_offset = false;
   const auto with_gain = matching::fit_deformation(sphere, sphere, {}, {}, gain_only, &proportional);
   const auto offset_missed = matching::fit_deformation(sphere, sphere, {}, {}, gain_only, &pairs);
-  double e_gain = 0, e_missed = 0;
-  for (const auto& x : sphere.points) {
-    e_gain += (with_gain.apply(x) - R * x).norm();
-    e_missed += (offset_missed.apply(x) - R * x).norm();
-  }
-  e_gain /= static_cast<double>(sphere.points.size());
-  e_missed /= static_cast<double>(sphere.points.size());
+  const double e_gain = mean_turn_error(with_gain, sphere.points, R);
+  const double e_missed = mean_turn_error(offset_missed, sphere.points, R);
   std::printf("gain alone: %.3f mm on the proportional scales (gain %.3f), %.3f mm on the offset ones\n",
               e_gain, with_gain.intensity_fit().gain, e_missed);
   EXPECT_LT(e_gain, 0.05);
