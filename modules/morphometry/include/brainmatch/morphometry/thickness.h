@@ -13,7 +13,9 @@ constexpr double kMaxThicknessMm = 5.0;
 //! Closest points on a fixed triangle mesh, which must outlive it. The candidates are the
 //! triangles around the `candidates` mesh vertices nearest to the query (a k-d tree of the
 //! vertices), searched exactly; on a marching-cubes surface (edges shorter than a voxel) the
-//! closest triangle is among them. `candidates` is clamped to 1..kMaxCandidates.
+//! closest triangle is nearly always among them, but not always: OASIS-02's 297 k white
+//! vertices against its pial surface, 4 candidates found a farther point than 8 for 194 of
+//! them (by up to 0.67 mm), 3 candidates for 611. `candidates` is clamped to 1..kMaxCandidates.
 class ClosestPointOnSurface {
  public:
   static constexpr int kMaxCandidates = 16;
