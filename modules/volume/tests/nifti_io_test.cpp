@@ -288,8 +288,8 @@ TEST(NiftiIo, ReadsNifti2) {
 }
 
 TEST(NiftiIo, AGzipStreamOfOneMemberOrSeveralReadsAsThePlainFile) {
-  // One member is inflated whole (libdeflate); two members (the file cut in two and each half
-  // gzipped, as `cat a.gz b.gz` makes) and a 4-D file are streamed through zlib: the same voxels.
+  // One member, and two members (the file cut in two and each half gzipped, as `cat a.gz b.gz`
+  // makes), are inflated whole by libdeflate: the same voxels as the plain file.
   ScratchDir dir;
   const Eigen::Matrix4d a = test::oblique_flipped_affine();
   const Volume in = make_volume({9, 7, 6}, a, index_value);
