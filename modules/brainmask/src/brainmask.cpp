@@ -66,10 +66,8 @@ BiasFit fit_bias(const volume::Volume& t1, const Bits& brain, double spacing_mm 
   const auto grid = volume::working_grid(t1.geometry, spacing_mm);
   // The mean over the brain's voxels only in each cell: a plain mean darkens the cells at the
   // brain's edge with the background, a rim N4 would take for part of the field.
-  volume::Volume inside_only = bits_volume(t1.geometry, brain);
-  for (std::size_t q = 0; q < inside_only.voxels.size(); ++q) inside_only.voxels[q] *= t1.voxels[q];
-  volume::Volume work = volume::resample_mean(inside_only, grid);
-  const volume::Volume wmask = volume::resample_mean(bits_volume(t1.geometry, brain), grid);
+  volume::Volume work, wmask;
+  volume::resample_mean_in_mask(t1, brain, grid, &work, &wmask);
   std::vector<std::uint8_t> m(wmask.voxels.size());
   long long n = 0;
   for (std::size_t q = 0; q < m.size(); ++q) {
@@ -449,7 +447,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     r.bias.skipped_because = "not an MR magnitude image";
     r.mask = make_mask(t1.geometry, Bits(t1.voxels.size(), 1));
     r.brain_ml = r.mask.volume_ml();
-    if (on_mask) on_mask(t1, r);  // the image is left as it was given
+    if (on_mask) on_mask(std::make_shared<const volume::Volume>(t1), r);  // the image is left as it was given
     if (as_read_out) *as_read_out = t1;
     return r;
   }
@@ -462,9 +460,8 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
     if (may_strip && (options.skull_strip == SkullStrip::kYes || found.volume_ml() > 2000))
       detail::the_template(options, threads);
   });
-  volume::Volume as_read;  // the contrast is judged before N4 smooths away a label map's steps
-  as_read.geometry = t1.geometry;
-  as_read.voxels = t1.voxels;
+  // The contrast is judged before N4 smooths away a label map's steps.
+  const auto as_read = std::make_shared<volume::Volume>(t1);
   lap("brain_evidence");
   Bits brain, tissue;  // the mask, and what of it the image keeps (tissue: heads only)
   bool head = options.skull_strip == SkullStrip::kYes ||
@@ -511,7 +508,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   }
   r.mask = make_mask(t1.geometry, std::move(brain));
   r.brain_ml = r.mask.volume_ml();
-  if (on_mask) on_mask(as_read, r);
+  if (on_mask) on_mask(as_read, r);  // may keep it
   // The contrast is judged on the image as read, so it runs beside N4, whose fit is
   // single-threaded (ITK's, one work unit): OASIS-02, the stage 1.56 -> 1.44-1.48 s.
   // Each job writes only its own report; N4 corrects inside the tissue a head keeps, or the
@@ -519,12 +516,12 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   if (options.bias_correction) {
     const Bits& region = head ? tissue : r.mask.inside;
     run_jobs({[&] { r.bias = correct_bias(t1, region, threads); },
-              [&] { r.contrast = assess_contrast(as_read, r.mask, threads); }},
+              [&] { r.contrast = assess_contrast(*as_read, r.mask, threads); }},
              threads);
     lap("bias_correction");
   } else {
     r.bias.skipped_because = "--no-bias-correction";
-    r.contrast = assess_contrast(as_read, r.mask, threads);
+    r.contrast = assess_contrast(*as_read, r.mask, threads);
   }
   const auto& keep = tissue.empty() ? r.mask.inside : tissue;
   r.tissue_ml =
@@ -532,7 +529,7 @@ BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int
   const float fill = std::min(0.0f, *std::min_element(t1.voxels.begin(), t1.voxels.end()));
   for (std::size_t q = 0; q < t1.voxels.size(); ++q)
     if (!keep[q]) t1.voxels[q] = fill;
-  if (as_read_out) *as_read_out = std::move(as_read);
+  if (as_read_out) *as_read_out = as_read.use_count() == 1 ? std::move(*as_read) : *as_read;
   return r;
 }
 

@@ -277,31 +277,48 @@ Bits largest_component(const Bits& bits, const Grid& g) {
 }
 
 Bits fill_holes(const Bits& bits, const Grid& g) {
+  // The background reached from the grid's faces (6-connected), filled a run along x at a
+  // time: a run is grown to both sides, then each row beside it (j +- 1, k +- 1) gets one seed
+  // per stretch of background it touches (a voxel at a time took 0.24 s on OASIS-02's 1 mm
+  // grid, a run at a time 0.06 s; perf samples of one run each).
   const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
   const std::size_t sy = static_cast<std::size_t>(nx), sz = sy * ny;
   Bits outside(bits.size(), 0);
+  const auto open = [&](std::size_t q) { return !bits[q] && !outside[q]; };
   std::vector<std::size_t> stack;
-  auto seed = [&](std::size_t q) {
-    if (!bits[q] && !outside[q]) {
-      outside[q] = 1;
-      stack.push_back(q);
+  // Seeds the open stretches of row (j, k) within [i0, i1].
+  const auto seed_row = [&](int j, int k, int i0, int i1) {
+    const std::size_t row = sy * j + sz * k;
+    for (int i = i0; i <= i1; ++i) {
+      if (!open(row + i)) continue;
+      stack.push_back(row + i);
+      while (i + 1 <= i1 && open(row + i + 1)) ++i;
     }
   };
   for (int k = 0; k < nz; ++k)
-    for (int j = 0; j < ny; ++j)
-      for (int i = 0; i < nx; ++i)
-        if (i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1)
-          seed(i + sy * j + sz * k);
+    for (int j = 0; j < ny; ++j) {
+      if (j == 0 || k == 0 || j == ny - 1 || k == nz - 1) {
+        seed_row(j, k, 0, nx - 1);
+      } else {
+        seed_row(j, k, 0, 0);
+        seed_row(j, k, nx - 1, nx - 1);
+      }
+    }
   while (!stack.empty()) {
     const std::size_t q = stack.back();
     stack.pop_back();
-    const int i = static_cast<int>(q % sy), j = static_cast<int>((q / sy) % ny), k = static_cast<int>(q / sz);
-    if (i > 0) seed(q - 1);
-    if (i + 1 < nx) seed(q + 1);
-    if (j > 0) seed(q - sy);
-    if (j + 1 < ny) seed(q + sy);
-    if (k > 0) seed(q - sz);
-    if (k + 1 < nz) seed(q + sz);
+    if (!open(q)) continue;  // filled by another run since it was seeded
+    const int j = static_cast<int>((q / sy) % ny), k = static_cast<int>(q / sz);
+    const std::size_t row = sy * j + sz * k;
+    int lo = static_cast<int>(q - row), hi = lo;
+    while (lo > 0 && open(row + lo - 1)) --lo;
+    while (hi + 1 < nx && open(row + hi + 1)) ++hi;
+    std::fill(outside.begin() + static_cast<long>(row + lo),
+              outside.begin() + static_cast<long>(row + hi + 1), 1);
+    if (j > 0) seed_row(j - 1, k, lo, hi);
+    if (j + 1 < ny) seed_row(j + 1, k, lo, hi);
+    if (k > 0) seed_row(j, k - 1, lo, hi);
+    if (k + 1 < nz) seed_row(j, k + 1, lo, hi);
   }
   Bits out(bits.size());
   for (std::size_t q = 0; q < bits.size(); ++q) out[q] = !outside[q];

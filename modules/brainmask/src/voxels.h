@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
+#include <cstring>
 #include <utility>
 #include <vector>
 
@@ -23,11 +25,44 @@ inline double voxel_ml(const volume::VolumeGeometry& g) {
   return std::abs(g.voxel_to_ras.topLeftCorner<3, 3>().determinant()) / 1000.0;
 }
 
-inline double percentile(std::vector<float> v, double q) {
+// A float's bits as an unsigned key in the floats' order (-0 just below +0).
+inline std::uint32_t order_key(float f) {
+  std::uint32_t u = 0;
+  std::memcpy(&u, &f, sizeof u);
+  return (u & 0x80000000u) != 0 ? ~u : u | 0x80000000u;
+}
+
+// The k-th smallest value of v (0-based): the value std::nth_element puts at k. Large inputs
+// (a whole image) are not copied: two counting passes over the keys' high and low halves
+// (OASIS-02's 10 M voxels: estimate_background() 0.17 -> 0.07 s, perf samples of one run).
+inline float kth_smallest(const std::vector<float>& v, std::size_t k) {
+  if (v.size() < (1u << 16)) {
+    std::vector<float> c = v;
+    std::nth_element(c.begin(), c.begin() + static_cast<long>(k), c.end());
+    return c[k];
+  }
+  std::vector<std::uint32_t> counts(1u << 16, 0);
+  for (float f : v) ++counts[order_key(f) >> 16];
+  std::uint32_t high = 0;
+  while (k >= counts[high]) k -= counts[high++];
+  std::fill(counts.begin(), counts.end(), 0);
+  for (float f : v) {
+    const std::uint32_t key = order_key(f);
+    if ((key >> 16) == high) ++counts[key & 0xffffu];
+  }
+  std::uint32_t low = 0;
+  while (k >= counts[low]) k -= counts[low++];
+  const std::uint32_t key = high << 16 | low;
+  const std::uint32_t u = (key & 0x80000000u) != 0 ? key & 0x7fffffffu : ~key;
+  float f = 0;
+  std::memcpy(&f, &u, sizeof f);
+  return f;
+}
+
+inline double percentile(const std::vector<float>& v, double q) {
   if (v.empty()) return 0;
   const auto k = static_cast<long>(std::floor(q / 100.0 * static_cast<double>(v.size() - 1)));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[static_cast<std::size_t>(k)];
+  return kth_smallest(v, static_cast<std::size_t>(k));
 }
 
 // Histogram of `values` over [lo, hi] in `bins` bins (ends clamped) and their centres.

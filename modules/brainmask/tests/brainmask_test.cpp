@@ -5,12 +5,15 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <random>
 
 #include "../src/morphology.h"
+#include "../src/voxels.h"
 #include "brainmatch/core/error.h"
 #include "brainmatch/phantom/phantom.h"
 #include "brainmatch/testing/scratch.h"
@@ -71,6 +74,84 @@ TEST(Morphology, DistanceInsideABallIsItsDepth) {
   detail::Bits shell(g.count());
   for (std::size_t q = 0; q < shell.size(); ++q) shell[q] = ball[q] && !eroded[q];
   EXPECT_EQ(detail::fill_holes(shell, g), ball);
+}
+
+// The background a voxel at a time from the grid's faces (the plain flood fill that the
+// run-at-a-time fill_holes replaced): what is not reached is the filled set.
+detail::Bits filled_by_voxels(const detail::Bits& bits, const detail::Grid& g) {
+  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
+  detail::Bits outside(bits.size(), 0);
+  std::vector<std::array<int, 3>> stack;
+  const auto seed = [&](int i, int j, int k) {
+    if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return;
+    const std::size_t q = i + static_cast<std::size_t>(nx) * (j + static_cast<std::size_t>(ny) * k);
+    if (bits[q] || outside[q]) return;
+    outside[q] = 1;
+    stack.push_back({i, j, k});
+  };
+  for (int k = 0; k < nz; ++k)
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i)
+        if (i == 0 || j == 0 || k == 0 || i == nx - 1 || j == ny - 1 || k == nz - 1) seed(i, j, k);
+  while (!stack.empty()) {
+    const auto [i, j, k] = stack.back();
+    stack.pop_back();
+    seed(i - 1, j, k);
+    seed(i + 1, j, k);
+    seed(i, j - 1, k);
+    seed(i, j + 1, k);
+    seed(i, j, k - 1);
+    seed(i, j, k + 1);
+  }
+  detail::Bits out(bits.size());
+  for (std::size_t q = 0; q < bits.size(); ++q) out[q] = !outside[q];
+  return out;
+}
+
+// The counting selection (images) and nth_element (small sets) give nth_element's value, also
+// with negative values, zeros of both signs, repeated values and infinities.
+TEST(Voxels, KthSmallestIsNthElement) {
+  std::mt19937 rng(7);
+  for (std::size_t n : {std::size_t{1}, std::size_t{1000}, std::size_t{70000}, std::size_t{300000}}) {
+    std::vector<float> v(n);
+    std::normal_distribution<float> gauss(100.f, 400.f);
+    for (std::size_t q = 0; q < n; ++q)
+      v[q] = q % 5 == 0 ? 0.f : q % 7 == 0 ? std::round(gauss(rng)) : gauss(rng);
+    if (n > 10) {
+      v[3] = -0.f;
+      v[4] = std::numeric_limits<float>::infinity();
+      v[6] = -std::numeric_limits<float>::infinity();
+    }
+    std::vector<float> sorted = v;
+    std::sort(sorted.begin(), sorted.end());
+    for (double q : {0.0, 0.5, 2.0, 20.0, 50.0, 75.0, 98.0, 99.9, 100.0}) {
+      const auto k = static_cast<std::size_t>(std::floor(q / 100.0 * static_cast<double>(n - 1)));
+      EXPECT_EQ(detail::kth_smallest(v, k), sorted[k]) << n << " values, k " << k;
+      EXPECT_EQ(detail::percentile(v, q), static_cast<double>(sorted[k]));
+    }
+  }
+}
+
+// Random sets of every density (mazes of runs with enclosed pockets, walls that touch the
+// faces), and grids one voxel thin: the same filled set as a voxel at a time.
+TEST(Morphology, FillHolesEqualsAVoxelAtATimeFloodFill) {
+  std::mt19937 rng(20030501);
+  const std::vector<std::array<int, 3>> sizes = {{23, 19, 17}, {1, 9, 7}, {8, 1, 5}, {6, 7, 1}, {40, 3, 30}};
+  int holes = 0;
+  for (const auto& size : sizes)
+    for (double density : {0.1, 0.3, 0.45, 0.6, 0.8}) {
+      detail::Grid g;
+      g.size = size;
+      g.spacing = Eigen::Vector3d(1, 1, 1);
+      detail::Bits bits(g.count());
+      std::bernoulli_distribution on(density);
+      for (auto& b : bits) b = on(rng);
+      const auto expected = filled_by_voxels(bits, g);
+      EXPECT_EQ(detail::fill_holes(bits, g), expected)
+          << size[0] << "x" << size[1] << "x" << size[2] << " at " << density;
+      holes += expected != bits;
+    }
+  EXPECT_GT(holes, 5);  // the sets had holes to fill
 }
 
 // Erosion and dilation work in the set's bounding box; they must give what the distances over

@@ -65,15 +65,19 @@ std::string front_end(volume::Volume& image, const SurfaceOptions& options, cons
   const bool early = any && beside != nullptr && worker_count(options.threads) >= 2;
   brainmask::MaskReady on_mask;
   if (early) {
-    on_mask = [&](const volume::Volume& as_read, const brainmask::BrainMask& decided) {
-      *beside = std::async(std::launch::async, [as_read, mask = brainmask::mask_volume(decided.mask), title,
-                                                text = caption(decided), drawn, viewer_t1] {
-        draw_brain_mask(as_read, mask, title, text, drawn, viewer_t1);
+    // The image as read is shared, the mask copied as bits: the 0/1 volume is made on the
+    // picture's thread (a fresh 40 MB volume took 0.08 s on the main thread, OASIS-02, most
+    // of it the kernel clearing new pages).
+    on_mask = [&](const std::shared_ptr<const volume::Volume>& as_read, const brainmask::BrainMask& decided) {
+      *beside = std::async(std::launch::async, [as_read, mask = decided.mask, title, text = caption(decided),
+                                                drawn, viewer_t1] {
+        draw_brain_mask(*as_read, brainmask::mask_volume(mask), title, text, drawn, viewer_t1);
       });
     };
   }
   volume::Volume as_read;
-  *brain = brainmask::prepare_brain(image, options.brainmask, options.threads, &as_read, on_mask);
+  *brain = brainmask::prepare_brain(image, options.brainmask, options.threads, early ? nullptr : &as_read,
+                                    on_mask);
   if (any && !early)
     draw_brain_mask(as_read, brainmask::mask_volume(brain->mask), title, caption(*brain), drawn, viewer_t1);
   char ml[32];

@@ -4,6 +4,9 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+
+#include "brainmatch/core/error.h"
 
 namespace brainmatch::volume {
 
@@ -119,33 +122,97 @@ Volume resample_linear(const Volume& v, const VolumeGeometry& grid, double outsi
   return out;
 }
 
+namespace {
+
+// Calls visit(q, g) for each input voxel q whose centre falls in grid voxel g (the nearest grid
+// centre), in voxel order.
+template <typename Visit>
+void for_each_voxel_cell(const VolumeGeometry& from, const VolumeGeometry& grid, Visit visit) {
+  const Eigen::Matrix4d to_grid = grid.voxel_to_ras.inverse() * from.voxel_to_ras;
+  const Eigen::Matrix3d m = to_grid.topLeftCorner<3, 3>();
+  const Eigen::Vector3d t = to_grid.topRightCorner<3, 1>();
+  const auto& gs = grid.size;
+  // std::lround, inline (a library call, 3 per voxel): x - trunc(x) is exact.
+  const auto round_half_away = [](double x) {
+    if (!(std::abs(x) < 1e15)) return x < 0 ? -(1L << 50) : (1L << 50);  // outside any grid
+    const auto whole = static_cast<long>(x);
+    const double rest = x - static_cast<double>(whole);
+    return rest >= 0.5 ? whole + 1 : rest <= -0.5 ? whole - 1 : whole;
+  };
+  std::size_t q = 0;
+  for (int k = 0; k < from.size[2]; ++k)
+    for (int j = 0; j < from.size[1]; ++j) {
+      const Eigen::Vector3d row = m * Eigen::Vector3d(0, j, k) + t;
+      const Eigen::Vector3d step = m.col(0);
+      for (int i = 0; i < from.size[0]; ++i, ++q) {
+        const Eigen::Vector3d p = row + step * i;
+        const long gi = round_half_away(p[0]), gj = round_half_away(p[1]), gk = round_half_away(p[2]);
+        if (gi < 0 || gj < 0 || gk < 0 || gi >= gs[0] || gj >= gs[1] || gk >= gs[2]) continue;
+        visit(q, static_cast<std::size_t>(gi) +
+                     static_cast<std::size_t>(gs[0]) *
+                         (static_cast<std::size_t>(gj) + static_cast<std::size_t>(gs[1]) * gk));
+      }
+    }
+}
+
+}  // namespace
+
 Volume resample_mean(const Volume& v, const VolumeGeometry& grid, double outside) {
   Volume out = resample_linear(v, grid, outside);
   std::vector<double> sum(grid.voxel_count(), 0.0);
   std::vector<int> count(grid.voxel_count(), 0);
-  const Eigen::Matrix4d to_grid = grid.voxel_to_ras.inverse() * v.geometry.voxel_to_ras;
-  const Eigen::Matrix3d m = to_grid.topLeftCorner<3, 3>();
-  const Eigen::Vector3d t = to_grid.topRightCorner<3, 1>();
-  const auto& gs = grid.size;
-  std::size_t q = 0;
-  for (int k = 0; k < v.geometry.size[2]; ++k)
-    for (int j = 0; j < v.geometry.size[1]; ++j) {
-      const Eigen::Vector3d row = m * Eigen::Vector3d(0, j, k) + t;
-      const Eigen::Vector3d step = m.col(0);
-      for (int i = 0; i < v.geometry.size[0]; ++i, ++q) {
-        const Eigen::Vector3d p = row + step * i;
-        const long gi = std::lround(p[0]), gj = std::lround(p[1]), gk = std::lround(p[2]);
-        if (gi < 0 || gj < 0 || gk < 0 || gi >= gs[0] || gj >= gs[1] || gk >= gs[2]) continue;
-        const std::size_t g = static_cast<std::size_t>(gi) +
-                              static_cast<std::size_t>(gs[0]) *
-                                  (static_cast<std::size_t>(gj) + static_cast<std::size_t>(gs[1]) * gk);
-        sum[g] += v.voxels[q];
-        ++count[g];
-      }
-    }
+  for_each_voxel_cell(v.geometry, grid, [&](std::size_t q, std::size_t g) {
+    sum[g] += v.voxels[q];
+    ++count[g];
+  });
   for (std::size_t g = 0; g < sum.size(); ++g)
     if (count[g] > 0) out.voxels[g] = static_cast<float>(sum[g] / count[g]);
   return out;
+}
+
+void resample_mean_in_mask(const Volume& v, const std::vector<std::uint8_t>& mask, const VolumeGeometry& grid,
+                           Volume* mean_of_product, Volume* mean_of_mask) {
+  if (mask.size() != v.voxels.size())
+    throw InvalidInputError("resampling inside a mask: one flag per voxel of the image needed");
+  std::vector<double> product(grid.voxel_count(), 0.0), share(grid.voxel_count(), 0.0);
+  std::vector<int> count(grid.voxel_count(), 0);
+  for_each_voxel_cell(v.geometry, grid, [&](std::size_t q, std::size_t g) {
+    const float in = mask[q];  // as the 0/1 volume holds it
+    product[g] += in * v.voxels[q];
+    share[g] += in;
+    ++count[g];
+  });
+  mean_of_product->geometry = mean_of_mask->geometry = grid;
+  mean_of_product->voxels.assign(grid.voxel_count(), 0.0f);
+  mean_of_mask->voxels.assign(grid.voxel_count(), 0.0f);
+  // A grid voxel no input centre falls in lies beyond the input when the grid is not finer
+  // (its centre within the input would have the nearest input voxel fall in it): there
+  // resample_mean() samples 0. Finer grids take the long way.
+  const Eigen::Matrix4d to_src = v.geometry.voxel_to_ras.inverse() * grid.voxel_to_ras;
+  bool beyond = true;
+  std::size_t g = 0;
+  for (int k = 0; k < grid.size[2]; ++k)
+    for (int j = 0; j < grid.size[1]; ++j)
+      for (int i = 0; i < grid.size[0]; ++i, ++g) {
+        if (count[g] > 0) {
+          mean_of_product->voxels[g] = static_cast<float>(product[g] / count[g]);
+          mean_of_mask->voxels[g] = static_cast<float>(share[g] / count[g]);
+          continue;
+        }
+        const Eigen::Vector3d ijk =
+            to_src.topLeftCorner<3, 3>() * Eigen::Vector3d(i, j, k) + to_src.topRightCorner<3, 1>();
+        bool in = true;
+        for (int a = 0; a < 3; ++a) in = in && ijk[a] >= -0.5 && ijk[a] <= v.geometry.size[a] - 0.5;
+        beyond = beyond && !in;
+      }
+  if (beyond) return;
+  Volume inside = v, flags = v;
+  for (std::size_t q = 0; q < mask.size(); ++q) {
+    flags.voxels[q] = mask[q];
+    inside.voxels[q] *= flags.voxels[q];
+  }
+  *mean_of_product = resample_mean(inside, grid);
+  *mean_of_mask = resample_mean(flags, grid);
 }
 
 }  // namespace brainmatch::volume

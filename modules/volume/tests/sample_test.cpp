@@ -7,6 +7,8 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include "brainmatch/core/error.h"
 #include "brainmatch/volume/resample.h"
@@ -119,4 +121,36 @@ TEST(SteepVoxels, ChoosesTheSteepHalfAndThinsItToTheCount) {
   for (std::size_t s = 0; s < some.points.size(); ++s)
     EXPECT_NEAR(some.values[s], 50.0 + 4.0 * (some.points[s].x() - 9), 1e-6);
   EXPECT_THROW(volume::steep_voxels(v, 0.0, 10), InvalidInputError);
+}
+
+// The masked box means equal resample_mean() of the masked image and of the 0/1 mask, on a
+// coarser grid (one pass) and on a finer one (whose empty cells lie inside the input).
+TEST(ResampleMeanInMask, EqualsTheMeansOfTheMaskedImageAndTheMask) {
+  volume::Volume v = oblique_grid(20);
+  std::vector<std::uint8_t> mask(v.voxels.size());
+  for (int k = 0; k < v.geometry.size[2]; ++k)
+    for (int j = 0; j < v.geometry.size[1]; ++j)
+      for (int i = 0; i < v.geometry.size[0]; ++i) {
+        const Eigen::Vector3d x = v.geometry.to_world(Eigen::Vector3d(i, j, k));
+        v.at(i, j, k) = static_cast<float>(ramp(x) + 7 * std::sin(x[0]));
+        mask[v.index(i, j, k)] = (x - Eigen::Vector3d(-3, 10, 15)).norm() < 9;
+      }
+  volume::Volume masked = v, flags = v;
+  for (std::size_t q = 0; q < mask.size(); ++q) {
+    flags.voxels[q] = mask[q];
+    masked.voxels[q] *= flags.voxels[q];
+  }
+  int filled = 0;
+  for (double spacing : {4.0, 0.7}) {
+    const auto grid = volume::working_grid(v.geometry, spacing);
+    volume::Volume product, share;
+    volume::resample_mean_in_mask(v, mask, grid, &product, &share);
+    EXPECT_EQ(product.voxels, volume::resample_mean(masked, grid).voxels) << spacing << " mm";
+    EXPECT_EQ(share.voxels, volume::resample_mean(flags, grid).voxels) << spacing << " mm";
+    for (float s : share.voxels) filled += s > 0;
+  }
+  EXPECT_GT(filled, 100);
+  EXPECT_THROW(volume::resample_mean_in_mask(v, std::vector<std::uint8_t>(3),
+                                             volume::working_grid(v.geometry, 4.0), &masked, &flags),
+               InvalidInputError);
 }

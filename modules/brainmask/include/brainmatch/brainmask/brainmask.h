@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -119,9 +120,10 @@ struct BrainMask {
 //! `as_read`, when not null, receives the image as it was given (for pictures over it).
 //! `on_mask`, when set, is called once on every path that returns, when the mask is decided
 //! (BrainMask::decision, mask and brain_ml are final) and before the bias correction, with
-//! the image as it was given: work
+//! the image as it was given, shared (nothing changes it; keeping it costs no copy): work
 //! that needs only these can start there, beside N4's single-threaded fit.
-using MaskReady = std::function<void(const volume::Volume& as_read, const BrainMask& decided)>;
+using MaskReady =
+    std::function<void(const std::shared_ptr<const volume::Volume>& as_read, const BrainMask& decided)>;
 BrainMask prepare_brain(volume::Volume& t1, const BrainMaskOptions& options, int threads = 0,
                         volume::Volume* as_read = nullptr, const MaskReady& on_mask = {});
 

@@ -1,6 +1,8 @@
 #pragma once
 //! \file Sampling a volume at world points, and coarse axis-aligned working grids.
 #include <Eigen/Core>
+#include <cstdint>
+#include <vector>
 
 #include "brainmatch/volume/volume.h"
 
@@ -32,6 +34,11 @@ VolumeGeometry working_grid(const VolumeGeometry& geometry, double spacing_mm);
 //! voxels whose centres fall in it (a box filter, so no aliasing when the grid is coarser),
 //! or the trilinear sample at its centre when none does; `outside` beyond the input.
 Volume resample_mean(const Volume& volume, const VolumeGeometry& grid, double outside = 0.0);
+
+//! resample_mean() of `volume` times `mask` (0 or 1 per voxel) and of the mask itself, in one
+//! pass and without their full-resolution volumes (the same values).
+void resample_mean_in_mask(const Volume& volume, const std::vector<std::uint8_t>& mask,
+                           const VolumeGeometry& grid, Volume* mean_of_product, Volume* mean_of_mask);
 
 //! `volume` sampled trilinearly at the centres of `grid`'s voxels (`outside` beyond it).
 Volume resample_linear(const Volume& volume, const VolumeGeometry& grid, double outside = 0.0);
