@@ -108,6 +108,14 @@ int NearestPoints::nearest(const Eigen::Vector3d& q, int k, unsigned* index, dou
   return static_cast<int>(set.size());
 }
 
+bool NearestPoints::holds(const std::vector<Eigen::Vector3d>& points) const {
+  const Impl& m = *impl_;
+  if (points.size() != m.original.size()) return false;
+  for (std::size_t i = 0; i < points.size(); ++i)
+    if (points[m.original[i]] != m.in_tree_order[i]) return false;
+  return true;
+}
+
 int NearestPoints::nearest_from(const Eigen::Vector3d& q, const Eigen::Vector3d& p, double p_kth_d2, int k,
                                 unsigned* index, double* d2, double cap_d2) const {
   if (p_kth_d2 >= 0) {

@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <utility>
 
+#include "brainmatch/core/error.h"
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/matching/nearest.h"
 
@@ -36,10 +39,17 @@ Vector3d closest_point_on_triangle(const Vector3d& p, const Vector3d& a, const V
 struct ClosestPointOnSurface::Impl {
   const mesh::TriangleMesh& surface;
   int candidates;
-  matching::NearestPoints tree;
+  std::shared_ptr<const matching::NearestPoints> shared;
+  const matching::NearestPoints& tree;
   std::vector<int> first;  // faces around vertex i: around[first[i] .. first[i + 1])
   std::vector<int> around;
-  Impl(const mesh::TriangleMesh& s, int k) : surface(s), candidates(k), tree(s.vertices) {
+  Impl(const mesh::TriangleMesh& s, int k, std::shared_ptr<const matching::NearestPoints> t)
+      : surface(s),
+        candidates(k),
+        shared(t ? t : std::make_shared<const matching::NearestPoints>(s.vertices)),
+        tree(*shared) {
+    if (t && !tree.holds(s.vertices))
+      throw InvalidInputError("closest points on a surface: the k-d tree given was built on other points");
     const std::size_t n = s.vertices.size();
     first.assign(n + 1, 0);
     for (const auto& f : s.faces)
@@ -53,7 +63,12 @@ struct ClosestPointOnSurface::Impl {
 };
 
 ClosestPointOnSurface::ClosestPointOnSurface(const mesh::TriangleMesh& surface, int candidates)
-    : impl_(new Impl(surface, std::clamp(candidates, 1, kMaxCandidates))) {}
+    : impl_(new Impl(surface, std::clamp(candidates, 1, kMaxCandidates), nullptr)) {}
+
+ClosestPointOnSurface::ClosestPointOnSurface(const mesh::TriangleMesh& surface,
+                                             std::shared_ptr<const matching::NearestPoints> tree,
+                                             int candidates)
+    : impl_(new Impl(surface, std::clamp(candidates, 1, kMaxCandidates), std::move(tree))) {}
 
 ClosestPointOnSurface::~ClosestPointOnSurface() { delete impl_; }
 
@@ -92,10 +107,12 @@ Vector3d ClosestPointOnSurface::closest(const Vector3d& q, Walk* walk) const {
   return best;
 }
 
-std::vector<double> cortical_thickness(const mesh::TriangleMesh& from, const mesh::TriangleMesh& to, int threads) {
+std::vector<double> cortical_thickness(const mesh::TriangleMesh& from, const mesh::TriangleMesh& to,
+                                       int threads,
+                                       std::shared_ptr<const matching::NearestPoints> from_tree) {
   std::vector<double> t(from.vertices.size(), 0.0);
   if (from.vertices.empty() || to.vertices.empty()) return t;
-  const ClosestPointOnSurface on_to(to), on_from(from);
+  const ClosestPointOnSurface on_to(to), on_from(from, std::move(from_tree));
   run_ranges(static_cast<long long>(t.size()), 64, threads, [&](long long begin, long long end) {
     ClosestPointOnSurface::Walk to_walk, from_walk;  // consecutive vertices are near each other
     for (long long i = begin; i < end; ++i) {

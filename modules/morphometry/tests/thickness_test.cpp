@@ -5,8 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <vector>
 
+#include "brainmatch/core/error.h"
+#include "brainmatch/matching/nearest.h"
 #include "brainmatch/testing/shapes.h"
 
 namespace brainmatch::morphometry {
@@ -83,6 +86,23 @@ TEST(Thickness, AWalkFindsTheSameClosestPoints) {
     ASSERT_EQ(a, b);
   }
   EXPECT_GE(walk.last_d2, 0.0);
+}
+
+// A k-d tree built before and shared gives the same thickness; a tree of other points is
+// refused (NearestPoints::holds checks values and order).
+TEST(Thickness, ASharedTreeOfTheSameVerticesGivesTheSameThickness) {
+  const mesh::TriangleMesh white = shapes::icosphere(4, 20.0);
+  mesh::TriangleMesh pial = shapes::icosphere(4, 22.0);
+  for (auto& v : pial.vertices) v += Eigen::Vector3d(0.3, -0.2, 0.1);
+  const auto tree = std::make_shared<const matching::NearestPoints>(white.vertices);
+  EXPECT_TRUE(tree->holds(white.vertices));
+  EXPECT_EQ(cortical_thickness(white, pial, 2, tree), cortical_thickness(white, pial, 2));
+  mesh::TriangleMesh moved = white;
+  moved.vertices[7][0] += 1e-9;
+  EXPECT_FALSE(tree->holds(moved.vertices));
+  EXPECT_FALSE(tree->holds(pial.vertices));
+  EXPECT_THROW(ClosestPointOnSurface(moved, tree), InvalidInputError);
+  EXPECT_THROW(cortical_thickness(pial, white, 1, tree), InvalidInputError);
 }
 
 }  // namespace

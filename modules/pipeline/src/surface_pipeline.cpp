@@ -320,7 +320,8 @@ SurfaceResult run_surface(
     r.second_isovalue = white_drives ? r.isovalue.pial : r.isovalue.white;
     const auto measure = [&](const mesh::TriangleMesh& level0) {
       r.second_surface = mesh::keep_largest_component(extract(r.second_isovalue));
-      r.thickness = morphometry::cortical_thickness(level0, r.second_surface, options.threads);
+      r.level0_tree = std::make_shared<const matching::NearestPoints>(level0.vertices);
+      r.thickness = morphometry::cortical_thickness(level0, r.second_surface, options.threads, r.level0_tree);
     };
     const bool beside = worker_count(options.threads) >= 2 && !options.hierarchy.fractions.empty() &&
                         options.hierarchy.fractions.front() == 1.0;

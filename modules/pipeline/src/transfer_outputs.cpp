@@ -532,7 +532,10 @@ PatientGeometry patient_geometry(const SegmentResult& r) {
   g.level0_depth = segmentation::convex_hull(m0.vertices).depths(m0.vertices);
   if (!s.second_surface.faces.empty()) {
     // The vertices in order, each search bounded by the previous answer (the same vertices).
-    const matching::NearestPoints nearest(m0.vertices);
+    const auto nearest_ptr = s.level0_tree && s.level0_tree->holds(m0.vertices)
+                                 ? s.level0_tree
+                                 : std::make_shared<const matching::NearestPoints>(m0.vertices);
+    const matching::NearestPoints& nearest = *nearest_ptr;
     const auto& second = s.second_surface.vertices;
     g.second_nearest.resize(second.size());
     double last_d2 = -1;

@@ -336,6 +336,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   timer.begin("paint");
   transfer::PaintOptions paint = o.paint;
   paint.threads = threads;
+  paint.surface_tree = r.patient.surface.level0_tree;                   // checked to hold level 0's vertices
   paint.ribbon_low = volume::ribbon_floor(r.patient.surface.isovalue);  // inside the brain; the atlas gate decides about CSF
   paint.ribbon_high = r.patient.surface.isovalue.white;
   std::vector<transfer::AtlasView> views;

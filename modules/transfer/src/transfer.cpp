@@ -534,7 +534,10 @@ namespace {
 void for_each_ribbon_voxel(const volume::Volume& t1, const mesh::TriangleMesh& surface, const PaintOptions& o,
                            int threads,
                            const std::function<void(std::size_t, const Eigen::Vector3d&, int)>& visit) {
-  const matching::NearestPoints tree(surface.vertices);
+  const auto tree_ptr = o.surface_tree && o.surface_tree->holds(surface.vertices)
+                            ? o.surface_tree
+                            : std::make_shared<const matching::NearestPoints>(surface.vertices);
+  const matching::NearestPoints& tree = *tree_ptr;
   const auto& s = t1.geometry.size;
   const double r2 = o.ribbon_mm * o.ribbon_mm;
   const Eigen::Vector3d sp = t1.geometry.spacing();

@@ -38,6 +38,9 @@ class NearestPoints {
   //! leave it short, it is asked again without that bound. Returns how many.
   int nearest_from(const Eigen::Vector3d& q, const Eigen::Vector3d& p, double p_kth_d2, int k,
                    unsigned* index, double* d2, double cap_d2 = std::numeric_limits<double>::max()) const;
+  //! Whether the tree was built on exactly `points` (the same values in the same order), so
+  //! that one tree can serve every copy of a point set (a linear check).
+  bool holds(const std::vector<Eigen::Vector3d>& points) const;
 
  private:
   struct Impl;

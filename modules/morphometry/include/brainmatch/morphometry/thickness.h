@@ -1,9 +1,14 @@
 #pragma once
 //! \file Cortical thickness between a white and a pial surface.
 #include <Eigen/Core>
+#include <memory>
 #include <vector>
 
 #include "brainmatch/mesh/triangle_mesh.h"
+
+namespace brainmatch::matching {
+class NearestPoints;
+}
 
 namespace brainmatch::morphometry {
 
@@ -20,6 +25,9 @@ class ClosestPointOnSurface {
  public:
   static constexpr int kMaxCandidates = 16;
   explicit ClosestPointOnSurface(const mesh::TriangleMesh& surface, int candidates = 4);
+  //! The same with a k-d tree of the surface's vertices built before (NearestPoints::holds them).
+  ClosestPointOnSurface(const mesh::TriangleMesh& surface,
+                        std::shared_ptr<const matching::NearestPoints> tree, int candidates = 4);
   ~ClosestPointOnSurface();
   ClosestPointOnSurface(const ClosestPointOnSurface&) = delete;
   ClosestPointOnSurface& operator=(const ClosestPointOnSurface&) = delete;
@@ -50,7 +58,9 @@ Eigen::Vector3d closest_point_on_triangle(const Eigen::Vector3d& p, const Eigen:
 //! white and pial vertices in correspondence). Capped at kMaxThicknessMm. `from` is the white
 //! surface and `to` the pial one, or the other way round: the result is per vertex of `from`.
 //! Runs on `threads` threads (0: all cores); the values do not depend on the thread count.
+//! `from_tree`, when set, is a k-d tree of `from`'s vertices to use (built here otherwise).
 std::vector<double> cortical_thickness(const mesh::TriangleMesh& from, const mesh::TriangleMesh& to,
-                                       int threads = 0);
+                                       int threads = 0,
+                                       std::shared_ptr<const matching::NearestPoints> from_tree = nullptr);
 
 }  // namespace brainmatch::morphometry

@@ -3,16 +3,18 @@
 //! multiresolution hierarchy, and its outputs.
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "brainmatch/brainmask/brainmask.h"
+#include "brainmatch/core/output_names.h"
 #include "brainmatch/hemisphere/hemisphere.h"
 #include "brainmatch/hierarchy/hierarchy.h"
+#include "brainmatch/matching/nearest.h"
 #include "brainmatch/mesh/gifti.h"
 #include "brainmatch/mesh/triangle_mesh.h"
-#include "brainmatch/core/output_names.h"
 #include "brainmatch/volume/io.h"
 #include "brainmatch/volume/isovalue.h"
 #include "brainmatch/volume/smooth.h"
@@ -82,6 +84,10 @@ struct SurfaceResult {
   mesh::TriangleMesh second_surface;
   double second_isovalue = 0;
   std::vector<double> thickness;
+  //! A k-d tree of level 0's vertices, built for the thickness and shared by the later
+  //! searches on them (the hemispheres' split of the second surface, the ribbon painting;
+  //! 0.06 s each on OASIS-02's 297 k vertices). Null when the thickness was not measured.
+  std::shared_ptr<const matching::NearestPoints> level0_tree;
   std::vector<std::pair<std::string, double>> stage_seconds;
   long long peak_rss_bytes = 0;
 };

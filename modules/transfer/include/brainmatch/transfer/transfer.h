@@ -6,11 +6,13 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
 #include <set>
 #include <utility>
 #include <vector>
 
 #include "brainmatch/matching/deformation.h"
+#include "brainmatch/matching/nearest.h"
 #include "brainmatch/mesh/adjacency.h"
 #include "brainmatch/mesh/triangle_mesh.h"
 #include "brainmatch/volume/volume.h"
@@ -188,6 +190,9 @@ struct PaintOptions {
   //! from the patient's, see paint_volume_labels).
   bool fill_anywhere = false;
   int threads = 1;  //!< slabs of the grid in parallel (0: one per core); the map does not depend on it
+  //! A k-d tree of the painted surface's vertices built before, used when it holds them
+  //! (NearestPoints::holds); otherwise one is built.
+  std::shared_ptr<const matching::NearestPoints> surface_tree;
 };
 volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
                             const std::vector<int>& vertex_labels, const PaintOptions& options,
