@@ -1,5 +1,11 @@
 #include "brainmatch/core/parallel.h"
 
+#if defined(__linux__)
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
+
 #include <algorithm>
 #include <chrono>
 #include <limits>
@@ -110,6 +116,13 @@ void run_jobs(const std::vector<std::function<void()>>& jobs, int threads) {
   for (const auto& e : errors) {
     if (e) std::rethrow_exception(e);
   }
+}
+
+void lower_thread_priority() {
+#if defined(__linux__)
+  // Per thread on Linux (PRIO_PROCESS with a thread id); raising the nice value needs no rights.
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
+#endif
 }
 
 void run_ranges(long long n, int pieces, int threads,

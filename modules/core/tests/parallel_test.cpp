@@ -2,7 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#if defined(__linux__)
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
+
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <future>
 #include <stdexcept>
@@ -189,9 +196,6 @@ TEST(WorkerCount, ZeroMeansAtLeastOne) {
   EXPECT_EQ(worker_count(3), 3);
 }
 
-}  // namespace
-}  // namespace brainmatch
-
 TEST(Parallel, RangesCoverEveryIndexOnce) {
   for (const long long n : {0LL, 3LL, 16LL, 1001LL}) {
     for (const int pieces : {1, 7, 16}) {
@@ -204,3 +208,26 @@ TEST(Parallel, RangesCoverEveryIndexOnce) {
     }
   }
 }
+
+#if defined(__linux__)
+// The lowered priority is the calling thread's alone (Linux keeps nice values per thread):
+// the thread that asked runs at nice 19, the test's own thread keeps its value.
+TEST(LowerThreadPriority, LowersOnlyTheCallingThread) {
+  const auto nice_of_this_thread = [] {
+    errno = 0;
+    return getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
+  };
+  const int before = nice_of_this_thread();
+  int inside = 0;
+  std::thread t([&] {
+    lower_thread_priority();
+    inside = nice_of_this_thread();
+  });
+  t.join();
+  EXPECT_EQ(inside, 19);
+  EXPECT_EQ(nice_of_this_thread(), before);
+}
+#endif
+
+}  // namespace
+}  // namespace brainmatch

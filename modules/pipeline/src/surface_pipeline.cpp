@@ -71,6 +71,7 @@ std::string front_end(volume::Volume& image, const SurfaceOptions& options, cons
     on_mask = [&](const std::shared_ptr<const volume::Volume>& as_read, const brainmask::BrainMask& decided) {
       *beside = std::async(std::launch::async, [as_read, mask = decided.mask, title, text = caption(decided),
                                                 drawn, viewer_t1] {
+        lower_thread_priority();  // waited for at the surface's end only
         draw_brain_mask(*as_read, brainmask::mask_volume(mask), title, text, drawn, viewer_t1);
       });
     };

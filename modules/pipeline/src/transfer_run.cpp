@@ -255,6 +255,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   const auto start_patient_files = [&] {
     if (out_dir.empty() || worker_count(threads) < 2) return;
     segment_files = std::async(std::launch::async, [&] {
+      lower_thread_priority();  // waited for after the painting only
       SegmentJobOptions one = o.segment;
       one.surface.threads = 1;
       const double seconds = write_segment_data(out_dir, r.patient, one, nullptr, nullptr);
@@ -432,7 +433,15 @@ TransferResult run_transfer(const fs::path& patient, const std::vector<fs::path>
     *atlases = load_all();
     r.patient = run_segment(patient, o.segment, &t1, &smoothed);
   } else {
-    auto loading = std::async(std::launch::async, load_all);
+    auto loading = std::async(std::launch::async, [&load_all] {
+      // Needed at the alignment, after the segmentation: at the lowest priority it takes the
+      // cores the segmentation leaves idle (N4's fit) instead of slowing the segmentation down.
+      // With the patient's files and the brain-mask pictures also lowered, OASIS-02 onto
+      // oasis-01 5.97 -> 5.77 s (medians of 5, interleaved, the same bytes); five atlases
+      // 14.55 -> 14.62 s (medians of 5: the same).
+      lower_thread_priority();
+      return load_all();
+    });
     try {
       r.patient = run_segment(patient, o.segment, &t1, &smoothed);
     } catch (...) {

@@ -65,6 +65,12 @@ class JobQueue {
 //! run_jobs() itself (the inner call has threads of its own).
 void run_jobs(const std::vector<std::function<void()>>& jobs, int threads);
 
+//! Lowers the calling thread's scheduling priority (Linux: nice 19 for this thread only, and
+//! the threads it starts; elsewhere nothing): for background work whose result is needed
+//! late, so that it takes the cores the critical path leaves idle instead of sharing them
+//! with it. Only the schedule changes, never a result.
+void lower_thread_priority();
+
 //! Splits [0, n) into `pieces` contiguous ranges and runs range(begin, end) for each as a
 //! job of run_jobs: for loops whose iterations each write only their own results.
 void run_ranges(long long n, int pieces, int threads, const std::function<void(long long, long long)>& range);
