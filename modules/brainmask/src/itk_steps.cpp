@@ -23,6 +23,10 @@ namespace {
 // to run (1e-6 relative, a phantom head; its partial sums are merged in thread order), and so
 // did the affine registration (1e-12 relative in the matrix, Colin27 head, and no faster:
 // 0.77-1.03 s against 0.88 s); the bytes must not depend on the run, the machine or --threads.
+// Not reproduced for N4 later (2026-12-25: 26 fits of OASIS-02 with two work units on 10 and
+// 6 mm grids, also two runs at once, gave the same bytes; ITK 5.2's fitter merges its partial
+// sums in work-unit order), but two were no faster either: the transfer 6.11 -> 6.12 s, the
+// other core being busy while N4 fits.
 constexpr itk::ThreadIdType kWorkUnits = 1;
 using Image = itk::Image<float, 3>;
 using MaskImage = itk::Image<unsigned char, 3>;
