@@ -17,8 +17,9 @@ Each case is a dict:
   expect          (rc 0) paths that must exist afterwards
   quick           seconds within which a refusal "before any work" must come
   signal, after   (kind kill) send this signal at this fraction of the run's own duration, measured
-                  by an unkilled run of the same command just before (a fixed delay let the
-                  fast phantom runs finish first on a fast or idle machine)
+                  by unkilled runs of the same command just before, the fastest of them (a fixed
+                  delay let the fast phantom runs finish first on a fast or idle machine;
+                  run_corpus.py tries a case again when its run ends before the signal)
   then            (kind kill) a follow-up case run afterwards (e.g. the next run cleans up)
   skip            a reason the case cannot be run here (it then counts as skipped)
 """

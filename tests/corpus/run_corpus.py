@@ -110,24 +110,33 @@ def run_case(c):
     t0 = time.monotonic()
     p = start(c["argv"], tmp)
     if c.get("signal"):
-        # `after` is a fraction of the same command's duration, timed on an unkilled run.
+        # `after` is a fraction of the same command's duration, timed on unkilled runs: the
+        # fastest one seen. Two runs of one command can differ by a third (the sanitizer
+        # build beside other tests: 12.5 s, then done before the signal at 8.8 s), so a run
+        # that ends before its signal, successfully, counts as one more timing and the case
+        # is tried again; it fails when the third still does, or on any other exit.
         rc, err, hung = finish(p, TIMEOUT)
-        whole = time.monotonic() - t0
+        fastest = time.monotonic() - t0
         if hung or rc != 0:
-            return "the unkilled run to time it exited %s" % rc, err, whole
-        shutil.rmtree(c["out"], ignore_errors=True)
-        shutil.rmtree(tmp, ignore_errors=True)
-        os.makedirs(tmp)
-        after = c["after"] * whole
-        t0 = time.monotonic()
-        p = start(c["argv"], tmp)
-        try:
-            p.wait(timeout=after)
+            return "the unkilled run to time it exited %s" % rc, err, fastest
+        for attempt in range(3):
+            shutil.rmtree(c["out"], ignore_errors=True)
+            shutil.rmtree(tmp, ignore_errors=True)
+            os.makedirs(tmp)
+            after = c["after"] * fastest
+            t0 = time.monotonic()
+            p = start(c["argv"], tmp)
+            try:
+                p.wait(timeout=after)
+            except subprocess.TimeoutExpired:
+                os.kill(p.pid, c["signal"])
+                break
             rc, err, _ = finish(p, 1)
-            return ("the run ended (exit %s) before the signal at %.2f s (%.0f %% of its %.2f s unkilled)"
-                    % (rc, after, 100 * c["after"], whole)), err, time.monotonic() - t0
-        except subprocess.TimeoutExpired:
-            os.kill(p.pid, c["signal"])
+            took = time.monotonic() - t0
+            if rc != 0 or attempt == 2:
+                return ("the run ended (exit %s) before the signal at %.2f s (%.0f %% of its fastest %.2f s "
+                        "unkilled; attempt %d of 3)" % (rc, after, 100 * c["after"], fastest, attempt + 1)), err, took
+            fastest = min(fastest, took)
     rc, err, hung = finish(p, TIMEOUT)
     seconds = time.monotonic() - t0
     problem = check(c, rc, err, hung, seconds, tmp)
