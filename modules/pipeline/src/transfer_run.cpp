@@ -265,6 +265,22 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
       return seconds;
     });
   };
+  // The ribbon voxels and their nearest vertices do not depend on the labels: found beside
+  // the maps, at the priority of the patient's files (waited for before the painting).
+  transfer::PaintOptions paint = o.paint;
+  paint.threads = threads;
+  paint.surface_tree = r.patient.surface.level0_tree;  // checked to hold level 0's vertices
+  paint.ribbon_low =
+      volume::ribbon_floor(r.patient.surface.isovalue);  // inside the brain; the atlas gate decides about CSF
+  paint.ribbon_high = r.patient.surface.isovalue.white;
+  std::future<transfer::RibbonVoxels> ribbon;
+  if (worker_count(threads) >= 2)
+    ribbon = std::async(std::launch::async, [&] {
+      lower_thread_priority();
+      transfer::PaintOptions one = paint;
+      one.threads = 1;
+      return transfer::find_ribbon_voxels(t1, patient_mesh, one);
+    });
   // The patient's side of the intensity pairs, shared by every atlas.
   volume::SteepVoxels steep;
   if (o.deformation.intensity_iterations > 0)
@@ -335,11 +351,6 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   }
   timer.end();
   timer.begin("paint");
-  transfer::PaintOptions paint = o.paint;
-  paint.threads = threads;
-  paint.surface_tree = r.patient.surface.level0_tree;                   // checked to hold level 0's vertices
-  paint.ribbon_low = volume::ribbon_floor(r.patient.surface.isovalue);  // inside the brain; the atlas gate decides about CSF
-  paint.ribbon_high = r.patient.surface.isovalue.white;
   std::vector<transfer::AtlasView> views;
   for (std::size_t k = 0; k < count; ++k) {
     const auto* map = &r.atlases[k].map;
@@ -363,9 +374,9 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
     for (std::size_t q = 0; q < smoothed.voxels.size(); ++q)
       patient_tissue[q] = transfer::tissue_class(smoothed.voxels[q], iso.pial, iso.white);
   }
-  r.dseg = transfer::paint_ribbon(t1, pm[0].mesh, r.vertex_labels, paint,
-                                  r.gated ? views : std::vector<transfer::AtlasView>{}, &r.vertex_confidence,
-                                  &r.confidence);
+  r.dseg = transfer::paint_ribbon(
+      ribbon.valid() ? ribbon.get() : transfer::find_ribbon_voxels(t1, pm[0].mesh, paint), r.vertex_labels,
+      paint, r.gated ? views : std::vector<transfer::AtlasView>{}, &r.vertex_confidence, &r.confidence);
   const std::set<int>& volume_labels = atlases[0]->volume_labels;
   // The labels through the map reach as far as the atlas's own do, up to volume_reach_mm
   // beyond the brain (a volume atlas labels the CSF around the brain as well).

@@ -587,30 +587,78 @@ volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& 
   return paint_ribbon(t1, patient, vertex_labels, o, gate);
 }
 
+RibbonVoxels find_ribbon_voxels(const volume::Volume& t1, const mesh::TriangleMesh& surface,
+                                const PaintOptions& o) {
+  RibbonVoxels r;
+  r.grid = t1.geometry;
+  r.surface_vertices = surface.vertices.size();
+  r.low = o.ribbon_low;
+  r.high = o.ribbon_high;
+  r.mm = o.ribbon_mm;
+  // One list per slice, joined in slice order: the same list for any thread count.
+  const int slices = t1.geometry.size[2];
+  std::vector<std::vector<std::pair<std::size_t, int>>> found(static_cast<std::size_t>(std::max(slices, 0)));
+  const std::size_t per_slice = static_cast<std::size_t>(t1.geometry.size[0]) * t1.geometry.size[1];
+  for_each_ribbon_voxel(t1, surface, o, o.threads, [&](std::size_t q, const Eigen::Vector3d&, int v) {
+    found[q / per_slice].emplace_back(q, v);  // a slice is visited by one thread, in order
+  });
+  std::size_t n = 0;
+  for (const auto& f : found) n += f.size();
+  r.voxel.reserve(n);
+  r.vertex.reserve(n);
+  for (const auto& f : found)
+    for (const auto& [q, v] : f) {
+      r.voxel.push_back(q);
+      r.vertex.push_back(v);
+    }
+  return r;
+}
+
 volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
                             const std::vector<int>& vertex_labels, const PaintOptions& o,
                             const std::vector<AtlasView>& gate, const std::vector<float>* vertex_confidence,
                             volume::Volume* confidence) {
   if (vertex_labels.size() != patient.vertices.size())
     throw InvalidInputError("ribbon painting: one label per surface vertex needed");
-  if (confidence && (!vertex_confidence || vertex_confidence->size() != patient.vertices.size()))
+  return paint_ribbon(find_ribbon_voxels(t1, patient, o), vertex_labels, o, gate, vertex_confidence,
+                      confidence);
+}
+
+volume::Volume paint_ribbon(const RibbonVoxels& ribbon, const std::vector<int>& vertex_labels,
+                            const PaintOptions& o, const std::vector<AtlasView>& gate,
+                            const std::vector<float>* vertex_confidence, volume::Volume* confidence) {
+  if (vertex_labels.size() != ribbon.surface_vertices)
+    throw InvalidInputError("ribbon painting: one label per surface vertex needed");
+  if (ribbon.low != o.ribbon_low || ribbon.high != o.ribbon_high || ribbon.mm != o.ribbon_mm ||
+      ribbon.voxel.size() != ribbon.vertex.size())
+    throw InvalidInputError("ribbon painting: the ribbon voxels were found with other options");
+  if (confidence && (!vertex_confidence || vertex_confidence->size() != vertex_labels.size()))
     throw InvalidInputError("ribbon painting: one confidence per surface vertex needed");
+  const volume::VolumeGeometry& g = ribbon.grid;
   volume::Volume out;
-  out.geometry = t1.geometry;
-  out.voxels.assign(t1.voxels.size(), 0.0f);
+  out.geometry = g;
+  out.voxels.assign(g.voxel_count(), 0.0f);
   if (confidence) {
-    confidence->geometry = t1.geometry;
-    confidence->voxels.assign(t1.voxels.size(), 0.0f);
+    confidence->geometry = g;
+    confidence->voxels.assign(g.voxel_count(), 0.0f);
   }
-  for_each_ribbon_voxel(t1, patient, o, o.threads, [&](std::size_t q, const Eigen::Vector3d& x, int v) {
-    if (vertex_labels[v] == 0) return;
-    if (!gate.empty()) {
-      double labelled = 0;
-      for (const auto& a : gate) labelled += volume::labelled_fraction(*a.labels, a.map(x));
-      if (labelled / static_cast<double>(gate.size()) < o.gate_threshold) return;
+  const std::size_t nx = static_cast<std::size_t>(g.size[0]), nxy = nx * static_cast<std::size_t>(g.size[1]);
+  const auto n = static_cast<long long>(ribbon.voxel.size());
+  run_ranges(n, 16, o.threads, [&](long long r0, long long r1) {  // distinct voxels
+    for (long long r = r0; r < r1; ++r) {
+      const std::size_t q = ribbon.voxel[static_cast<std::size_t>(r)];
+      const int v = ribbon.vertex[static_cast<std::size_t>(r)];
+      if (vertex_labels[static_cast<std::size_t>(v)] == 0) continue;
+      if (!gate.empty()) {
+        const Eigen::Vector3d x = g.to_world(Eigen::Vector3d(
+            static_cast<double>(q % nx), static_cast<double>((q % nxy) / nx), static_cast<double>(q / nxy)));
+        double labelled = 0;
+        for (const auto& a : gate) labelled += volume::labelled_fraction(*a.labels, a.map(x));
+        if (labelled / static_cast<double>(gate.size()) < o.gate_threshold) continue;
+      }
+      out.voxels[q] = static_cast<float>(vertex_labels[static_cast<std::size_t>(v)]);
+      if (confidence) confidence->voxels[q] = (*vertex_confidence)[static_cast<std::size_t>(v)];
     }
-    out.voxels[q] = static_cast<float>(vertex_labels[v]);
-    if (confidence) confidence->voxels[q] = (*vertex_confidence)[v];
   });
   return out;
 }

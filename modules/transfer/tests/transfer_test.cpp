@@ -688,3 +688,86 @@ TEST(Transfer, TheVoteShortcutGivesTheSameVotes) {
     }
   }
 }
+
+TEST(Transfer, RibbonVoxelsFoundBeforeTheLabelsPaintTheSameBytes) {
+  // A ball of "white matter" (intensity 3) in a shell of "cortex" (2) in background (0) on an
+  // oblique grid, its white surface an icosphere at the boundary. The ribbon (at least
+  // ribbon_low, within ribbon_mm of a vertex; above ribbon_high only within half a voxel of
+  // one) is known by brute force; painting from it gives paint_ribbon's bytes.
+  const Eigen::Vector3d centre(3, -2, 5);
+  const auto g = brainmatch::shapes::oblique_geometry(
+      {40, 36, 38}, {1.1, 1.0, 1.2}, brainmatch::shapes::rotation(20, Eigen::Vector3d(1, 2, 3).normalized()),
+      centre);
+  const volume::Volume t1 = brainmatch::shapes::sample(g, [&](const Eigen::Vector3d& x) {
+    const double r = (x - centre).norm();
+    return r < 10 ? 3.0 : (r < 14 ? 2.0 : 0.0);
+  });
+  mesh::TriangleMesh surface = brainmatch::shapes::icosphere(3, 10.0);
+  for (auto& v : surface.vertices) v += centre;
+  transfer::PaintOptions po;
+  po.ribbon_low = 1.0;
+  po.ribbon_high = 2.5;
+  po.ribbon_mm = 3.0;
+  po.threads = 1;
+  const transfer::RibbonVoxels one = transfer::find_ribbon_voxels(t1, surface, po);
+  po.threads = 3;
+  const transfer::RibbonVoxels three = transfer::find_ribbon_voxels(t1, surface, po);
+  EXPECT_EQ(one.voxel, three.voxel);
+  EXPECT_EQ(one.vertex, three.vertex);
+  ASSERT_EQ(one.voxel.size(), one.vertex.size());
+  EXPECT_TRUE(std::is_sorted(one.voxel.begin(), one.voxel.end()));
+  // Brute force: every voxel, its nearest vertex.
+  const Eigen::Vector3d sp = g.spacing();
+  const double pv = 0.5 * (sp[0] + sp[1] + sp[2]) / 3.0;
+  std::vector<std::size_t> expected;
+  std::size_t checked = 0;
+  for (int k = 0; k < g.size[2]; ++k)
+    for (int j = 0; j < g.size[1]; ++j)
+      for (int i = 0; i < g.size[0]; ++i) {
+        const std::size_t q = t1.index(i, j, k);
+        if (!(t1.voxels[q] >= po.ribbon_low)) continue;
+        const Eigen::Vector3d x = g.to_world(Eigen::Vector3d(i, j, k));
+        double best = std::numeric_limits<double>::infinity();
+        for (const auto& v : surface.vertices) best = std::min(best, (v - x).squaredNorm());
+        const double reach = t1.voxels[q] >= po.ribbon_high ? std::min(po.ribbon_mm, pv) : po.ribbon_mm;
+        if (best <= reach * reach) expected.push_back(q);
+      }
+  EXPECT_EQ(one.voxel, expected);
+  for (std::size_t r = 0; r < one.voxel.size(); r += 7, ++checked) {
+    const std::size_t q = one.voxel[r];
+    const Eigen::Vector3d x = g.to_world(Eigen::Vector3d(static_cast<double>(q % g.size[0]),
+                                                         static_cast<double>((q / g.size[0]) % g.size[1]),
+                                                         static_cast<double>(q / (g.size[0] * g.size[1]))));
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& v : surface.vertices) best = std::min(best, (v - x).squaredNorm());
+    EXPECT_DOUBLE_EQ((surface.vertices[static_cast<std::size_t>(one.vertex[r])] - x).squaredNorm(), best);
+  }
+  EXPECT_GT(checked, 100u);
+  // Labels by the vertex's side (x of the centre), a gate that keeps y > centre only.
+  std::vector<int> labels(surface.vertices.size());
+  std::vector<float> confidence(surface.vertices.size());
+  for (std::size_t v = 0; v < labels.size(); ++v) {
+    labels[v] = surface.vertices[v].x() < centre.x() ? 1 : (surface.vertices[v].z() < centre.z() ? 0 : 2);
+    confidence[v] = static_cast<float>(v % 10) / 10.0f;
+  }
+  volume::Volume gate_labels =
+      brainmatch::shapes::sample(g, [&](const Eigen::Vector3d& x) { return x.y() > centre.y() ? 1.0 : 0.0; });
+  const std::vector<transfer::AtlasView> gate = {{[](const Eigen::Vector3d& x) { return x; }, &gate_labels}};
+  for (const auto& views : {std::vector<transfer::AtlasView>{}, gate}) {
+    po.threads = 1;
+    volume::Volume c1, c2;
+    const auto direct = transfer::paint_ribbon(t1, surface, labels, po, views, &confidence, &c1);
+    po.threads = 2;
+    const auto found = transfer::paint_ribbon(one, labels, po, views, &confidence, &c2);
+    EXPECT_EQ(direct.voxels, found.voxels);
+    EXPECT_EQ(c1.voxels, c2.voxels);
+    EXPECT_EQ(found.geometry.voxel_to_ras, g.voxel_to_ras);
+    EXPECT_GT(std::count(found.voxels.begin(), found.voxels.end(), 2.0f), 100);
+  }
+  // A ribbon found with other options, or for another surface, is refused.
+  transfer::PaintOptions wider = po;
+  wider.ribbon_mm = 4.0;
+  EXPECT_THROW(transfer::paint_ribbon(one, labels, wider, {}), InvalidInputError);
+  labels.pop_back();
+  EXPECT_THROW(transfer::paint_ribbon(one, labels, po, {}), InvalidInputError);
+}

@@ -219,6 +219,21 @@ struct AtlasView {
   const volume::Volume* labels = nullptr;
   Tissue tissue;
 };
+//! The voxels paint_ribbon() considers, each with its nearest surface vertex, in voxel
+//! order. They depend on the T1, the surface and PaintOptions' ribbon_low, ribbon_high and
+//! ribbon_mm, not on the labels: transfer finds them while the maps are fitted.
+struct RibbonVoxels {
+  volume::VolumeGeometry grid;       //!< the T1's
+  std::size_t surface_vertices = 0;  //!< the surface's vertex count
+  double low = 0, high = 0, mm = 0;  //!< the options they were found with
+  std::vector<std::size_t> voxel;    //!< flat indices into the grid, ascending
+  std::vector<int> vertex;           //!< the nearest surface vertex of each
+};
+//! The ribbon voxels of `t1` around `surface` (options.threads slabs at a time; the same list
+//! for any thread count).
+RibbonVoxels find_ribbon_voxels(const volume::Volume& t1, const mesh::TriangleMesh& surface,
+                                const PaintOptions& options);
+
 //! paint_ribbon() for fused labels: with `gate` non-empty, a ribbon voxel is painted only
 //! where the mean over those atlases of the labelled indicator at map_k(x) reaches
 //! gate_threshold (one atlas: the gate above). With `confidence`, it gets the
@@ -226,6 +241,12 @@ struct AtlasView {
 volume::Volume paint_ribbon(const volume::Volume& t1, const mesh::TriangleMesh& patient,
                             const std::vector<int>& vertex_labels, const PaintOptions& options,
                             const std::vector<AtlasView>& gate, const std::vector<float>* vertex_confidence = nullptr,
+                            volume::Volume* confidence = nullptr);
+//! The same from the ribbon voxels found before: `ribbon` must have been found with these
+//! options' ribbon_low, ribbon_high and ribbon_mm on a surface of vertex_labels.size() vertices.
+volume::Volume paint_ribbon(const RibbonVoxels& ribbon, const std::vector<int>& vertex_labels,
+                            const PaintOptions& options, const std::vector<AtlasView>& gate,
+                            const std::vector<float>* vertex_confidence = nullptr,
                             volume::Volume* confidence = nullptr);
 
 //! Labels that go through the dense map, not the surface (every label of a volume atlas such
