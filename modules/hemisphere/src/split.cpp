@@ -163,6 +163,19 @@ HemisphereSurface largest_piece(const mesh::TriangleMesh& mesh, const std::vecto
   return out;
 }
 
+// `given` when it is one of `mesh` (one row per vertex), else build_adjacency(mesh) in *built.
+const mesh::VertexAdjacency& given_or_built(const mesh::TriangleMesh& mesh,
+                                            const mesh::VertexAdjacency* given,
+                                            mesh::VertexAdjacency* built) {
+  if (given == nullptr) {
+    *built = mesh::build_adjacency(mesh);
+    return *built;
+  }
+  if (given->offsets.size() != mesh.vertices.size() + 1)
+    throw InvalidInputError("hemisphere split: the adjacency given is not of this mesh");
+  return *given;
+}
+
 std::string lower(std::string s) {
   for (auto& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
@@ -170,7 +183,8 @@ std::string lower(std::string s) {
 
 }  // namespace
 
-HemisphereSplit split_hemispheres(const mesh::TriangleMesh& mesh, const Plane& plane, const std::vector<char>& keep) {
+HemisphereSplit split_hemispheres(const mesh::TriangleMesh& mesh, const Plane& plane,
+                                  const std::vector<char>& keep, const mesh::VertexAdjacency* adjacency) {
   const int n = mesh.vertex_count();
   if (!keep.empty() && static_cast<int>(keep.size()) != n)
     throw InvalidInputError("hemisphere split: one keep flag per vertex needed");
@@ -182,15 +196,17 @@ HemisphereSplit split_hemispheres(const mesh::TriangleMesh& mesh, const Plane& p
       side[v] = plane.signed_distance(mesh.vertices[v]) < 0 ? kLeft : kRight;
     }
   }
-  return split_by_side(mesh, std::move(side));
+  return split_by_side(mesh, std::move(side), adjacency);
 }
 
-HemisphereSplit split_by_side(const mesh::TriangleMesh& mesh, std::vector<int> side) {
+HemisphereSplit split_by_side(const mesh::TriangleMesh& mesh, std::vector<int> side,
+                              const mesh::VertexAdjacency* adjacency) {
   const int n = mesh.vertex_count();
   if (static_cast<int>(side.size()) != n) throw InvalidInputError("hemisphere split: one side per vertex needed");
   for (int& s : side)
     if (s != kLeft && s != kRight) s = kDropped;
-  const mesh::VertexAdjacency adj = mesh::build_adjacency(mesh);
+  mesh::VertexAdjacency built;
+  const mesh::VertexAdjacency& adj = given_or_built(mesh, adjacency, &built);
   HemisphereSplit out;
   // Pieces of a side cut off from its largest piece go to the side they touch most.
   for (int round = 0; round < 3; ++round) {
@@ -262,7 +278,8 @@ bool is_non_cortical_name(const std::string& name) {
 
 CortexMask cortex_mask(const mesh::TriangleMesh& mesh, const std::vector<int>& labels,
                        const std::vector<double>& vertex_area, const std::vector<std::string>& label_names,
-                       const std::vector<int>& label_indices, double min_region_mm2) {
+                       const std::vector<int>& label_indices, double min_region_mm2,
+                       const mesh::VertexAdjacency* adjacency) {
   const int n = mesh.vertex_count();
   if (static_cast<int>(labels.size()) != n || static_cast<int>(vertex_area.size()) != n ||
       label_names.size() != label_indices.size())
@@ -285,7 +302,8 @@ CortexMask cortex_mask(const mesh::TriangleMesh& mesh, const std::vector<int>& l
     side[v] = named || (labels[v] == 0 && out.unlabelled_dropped) ? 0 : kDropped;
   }
   int count = 0;
-  const std::vector<int> piece = pieces(mesh::build_adjacency(mesh), side, &count);
+  mesh::VertexAdjacency built;
+  const std::vector<int> piece = pieces(given_or_built(mesh, adjacency, &built), side, &count);
   std::vector<double> area(count, 0.0);
   for (int v = 0; v < n; ++v)
     if (piece[v] >= 0) area[piece[v]] += vertex_area[v];

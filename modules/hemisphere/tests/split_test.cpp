@@ -3,6 +3,7 @@
 
 #include <cmath>
 
+#include "brainmatch/core/error.h"
 #include "brainmatch/hemisphere/hemisphere.h"
 #include "brainmatch/isosurface/marching_cubes.h"
 #include "brainmatch/testing/shapes.h"
@@ -104,6 +105,36 @@ TEST(HemisphereSplit, DropsTheVerticesNotKept) {
     expect_open_manifold(h->mesh);
     for (const auto& p : h->mesh.vertices) EXPECT_GE(p.z(), -30);
   }
+}
+
+TEST(HemisphereSplit, AnAdjacencyBuiltBeforeGivesTheSameSplit) {
+  const mesh::TriangleMesh brain = two_hemispheres();
+  const mesh::VertexAdjacency adjacency = mesh::build_adjacency(brain);
+  std::vector<char> keep(brain.vertices.size(), 1);
+  for (std::size_t v = 0; v < keep.size(); ++v)
+    if (brain.vertices[v].z() < -30) keep[v] = 0;
+  for (const auto& k : {std::vector<char>{}, keep}) {
+    const HemisphereSplit a = split_hemispheres(brain, Plane{}, k);
+    const HemisphereSplit b = split_hemispheres(brain, Plane{}, k, &adjacency);
+    EXPECT_EQ(a.left.source_vertex, b.left.source_vertex);
+    EXPECT_EQ(a.right.source_vertex, b.right.source_vertex);
+    EXPECT_EQ(a.left.mesh.faces, b.left.mesh.faces);
+    EXPECT_EQ(a.right.mesh.faces, b.right.mesh.faces);
+    EXPECT_EQ(a.reassigned_components, b.reassigned_components);
+    EXPECT_GE(b.reassigned_components, 1);  // the bulge's piece went back through the adjacency
+  }
+  const auto area = vertex_areas(brain);
+  std::vector<int> labels(brain.vertices.size(), 3);
+  for (std::size_t v = 0; v < labels.size(); ++v)
+    if (brain.vertices[v].z() < -25) labels[v] = 7;
+  const std::vector<std::string> names = {"Precentral_L", "Cerebelum_Crus1_L"};
+  const CortexMask m = cortex_mask(brain, labels, area, names, {3, 7}, 300.0, &adjacency);
+  EXPECT_EQ(m.keep, cortex_mask(brain, labels, area, names, {3, 7}).keep);
+  EXPECT_GT(m.dropped_area_mm2, 300.0);
+  // One of another mesh is refused.
+  const mesh::VertexAdjacency other = mesh::build_adjacency(shapes::icosphere(3, 50));
+  EXPECT_THROW(split_hemispheres(brain, Plane{}, {}, &other), InvalidInputError);
+  EXPECT_THROW(cortex_mask(brain, labels, area, names, {3, 7}, 300.0, &other), InvalidInputError);
 }
 
 TEST(CortexMask, DropsLargeNonCorticalRegionsOnly) {

@@ -462,6 +462,8 @@ Atlas load_atlas(const fs::path& dir) {
           transfer::spread_voters(a.meshes[0].vertices, m.vote_shortcut_voter_spacing_mm);
     a.vote_shortcut.reach = sf.arrays[0].floats;
     a.vote_shortcut.gap = sf.arrays[1].floats;
+    if (!a.vote_shortcut.voters.empty())  // the vote's trees too, in the loading thread
+      a.vote_shortcut.trees = transfer::voter_trees(a.meshes[0], a.vote_shortcut.voters, a.vertex_side);
   }
   return a;
 }

@@ -321,8 +321,10 @@ HemisphereParts split_into_hemispheres(const TransferResult& r, const Atlas& atl
     lut_index.push_back(e.index);
   }
   HemisphereParts p;
-  p.cortex = hemisphere::cortex_mask(m0, r.vertex_labels, c0.area, lut_names, lut_index);
-  p.split = hemisphere::split_hemispheres(m0, s.midsagittal.plane, p.cortex.keep);
+  const auto built = [](const mesh::VertexAdjacency& a) { return a.offsets.empty() ? nullptr : &a; };
+  p.cortex = hemisphere::cortex_mask(m0, r.vertex_labels, c0.area, lut_names, lut_index, 300.0,
+                                     built(r.level0_adjacency));
+  p.split = hemisphere::split_hemispheres(m0, s.midsagittal.plane, p.cortex.keep, built(r.level0_adjacency));
   if (!s.second_surface.faces.empty()) {
     std::vector<int> white_side(m0.vertices.size(), -1);
     for (int v : p.split.left.source_vertex) white_side[static_cast<std::size_t>(v)] = 0;
@@ -330,7 +332,7 @@ HemisphereParts split_into_hemispheres(const TransferResult& r, const Atlas& atl
     std::vector<int> side(s.second_surface.vertices.size());
     for (std::size_t i = 0; i < side.size(); ++i)
       side[i] = white_side[static_cast<std::size_t>(second_nearest[i])];
-    p.second = hemisphere::split_by_side(s.second_surface, side);
+    p.second = hemisphere::split_by_side(s.second_surface, side, built(r.second_adjacency));
   }
   const bool has_second = !p.second.left.mesh.faces.empty() || !p.second.right.mesh.faces.empty();
   p.left = split_json(p.split.left);

@@ -113,7 +113,8 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
                             const Atlas& atlas, const TransferOptions& o, int threads, bool whole_ribbon,
                             const mesh::VertexAdjacency* fit_adjacency,
                             const std::function<void()>& on_deform = {},
-                            const volume::SteepVoxels* patient_voxels = nullptr) {
+                            const volume::SteepVoxels* patient_voxels = nullptr,
+                            const std::shared_future<void>* sides_ready = nullptr) {
   const auto& ps = p.segmentation;
   const int levels = static_cast<int>(ps.levels.size());
   if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
@@ -202,6 +203,7 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
   // Each hemisphere's labels stay on it where the atlas knows its hemispheres.
   transfer::VertexSides sides;
   const bool by_side = !atlas.vertex_side.empty();
+  if (sides_ready != nullptr && sides_ready->valid()) sides_ready->get();  // patient_side found beside
   if (by_side) sides = {patient_side, atlas.vertex_side};
   r.votes = transfer::surface_label_votes(
       pm[0].mesh, patient_concave, r.map, atlas.meshes[0], atlas_concave, atlas.vertex_labels, surface,
@@ -243,10 +245,18 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   const auto patient_concave = matching::concave_flags(r.patient.segmentation.levels[0].curvature);
   // The patient's hemispheres, for the vote of the atlases that know theirs.
   const auto& patient_mesh = r.patient.surface.hierarchy.levels[0].mesh;
+  // With one atlas they are found beside its alignment and deformation (below); its vote waits.
   std::vector<int> patient_side;
-  if (std::any_of(atlases.begin(), atlases.end(), [](const Atlas* a) { return !a->vertex_side.empty(); }))
+  const bool need_sides =
+      std::any_of(atlases.begin(), atlases.end(), [](const Atlas* a) { return !a->vertex_side.empty(); });
+  const bool background = worker_count(threads) >= 2;
+  const auto find_sides = [&](const mesh::VertexAdjacency* adjacency) {
     patient_side = hemisphere::vertex_sides(
-        hemisphere::split_hemispheres(patient_mesh, r.patient.surface.midsagittal.plane), patient_mesh.vertex_count());
+        hemisphere::split_hemispheres(patient_mesh, r.patient.surface.midsagittal.plane, {}, adjacency),
+        patient_mesh.vertex_count());
+  };
+  const bool sides_beside = need_sides && background && count == 1;
+  if (need_sides && !sides_beside) find_sides(nullptr);
   // The patient's files do not depend on the maps: with two threads or more they are written
   // beside them while nothing changes r.patient, on one thread of their own. With one atlas
   // they start with its deformation (single-threaded; the alignment before it and the vote
@@ -274,13 +284,28 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
       volume::ribbon_floor(r.patient.surface.isovalue);  // inside the brain; the atlas gate decides about CSF
   paint.ribbon_high = r.patient.surface.isovalue.white;
   std::future<transfer::RibbonVoxels> ribbon;
-  if (worker_count(threads) >= 2)
+  // So are the adjacencies of level 0 (for the fusion and the hemisphere files; several
+  // atlases fused by their fit need it at once, below) and of the second surface.
+  const bool adjacency_first = count > 1 && o.fusion.method == transfer::FusionMethod::kWeighted;
+  std::shared_future<void> level0_ready;  // the adjacencies, and with one atlas its sides
+  if (background) {
     ribbon = std::async(std::launch::async, [&] {
       lower_thread_priority();
       transfer::PaintOptions one = paint;
       one.threads = 1;
       return transfer::find_ribbon_voxels(t1, patient_mesh, one);
     });
+    level0_ready = std::async(std::launch::async,
+                              [&] {  // nothing else uses what it writes until it is ready
+                                lower_thread_priority();
+                                if (!adjacency_first)
+                                  r.level0_adjacency = mesh::build_adjacency(patient_mesh);
+                                if (sides_beside) find_sides(adjacency_first ? nullptr : &r.level0_adjacency);
+                                const auto& second = r.patient.surface.second_surface;
+                                if (!second.faces.empty()) r.second_adjacency = mesh::build_adjacency(second);
+                              })
+                       .share();
+  }
   // The patient's side of the intensity pairs, shared by every atlas.
   volume::SteepVoxels steep;
   if (o.deformation.intensity_iterations > 0)
@@ -288,15 +313,16 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
         volume::steep_voxels(smoothed, o.intensity_voxel_share, static_cast<std::size_t>(o.intensity_voxels));
   // The patient level 0's adjacency: built once, for the fit weights and then the fusion's
   // vote diffusion and smoothing (or the single atlas's).
-  mesh::VertexAdjacency adjacency;
+  mesh::VertexAdjacency adjacency;  // several atlases fused by their fit: built here
   timer.begin(count == 1 ? "map" : "map " + std::to_string(count) + " atlases");
   if (count == 1) {
-    r.atlases[0] = map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads,
-                                 !r.gated, nullptr, start_patient_files, &steep);
+    r.atlases[0] =
+        map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads, !r.gated,
+                      nullptr, start_patient_files, &steep, sides_beside ? &level0_ready : nullptr);
   } else {
     start_patient_files();
     const bool weighted = o.fusion.method == transfer::FusionMethod::kWeighted;
-    if (weighted) adjacency = mesh::build_adjacency(patient_mesh);
+    if (adjacency_first) adjacency = mesh::build_adjacency(patient_mesh);
     std::vector<std::function<void()>> jobs;
     for (std::size_t k = 0; k < count; ++k)
       jobs.emplace_back([&, k] {
@@ -327,7 +353,10 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   fusion.smoothing_passes = o.surface.smoothing_passes;
   fusion.diffusion_passes = r.gated ? o.surface.diffusion_passes : o.surface.parcellation_diffusion_passes;
   fusion.threads = threads;
-  if (adjacency.offsets.empty()) adjacency = mesh::build_adjacency(patient_mesh);
+  if (level0_ready.valid()) level0_ready.get();
+  if (adjacency.offsets.empty())
+    adjacency = r.level0_adjacency.offsets.empty() ? mesh::build_adjacency(patient_mesh)
+                                                   : std::move(r.level0_adjacency);
   std::vector<std::vector<double>> weights;  // each atlas's local fit, computed with its map
   if (count > 1 && fusion.method == transfer::FusionMethod::kWeighted)
     for (const auto& a : r.atlases) weights.push_back(a.fit);
@@ -349,6 +378,7 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
     r.vertex_labels = std::move(fused.labels);
     r.vertex_confidence = std::move(fused.confidence);
   }
+  r.level0_adjacency = std::move(adjacency);  // for the hemisphere files
   timer.end();
   timer.begin("paint");
   std::vector<transfer::AtlasView> views;

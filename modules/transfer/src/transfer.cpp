@@ -300,6 +300,34 @@ VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<in
   return out;
 }
 
+std::shared_ptr<const VoterTrees> voter_trees(const mesh::TriangleMesh& atlas, std::vector<int> voters,
+                                              const std::vector<int>& atlas_sides, bool all) {
+  if (!atlas_sides.empty() && atlas_sides.size() != atlas.vertices.size())
+    throw InvalidInputError("label transfer: one hemisphere per atlas vertex needed");
+  auto t = std::make_shared<VoterTrees>();
+  t->voters = std::move(voters);
+  t->atlas_sides = atlas_sides;
+  for (int j : t->voters)
+    if (j < 0 || static_cast<std::size_t>(j) >= atlas.vertices.size())
+      throw InvalidInputError("label transfer: a voter that is not an atlas vertex");
+  if (!atlas_sides.empty()) {
+    for (int s = 0; s < 2; ++s) {
+      for (int j : t->voters)
+        if (atlas_sides[j] == s || atlas_sides[j] < 0) {
+          t->index[s].push_back(j);
+          t->points[s].push_back(atlas.vertices[j]);
+        }
+      if (!t->points[s].empty()) t->tree[s] = std::make_unique<matching::NearestPoints>(t->points[s]);
+    }
+  }
+  if (all || atlas_sides.empty()) {
+    t->index[2] = t->voters;
+    for (int j : t->voters) t->points[2].push_back(atlas.vertices[j]);
+    t->tree[2] = std::make_unique<matching::NearestPoints>(t->points[2]);
+  }
+  return t;
+}
+
 LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vector<int>& patient_concave,
                                const matching::DeformationGraph& map, const mesh::TriangleMesh& atlas,
                                const std::vector<int>& atlas_concave, const std::vector<int>& atlas_labels,
@@ -320,30 +348,29 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
   const bool known = spacing > 0 && shortcut != nullptr && shortcut->voter_spacing_mm == spacing &&
                      !shortcut->voters.empty();
   const std::vector<int> voters = known ? shortcut->voters : spread_voters(atlas.vertices, spacing);
-  std::vector<int> side_index[3];               // [2]: every voter, whatever its side
-  std::vector<Eigen::Vector3d> side_points[3];  // outlive their trees (NearestPoints keeps a reference)
-  std::unique_ptr<matching::NearestPoints> side_tree[3];
-  if (sides != nullptr) {
-    for (int s = 0; s < 2; ++s) {
-      for (int j : voters)
-        if (sides->atlas[j] == s || sides->atlas[j] < 0) {
-          side_index[s].push_back(j);
-          side_points[s].push_back(atlas.vertices[j]);
-        }
-      if (!side_points[s].empty()) side_tree[s] = std::make_unique<matching::NearestPoints>(side_points[s]);
-    }
+  const std::vector<int>& atlas_sides = sides != nullptr ? sides->atlas : std::vector<int>{};
+  std::shared_ptr<const VoterTrees> built;
+  if (shortcut != nullptr && shortcut->trees != nullptr && shortcut->trees->voters == voters &&
+      shortcut->trees->atlas_sides == atlas_sides) {
+    built = shortcut->trees;
+  } else {
+    built = voter_trees(atlas, voters, atlas_sides, false);
   }
+  const std::vector<int>* side_index = built->index;
+  const std::unique_ptr<matching::NearestPoints>* side_tree = built->tree;
   const auto own_side = [&](std::size_t v) {
     const int side = sides != nullptr ? sides->patient[v] : -1;
     return side >= 0 && side_tree[side] != nullptr ? side : 2;
   };
   const std::size_t n = patient.vertices.size();
-  for (std::size_t v = 0; v < n && side_tree[2] == nullptr; ++v)
-    if (own_side(v) == 2) {
-      side_index[2] = voters;
-      for (int j : voters) side_points[2].push_back(atlas.vertices[j]);
-      side_tree[2] = std::make_unique<matching::NearestPoints>(side_points[2]);
-    }
+  if (side_tree[2] == nullptr)
+    for (std::size_t v = 0; v < n; ++v)
+      if (own_side(v) == 2) {
+        built = voter_trees(atlas, voters, atlas_sides, true);  // the same side trees, and every voter's
+        side_index = built->index;
+        side_tree = built->tree;
+        break;
+      }
   LabelVotes out;
   out.best.assign(n, 0);
   // Each vertex's vote depends on that vertex alone: chunks of vertices on the threads, each

@@ -641,6 +641,27 @@ TEST(Transfer, TheVoteShortcutGivesTheSameVotes) {
       EXPECT_EQ(fast.offsets, plain.offsets) << k;
       EXPECT_EQ(fast.labels, plain.labels) << k;
       EXPECT_EQ(fast.shares, plain.shares) << k;
+      // The voters and their trees given as at an atlas's load: the same votes; trees built
+      // for other sides are not used.
+      if (spacing > 0) {
+        transfer::VoteShortcut loaded = shortcut;
+        loaded.voters = voters;
+        loaded.trees = transfer::voter_trees(atlas, voters, with ? sides : std::vector<int>{});
+        const auto given = transfer::surface_label_votes(patient, patient_concave, map, atlas, concave,
+                                                         labels, o, with, &loaded);
+        EXPECT_EQ(given.offsets, plain.offsets) << k;
+        EXPECT_EQ(given.labels, plain.labels) << k;
+        EXPECT_EQ(given.shares, plain.shares) << k;
+        if (with) {
+          loaded.trees = transfer::voter_trees(atlas, voters, std::vector<int>(sides.size(), 0));
+          EXPECT_EQ(transfer::surface_label_votes(patient, patient_concave, map, atlas, concave, labels, o,
+                                                  with, &loaded)
+                        .shares,
+                    plain.shares)
+              << k;
+          EXPECT_THROW(transfer::voter_trees(atlas, voters, std::vector<int>(3, 0)), InvalidInputError);
+        }
+      }
       // Certified vertices: those whose nearest voter's 2 d + reach is below its gap.
       const matching::NearestPoints tree(voter_points);
       int certified = 0;

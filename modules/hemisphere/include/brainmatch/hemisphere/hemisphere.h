@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "brainmatch/mesh/adjacency.h"
 #include "brainmatch/mesh/triangle_mesh.h"
 #include "brainmatch/volume/volume.h"
 
@@ -69,9 +70,11 @@ struct HemisphereSplit {
 //! 3. Each side keeps the faces whose three vertices it holds; vertices where the faces left do
 //!    not form one fan (where the cut passes through a vertex) keep their largest fan only, and
 //!    the largest face-connected component is the hemisphere. Vertex order is preserved.
-//! The result is deterministic.
+//! The result is deterministic. `adjacency`: mesh::build_adjacency(mesh) when built before
+//! (else it is built here).
 HemisphereSplit split_hemispheres(const mesh::TriangleMesh& mesh, const Plane& plane,
-                                  const std::vector<char>& keep = {});
+                                  const std::vector<char>& keep = {},
+                                  const mesh::VertexAdjacency* adjacency = nullptr);
 
 //! Per vertex of the split mesh (`vertex_count` vertices): 0 in the left hemisphere, 1 in the
 //! right one, -1 in neither.
@@ -79,7 +82,8 @@ std::vector<int> vertex_sides(const HemisphereSplit& split, int vertex_count);
 
 //! Steps 2 and 3 of split_hemispheres() from a side per vertex (0 left, 1 right, -1 dropped):
 //! for example a pial surface whose vertices take the hemisphere of their nearest white vertex.
-HemisphereSplit split_by_side(const mesh::TriangleMesh& mesh, std::vector<int> side);
+HemisphereSplit split_by_side(const mesh::TriangleMesh& mesh, std::vector<int> side,
+                              const mesh::VertexAdjacency* adjacency = nullptr);
 
 //! The vertices of a whole-brain surface that are cerebral cortex, from the atlas labels
 //! transferred onto it: a vertex is cortex unless it lies in a connected region of at least
@@ -97,7 +101,8 @@ struct CortexMask {
 };
 CortexMask cortex_mask(const mesh::TriangleMesh& mesh, const std::vector<int>& labels,
                        const std::vector<double>& vertex_area, const std::vector<std::string>& label_names,
-                       const std::vector<int>& label_indices, double min_region_mm2 = 300.0);
+                       const std::vector<int>& label_indices, double min_region_mm2 = 300.0,
+                       const mesh::VertexAdjacency* adjacency = nullptr);
 
 //! True for a label name of the cerebellum, the vermis, the brainstem or a deep grey nucleus
 //! (AAL's Cerebelum_*, Vermis_*, Thalamus_*, Caudate_*, Putamen_*, Pallidum_*, Amygdala_*;

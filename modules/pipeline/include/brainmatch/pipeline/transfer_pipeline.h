@@ -177,6 +177,9 @@ struct TransferResult {
   //! vertex of each second-surface vertex.
   std::vector<double> level0_depth;
   std::vector<int> second_nearest;
+  //! mesh::build_adjacency() of level 0 and of the second surface, computed beside the maps
+  //! (empty otherwise: whoever needs one builds it).
+  mesh::VertexAdjacency level0_adjacency, second_adjacency;
   std::vector<std::pair<std::string, double>> stage_seconds;
 };
 

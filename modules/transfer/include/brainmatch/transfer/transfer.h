@@ -100,6 +100,25 @@ struct LabelVotes {
 //! With a spacing of the voters (spread_voters()), the same over the voters only: the nearest
 //! voter, the k nearest voters, the nearest voter of another label; a vertex that does not vote
 //! has reach and gap 0 (it is never a nearest voter).
+//! The vote's k-d trees over an atlas's voters (surface_label_votes()): with the atlas's
+//! hemispheres, one of each side's voters (with those of neither side, on the cut), and one of
+//! every voter. They depend on the atlas alone: built once when it is loaded.
+struct VoterTrees {
+  VoterTrees() = default;
+  VoterTrees(const VoterTrees&) = delete;  // the trees refer to `points`
+  VoterTrees& operator=(const VoterTrees&) = delete;
+  std::vector<int> voters;       //!< what they were built for: the voters
+  std::vector<int> atlas_sides;  //!< and the atlas's sides (empty: none)
+  std::vector<int> index[3];     //!< [side]: the voters of tree[side] ([2]: every voter)
+  std::vector<Eigen::Vector3d> points[3];
+  std::unique_ptr<matching::NearestPoints> tree[3];  //!< null: no voter (or [2] not needed)
+};
+//! The trees of `voters` of `atlas`, by `atlas_sides` (one per vertex, or empty); every tree
+//! when `all`, else tree[2] only without sides (the vote builds it when a patient vertex is on
+//! neither side).
+std::shared_ptr<const VoterTrees> voter_trees(const mesh::TriangleMesh& atlas, std::vector<int> voters,
+                                              const std::vector<int>& atlas_sides, bool all = true);
+
 struct VoteShortcut {
   int neighbours = 0;
   double voter_spacing_mm = 0;  //!< the voters it was computed for (0: all atlas vertices)
@@ -107,6 +126,9 @@ struct VoteShortcut {
   //! spread_voters() of the atlas vertices at `voter_spacing_mm`, when not 0 (the vote takes
   //! them from here instead of finding them again; empty: the vote finds them).
   std::vector<int> voters;
+  //! voter_trees() of `voters` and the atlas's sides, built at load (null: the vote builds
+  //! them; used only when built for the vote's voters and sides).
+  std::shared_ptr<const VoterTrees> trees;
 };
 //! The indices (ascending) of a spread subset of `points`: greedy in index order, a point is
 //! kept when no point kept before it lies closer than `spacing_mm` (every point dropped has a
