@@ -1,5 +1,5 @@
 brainmatch_module(core
-  SOURCES src/version.cpp src/output_names.cpp src/atomic_file.cpp src/output_folder.cpp src/png.cpp src/progress.cpp src/checksum.cpp src/parallel.cpp src/colour.cpp src/input_file.cpp src/deflate.cpp
+  SOURCES src/version.cpp src/malloc_tuning.cpp src/output_names.cpp src/atomic_file.cpp src/output_folder.cpp src/png.cpp src/progress.cpp src/checksum.cpp src/parallel.cpp src/colour.cpp src/input_file.cpp src/deflate.cpp
   FUZZED src/input_file.cpp src/deflate.cpp
   PUBLIC_DEPS Threads::Threads
   PRIVATE_DEPS ZLIB::ZLIB PkgConfig::LIBDEFLATE nlohmann_json::nlohmann_json)

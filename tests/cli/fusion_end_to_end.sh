@@ -4,8 +4,9 @@
 # with sulci 3 and 7 swapped) are fused onto the anatomy deformed by 8 mm on an oblique grid:
 # the wrong atlas alone gets sulci 3 and 7 wrong, the fusion gets them right. Also: two copies
 # of one atlas give exactly the single-atlas labels; the same bytes with 1 and 2 threads for
-# three atlases; --atlas-list (with a UTF-8 byte-order mark) equals repeated --atlas; atlases
-# with different label tables are refused with one line and nothing written.
+# three atlases, and with or without the malloc tunables; --atlas-list (with a UTF-8 byte-order
+# mark) equals repeated --atlas; atlases with different label tables are refused with one line
+# and nothing written.
 set -euo pipefail
 BM=$1
 PY=${2:-/usr/bin/python3}
@@ -34,10 +35,22 @@ P="$work/b/t1.nii.gz"
 "$BM" transfer "$P" --atlas "$work/right1" --atlas "$work/right2" --atlas "$work/wrong" -o "$work/fused1" --no-pictures --threads 1 2>/dev/null
 printf '\xef\xbb\xbf# three atlases\nright1\n\nright2\nwrong\n' > "$work/atlases.txt"
 "$BM" transfer "$P" --atlas-list "$work/atlases.txt" -o "$work/fused2" --no-pictures --threads 2 2>/dev/null
+# The same bytes without the malloc tunables (malloc_tuning.h): only the speed changes.
+BRAINMATCH_MALLOC_TUNING=0 "$BM" transfer "$P" --atlas-list "$work/atlases.txt" -o "$work/fused3" --no-pictures --threads 2 2>/dev/null
 for f in anat/sub-t1_desc-lut_dseg.nii.gz anat/sub-t1_desc-lutconfidence_probseg.nii.gz anat/sub-t1_desc-lut_dseg.label.gii \
     anat/sub-t1_desc-lutconfidence_probseg.shape.gii anat/sub-t1_desc-lut_stats.tsv match/atlas-3/level-0.tsv; do
   cmp "$work/fused1/$f" "$work/fused2/$f"
+  cmp "$work/fused2/$f" "$work/fused3/$f"
 done
+"$PY" - "$work" <<'PYEOF'
+import json, sys
+w = sys.argv[1]
+tuned, off = (json.load(open(f"{w}/{r}/run.json"))["malloc"] for r in ("fused2", "fused3"))
+print("malloc:", tuned, "/", off)
+assert off == "mallopt only (no huge pages): BRAINMATCH_MALLOC_TUNING=0", off
+# Run again with the tunables, unless this build is a sanitizer's (which keeps its own allocator).
+assert tuned.startswith("glibc.malloc tunables: glibc.malloc.hugetlb=1") or tuned.endswith("a sanitizer build"), tuned
+PYEOF
 for f in anat/sub-t1_desc-lut_dseg.nii.gz anat/sub-t1_desc-lut_dseg.label.gii; do cmp "$work/single/$f" "$work/twice/$f"; done
 "$PY" - "$work" <<'PYEOF'
 import csv, json, sys

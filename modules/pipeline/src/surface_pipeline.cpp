@@ -3,13 +3,13 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <future>
 #include <cstring>
-
+#include <future>
 #include <nlohmann/json.hpp>
 
 #include "brainmatch/core/atomic_file.h"
 #include "brainmatch/core/error.h"
+#include "brainmatch/core/malloc_tuning.h"
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/core/png.h"
 #include "brainmatch/core/progress.h"
@@ -472,6 +472,7 @@ json surface_run_json(const SurfaceResult& r, const SurfaceOptions& o, const std
   json j;
   j["brainmatch_version"] = version();
   j["command"] = command_line;
+  j["malloc"] = malloc_tuning();
   j["subject"] = r.subject;
   // How the file names are made (output_names.h): what later commands read the folder by.
   j["layout"] = {{"prefix", r.prefix}, {"surface", volume::surface_kind_name(r.surface)}};

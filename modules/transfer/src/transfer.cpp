@@ -301,29 +301,30 @@ VoteShortcut vote_shortcut(const mesh::TriangleMesh& atlas, const std::vector<in
 }
 
 std::shared_ptr<const VoterTrees> voter_trees(const mesh::TriangleMesh& atlas, std::vector<int> voters,
-                                              const std::vector<int>& atlas_sides, bool all) {
+                                              const std::vector<int>& atlas_sides) {
   if (!atlas_sides.empty() && atlas_sides.size() != atlas.vertices.size())
     throw InvalidInputError("label transfer: one hemisphere per atlas vertex needed");
+  for (int j : voters)
+    if (j < 0 || static_cast<std::size_t>(j) >= atlas.vertices.size())
+      throw InvalidInputError("label transfer: a voter that is not an atlas vertex");
   auto t = std::make_shared<VoterTrees>();
   t->voters = std::move(voters);
   t->atlas_sides = atlas_sides;
-  for (int j : t->voters)
-    if (j < 0 || static_cast<std::size_t>(j) >= atlas.vertices.size())
-      throw InvalidInputError("label transfer: a voter that is not an atlas vertex");
-  if (!atlas_sides.empty()) {
+  const auto build = [&](int s, const std::vector<int>& index) {
+    std::vector<Eigen::Vector3d> points;  // the tree keeps its own copy
+    points.reserve(index.size());
+    for (int j : index) points.push_back(atlas.vertices[j]);
+    if (!points.empty()) t->tree[s] = std::make_unique<matching::NearestPoints>(points);
+  };
+  if (atlas_sides.empty()) {
+    t->index[2] = t->voters;
+    build(2, t->index[2]);
+  } else {
     for (int s = 0; s < 2; ++s) {
       for (int j : t->voters)
-        if (atlas_sides[j] == s || atlas_sides[j] < 0) {
-          t->index[s].push_back(j);
-          t->points[s].push_back(atlas.vertices[j]);
-        }
-      if (!t->points[s].empty()) t->tree[s] = std::make_unique<matching::NearestPoints>(t->points[s]);
+        if (atlas_sides[j] == s || atlas_sides[j] < 0) t->index[s].push_back(j);
+      build(s, t->index[s]);
     }
-  }
-  if (all || atlas_sides.empty()) {
-    t->index[2] = t->voters;
-    for (int j : t->voters) t->points[2].push_back(atlas.vertices[j]);
-    t->tree[2] = std::make_unique<matching::NearestPoints>(t->points[2]);
   }
   return t;
 }
@@ -349,28 +350,27 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
                      !shortcut->voters.empty();
   const std::vector<int> voters = known ? shortcut->voters : spread_voters(atlas.vertices, spacing);
   const std::vector<int>& atlas_sides = sides != nullptr ? sides->atlas : std::vector<int>{};
-  std::shared_ptr<const VoterTrees> built;
-  if (shortcut != nullptr && shortcut->trees != nullptr && shortcut->trees->voters == voters &&
-      shortcut->trees->atlas_sides == atlas_sides) {
-    built = shortcut->trees;
-  } else {
-    built = voter_trees(atlas, voters, atlas_sides, false);
-  }
-  const std::vector<int>* side_index = built->index;
-  const std::unique_ptr<matching::NearestPoints>* side_tree = built->tree;
+  const bool given = shortcut != nullptr && shortcut->trees != nullptr && shortcut->trees->voters == voters &&
+                     shortcut->trees->atlas_sides == atlas_sides;
+  const std::shared_ptr<const VoterTrees> built =
+      given ? shortcut->trees : voter_trees(atlas, voters, atlas_sides);
+  const std::vector<int>* side_index[3] = {&built->index[0], &built->index[1], &built->index[2]};
+  const matching::NearestPoints* side_tree[3] = {built->tree[0].get(), built->tree[1].get(),
+                                                 built->tree[2].get()};
   const auto own_side = [&](std::size_t v) {
     const int side = sides != nullptr ? sides->patient[v] : -1;
     return side >= 0 && side_tree[side] != nullptr ? side : 2;
   };
   const std::size_t n = patient.vertices.size();
-  if (side_tree[2] == nullptr)
-    for (std::size_t v = 0; v < n; ++v)
-      if (own_side(v) == 2) {
-        built = voter_trees(atlas, voters, atlas_sides, true);  // the same side trees, and every voter's
-        side_index = built->index;
-        side_tree = built->tree;
-        break;
-      }
+  std::unique_ptr<matching::NearestPoints> every;  // the tree of every voter, when some vertex needs it
+  for (std::size_t v = 0; v < n && side_tree[2] == nullptr; ++v)
+    if (own_side(v) == 2) {
+      std::vector<Eigen::Vector3d> points;
+      for (int j : voters) points.push_back(atlas.vertices[j]);
+      every = std::make_unique<matching::NearestPoints>(points);
+      side_tree[2] = every.get();
+      side_index[2] = &voters;
+    }
   LabelVotes out;
   out.best.assign(n, 0);
   // Each vertex's vote depends on that vertex alone: chunks of vertices on the threads, each
@@ -414,7 +414,7 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
                 near_x = x;
                 near_side = side;
                 near_d2 = e2;
-                const int j = side_index[side][i1];
+                const int j = (*side_index[side])[i1];
                 if (2 * std::sqrt(e2) + static_cast<double>(shortcut->reach[j]) <
                     static_cast<double>(shortcut->gap[j])) {
                   out.best[v] = atlas_labels[j];  // every voter has this label: share 1
@@ -431,7 +431,7 @@ LabelVotes surface_label_votes(const mesh::TriangleMesh& patient, const std::vec
               last_side = side;
               last_found = found;
               for (int i = 0; i < found; ++i) {
-                const int j = side_index[side][index[i]];
+                const int j = (*side_index[side])[index[i]];
                 const double w = (1.0 / (std::sqrt(d2[i]) + 0.5)) *
                                  (atlas_concave[j] == patient_concave[v] ? 1.0 : o.other_class_weight);
                 const int label = atlas_labels[j];

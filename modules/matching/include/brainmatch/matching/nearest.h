@@ -9,7 +9,7 @@
 
 namespace brainmatch::matching {
 
-//! A k-d tree over points that must outlive it. Queries are exact and deterministic (ties:
+//! A k-d tree over a copy of the points (in the tree's order). Queries are exact and deterministic (ties:
 //! the tree's order, fixed by the input order).
 class NearestPoints {
  public:

@@ -101,23 +101,18 @@ struct LabelVotes {
 //! voter, the k nearest voters, the nearest voter of another label; a vertex that does not vote
 //! has reach and gap 0 (it is never a nearest voter).
 //! The vote's k-d trees over an atlas's voters (surface_label_votes()): with the atlas's
-//! hemispheres, one of each side's voters (with those of neither side, on the cut), and one of
-//! every voter. They depend on the atlas alone: built once when it is loaded.
+//! hemispheres, one of each side's voters (with those of neither side, on the cut); without,
+//! one of every voter. They depend on the atlas alone: built once when it is loaded (the vote
+//! builds the tree of every voter itself when a patient vertex lies on neither side).
 struct VoterTrees {
-  VoterTrees() = default;
-  VoterTrees(const VoterTrees&) = delete;  // the trees refer to `points`
-  VoterTrees& operator=(const VoterTrees&) = delete;
   std::vector<int> voters;       //!< what they were built for: the voters
   std::vector<int> atlas_sides;  //!< and the atlas's sides (empty: none)
   std::vector<int> index[3];     //!< [side]: the voters of tree[side] ([2]: every voter)
-  std::vector<Eigen::Vector3d> points[3];
-  std::unique_ptr<matching::NearestPoints> tree[3];  //!< null: no voter (or [2] not needed)
+  std::unique_ptr<matching::NearestPoints> tree[3];  //!< null: none (no voter on that side)
 };
-//! The trees of `voters` of `atlas`, by `atlas_sides` (one per vertex, or empty); every tree
-//! when `all`, else tree[2] only without sides (the vote builds it when a patient vertex is on
-//! neither side).
+//! The trees of `voters` of `atlas` by `atlas_sides` (one per vertex, or empty).
 std::shared_ptr<const VoterTrees> voter_trees(const mesh::TriangleMesh& atlas, std::vector<int> voters,
-                                              const std::vector<int>& atlas_sides, bool all = true);
+                                              const std::vector<int>& atlas_sides);
 
 struct VoteShortcut {
   int neighbours = 0;
