@@ -11,7 +11,7 @@ namespace brainmatch::matching {
 
 AtlasMap map_onto_atlas(const SegmentedLevels& patient, const SegmentedLevels& atlas,
                         const AtlasMapOptions& o, const std::function<void(const char* stage)>& stage,
-                        const IntensityPairs* intensity) {
+                        const IntensityPairs* intensity, const AlignmentResult* aligned) {
   const auto& ps = patient.segmentation.levels;
   const auto& as = atlas.segmentation.levels;
   const int levels = static_cast<int>(ps.size());
@@ -23,8 +23,11 @@ AtlasMap map_onto_atlas(const SegmentedLevels& patient, const SegmentedLevels& a
   };
   AtlasMap r;
   begin("align");
-  r.alignment = align_surfaces({patient.meshes.back().get().vertices, ps.back().curvature.normals},
-                               {atlas.meshes.back().get().vertices, as.back().curvature.normals}, o.alignment);
+  r.alignment =
+      aligned != nullptr
+          ? *aligned
+          : align_surfaces({patient.meshes.back().get().vertices, ps.back().curvature.normals},
+                           {atlas.meshes.back().get().vertices, as.back().curvature.normals}, o.alignment);
   const int dense = std::min(o.dense_level, levels - 1);
   r.agreement = surface_agreement({patient.meshes[dense].get().vertices, ps[dense].curvature.normals},
                                   {atlas.meshes[dense].get().vertices, as[dense].curvature.normals},

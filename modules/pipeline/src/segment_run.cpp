@@ -45,12 +45,14 @@ void segment_surfaces(SegmentResult& r, const SegmentJobOptions& options,
 }  // namespace
 
 SegmentResult run_segment(const fs::path& image, const SegmentJobOptions& options, volume::Volume* original,
-                          volume::Volume* smoothed) {
+                          volume::Volume* smoothed,
+                          const std::function<void(const SurfaceResult&)>& surface_done) {
   options.validate();
   SegmentResult r;
   SurfaceOptions surface = options.surface;
   surface.pictures = options.pictures;
   r.surface = run_surface(image, surface, smoothed, original);
+  if (surface_done) surface_done(r.surface);
   segment_surfaces(r, options);
   return r;
 }

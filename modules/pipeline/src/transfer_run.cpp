@@ -2,6 +2,7 @@
 // patient-to-atlas map and vote, their fusion and the labels painted on the patient's grid.
 #include <algorithm>
 #include <cstdio>
+#include <exception>
 #include <fstream>
 #include <functional>
 #include <future>
@@ -17,6 +18,7 @@
 #include "brainmatch/core/input_file.h"
 #include "brainmatch/core/parallel.h"
 #include "brainmatch/core/progress.h"
+#include "brainmatch/curvature/curvature.h"
 #include "brainmatch/matching/atlas_map.h"
 #include "brainmatch/render/slices.h"
 #include "brainmatch/render/text.h"
@@ -30,6 +32,15 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
+
+// One atlas's alignment, found beside the patient's segmentation: it needs only the coarsest
+// level and its normals. A failure is kept for map_one_atlas, which first checks that the
+// patient looks like a brain.
+struct EarlyAlignment {
+  matching::AlignmentResult alignment;
+  bool found = false;  // false with no error: not tried (map_onto_atlas aligns, or refuses the atlas)
+  std::exception_ptr error;
+};
 
 // qc/labels-slices.png: the labels over five slices per axis of the T1 with the legend of the
 // labels present; with several atlases also qc/confidence-slices.png, the fused vote's
@@ -114,7 +125,8 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
                             const mesh::VertexAdjacency* fit_adjacency,
                             const std::function<void()>& on_deform = {},
                             const volume::SteepVoxels* patient_voxels = nullptr,
-                            const std::shared_future<void>* sides_ready = nullptr) {
+                            const std::shared_future<void>* sides_ready = nullptr,
+                            std::future<EarlyAlignment>* early = nullptr) {
   const auto& ps = p.segmentation;
   const int levels = static_cast<int>(ps.levels.size());
   if (levels != static_cast<int>(atlas.segmentation.levels.size())) {
@@ -171,6 +183,14 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
   }
   bool timing = false;
   matching::AtlasMap mapped;
+  EarlyAlignment aligned;
+  if (early != nullptr && early->valid()) {
+    timer.begin("align beside the segmentation (wait)");
+    aligned = early->get();
+    timer.end();
+    if (aligned.error) std::rethrow_exception(aligned.error);
+  }
+  const bool aligned_beside = aligned.found;
   try {
     mapped = matching::map_onto_atlas(
         patient_levels, atlas_levels, recipe,
@@ -180,7 +200,7 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
           timing = true;
           if (on_deform && std::string(stage) == "deform") on_deform();
         },
-        atlas_image ? &intensity : nullptr);
+        atlas_image ? &intensity : nullptr, aligned_beside ? &aligned.alignment : nullptr);
   } catch (const matching::AlignmentFailedError& e) {
     throw InvalidInputError(patient.string() + ": " + e.what() + " (atlas " + atlas.dir.string() +
                             "); check the image's orientation header and that it is a whole brain (--force "
@@ -227,7 +247,8 @@ AtlasTransfer map_one_atlas(const fs::path& patient, const SegmentResult& p,
 // With a non-empty `out_dir`, the patient's segment files are written there beside the maps.
 void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const volume::Volume& smoothed,
                         const std::vector<const Atlas*>& atlases, const TransferOptions& o,
-                        TransferResult* result, const fs::path& out_dir = {}) {
+                        TransferResult* result, const fs::path& out_dir = {},
+                        std::future<EarlyAlignment>* early = nullptr) {
   TransferResult& r = *result;
   check_compatible(atlases);
   StageTimer timer(o.segment.surface.quiet);
@@ -318,7 +339,8 @@ void match_and_transfer(const fs::path& patient, const volume::Volume& t1, const
   if (count == 1) {
     r.atlases[0] =
         map_one_atlas(patient, r.patient, patient_concave, patient_side, *atlases[0], o, threads, !r.gated,
-                      nullptr, start_patient_files, &steep, sides_beside ? &level0_ready : nullptr);
+                      nullptr, start_patient_files, &steep, sides_beside ? &level0_ready : nullptr,
+                      early != nullptr && early->valid() ? early : nullptr);
   } else {
     start_patient_files();
     const bool weighted = o.fusion.method == transfer::FusionMethod::kWeighted;
@@ -470,11 +492,19 @@ TransferResult run_transfer(const fs::path& patient, const std::vector<fs::path>
     }
     return loaded;
   };
+  // With one atlas, its alignment (the coarsest levels only) runs beside the patient's
+  // segmentation, which leaves a core idle for much of its time; the atlases are then in
+  // place once `loaded` is. Declared in this order so that `early` is waited for (its
+  // destructor) before what it reads goes.
+  std::future<std::vector<Atlas>> loading;
+  std::promise<void> loaded_promise;
+  std::future<void> loaded;
+  std::future<EarlyAlignment> early;
   if (worker_count(o.segment.surface.threads) < 2) {
     *atlases = load_all();
     r.patient = run_segment(patient, o.segment, &t1, &smoothed);
   } else {
-    auto loading = std::async(std::launch::async, [&load_all] {
+    loading = std::async(std::launch::async, [&load_all] {
       // Needed at the alignment, after the segmentation: at the lowest priority it takes the
       // cores the segmentation leaves idle (N4's fit) instead of slowing the segmentation down.
       // With the patient's files and the brain-mask pictures also lowered, OASIS-02 onto
@@ -483,17 +513,53 @@ TransferResult run_transfer(const fs::path& patient, const std::vector<fs::path>
       lower_thread_priority();
       return load_all();
     });
+    const auto align_beside = [&](const SurfaceResult& surface) {
+      if (atlas_dirs.size() != 1 || surface.hierarchy.levels.empty()) return;
+      loaded = loaded_promise.get_future();
+      early = std::async(std::launch::async, [&, coarse = surface.hierarchy.levels.back().mesh] {
+        try {
+          *atlases = loading.get();
+          loaded_promise.set_value();
+        } catch (...) {
+          loaded_promise.set_exception(std::current_exception());
+          return EarlyAlignment{};
+        }
+        EarlyAlignment a;
+        try {
+          const Atlas& atlas = atlases->front();
+          if (atlas.meshes.empty() || atlas.segmentation.levels.empty()) return a;  // refused later
+          matching::AlignmentOptions options = o.alignment;
+          options.threads = o.segment.surface.threads;
+          const auto normals = curvature::compute_curvature(coarse).normals;  // as the segmentation's
+          a.alignment = matching::align_surfaces(
+              {coarse.vertices, normals},
+              {atlas.meshes.back().vertices, atlas.segmentation.levels.back().curvature.normals}, options);
+          a.found = true;
+        } catch (...) {
+          a.error = std::current_exception();
+        }
+        return a;
+      });
+    };
     try {
-      r.patient = run_segment(patient, o.segment, &t1, &smoothed);
+      r.patient = run_segment(patient, o.segment, &t1, &smoothed, align_beside);
     } catch (...) {
-      loading.wait();
+      if (early.valid()) {
+        early.wait();
+      } else {
+        loading.wait();
+      }
       throw;
     }
-    *atlases = loading.get();
+    if (loaded.valid()) {
+      loaded.get();
+    } else {
+      *atlases = loading.get();
+    }
   }
   std::vector<const Atlas*> view;
   for (const auto& a : *atlases) view.push_back(&a);
-  match_and_transfer(patient, t1, smoothed, view, o, &r, out_dir);
+  match_and_transfer(patient, t1, smoothed, view, o, &r, out_dir, &early);
   return r;
 }
 

@@ -58,9 +58,11 @@ struct AtlasMap {
 //! starting from the finest level's re-fitted similarity. `stage`, when set, is called with
 //! "align", "match" and "deform" as each step starts (for timers). Both sides need the same
 //! number of levels and one mesh per level (InvalidInputError otherwise).
+//! `aligned`, when set, is the alignment already found: align_surfaces() of the same coarsest
+//! levels with `options.alignment` (the transfer runs it beside the patient's segmentation).
 AtlasMap map_onto_atlas(const SegmentedLevels& patient, const SegmentedLevels& atlas,
                         const AtlasMapOptions& options = {},
                         const std::function<void(const char* stage)>& stage = {},
-                        const IntensityPairs* intensity = nullptr);
+                        const IntensityPairs* intensity = nullptr, const AlignmentResult* aligned = nullptr);
 
 }  // namespace brainmatch::matching

@@ -2,6 +2,7 @@
 //! \file The `segment` job: the surface job, then curvature classes, hierarchical sulci and
 //! sulcus topology graphs at every level, and their outputs.
 #include <filesystem>
+#include <functional>
 #include <string>
 
 #include "brainmatch/pipeline/surface_pipeline.h"
@@ -27,9 +28,12 @@ struct SegmentResult {
 //! Runs the surface job, then segments every level (stage timings on stderr).
 //! `original`, when not null, receives the image as read (for jobs that need its intensities;
 //! bias-corrected and zero outside the brain when the front end did so), `smoothed` the
-//! smoothed image the isosurface was drawn from.
+//! smoothed image the isosurface was drawn from. `surface_done`, when set, is called on this
+//! thread with the surface job's result once it has run, before the segmentation (to start
+//! work that needs only the hierarchy beside it; the result is moved out afterwards).
 SegmentResult run_segment(const std::filesystem::path& image, const SegmentJobOptions& options,
-                          volume::Volume* original = nullptr, volume::Volume* smoothed = nullptr);
+                          volume::Volume* original = nullptr, volume::Volume* smoothed = nullptr,
+                          const std::function<void(const SurfaceResult&)>& surface_done = {});
 
 //! Writes everything write_surface_outputs() writes, plus per level K
 //! label/level-K.{classes,sulci,gyri}.label.gii, shape/level-K.curv.shape.gii,
