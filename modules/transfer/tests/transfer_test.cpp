@@ -792,3 +792,43 @@ TEST(Transfer, RibbonVoxelsFoundBeforeTheLabelsPaintTheSameBytes) {
   labels.pop_back();
   EXPECT_THROW(transfer::paint_ribbon(one, labels, po, {}), InvalidInputError);
 }
+
+// The transfer finds one atlas's alignment beside the patient's segmentation, from the
+// coarsest level's curvature computed on its own: the normals are the segmentation's, and
+// map_onto_atlas given that alignment finds the same map as when it aligns itself. A
+// different alignment given is the one used (it is not found again).
+TEST(Transfer, AlignmentFoundBesideTheSegmentationGivesTheSameMap) {
+  const phantom::PhantomOptions a = brainmatch::testing::atlas_phantom_options(3);
+  const phantom::PhantomOptions p = brainmatch::testing::deformed_patient_options(a);
+  const Subject atlas = make_subject(a, "beside_atlas");
+  const Subject patient = make_subject(p, "beside_patient");
+  const auto meshes = [](const Subject& s) {
+    matching::SegmentedLevels levels{s.seg, {}};
+    for (const auto& l : s.surface.hierarchy.levels) levels.meshes.emplace_back(l.mesh);
+    return levels;
+  };
+  const auto& coarse = patient.surface.hierarchy.levels.back().mesh;
+  const auto normals = curvature::compute_curvature(coarse).normals;
+  ASSERT_EQ(normals, patient.seg.levels.back().curvature.normals);
+  const matching::AtlasMapOptions options;
+  const matching::AlignmentResult aligned = matching::align_surfaces(
+      {coarse.vertices, normals},
+      {atlas.surface.hierarchy.levels.back().mesh.vertices, atlas.seg.levels.back().curvature.normals},
+      options.alignment);
+  const auto alone = matching::map_onto_atlas(meshes(patient), meshes(atlas), options);
+  const auto given = matching::map_onto_atlas(meshes(patient), meshes(atlas), options, {}, nullptr, &aligned);
+  EXPECT_EQ(alone.alignment.transform.matrix(), given.alignment.transform.matrix());
+  EXPECT_EQ(alone.agreement, given.agreement);
+  ASSERT_EQ(alone.levels.size(), given.levels.size());
+  for (std::size_t k = 0; k < alone.levels.size(); ++k)
+    EXPECT_EQ(alone.levels[k].matches.size(), given.levels[k].matches.size()) << "level " << k;
+  ASSERT_EQ(alone.map.nodes().size(), given.map.nodes().size());
+  const auto& pm = patient.surface.hierarchy.levels[0].mesh;
+  for (std::size_t v = 0; v < pm.vertices.size(); v += 97)
+    ASSERT_EQ(alone.map.apply(pm.vertices[v]), given.map.apply(pm.vertices[v])) << "vertex " << v;
+  matching::AlignmentResult moved = aligned;
+  moved.transform.translation += Eigen::Vector3d(3, 0, 0);
+  const auto other = matching::map_onto_atlas(meshes(patient), meshes(atlas), options, {}, nullptr, &moved);
+  EXPECT_EQ(other.alignment.transform.matrix(), moved.transform.matrix());
+  EXPECT_NE(other.alignment.transform.matrix(), alone.alignment.transform.matrix());
+}
