@@ -33,6 +33,13 @@ Subject make_subject(const phantom::PhantomOptions& po, const std::string& tag) 
   return brainmatch::testing::make_phantom_subject(po, "bm_transfer_" + tag);
 }
 
+// A subject's segmentation and level meshes, for map_onto_atlas.
+matching::SegmentedLevels meshes(const Subject& s) {
+  matching::SegmentedLevels levels{s.seg, {}};
+  for (const auto& l : s.surface.hierarchy.levels) levels.meshes.emplace_back(l.mesh);
+  return levels;
+}
+
 }  // namespace
 
 TEST(Transfer, DiceIsOneForIdenticalMapsAndZeroForDisjoint) {
@@ -57,11 +64,6 @@ TEST(Transfer, PlantedSulcusLabelsReachTheDeformedPhantom) {
     const Subject atlas = make_subject(a, "atlas" + std::to_string(seed));
     const Subject patient = make_subject(p, "patient" + std::to_string(seed));
     // The transfer job's recipe (align, match coarse to fine, deformation graph), defaults.
-    const auto meshes = [](const Subject& s) {
-      matching::SegmentedLevels levels{s.seg, {}};
-      for (const auto& l : s.surface.hierarchy.levels) levels.meshes.emplace_back(l.mesh);
-      return levels;
-    };
     const auto map = matching::map_onto_atlas(meshes(patient), meshes(atlas)).map;
     const auto& am = atlas.surface.hierarchy.levels[0].mesh;
     const auto atlas_labels =
@@ -119,11 +121,6 @@ TEST(Transfer, SameBrainOnAnotherGridIsLabelledAsByTheTrueMap) {
   p.noise = 0.02;
   const Subject atlas = make_subject(a, "same_atlas");
   const Subject patient = make_subject(p, "same_patient");
-  const auto meshes = [](const Subject& s) {
-    matching::SegmentedLevels levels{s.seg, {}};
-    for (const auto& l : s.surface.hierarchy.levels) levels.meshes.emplace_back(l.mesh);
-    return levels;
-  };
   const auto map = matching::map_onto_atlas(meshes(patient), meshes(atlas)).map;
   // The map's error at the true white surface and 10 mm inside it (the white matter).
   std::vector<double> error;
@@ -802,11 +799,6 @@ TEST(Transfer, AlignmentFoundBesideTheSegmentationGivesTheSameMap) {
   const phantom::PhantomOptions p = brainmatch::testing::deformed_patient_options(a);
   const Subject atlas = make_subject(a, "beside_atlas");
   const Subject patient = make_subject(p, "beside_patient");
-  const auto meshes = [](const Subject& s) {
-    matching::SegmentedLevels levels{s.seg, {}};
-    for (const auto& l : s.surface.hierarchy.levels) levels.meshes.emplace_back(l.mesh);
-    return levels;
-  };
   const auto& coarse = patient.surface.hierarchy.levels.back().mesh;
   const auto normals = curvature::compute_curvature(coarse).normals;
   ASSERT_EQ(normals, patient.seg.levels.back().curvature.normals);
