@@ -87,6 +87,12 @@ Vector3d ClosestPointOnSurface::closest(const Vector3d& q, Walk* walk) const {
   walk->last_d2 = found == k ? dist2[k - 1] : -1;
   Vector3d best = q;
   double best_d2 = std::numeric_limits<double>::infinity();
+  // The candidates are neighbours: their fans share faces. A face met again gives the same
+  // point, which cannot be nearer than the best by then (the best only gets nearer), so each
+  // face is tested once (faces beyond the list's room are tested again: the same answer).
+  constexpr int kSeen = 96;
+  int seen[kSeen];
+  int seen_count = 0;
   for (int c = 0; c < found; ++c) {
     const auto v = static_cast<std::size_t>(index[c]);
     if (dist2[c] < best_d2) {  // the vertex itself
@@ -94,7 +100,10 @@ Vector3d ClosestPointOnSurface::closest(const Vector3d& q, Walk* walk) const {
       best = m.surface.vertices[v];
     }
     for (int i = m.first[v]; i < m.first[v + 1]; ++i) {
-      const auto& f = m.surface.faces[static_cast<std::size_t>(m.around[static_cast<std::size_t>(i)])];
+      const int face = m.around[static_cast<std::size_t>(i)];
+      if (c > 0 && std::find(seen, seen + seen_count, face) != seen + seen_count) continue;
+      if (seen_count < kSeen) seen[seen_count++] = face;
+      const auto& f = m.surface.faces[static_cast<std::size_t>(face)];
       const Vector3d p = closest_point_on_triangle(q, m.surface.vertices[f[0]], m.surface.vertices[f[1]],
                                                    m.surface.vertices[f[2]]);
       const double e2 = (p - q).squaredNorm();

@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -103,6 +105,52 @@ TEST(Thickness, ASharedTreeOfTheSameVerticesGivesTheSameThickness) {
   EXPECT_FALSE(tree->holds(pial.vertices));
   EXPECT_THROW(ClosestPointOnSurface(moved, tree), InvalidInputError);
   EXPECT_THROW(cortical_thickness(pial, white, 1, tree), InvalidInputError);
+}
+
+// Each face shared by the candidates' fans is tested once: the same point, to the bit, as
+// testing every fan in full (the candidate vertices themselves first, as closest() does), for
+// 1, 4 and 16 candidates (16 fans hold more faces than the list of those already tested). The
+// surface is jittered by up to half an edge, so that the nearest vertex's fan often lacks the
+// closest point.
+TEST(Thickness, FacesSharedByTheCandidatesAreTestedOnce) {
+  mesh::TriangleMesh pial = shapes::icosphere(3, 22.5);  // edges about 2.8 mm
+  std::uint32_t state = 12345;
+  const auto jitter = [&state] {
+    state = state * 1664525u + 1013904223u;
+    return (static_cast<double>(state >> 8) / 16777216.0 - 0.5) * 2.8;
+  };
+  for (auto& v : pial.vertices) v += Vector3d(jitter(), jitter(), jitter());
+  const mesh::TriangleMesh white = shapes::icosphere(4, 20.0);
+  int beyond_first_fan = 0;
+  const matching::NearestPoints tree(pial.vertices);
+  for (const int k : {1, 4, 16}) {
+    const ClosestPointOnSurface on_pial(pial, k);
+    for (const auto& q : white.vertices) {
+      Vector3d best = q;
+      double best_d2 = std::numeric_limits<double>::infinity();
+      bool first = true;
+      for (const auto& [v, d2] : tree.nearest(q, k)) {
+        const Vector3d before = best;
+        if (d2 < best_d2) {
+          best_d2 = d2;
+          best = pial.vertices[static_cast<std::size_t>(v)];
+        }
+        for (const auto& f : pial.faces) {
+          if (f[0] != v && f[1] != v && f[2] != v) continue;
+          const Vector3d p =
+              closest_point_on_triangle(q, pial.vertices[f[0]], pial.vertices[f[1]], pial.vertices[f[2]]);
+          if ((p - q).squaredNorm() < best_d2) {
+            best_d2 = (p - q).squaredNorm();
+            best = p;
+          }
+        }
+        if (!first && best != before) ++beyond_first_fan;
+        first = false;
+      }
+      ASSERT_EQ(on_pial.closest(q), best) << k << " candidates";
+    }
+  }
+  EXPECT_GT(beyond_first_fan, 100);  // the later fans matter
 }
 
 }  // namespace
